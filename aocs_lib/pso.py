@@ -77,7 +77,7 @@ class Schedule:
     factors the second-order (variance) stability region of Poli (2009),
     ``c_cog + c_soc < 24 (1 - c_in^2) / (7 - 5 c_in)``, is narrower at large
     inertia; the default schedule lies outside it early (deliberately
-    exploratory) and inside it from ``c_in`` below about 0.75.
+    exploratory) and inside it once ``c_in`` falls below about 0.84.
     """
 
     c_in_start: float = 0.9
