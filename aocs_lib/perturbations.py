@@ -305,10 +305,7 @@ class ParameterSpace:
             raise ValueError(f"params lacks column(s) {missing}")
         dim = params.index.name or "member"
         ds = xr.Dataset(
-            {
-                name: (dim, params[name].to_numpy(dtype=float))
-                for name in self.names
-            },
+            {name: (dim, params[name].to_numpy(dtype=float)) for name in self.names},
             coords={dim: np.arange(len(params))},
         )
         for name, unit, long_name in zip(self.names, self.units, self.long_names, strict=True):

@@ -1,0 +1,60 @@
+"""Smoke tests of aocs_lib.plots: figures build, with the expected boxes and bars."""
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+import xarray as xr  # noqa: E402
+
+from aocs_lib.analysis import histogram_probabilities  # noqa: E402
+from aocs_lib.plots import fig6_boxplots, fig7_histograms, savefig  # noqa: E402
+
+
+def fake_ensemble(n, seed, drho=None):
+    rng = np.random.default_rng(seed)
+    d = rng.uniform(0.75, 1.25, n) if drho is None else np.full(n, drho)
+    psi = 20 + 15 * (d - 0.75) + rng.gamma(2.0, 2.0, n)
+    status = np.zeros(n, np.int8)
+    status[:3] = 1
+    psi[:2] = np.nan
+    return xr.Dataset(
+        {
+            "psi": ("member", psi, {"units": "deg", "long_name": "worst relative angle"}),
+            "drho": ("member", d, {"units": "1", "long_name": "density factor"}),
+            "status": ("member", status, {"units": "1", "long_name": "0 ok, 1 diverged"}),
+        }
+    )
+
+
+def axes_by_label(fig, label):
+    return [ax for ax in fig.axes if ax.get_label() == label]
+
+
+def test_fig6_has_one_box_per_case_and_per_drho_bin(tmp_path):
+    ds6, ds7 = fake_ensemble(300, 0, drho=1.25), fake_ensemble(400, 1)
+    fig = fig6_boxplots(ds6, ds7)
+    (ax_case,) = axes_by_label(fig, "by case")
+    (ax_rho,) = axes_by_label(fig, "by drho")
+    assert len(ax_case.patches) == 2
+    assert len(ax_rho.patches) == 5
+    paths = savefig(fig, tmp_path / "out" / "fig6")
+    assert [p.name for p in paths] == ["fig6.png", "fig6.svg"]
+    assert all(p.stat().st_size > 1000 for p in paths)
+
+
+def test_fig7_has_one_bar_per_half_degree_bin():
+    dss = [fake_ensemble(300, 2, drho=1.25), fake_ensemble(400, 3)]
+    fig = fig7_histograms(dss, ["6 parameters", "7 parameters"], bin_deg=0.5, p=0.01)
+    hist_axes = axes_by_label(fig, "histogram")
+    assert len(hist_axes) == 2 and len(axes_by_label(fig, "ecdf")) == 2
+    for ax, ds in zip(hist_axes, dss, strict=True):
+        ok = ds["status"].values == 0
+        expected = histogram_probabilities(np.where(ok, ds["psi"].values, np.nan)).sizes["bin"]
+        assert len(ax.patches) == expected
+        heights = np.array([p.get_height() for p in ax.patches])
+        # bars are p = n_delta / n over all members (diverged count in n)
+        assert heights.sum() == pytest.approx(np.count_nonzero(ok) / ds.sizes["member"], rel=1e-12)
+        widths = {round(p.get_width(), 12) for p in ax.patches}
+        assert widths == {0.5}
