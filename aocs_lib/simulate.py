@@ -1,0 +1,1006 @@
+"""The batched simulator: a scenario and a table of parameter sets -> an xarray Dataset.
+
+Structure (SPEC §4.4)
+---------------------
+1. :func:`build_track` computes, once per scenario and on the RK4 half-step
+   grid ``t_k = k h/2``, everything that is the same for every member: orbit,
+   velocity relative to the atmosphere, truth and design fields (inertial),
+   the reference frame ``A_RI`` with ``w_R`` and ``w_R'``, and the density.
+2. :func:`_integrate` (numba, parallel over members, cached) integrates the
+   truth dynamics ``J~ w' = -w x J~w + M_grav(J~) + M_aero(drho rho) + M_ctrl-actual
+   + M_res + M_dist`` and the kinematics ``q' = 1/2 q (x) (0, w)`` (``A_BI = A(q)``,
+   ``A' = -[w]x A``) with fixed-step RK4, renormalising ``q`` after every step.
+3. :func:`simulate` wraps it: parameters in (DataFrame or Dataset), Dataset out.
+
+:func:`rhs_reference` is the same right-hand side in plain NumPy for one member;
+the tests check the kernel against it.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import functools
+import math
+import subprocess
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from . import __version__
+from .control import reference_frame
+from .environment import (
+    EARTH_ROTATION_RATE,
+    dipole_coefficients,
+    dipole_field_eci,
+    eci_to_ecef,
+    exponential_density,
+    igrf_field_eci,
+)
+from .orbit import MU_EARTH, R_EARTH, circular_orbit_state, frame_o1, kepler_j2_state, omega_o1
+from .rotations import dcm_231, quat_from_dcm
+from .scenario import Scenario
+from .spacecraft import BoxGeometry, perturbed_inertia
+
+__all__ = [
+    "PARAMETERS",
+    "Track",
+    "build_track",
+    "member_inputs",
+    "rhs_reference",
+    "simulate",
+]
+
+#: SPEC §5 parameter names, units and nominal values.
+PARAMETERS = {
+    "dJ11": ("1", 0.0, "relative change of principal moment J11"),
+    "dJ22": ("1", 0.0, "relative change of principal moment J22"),
+    "dJ33": ("1", 0.0, "relative change of principal moment J33"),
+    "dphi1_deg": ("deg", 0.0, "principal-axes rotation about axis 2"),
+    "dphi2_deg": ("deg", 0.0, "principal-axes rotation about axis 3"),
+    "dphi3_deg": ("deg", 0.0, "principal-axes rotation about axis 1"),
+    "drho": ("1", 1.0, "density factor"),
+}
+#: optional per-member controller inputs (default: the scenario's gains)
+CONTROL_PARAMETERS = {
+    "k_omega": ("N m s", "rate gain k_omega"),
+    "k_d": ("N m", "attitude gain k_d"),
+}
+
+_INPUT_COLUMNS = (
+    frozenset(PARAMETERS)
+    | frozenset(CONTROL_PARAMETERS)
+    | {
+        "init_alpha_deg",
+        "init_beta_deg",
+        "init_gamma_deg",
+        "init_wx",
+        "init_wy",
+        "init_wz",
+        "noise_member",
+    }
+)
+
+STATUS_OK, STATUS_DIVERGED = 0, 1
+DIVERGED_RATE = 1.0  # [rad/s]; far beyond anything a 1 A m^2 torquer can spin up
+
+
+@dataclass(frozen=True, eq=False)
+class Track:
+    """Per-scenario data on the half-step grid ``t[k] = k h / 2`` (k = 0..2N).
+
+    All vectors are in inertial axes (I) unless named otherwise.
+    """
+
+    t: np.ndarray  # (K,) [s]
+    r: np.ndarray  # (K, 3) position [m]
+    v: np.ndarray  # (K, 3) inertial velocity [m/s]
+    v_rel: np.ndarray  # (K, 3) velocity relative to the atmosphere [m/s]
+    B_truth: np.ndarray  # (K, 3) field acting on the spacecraft [T]
+    B_design: np.ndarray  # (K, 3) tilted dipole [T]
+    A_O1I: np.ndarray  # (K, 3, 3)
+    A_RO1: np.ndarray  # (K, 3, 3)
+    A_RI: np.ndarray  # (K, 3, 3)
+    w_R: np.ndarray  # (K, 3) reference angular velocity, R axes [rad/s]
+    w_R_dot: np.ndarray  # (K, 3) [rad/s^2]
+    w_O: np.ndarray  # (K, 3) O1 angular velocity, O1 axes [rad/s]
+    rho: np.ndarray  # (K,) nominal density [kg/m^3]
+    faces_n: np.ndarray  # (6, 3)
+    faces_area: np.ndarray  # (6,)
+    faces_rc: np.ndarray  # (6, 3)
+
+    @property
+    def B_measured(self):  # pragma: no cover - convenience
+        return self.B_truth
+
+
+def _scenario_key(scn: Scenario):
+    return scn.to_json()
+
+
+@functools.lru_cache(maxsize=8)
+def _build_track_cached(key: str) -> Track:
+    import json
+
+    return _build_track(Scenario(**json.loads(key)))
+
+
+def build_track(scn: Scenario) -> Track:
+    """Everything shared by all members, computed once per scenario (cached)."""
+    return _build_track_cached(_scenario_key(scn))
+
+
+def _build_track(scn: Scenario) -> Track:
+    h = scn.step_s
+    t = 0.5 * h * np.arange(2 * scn.n_steps + 1)
+    inc, raan, u0 = np.radians([scn.inclination_deg, scn.raan_deg, scn.u0_deg])
+    r0, v0 = circular_orbit_state([0.0], scn.radius_m, inc, raan, u0)
+    if scn.j2 and scn.eps_j2_m5_s2 > 0:
+        r, v, a = kepler_j2_state(t, r0[0], v0[0], scn.eps_j2_m5_s2)
+    else:
+        r, v = circular_orbit_state(t, scn.radius_m, inc, raan, u0)
+        a = -MU_EARTH * r / np.linalg.norm(r, axis=-1, keepdims=True) ** 3
+    A_O1I = frame_o1(r, v)
+    w_O = omega_o1(r, v, a)
+    w_O_dot = np.gradient(w_O, t, axis=0, edge_order=2)
+    n = scn.orbital_rate
+    A_RO1, w_R, w_R_dot = reference_frame(scn.reference_coeffs, n * t, n, w_O, w_O_dot)
+    A_RI = A_RO1 @ A_O1I
+    A_EI = eci_to_ecef(scn.epoch, t)
+    coeffs = dipole_coefficients(scn.epoch)
+    B_design = dipole_field_eci(r, A_EI, coeffs)
+    if scn.truth_field == "igrf":
+        B_truth = igrf_field_eci(r, A_EI, scn.epoch, max_degree=int(scn.igrf_degree))
+    else:
+        B_truth = B_design
+    if scn.corotating_atmosphere:
+        v_rel = v - np.cross([0.0, 0.0, EARTH_ROTATION_RATE], r)
+    else:
+        v_rel = v.copy()
+    if scn.density_model == "constant":
+        rho = np.full(t.shape, scn.density_kg_m3)
+    else:
+        alt = np.linalg.norm(r, axis=-1) - R_EARTH
+        rho = exponential_density(
+            alt, scn.density_kg_m3, 1e3 * scn.altitude_km, 1e3 * scn.scale_height_km
+        )
+    faces = BoxGeometry(scn.size_m, scn.com_offset_m).faces()
+    c = lambda x: np.ascontiguousarray(x, dtype=np.float64)  # noqa: E731
+    return Track(
+        t=c(t),
+        r=c(r),
+        v=c(v),
+        v_rel=c(v_rel),
+        B_truth=c(B_truth),
+        B_design=c(B_design),
+        A_O1I=c(A_O1I),
+        A_RO1=c(A_RO1),
+        A_RI=c(A_RI),
+        w_R=c(w_R),
+        w_R_dot=c(w_R_dot),
+        w_O=c(w_O),
+        rho=c(rho),
+        faces_n=c(faces.normals),
+        faces_area=c(faces.areas_m2),
+        faces_rc=c(faces.centres_m),
+    )
+
+
+# --------------------------------------------------------------------------- members
+def _params_frame(params) -> pd.DataFrame:
+    if params is None:
+        params = pd.DataFrame(index=[0])
+    if isinstance(params, xr.Dataset):
+        keep = [k for k in params.data_vars if k in _INPUT_COLUMNS]
+        sub = params[keep]
+        params = (
+            sub.to_dataframe()[keep]
+            if sub.sizes
+            else pd.DataFrame([{k: float(sub[k]) for k in keep}])
+        )
+    elif isinstance(params, dict):
+        params = pd.DataFrame(params, index=None if np.ndim(next(iter(params.values()))) else [0])
+    if not isinstance(params, pd.DataFrame):
+        raise TypeError(f"params must be a DataFrame, Dataset or dict, got {type(params)}")
+    allowed = _INPUT_COLUMNS
+    unknown = [c for c in params.columns if c not in allowed]
+    if unknown:
+        raise ValueError(
+            f"unknown parameter column(s) {unknown}; expected some of {sorted(allowed)}"
+        )
+    if len(params) < 1:
+        raise ValueError("params has no rows; give at least one member")
+    out = params.reset_index(drop=True).copy()
+    for k, (_, nominal, _) in PARAMETERS.items():
+        if k not in out:
+            out[k] = nominal
+    vals = out[list(PARAMETERS)].to_numpy(float)
+    if not np.all(np.isfinite(vals)):
+        raise ValueError("params contain NaN or infinite values")
+    if np.any(out["drho"] < 0):
+        raise ValueError("drho must be >= 0")
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class MemberInputs:
+    J: np.ndarray  # (M, 3, 3) truth inertia
+    J_inv: np.ndarray
+    drho: np.ndarray
+    k_omega: np.ndarray
+    k_d: np.ndarray
+    q0: np.ndarray  # (M, 4)
+    w0: np.ndarray  # (M, 3)
+    noise_index: np.ndarray  # (M,) int64 index into the noise arrays
+    dist_u: np.ndarray  # (R, n_hold, 3)
+    m_res: np.ndarray  # (R, 3)
+
+
+def member_inputs(scn: Scenario, params: pd.DataFrame, track: Track, seed=None) -> MemberInputs:
+    """Per-member arrays: truth inertia, gains, initial state, noise realisations.
+
+    Noise (SPEC §4.4): realisation ``j`` is drawn from ``SeedSequence([seed, j])``;
+    by default every member uses realisation 0 (common random numbers), with
+    ``noise="per_member"`` member ``i`` uses realisation ``noise_member`` (default
+    its row number), so a member reruns alone from its stored parameters.
+    """
+    seed = scn.seed if seed is None else int(seed)
+    M = len(params)
+    dJd = params[["dJ11", "dJ22", "dJ33"]].to_numpy(float)
+    dphi = params[["dphi1_deg", "dphi2_deg", "dphi3_deg"]].to_numpy(float)
+    _, Jt = perturbed_inertia(scn.inertia, dJd, dphi)
+    Jt = np.ascontiguousarray(Jt)
+    kw = params["k_omega"].to_numpy(float) if "k_omega" in params else np.full(M, scn.k_omega_N_m_s)
+    kd = params["k_d"].to_numpy(float) if "k_d" in params else np.full(M, scn.k_d_N_m)
+    init = np.zeros((M, 3))
+    for i, k in enumerate(("init_alpha_deg", "init_beta_deg", "init_gamma_deg")):
+        if k in params:
+            init[:, i] = np.radians(params[k].to_numpy(float))
+    D0 = dcm_231(init[:, 0], init[:, 1], init[:, 2])
+    A0 = D0 @ track.A_RI[0]
+    q0 = quat_from_dcm(A0)
+    w0 = np.einsum("mij,j->mi", D0, track.w_R[0])
+    for i, k in enumerate(("init_wx", "init_wy", "init_wz")):
+        if k in params:
+            w0[:, i] += params[k].to_numpy(float)
+    hold = int(round(scn.disturbance_hold_s / scn.step_s))
+    n_hold = -(-scn.n_steps // hold)
+    if scn.noise == "common":
+        real = np.zeros(1, dtype=np.int64)
+        noise_index = np.zeros(M, dtype=np.int64)
+    else:
+        ids = (
+            params["noise_member"].to_numpy(np.int64)
+            if "noise_member" in params
+            else np.arange(M, dtype=np.int64)
+        )
+        real, noise_index = np.unique(ids, return_inverse=True)
+        noise_index = noise_index.astype(np.int64)
+    dist_u = np.zeros((len(real), n_hold, 3))
+    m_res = np.zeros((len(real), 3))
+    for j, rid in enumerate(real):
+        rng = np.random.default_rng(np.random.SeedSequence([seed, int(rid)]))
+        m_res[j] = rng.uniform(-1.0, 1.0, 3) * scn.residual_dipole_A_m2
+        dist_u[j] = rng.uniform(-1.0, 1.0, (n_hold, 3)) * scn.random_torque_fraction
+    return MemberInputs(
+        J=Jt,
+        J_inv=np.ascontiguousarray(np.linalg.inv(Jt)),
+        # writable C-contiguous copies, so every call hits one compiled signature
+        drho=np.array(params["drho"].to_numpy(float)),
+        k_omega=np.array(kw, dtype=float),
+        k_d=np.array(kd, dtype=float),
+        q0=np.ascontiguousarray(q0),
+        w0=np.ascontiguousarray(w0),
+        noise_index=noise_index,
+        dist_u=np.ascontiguousarray(dist_u),
+        m_res=np.ascontiguousarray(m_res),
+    )
+
+
+# --------------------------------------------------------------------------- kernel
+_FLAG_GRAV, _FLAG_AERO, _FLAG_DIST, _FLAG_RES, _FLAG_IDEAL, _FLAG_CLIP = 1, 2, 4, 8, 16, 32
+
+
+def _flags(scn: Scenario) -> int:
+    return (
+        _FLAG_GRAV * scn.gravity_gradient
+        + _FLAG_AERO * scn.aerodynamic
+        + _FLAG_DIST * scn.random_torque
+        + _FLAG_RES * scn.residual_dipole
+        + _FLAG_IDEAL * (scn.actuator == "ideal")
+        + _FLAG_CLIP * (scn.saturation == "clip")
+    )
+
+
+@nb.njit(cache=True, fastmath=False, inline="always")
+def _rhs(
+    k,
+    q,
+    w,
+    out_dq,
+    out_dw,
+    torques,
+    tr_r,
+    tr_vrel,
+    tr_Bt,
+    tr_Bm,
+    tr_ARI,
+    tr_wR,
+    tr_dwR,
+    tr_rho,
+    Jn,
+    fn,
+    fa,
+    frc,
+    eps,
+    vratio,
+    mmax,
+    flags,
+    Jt,
+    Jti,
+    drho,
+    kw,
+    kd,
+    u_dist,
+    m_res,
+):
+    """RHS at half-step index k for one member; writes dq, dw and the torques."""
+    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
+    # A = A_BI (passive DCM of q)
+    a00 = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
+    a01 = 2.0 * (q1 * q2 + q0 * q3)
+    a02 = 2.0 * (q1 * q3 - q0 * q2)
+    a10 = 2.0 * (q1 * q2 - q0 * q3)
+    a11 = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
+    a12 = 2.0 * (q2 * q3 + q0 * q1)
+    a20 = 2.0 * (q1 * q3 + q0 * q2)
+    a21 = 2.0 * (q2 * q3 - q0 * q1)
+    a22 = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
+    # body components of the shared inertial vectors
+    rx, ry, rz = tr_r[k, 0], tr_r[k, 1], tr_r[k, 2]
+    rb0 = a00 * rx + a01 * ry + a02 * rz
+    rb1 = a10 * rx + a11 * ry + a12 * rz
+    rb2 = a20 * rx + a21 * ry + a22 * rz
+    bx, by, bz = tr_Bt[k, 0], tr_Bt[k, 1], tr_Bt[k, 2]
+    Bb0 = a00 * bx + a01 * by + a02 * bz
+    Bb1 = a10 * bx + a11 * by + a12 * bz
+    Bb2 = a20 * bx + a21 * by + a22 * bz
+    bx, by, bz = tr_Bm[k, 0], tr_Bm[k, 1], tr_Bm[k, 2]
+    Bm0 = a00 * bx + a01 * by + a02 * bz
+    Bm1 = a10 * bx + a11 * by + a12 * bz
+    Bm2 = a20 * bx + a21 * by + a22 * bz
+    # D = A_BR = A_BI A_RI^T  (d_ij = sum_l a_il R_jl)
+    R = tr_ARI[k]
+    d00 = a00 * R[0, 0] + a01 * R[0, 1] + a02 * R[0, 2]
+    d01 = a00 * R[1, 0] + a01 * R[1, 1] + a02 * R[1, 2]
+    d02 = a00 * R[2, 0] + a01 * R[2, 1] + a02 * R[2, 2]
+    d10 = a10 * R[0, 0] + a11 * R[0, 1] + a12 * R[0, 2]
+    d11 = a10 * R[1, 0] + a11 * R[1, 1] + a12 * R[1, 2]
+    d12 = a10 * R[2, 0] + a11 * R[2, 1] + a12 * R[2, 2]
+    d20 = a20 * R[0, 0] + a21 * R[0, 1] + a22 * R[0, 2]
+    d21 = a20 * R[1, 0] + a21 * R[1, 1] + a22 * R[1, 2]
+    d22 = a20 * R[2, 0] + a21 * R[2, 1] + a22 * R[2, 2]
+    wr0, wr1, wr2 = tr_wR[k, 0], tr_wR[k, 1], tr_wR[k, 2]
+    Dw0 = d00 * wr0 + d01 * wr1 + d02 * wr2
+    Dw1 = d10 * wr0 + d11 * wr1 + d12 * wr2
+    Dw2 = d20 * wr0 + d21 * wr1 + d22 * wr2
+    dw0, dw1, dw2 = tr_dwR[k, 0], tr_dwR[k, 1], tr_dwR[k, 2]
+    Ddw0 = d00 * dw0 + d01 * dw1 + d02 * dw2
+    Ddw1 = d10 * dw0 + d11 * dw1 + d12 * dw2
+    Ddw2 = d20 * dw0 + d21 * dw1 + d22 * dw2
+    w0, w1, w2 = w[0], w[1], w[2]
+    e0, e1, e2 = w0 - Dw0, w1 - Dw1, w2 - Dw2  # omega_rel
+    s0, s1, s2 = d12 - d21, d20 - d02, d01 - d10  # S_d
+    # gravity gradient, truth (Jt) and controller model (Jn)
+    gg0 = gg1 = gg2 = 0.0
+    gn0 = gn1 = gn2 = 0.0
+    r2 = rx * rx + ry * ry + rz * rz
+    if flags & 1:
+        cgg = 3.0 * 3.986004418e14 / (r2 * r2 * math.sqrt(r2))
+        j0 = Jt[0, 0] * rb0 + Jt[0, 1] * rb1 + Jt[0, 2] * rb2
+        j1 = Jt[1, 0] * rb0 + Jt[1, 1] * rb1 + Jt[1, 2] * rb2
+        j2 = Jt[2, 0] * rb0 + Jt[2, 1] * rb1 + Jt[2, 2] * rb2
+        gg0 = cgg * (rb1 * j2 - rb2 * j1)
+        gg1 = cgg * (rb2 * j0 - rb0 * j2)
+        gg2 = cgg * (rb0 * j1 - rb1 * j0)
+        j0 = Jn[0, 0] * rb0 + Jn[0, 1] * rb1 + Jn[0, 2] * rb2
+        j1 = Jn[1, 0] * rb0 + Jn[1, 1] * rb1 + Jn[1, 2] * rb2
+        j2 = Jn[2, 0] * rb0 + Jn[2, 1] * rb1 + Jn[2, 2] * rb2
+        gn0 = cgg * (rb1 * j2 - rb2 * j1)
+        gn1 = cgg * (rb2 * j0 - rb0 * j2)
+        gn2 = cgg * (rb0 * j1 - rb1 * j0)
+    # aerodynamics at nominal density (truth = drho x this)
+    ma0 = ma1 = ma2 = 0.0
+    if flags & 2:
+        vx, vy, vz = tr_vrel[k, 0], tr_vrel[k, 1], tr_vrel[k, 2]
+        vb0 = a00 * vx + a01 * vy + a02 * vz
+        vb1 = a10 * vx + a11 * vy + a12 * vz
+        vb2 = a20 * vx + a21 * vy + a22 * vz
+        V2 = vb0 * vb0 + vb1 * vb1 + vb2 * vb2
+        V = math.sqrt(V2)
+        u0, u1, u2 = vb0 / V, vb1 / V, vb2 / V
+        rho = tr_rho[k]
+        for f in range(fn.shape[0]):
+            n0, n1, n2 = fn[f, 0], fn[f, 1], fn[f, 2]
+            en = u0 * n0 + u1 * n1 + u2 * n2
+            if en > 0.0:
+                cf = -rho * V2 * fa[f] * en
+                cn = 2.0 * eps * en + (1.0 - eps) * vratio
+                F0 = cf * ((1.0 - eps) * u0 + cn * n0)
+                F1 = cf * ((1.0 - eps) * u1 + cn * n1)
+                F2 = cf * ((1.0 - eps) * u2 + cn * n2)
+                c0, c1, c2 = frc[f, 0], frc[f, 1], frc[f, 2]
+                ma0 += c1 * F2 - c2 * F1
+                ma1 += c2 * F0 - c0 * F2
+                ma2 += c0 * F1 - c1 * F0
+    # tracking law (controller: nominal Jn, rho0 aero, measured field)
+    Jw0 = Jn[0, 0] * w0 + Jn[0, 1] * w1 + Jn[0, 2] * w2
+    Jw1 = Jn[1, 0] * w0 + Jn[1, 1] * w1 + Jn[1, 2] * w2
+    Jw2 = Jn[2, 0] * w0 + Jn[2, 1] * w1 + Jn[2, 2] * w2
+    x0 = e1 * Dw2 - e2 * Dw1 - Ddw0  # (w_rel x D w_R) - D w_R'
+    x1 = e2 * Dw0 - e0 * Dw2 - Ddw1
+    x2 = e0 * Dw1 - e1 * Dw0 - Ddw2
+    Jx0 = Jn[0, 0] * x0 + Jn[0, 1] * x1 + Jn[0, 2] * x2
+    Jx1 = Jn[1, 0] * x0 + Jn[1, 1] * x1 + Jn[1, 2] * x2
+    Jx2 = Jn[2, 0] * x0 + Jn[2, 1] * x1 + Jn[2, 2] * x2
+    mc0 = -kw * e0 - kd * s0 + (w1 * Jw2 - w2 * Jw1) - Jx0 - gn0 - ma0
+    mc1 = -kw * e1 - kd * s1 + (w2 * Jw0 - w0 * Jw2) - Jx1 - gn1 - ma1
+    mc2 = -kw * e2 - kd * s2 + (w0 * Jw1 - w1 * Jw0) - Jx2 - gn2 - ma2
+    # actuator
+    if flags & 16:
+        mu0, mu1, mu2 = mc0, mc1, mc2
+    else:
+        bb = Bm0 * Bm0 + Bm1 * Bm1 + Bm2 * Bm2
+        m0 = (Bm1 * mc2 - Bm2 * mc1) / bb
+        m1 = (Bm2 * mc0 - Bm0 * mc2) / bb
+        m2 = (Bm0 * mc1 - Bm1 * mc0) / bb
+        if flags & 32:
+            m0 = min(max(m0, -mmax), mmax)
+            m1 = min(max(m1, -mmax), mmax)
+            m2 = min(max(m2, -mmax), mmax)
+        else:
+            peak = max(abs(m0), abs(m1), abs(m2))
+            if peak > mmax:
+                sc = mmax / peak
+                m0 *= sc
+                m1 *= sc
+                m2 *= sc
+        mu0 = m1 * Bb2 - m2 * Bb1
+        mu1 = m2 * Bb0 - m0 * Bb2
+        mu2 = m0 * Bb1 - m1 * Bb0
+    # residual dipole and random disturbance
+    tq0 = mu0 + gg0 + drho * ma0
+    tq1 = mu1 + gg1 + drho * ma1
+    tq2 = mu2 + gg2 + drho * ma2
+    if flags & 8:
+        tq0 += m_res[1] * Bb2 - m_res[2] * Bb1
+        tq1 += m_res[2] * Bb0 - m_res[0] * Bb2
+        tq2 += m_res[0] * Bb1 - m_res[1] * Bb0
+    if flags & 4:
+        gmag = math.sqrt(gg0 * gg0 + gg1 * gg1 + gg2 * gg2)
+        tq0 += u_dist[0] * gmag
+        tq1 += u_dist[1] * gmag
+        tq2 += u_dist[2] * gmag
+    # truth dynamics
+    Tw0 = Jt[0, 0] * w0 + Jt[0, 1] * w1 + Jt[0, 2] * w2
+    Tw1 = Jt[1, 0] * w0 + Jt[1, 1] * w1 + Jt[1, 2] * w2
+    Tw2 = Jt[2, 0] * w0 + Jt[2, 1] * w1 + Jt[2, 2] * w2
+    h0 = tq0 - (w1 * Tw2 - w2 * Tw1)
+    h1 = tq1 - (w2 * Tw0 - w0 * Tw2)
+    h2 = tq2 - (w0 * Tw1 - w1 * Tw0)
+    out_dw[0] = Jti[0, 0] * h0 + Jti[0, 1] * h1 + Jti[0, 2] * h2
+    out_dw[1] = Jti[1, 0] * h0 + Jti[1, 1] * h1 + Jti[1, 2] * h2
+    out_dw[2] = Jti[2, 0] * h0 + Jti[2, 1] * h1 + Jti[2, 2] * h2
+    # q' = 1/2 q (x) (0, w)
+    out_dq[0] = -0.5 * (q1 * w0 + q2 * w1 + q3 * w2)
+    out_dq[1] = 0.5 * (q0 * w0 + q2 * w2 - q3 * w1)
+    out_dq[2] = 0.5 * (q0 * w1 + q3 * w0 - q1 * w2)
+    out_dq[3] = 0.5 * (q0 * w2 + q1 * w1 - q2 * w0)
+    torques[0], torques[1], torques[2] = mc0, mc1, mc2
+    torques[3], torques[4], torques[5] = mu0, mu1, mu2
+    torques[6], torques[7], torques[8] = e0, e1, e2
+
+
+@nb.njit(cache=True, inline="always")
+def _angles(q, R):
+    """2-3-1 angles of D = A(q) R^T (B relative to R)."""
+    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
+    a00 = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
+    a01 = 2.0 * (q1 * q2 + q0 * q3)
+    a02 = 2.0 * (q1 * q3 - q0 * q2)
+    a10 = 2.0 * (q1 * q2 - q0 * q3)
+    a11 = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
+    a12 = 2.0 * (q2 * q3 + q0 * q1)
+    a20 = 2.0 * (q1 * q3 + q0 * q2)
+    a21 = 2.0 * (q2 * q3 - q0 * q1)
+    a22 = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
+    d00 = a00 * R[0, 0] + a01 * R[0, 1] + a02 * R[0, 2]
+    d01 = a00 * R[1, 0] + a01 * R[1, 1] + a02 * R[1, 2]
+    d02 = a00 * R[2, 0] + a01 * R[2, 1] + a02 * R[2, 2]
+    d11 = a10 * R[1, 0] + a11 * R[1, 1] + a12 * R[1, 2]
+    d21 = a20 * R[1, 0] + a21 * R[1, 1] + a22 * R[1, 2]
+    beta = math.asin(min(1.0, max(-1.0, d01)))
+    alpha = math.atan2(-d02, d00)
+    gamma = math.atan2(-d21, d11)
+    return alpha, beta, gamma
+
+
+@nb.njit(parallel=True, cache=True)
+def _integrate(
+    h,
+    n_steps,
+    settle_step,
+    dec,
+    hold,
+    tr_r,
+    tr_vrel,
+    tr_Bt,
+    tr_Bm,
+    tr_ARI,
+    tr_wR,
+    tr_dwR,
+    tr_rho,
+    Jn,
+    fn,
+    fa,
+    frc,
+    eps,
+    vratio,
+    mmax,
+    flags,
+    Jt,
+    Jti,
+    drho,
+    kw,
+    kd,
+    q_init,
+    w_init,
+    noise_index,
+    dist_u,
+    m_res,
+    out_max,
+    out_status,
+    out_q,
+    out_w,
+    out_ts,
+):
+    M = Jt.shape[0]
+    n_out = out_ts.shape[1]
+    for m in nb.prange(M):
+        q = q_init[m].copy()
+        w = w_init[m].copy()
+        qs = np.empty(4)
+        ws = np.empty(3)
+        k1q = np.empty(4)
+        k2q = np.empty(4)
+        k3q = np.empty(4)
+        k4q = np.empty(4)
+        k1w = np.empty(3)
+        k2w = np.empty(3)
+        k3w = np.empty(3)
+        k4w = np.empty(3)
+        tq = np.empty(9)
+        tq_dummy = np.empty(9)
+        Jtm, Jtim = Jt[m], Jti[m]
+        dr, kwm, kdm = drho[m], kw[m], kd[m]
+        ni = noise_index[m]
+        mres = m_res[ni]
+        mx0 = mx1 = mx2 = 0.0
+        status = 0
+        for i in range(n_steps + 1):
+            k = 2 * i
+            ud = dist_u[ni, min(i // hold, dist_u.shape[1] - 1)]
+            _rhs(
+                k,
+                q,
+                w,
+                k1q,
+                k1w,
+                tq,
+                tr_r,
+                tr_vrel,
+                tr_Bt,
+                tr_Bm,
+                tr_ARI,
+                tr_wR,
+                tr_dwR,
+                tr_rho,
+                Jn,
+                fn,
+                fa,
+                frc,
+                eps,
+                vratio,
+                mmax,
+                flags,
+                Jtm,
+                Jtim,
+                dr,
+                kwm,
+                kdm,
+                ud,
+                mres,
+            )
+            al, be, ga = _angles(q, tr_ARI[k])
+            if i >= settle_step:
+                mx0 = max(mx0, abs(al))
+                mx1 = max(mx1, abs(be))
+                mx2 = max(mx2, abs(ga))
+            if n_out > 0 and i % dec == 0 and i // dec < n_out:
+                j = i // dec
+                out_ts[m, j, 0], out_ts[m, j, 1], out_ts[m, j, 2] = al, be, ga
+                for c in range(9):
+                    out_ts[m, j, 3 + c] = tq[c]
+            if not (
+                abs(w[0]) < DIVERGED_RATE
+                and abs(w[1]) < DIVERGED_RATE
+                and abs(w[2]) < DIVERGED_RATE
+            ):
+                status = 1
+                break
+            if i == n_steps:
+                break
+            for c in range(4):
+                qs[c] = q[c] + 0.5 * h * k1q[c]
+            for c in range(3):
+                ws[c] = w[c] + 0.5 * h * k1w[c]
+            _rhs(
+                k + 1,
+                qs,
+                ws,
+                k2q,
+                k2w,
+                tq_dummy,
+                tr_r,
+                tr_vrel,
+                tr_Bt,
+                tr_Bm,
+                tr_ARI,
+                tr_wR,
+                tr_dwR,
+                tr_rho,
+                Jn,
+                fn,
+                fa,
+                frc,
+                eps,
+                vratio,
+                mmax,
+                flags,
+                Jtm,
+                Jtim,
+                dr,
+                kwm,
+                kdm,
+                ud,
+                mres,
+            )
+            for c in range(4):
+                qs[c] = q[c] + 0.5 * h * k2q[c]
+            for c in range(3):
+                ws[c] = w[c] + 0.5 * h * k2w[c]
+            _rhs(
+                k + 1,
+                qs,
+                ws,
+                k3q,
+                k3w,
+                tq_dummy,
+                tr_r,
+                tr_vrel,
+                tr_Bt,
+                tr_Bm,
+                tr_ARI,
+                tr_wR,
+                tr_dwR,
+                tr_rho,
+                Jn,
+                fn,
+                fa,
+                frc,
+                eps,
+                vratio,
+                mmax,
+                flags,
+                Jtm,
+                Jtim,
+                dr,
+                kwm,
+                kdm,
+                ud,
+                mres,
+            )
+            for c in range(4):
+                qs[c] = q[c] + h * k3q[c]
+            for c in range(3):
+                ws[c] = w[c] + h * k3w[c]
+            _rhs(
+                k + 2,
+                qs,
+                ws,
+                k4q,
+                k4w,
+                tq_dummy,
+                tr_r,
+                tr_vrel,
+                tr_Bt,
+                tr_Bm,
+                tr_ARI,
+                tr_wR,
+                tr_dwR,
+                tr_rho,
+                Jn,
+                fn,
+                fa,
+                frc,
+                eps,
+                vratio,
+                mmax,
+                flags,
+                Jtm,
+                Jtim,
+                dr,
+                kwm,
+                kdm,
+                ud,
+                mres,
+            )
+            nq = 0.0
+            for c in range(4):
+                q[c] += h / 6.0 * (k1q[c] + 2.0 * k2q[c] + 2.0 * k3q[c] + k4q[c])
+                nq += q[c] * q[c]
+            nq = math.sqrt(nq)
+            for c in range(4):
+                q[c] /= nq
+            for c in range(3):
+                w[c] += h / 6.0 * (k1w[c] + 2.0 * k2w[c] + 2.0 * k3w[c] + k4w[c])
+        if status == 0 and not (
+            math.isfinite(mx0) and math.isfinite(mx1) and math.isfinite(mx2) and math.isfinite(q[0])
+        ):
+            status = 1
+        out_max[m, 0], out_max[m, 1], out_max[m, 2] = mx0, mx1, mx2
+        out_status[m] = status
+        for c in range(4):
+            out_q[m, c] = q[c]
+        for c in range(3):
+            out_w[m, c] = w[c]
+
+
+def _run_kernel(scn: Scenario, track: Track, mi: MemberInputs, decimate_s=None):
+    M = mi.J.shape[0]
+    h = scn.step_s
+    dec = 1
+    n_out = 0
+    if decimate_s is not None:
+        dec = max(1, int(round(decimate_s / h)))
+        n_out = scn.n_steps // dec + 1
+    B_meas = track.B_truth if scn.measured_field == "truth" else track.B_design
+    out_max = np.zeros((M, 3))
+    out_status = np.zeros(M, dtype=np.int8)
+    out_q = np.zeros((M, 4))
+    out_w = np.zeros((M, 3))
+    out_ts = np.full((M, n_out, 12), np.nan)
+    _integrate(
+        h,
+        scn.n_steps,
+        int(math.ceil(scn.settle_s / h - 1e-9)),
+        dec,
+        int(round(scn.disturbance_hold_s / h)),
+        track.r,
+        track.v_rel,
+        track.B_truth,
+        B_meas,
+        track.A_RI,
+        track.w_R,
+        track.w_R_dot,
+        track.rho,
+        np.ascontiguousarray(scn.inertia),
+        track.faces_n,
+        track.faces_area,
+        track.faces_rc,
+        scn.specular_fraction,
+        scn.reemission_speed_ratio,
+        scn.dipole_limit_A_m2,
+        _flags(scn),
+        mi.J,
+        mi.J_inv,
+        mi.drho,
+        mi.k_omega,
+        mi.k_d,
+        mi.q0,
+        mi.w0,
+        mi.noise_index,
+        mi.dist_u,
+        mi.m_res,
+        out_max,
+        out_status,
+        out_q,
+        out_w,
+        out_ts,
+    )
+    return out_max, out_status, out_q, out_w, out_ts, dec
+
+
+def git_revision() -> str:
+    """Short git revision of the checkout (``"unknown"`` outside git)."""
+    try:
+        from pathlib import Path
+
+        root = Path(__file__).resolve().parent.parent
+        return subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=True,
+        ).stdout.strip()
+    except Exception:  # noqa: BLE001 - provenance is best effort
+        return "unknown"
+
+
+def provenance(scn: Scenario, **extra) -> dict:
+    """Provenance attrs of SPEC §7 (values are str/number so netCDF can store them)."""
+    attrs = {
+        "package": "aocs-workbench",
+        "package_version": __version__,
+        "git_revision": git_revision(),
+        "scenario": scn.to_json(),
+        "scenario_digest": scn.digest(),
+        "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+    }
+    attrs.update({k: (v if isinstance(v, (int, float, str)) else str(v)) for k, v in extra.items()})
+    return attrs
+
+
+def simulate(
+    scenario: Scenario, params=None, *, timeseries=None, seed=None, return_final=False
+) -> xr.Dataset:
+    """Integrate every member (row of ``params``) over the scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    params : DataFrame, Dataset or dict, optional
+        One row per member with columns of :data:`PARAMETERS` (missing columns take
+        nominal values), optionally ``k_omega``, ``k_d`` (per-member gains),
+        ``init_alpha_deg`` .. ``init_gamma_deg``, ``init_wx`` .. ``init_wz`` (initial
+        deviation from the reference [deg], [rad/s]) and ``noise_member``.
+        ``None`` runs the nominal spacecraft once.
+    timeseries : float, optional
+        Store time series decimated to this interval [s]: 2-3-1 angles of B
+        relative to R, relative rates, the ideal (wanted) and the produced torque.
+    seed : int, optional
+        Noise seed (default ``scenario.seed``).
+    return_final : bool
+        Also return the final quaternion ``q_BI`` and rate (used by the monodromy).
+
+    Returns
+    -------
+    xarray.Dataset
+        Dimension ``member``; ``psi`` [deg] = max over ``t >= settle_s`` of
+        ``max(|alpha|, |beta|, |gamma|)`` (SPEC §4.2), per-axis maxima,
+        ``status`` (0 ok, 1 diverged: non-finite or ``|omega_i| > 1 rad/s``; the
+        angles then cover the run until divergence).
+    """
+    scn = scenario
+    p = _params_frame(params)
+    track = build_track(scn)
+    mi = member_inputs(scn, p, track, seed)
+    out_max, status, q, w, ts, dec = _run_kernel(scn, track, mi, timeseries)
+    M = len(p)
+    deg = np.degrees(out_max)
+    seed_used = scn.seed if seed is None else int(seed)
+    ds = xr.Dataset(coords={"member": np.arange(M)})
+    for k, (unit, _, long) in PARAMETERS.items():
+        ds[k] = ("member", p[k].to_numpy(float), {"units": unit, "long_name": long})
+    ds["k_omega"] = ("member", mi.k_omega, {"units": "N m s", "long_name": "rate gain k_omega"})
+    ds["k_d"] = ("member", mi.k_d, {"units": "N m", "long_name": "attitude gain k_d"})
+    for i, ax in enumerate(("alpha", "beta", "gamma")):
+        ds[f"psi_{ax}"] = (
+            "member",
+            deg[:, i],
+            {"units": "deg", "long_name": f"max |{ax}| of B relative to R (2-3-1)"},
+        )
+    ds["psi"] = (
+        "member",
+        deg.max(axis=1),
+        {"units": "deg", "long_name": "worst relative attitude angle over the run (P1 psi)"},
+    )
+    ds["status"] = (
+        "member",
+        status,
+        {"units": "1", "long_name": "0 ok, 1 diverged (non-finite or |omega| > 1 rad/s)"},
+    )
+    if return_final:
+        ds["q_final"] = (
+            ("member", "quat"),
+            q,
+            {"units": "1", "long_name": "final q_BI (scalar first)"},
+        )
+        ds["omega_final"] = (
+            ("member", "axis"),
+            w,
+            {"units": "rad/s", "long_name": "final body rate"},
+        )
+    if timeseries is not None:
+        t_out = scn.step_s * dec * np.arange(ts.shape[1])
+        ds = ds.assign_coords(
+            time=("time", t_out, {"units": "s", "long_name": "time since epoch"}),
+            axis=("axis", ["1", "2", "3"]),
+            angle=("angle", ["alpha", "beta", "gamma"]),
+        )
+        ds["angles"] = (
+            ("member", "time", "angle"),
+            np.degrees(ts[:, :, 0:3]),
+            {"units": "deg", "long_name": "2-3-1 angles of B relative to R"},
+        )
+        ds["torque_ideal"] = (
+            ("member", "time", "axis"),
+            ts[:, :, 3:6],
+            {"units": "N m", "long_name": "wanted control torque (tracking law)"},
+        )
+        ds["torque_magnetic"] = (
+            ("member", "time", "axis"),
+            ts[:, :, 6:9],
+            {"units": "N m", "long_name": "control torque produced by the actuator"},
+        )
+        ds["omega_rel"] = (
+            ("member", "time", "axis"),
+            ts[:, :, 9:12],
+            {"units": "rad/s", "long_name": "body rate relative to R"},
+        )
+    ds.attrs.update(provenance(scn, seed=seed_used, noise=scn.noise, step_s=scn.step_s))
+    return ds
+
+
+# --------------------------------------------------------------------------- reference
+def rhs_reference(scn: Scenario, track: Track, mi: MemberInputs, m: int, k: int, q, w, u_dist=None):
+    """Plain-NumPy right-hand side for member ``m`` at half-step ``k`` (tests only).
+
+    Returns ``dq, dw, M_ctrl, M_actual, omega_rel``.
+    """
+    from .control import allocate_dipole, saturate_dipole, tracking_torque
+    from .rotations import dcm_from_quat
+    from .torques import aerodynamic_torque, gravity_gradient_torque
+
+    A = dcm_from_quat(q)
+    r_b = A @ track.r[k]
+    B_b = A @ track.B_truth[k]
+    Bm_b = A @ (track.B_truth[k] if scn.measured_field == "truth" else track.B_design[k])
+    D = A @ track.A_RI[k].T
+    zero = np.zeros(3)
+    Mg_t = gravity_gradient_torque(r_b, mi.J[m]) if scn.gravity_gradient else zero
+    Mg_n = gravity_gradient_torque(r_b, scn.inertia) if scn.gravity_gradient else zero
+    Ma = (
+        aerodynamic_torque(
+            A @ track.v_rel[k],
+            track.rho[k],
+            track.faces_n,
+            track.faces_area,
+            track.faces_rc,
+            scn.specular_fraction,
+            scn.reemission_speed_ratio,
+        )
+        if scn.aerodynamic
+        else zero
+    )
+    Mc, w_rel = tracking_torque(
+        w, D, track.w_R[k], track.w_R_dot[k], scn.inertia, mi.k_omega[m], mi.k_d[m], Mg_n, Ma
+    )
+    if scn.actuator == "ideal":
+        Mu = Mc
+    else:
+        mdip = allocate_dipole(Mc, Bm_b, np.inf)
+        mdip = saturate_dipole(mdip, scn.dipole_limit_A_m2, scn.saturation)
+        Mu = np.cross(mdip, B_b)
+    T = Mu + Mg_t + mi.drho[m] * Ma
+    if scn.residual_dipole:
+        T = T + np.cross(mi.m_res[mi.noise_index[m]], B_b)
+    if scn.random_torque:
+        T = T + (u_dist if u_dist is not None else zero) * np.linalg.norm(Mg_t)
+    dw = np.linalg.solve(mi.J[m], T - np.cross(w, mi.J[m] @ w))
+    q0, qv = q[0], np.asarray(q[1:])
+    dq = 0.5 * np.concatenate([[-qv @ w], q0 * w + np.cross(qv, w)])
+    return dq, dw, Mc, Mu, w_rel
