@@ -1,0 +1,65 @@
+"""netCDF writing with provenance (SPEC §7)."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import subprocess
+import warnings
+from pathlib import Path
+
+__all__ = ["write_netcdf", "provenance", "git_revision"]
+
+
+def git_revision() -> str:
+    """Current git commit of the working tree (``unknown`` outside a checkout)."""
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            cwd=Path(__file__).resolve().parent,
+        )
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def provenance(seed=None, data_source="unknown", **extra):
+    """Dataset attrs: package version, git revision, seed, created (UTC), data source."""
+    from .. import __version__
+
+    attrs = {
+        "package": "aocs_lib",
+        "package_version": __version__,
+        "git_revision": git_revision(),
+        "created_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "data_source": data_source,
+    }
+    if seed is not None:
+        attrs["seed"] = int(seed)
+    attrs.update({k: v for k, v in extra.items() if v is not None})
+    return attrs
+
+
+def write_netcdf(ds, path):
+    """Write with engine="h5netcdf"; without h5py fall back to netCDF3 (scipy) and warn.
+
+    The lock pins h5netcdf but not h5py, its HDF5 backend; until it does, the
+    scipy writer keeps studies running (same variables and attrs, netCDF3 file).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        ds.to_netcdf(path, engine="h5netcdf")
+        return "h5netcdf"
+    except ImportError as exc:
+        warnings.warn(
+            f"h5netcdf cannot write ({exc}); writing {path.name} as netCDF3 with scipy",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+        if path.exists():
+            path.unlink()
+        ds.to_netcdf(path, engine="scipy")
+        return "scipy"

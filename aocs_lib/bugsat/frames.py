@@ -1,0 +1,463 @@
+"""BugSat-1 frames as SatNOGS distributes them -> telemetry Dataset.
+
+Two input shapes (SPEC §6 step 1):
+
+* SatNOGS DB API telemetry records (JSON): either a bare list (older servers)
+  or the cursor-paginated object ``{"next", "previous", "results": [...]}``;
+  each record has ``frame`` (hex, any case), ``timestamp`` (ISO-8601 UTC,
+  ``Z``, optional fraction), and optionally ``observer``, ``observation_id``,
+  ``app_source``.  A file may also hold a list of such pages (what
+  :mod:`aocs_lib.bugsat.fetch` writes).
+* The SatNOGS DB CSV export: ``|``-delimited, no header,
+  ``YYYY-mm-dd HH:MM:SS|FRAME[|observation_id|observer]``, newest first.
+
+Frames are decoded with ``satnogsdecoders.decoder.Bugsat1``.  Its
+``get_fields`` returns raw integers; the scalings written in the decoder's
+``.ksy`` are applied here (:data:`SCALINGS`).  Text messages (info field
+starting with ``:``) and broken frames are counted per reason, never fatal.
+
+The measurement time is the on-board clock ``rtc_s`` (UNIX seconds); the
+reception time of the first station that received the beacon is kept beside
+it.  Several stations receiving one beacon give duplicates: same bytes, or
+the same ``(rtc_s, uptime_s)`` pair (a station that flipped a bit in a field);
+the first reception is kept.
+"""
+
+from __future__ import annotations
+
+import collections
+import csv
+import datetime as _dt
+import io
+import json
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+import xarray as xr
+
+__all__ = [
+    "Reception",
+    "SCALINGS",
+    "read_api_json",
+    "read_csv_export",
+    "read_receptions",
+    "decode_frame",
+    "decode_receptions",
+    "read_frames",
+]
+
+#: raw integer -> physical value, from the decoder's bugsat1.ksy ``doc`` strings
+SCALINGS = {
+    "sun_vector": 1.0 / 16384.0,  # [-] unit-vector components
+    "gyro_dps": 0.0125,  # [deg/s]
+    "fine_gyro_dps": (256.0 / 6300.0) / 65536.0,  # [deg/s]
+    "magnetometer_mg": 0.5,  # [mG]
+    "temperature_imu_c": (0.14, 25.0),  # [degC] = raw * 0.14 + 25
+}
+
+#: a decoded sun vector whose norm is off 1 by more than this is "no Sun"
+#: (the sensor reports zeros in eclipse)
+SUN_NORM_TOLERANCE = 0.2
+
+
+@dataclass(frozen=True)
+class Reception:
+    """One reception of one frame by one station."""
+
+    frame: bytes
+    received: _dt.datetime  # UTC, tz-aware
+    observer: str = ""
+    observation_id: int = -1
+    app_source: str = ""
+
+
+def _parse_time(s: str) -> _dt.datetime:
+    """ISO-8601 / SatNOGS CSV time -> tz-aware UTC datetime."""
+    s = s.strip()
+    if s.endswith("Z") or s.endswith("z"):
+        s = s[:-1] + "+00:00"
+    t = _dt.datetime.fromisoformat(s.replace(" ", "T", 1) if "T" not in s else s)
+    if t.tzinfo is None:
+        t = t.replace(tzinfo=_dt.timezone.utc)
+    return t.astimezone(_dt.timezone.utc)
+
+
+def _records_from_json(obj):
+    """Yield records from a bare list, a paginated page, or a list of pages."""
+    if isinstance(obj, dict):
+        if "results" not in obj:
+            raise ValueError(
+                "SatNOGS JSON object has no 'results' key; expected a bare list of records "
+                "or a page {'next', 'previous', 'results'}"
+            )
+        yield from obj["results"]
+    elif isinstance(obj, list):
+        for item in obj:
+            if isinstance(item, dict) and "results" in item and "frame" not in item:
+                yield from item["results"]
+            else:
+                yield item
+    else:
+        raise ValueError(f"SatNOGS JSON top level is {type(obj).__name__}; expected list or dict")
+
+
+def _bad(counter, reason):
+    counter[reason] += 1
+    return None
+
+
+def _reception_from_record(rec, counter):
+    if not isinstance(rec, dict):
+        return _bad(counter, "bad_record")
+    try:
+        frame = bytes.fromhex(str(rec["frame"]).strip())
+    except (KeyError, ValueError, TypeError):
+        return _bad(counter, "bad_hex")
+    try:
+        received = _parse_time(str(rec["timestamp"]))
+    except (KeyError, ValueError, TypeError):
+        return _bad(counter, "bad_timestamp")
+    obs_id = rec.get("observation_id")
+    try:
+        obs_id = int(obs_id) if obs_id not in (None, "") else -1
+    except (TypeError, ValueError):
+        obs_id = -1
+    return Reception(
+        frame,
+        received,
+        str(rec.get("observer") or ""),
+        obs_id,
+        str(rec.get("app_source") or ""),
+    )
+
+
+def _read_text(source):
+    if isinstance(source, (str, os.PathLike)) and os.path.exists(source):
+        with open(source, encoding="utf-8") as f:
+            return f.read()
+    if hasattr(source, "read"):
+        return source.read()
+    return str(source)
+
+
+def read_api_json(source, counter=None):
+    """Receptions from SatNOGS DB API telemetry JSON.
+
+    Parameters
+    ----------
+    source : path, file object, JSON text, or already-parsed list / dict
+    counter : collections.Counter, optional
+        Receives one count per unreadable record, keyed by reason.
+
+    Returns
+    -------
+    list of Reception, in file order.
+    """
+    counter = collections.Counter() if counter is None else counter
+    obj = source if isinstance(source, (list, dict)) else json.loads(_read_text(source))
+    out = []
+    for rec in _records_from_json(obj):
+        r = _reception_from_record(rec, counter)
+        if r is not None:
+            out.append(r)
+    return out
+
+
+def read_csv_export(source, counter=None):
+    """Receptions from the SatNOGS DB CSV export (``time|frame[|obs_id|observer]``).
+
+    Parameters
+    ----------
+    source : path, file object or CSV text
+    counter : collections.Counter, optional
+        Receives one count per unreadable line, keyed by reason.
+    """
+    counter = collections.Counter() if counter is None else counter
+    out = []
+    for row in csv.reader(io.StringIO(_read_text(source)), delimiter="|"):
+        if not row or not "".join(row).strip():
+            continue
+        if len(row) < 2:
+            _bad(counter, "bad_record")
+            continue
+        rec = {"timestamp": row[0], "frame": row[1]}
+        if len(row) > 2:
+            rec["observation_id"] = row[2]
+        if len(row) > 3:
+            rec["observer"] = row[3]
+        r = _reception_from_record(rec, counter)
+        if r is not None:
+            out.append(r)
+    return out
+
+
+def read_receptions(source, counter=None):
+    """Receptions from a JSON or CSV export, told apart by the content."""
+    if isinstance(source, (list, dict)):
+        return read_api_json(source, counter)
+    text = _read_text(source)
+    if text.lstrip()[:1] in ("[", "{"):
+        return read_api_json(text, counter)
+    return read_csv_export(text, counter)
+
+
+# --------------------------------------------------------------------------------------
+# decoding
+
+
+def _decoder():
+    from satnogsdecoders import decoder
+
+    return decoder
+
+
+def decode_frame(frame: bytes):
+    """Decode one frame.
+
+    Returns
+    -------
+    (kind, fields) where kind is ``"telemetry"`` (fields: dict of raw integers),
+    ``"message"`` (fields: ``{"message": str}``) or ``"broken:<reason>"``
+    (fields: None).  Never raises on bad bytes.
+    """
+    import kaitaistruct
+
+    dec = _decoder()
+    try:
+        struct = dec.Bugsat1.from_bytes(bytes(frame))
+        fields = dec.get_fields(struct, empty=False)
+    except EOFError:
+        return "broken:truncated", None
+    except kaitaistruct.ValidationFailedError:
+        return "broken:validation", None
+    except kaitaistruct.KaitaiStructError:
+        return "broken:kaitai", None
+    except UnicodeDecodeError:
+        return "broken:bad_text", None
+    except Exception as exc:  # noqa: BLE001 - a corrupted frame must never stop a study
+        return f"broken:{type(exc).__name__}", None
+    if "message" in fields:
+        return "message", {"message": fields["message"]}
+    if "rtc_s" not in fields or "sun_vector_x" not in fields:
+        return "broken:not_telemetry", None
+    return "telemetry", fields
+
+
+@dataclass
+class DecodeReport:
+    """Counts per outcome of :func:`decode_receptions`."""
+
+    n_receptions: int = 0
+    decoded: int = 0
+    duplicate: int = 0
+    message: int = 0
+    broken: int = 0
+    reasons: collections.Counter = field(default_factory=collections.Counter)
+    messages: list = field(default_factory=list)
+
+    def as_dict(self):
+        return {
+            "receptions": self.n_receptions,
+            "decoded": self.decoded,
+            "duplicate": self.duplicate,
+            "message": self.message,
+            "broken": self.broken,
+            "broken_reasons": dict(self.reasons),
+        }
+
+
+def decode_receptions(receptions, read_errors=None):
+    """Decode, drop duplicate receptions, scale; one row per beacon.
+
+    Parameters
+    ----------
+    receptions : iterable of Reception
+    read_errors : Counter, optional
+        Unreadable records met while reading the export; counted as broken.
+
+    Returns
+    -------
+    rows : list of dict (sorted by rtc_s), report : DecodeReport
+    """
+    report = DecodeReport()
+    for reason, n in (read_errors or {}).items():
+        report.broken += n
+        report.reasons[reason] += n
+        report.n_receptions += n
+    seen_bytes = {}
+    seen_key = {}
+    rows = []
+    # the export is newest first; keep the earliest reception of each beacon
+    for rec in sorted(receptions, key=lambda r: r.received):
+        report.n_receptions += 1
+        if rec.frame in seen_bytes:
+            report.duplicate += 1
+            if seen_bytes[rec.frame] is not None:
+                rows[seen_bytes[rec.frame]]["n_receptions"] += 1
+            continue
+        kind, f = decode_frame(rec.frame)
+        if kind == "message":
+            report.message += 1
+            report.messages.append((rec.received.isoformat(), f["message"]))
+            seen_bytes[rec.frame] = None
+            continue
+        if kind != "telemetry":
+            report.broken += 1
+            report.reasons[kind.split(":", 1)[1]] += 1
+            continue
+        key = (f["rtc_s"], f["uptime_s"])
+        if key in seen_key:
+            report.duplicate += 1
+            rows[seen_key[key]]["n_receptions"] += 1
+            seen_bytes[rec.frame] = seen_key[key]
+            continue
+        report.decoded += 1
+        seen_key[key] = seen_bytes[rec.frame] = len(rows)
+        rows.append(_scaled_row(f, rec))
+    rows.sort(key=lambda r: r["rtc_s"])
+    return rows, report
+
+
+def _scaled_row(f, rec):
+    s = SCALINGS
+    t_a, t_b = s["temperature_imu_c"]
+    return {
+        "rtc_s": int(f["rtc_s"]),
+        "uptime_s": int(f["uptime_s"]),
+        "reception_time": rec.received,
+        "observer": rec.observer,
+        "observation_id": rec.observation_id,
+        "n_receptions": 1,
+        "sun": [f[f"sun_vector_{a}"] * s["sun_vector"] for a in "xyz"],
+        "gyro": [f[f"gyro_{a}_dps"] * s["gyro_dps"] for a in "xyz"],
+        "fine_gyro": [f[f"fine_gyro_{a}_dps"] * s["fine_gyro_dps"] for a in "xyz"],
+        "mag": [f[f"magnetometer_{a}_mg"] * s["magnetometer_mg"] for a in "xyz"],
+        "temperature_imu": f["temperature_imu_c"] * t_a + t_b,
+        "mode": int(f["mode"]),
+    }
+
+
+def _utc64(t):
+    return np.datetime64(t.astimezone(_dt.timezone.utc).replace(tzinfo=None), "ns")
+
+
+def telemetry_dataset(rows, report, source="", data_source="unknown"):
+    """Rows of :func:`decode_receptions` -> Dataset (dim ``time`` = on-board time)."""
+    n = len(rows)
+    time = np.array(
+        [np.datetime64(r["rtc_s"], "s").astype("datetime64[ns]") for r in rows],
+        dtype="datetime64[ns]",
+    )
+
+    def arr(key):
+        return np.array([r[key] for r in rows], dtype=float).reshape(n, -1)
+
+    sun = arr("sun").reshape(n, 3)
+    norm = np.linalg.norm(sun, axis=1)
+    ds = xr.Dataset(
+        {
+            "sun_body": (("time", "axis"), sun, _a("1", "sun vector in body axes (raw/16384)")),
+            "sun_valid": (
+                "time",
+                np.abs(norm - 1.0) < SUN_NORM_TOLERANCE,
+                _a("1", f"sun vector present (|S| within {SUN_NORM_TOLERANCE} of 1)"),
+            ),
+            "gyro": (("time", "axis"), arr("gyro").reshape(n, 3), _a("deg/s", "gyro rate")),
+            "fine_gyro": (
+                ("time", "axis"),
+                arr("fine_gyro").reshape(n, 3),
+                _a("deg/s", "fine gyro rate"),
+            ),
+            "mag_body": (
+                ("time", "axis"),
+                arr("mag").reshape(n, 3),
+                _a("mG", "magnetometer, body axes"),
+            ),
+            "temperature_imu": ("time", arr("temperature_imu")[:, 0], _a("degC", "IMU temp")),
+            "rtc_s": (
+                "time",
+                np.array([r["rtc_s"] for r in rows], dtype=np.int64),
+                _a("s", "on-board clock, UNIX seconds"),
+            ),
+            "uptime_s": (
+                "time",
+                np.array([r["uptime_s"] for r in rows], dtype=np.int64),
+                _a("s", "uptime"),
+            ),
+            "reception_time": (
+                "time",
+                np.array([_utc64(r["reception_time"]) for r in rows], dtype="datetime64[ns]"),
+                {"long_name": "first reception time (UTC)"},
+            ),
+            "n_receptions": (
+                "time",
+                np.array([r["n_receptions"] for r in rows], dtype=np.int64),
+                _a("1", "stations that received the beacon"),
+            ),
+            "observer": (
+                "time",
+                np.array([r["observer"] for r in rows], dtype=object).astype(str),
+                {"long_name": "first receiving station"},
+            ),
+            "observation_id": (
+                "time",
+                np.array([r["observation_id"] for r in rows], dtype=np.int64),
+                _a("1", "SatNOGS observation id (-1 unknown)"),
+            ),
+        },
+        coords={
+            "time": ("time", time, {"long_name": "on-board time rtc_s (UTC)"}),
+            "axis": ["x", "y", "z"],
+        },
+    )
+    ds.attrs.update(
+        {
+            "title": "BugSat-1 beacon telemetry",
+            "source": str(source),
+            "data_source": data_source,
+            "decoder": "satnogsdecoders.decoder.Bugsat1",
+            "frame_counts": json.dumps(report.as_dict()),
+        }
+    )
+    for k, v in report.as_dict().items():
+        if k != "broken_reasons":
+            ds.attrs[f"n_{k}"] = int(v)
+    return ds
+
+
+def _a(units, long_name):
+    return {"units": units, "long_name": long_name}
+
+
+def read_frames(source, data_source=None):
+    """Read a SatNOGS export (JSON or CSV, path or text or parsed) -> telemetry Dataset.
+
+    The Dataset's ``frame_counts`` attr (JSON) and ``n_decoded``, ``n_duplicate``,
+    ``n_message``, ``n_broken`` attrs give the outcome of every reception.
+    ``data_source`` defaults to ``"synthetic"`` when the path says so.
+
+    Parameters
+    ----------
+    source : path (or list of paths), text, or already-parsed JSON
+    data_source : str, optional
+        ``"synthetic"`` or ``"real"``, stored in the attrs.
+    """
+    sources = (
+        list(source)
+        if isinstance(source, (list, tuple))
+        and source
+        and isinstance(source[0], (str, os.PathLike))
+        else [source]
+    )
+    counter = collections.Counter()
+    receptions = []
+    for src in sources:
+        receptions += read_receptions(src, counter)
+    rows, report = decode_receptions(receptions, counter)
+    name = ";".join(
+        str(s) for s in sources if isinstance(s, (str, os.PathLike)) and os.path.exists(s)
+    )
+    if data_source is None:
+        data_source = "synthetic" if "synthetic" in name.lower() else "real" if name else "unknown"
+    return telemetry_dataset(rows, report, source=name, data_source=data_source)
