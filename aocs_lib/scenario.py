@@ -32,7 +32,7 @@ _CHOICES = {
     "density_model": ("constant", "exponential"),
     "truth_field": ("igrf", "dipole"),
     "noise": ("common", "per_member"),
-    "actuator": ("magnetorquer", "ideal"),
+    "actuator": ("magnetorquer", "ideal", "none"),
     "measured_field": ("truth", "design"),
     "reference": ("design", "zero", "given"),
 }
@@ -65,7 +65,8 @@ class Scenario:
     gravity_gradient, aerodynamic, random_torque, residual_dipole : torque switches.
     random_torque_fraction, disturbance_hold_s, residual_dipole_A_m2 : their sizes.
     noise, seed : common random numbers ("common") or a realisation per member.
-    actuator, measured_field : "magnetorquer"/"ideal"; field the controller uses.
+    actuator, measured_field : "magnetorquer", "ideal" (torque = tracking law) or "none"
+        (passive body); field the controller uses.
     k_omega_N_m_s, k_d_N_m : gains of the tracking law (P1 eq. 7).
     reference, reference_coeffs_deg : P1 eq. (15) coefficients (a1..a4, b1..b4, g1..g4).
     design_file : design Dataset (relative to ``data/``) used when reference="design".

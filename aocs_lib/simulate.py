@@ -300,7 +300,8 @@ def member_inputs(scn: Scenario, params: pd.DataFrame, track: Track, seed=None) 
 
 
 # --------------------------------------------------------------------------- kernel
-_FLAG_GRAV, _FLAG_AERO, _FLAG_DIST, _FLAG_RES, _FLAG_IDEAL, _FLAG_CLIP = 1, 2, 4, 8, 16, 32
+_FLAG_GRAV, _FLAG_AERO, _FLAG_DIST, _FLAG_RES, _FLAG_IDEAL, _FLAG_CLIP, _FLAG_NONE = (
+    1, 2, 4, 8, 16, 32, 64)
 
 
 def _flags(scn: Scenario) -> int:
@@ -311,6 +312,7 @@ def _flags(scn: Scenario) -> int:
         + _FLAG_RES * scn.residual_dipole
         + _FLAG_IDEAL * (scn.actuator == "ideal")
         + _FLAG_CLIP * (scn.saturation == "clip")
+        + _FLAG_NONE * (scn.actuator == "none")
     )
 
 
@@ -449,7 +451,9 @@ def _rhs(
     mc1 = -kw * e1 - kd * s1 + (w2 * Jw0 - w0 * Jw2) - Jx1 - gn1 - ma1
     mc2 = -kw * e2 - kd * s2 + (w0 * Jw1 - w1 * Jw0) - Jx2 - gn2 - ma2
     # actuator
-    if flags & 16:
+    if flags & 64:
+        mu0 = mu1 = mu2 = 0.0
+    elif flags & 16:
         mu0, mu1, mu2 = mc0, mc1, mc2
     else:
         bb = Bm0 * Bm0 + Bm1 * Bm1 + Bm2 * Bm2
@@ -989,7 +993,9 @@ def rhs_reference(scn: Scenario, track: Track, mi: MemberInputs, m: int, k: int,
     Mc, w_rel = tracking_torque(
         w, D, track.w_R[k], track.w_R_dot[k], scn.inertia, mi.k_omega[m], mi.k_d[m], Mg_n, Ma
     )
-    if scn.actuator == "ideal":
+    if scn.actuator == "none":
+        Mu = zero
+    elif scn.actuator == "ideal":
         Mu = Mc
     else:
         mdip = allocate_dipole(Mc, Bm_b, np.inf)

@@ -1,0 +1,75 @@
+# aocs-workbench — every target installs what it needs (from environment.lock) first.
+SHELL := /bin/bash
+PYTHON ?= python3.11
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-$(shell sha256sum environment.lock pyproject.toml 2>/dev/null | sha256sum | cut -c1-12)
+NOTEBOOKS := $(sort $(wildcard notebooks/[0-9]*.ipynb))
+LIB := $(wildcard aocs_lib/*.py aocs_lib/*/*.py) $(wildcard data/scenarios/*.toml data/designs/*.nc)
+PROFILE ?= paper
+export PYTHONHASHSEED := 0
+export MPLBACKEND := Agg
+
+.PHONY: setup test quick reproduce lab bench lock fetch-bugsat1 lint clean help
+
+help:
+	@echo "make reproduce  run every notebook at paper scale into reports/ (+ reports/index.html)"
+	@echo "make test       the test suite, including the notebooks at quick profile"
+	@echo "make quick      every notebook at quick profile into reports/quick/"
+	@echo "make lab        JupyterLab on the project's environment"
+	@echo "make bench      kernel benchmark -> reports/bench.json"
+	@echo "make lock       regenerate environment.lock from pyproject.toml"
+	@echo "make fetch-bugsat1  download real BugSat-1 frames and TLEs (network, SATNOGS_DB_TOKEN)"
+
+$(STAMP): environment.lock pyproject.toml
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check --require-hashes --no-deps -r environment.lock
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
+		--config-settings editable_mode=compat -e .
+	@rm -f $(VENV)/.installed-*
+	@touch $@
+
+setup: $(STAMP)
+
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check aocs_lib tests benchmarks
+
+# ---------------------------------------------------------------- notebooks
+reports/%.ipynb: notebooks/%.ipynb $(LIB) | $(STAMP)
+	@mkdir -p reports results reports/figures
+	$(PY) -m aocs_lib.pipeline run $< $@ --profile paper
+
+reports/quick/%.ipynb: notebooks/%.ipynb $(LIB) | $(STAMP)
+	@mkdir -p reports/quick results/quick reports/quick/figures
+	$(PY) -m aocs_lib.pipeline run $< $@ --profile quick
+
+reports/index.html: $(NOTEBOOKS:notebooks/%=reports/%) | $(STAMP)
+	$(PY) -m aocs_lib.pipeline index reports results $@
+
+reports/quick/index.html: $(NOTEBOOKS:notebooks/%=reports/quick/%) | $(STAMP)
+	$(PY) -m aocs_lib.pipeline index reports/quick results/quick $@
+
+reproduce: reports/index.html
+
+quick: reports/quick/index.html
+
+lab: $(STAMP)
+	$(VENV)/bin/jupyter lab --notebook-dir=notebooks
+
+bench: $(STAMP)
+	@mkdir -p reports
+	$(PY) benchmarks/bench.py --out reports/bench.json
+
+lock:
+	$(PYTHON) -m pip install --quiet uv
+	$(PYTHON) -m uv pip compile pyproject.toml --extra test --extra build --generate-hashes \
+		--python-version 3.11 --no-header --quiet -o environment.lock
+
+fetch-bugsat1: $(STAMP)
+	$(PY) -m aocs_lib.bugsat.fetch --out data/bugsat1/raw
+
+clean:
+	rm -rf reports results

@@ -1,0 +1,60 @@
+"""Reference motion (P1 eq. 15) and the tracking law (P1 eq. 7)."""
+
+import numpy as np
+
+from aocs_lib.control import reference_angles, reference_frame, tracking_torque
+from aocs_lib.rotations import dcm_231, skew
+
+W = 1.1e-3
+
+
+def _coeffs():
+    return np.radians(np.array([[2.0, -1.0, 0.5, 3.0], [-4.0, 1.0, 2.0, -0.5], [1.0, 4.5, -3.0, 1.0]]))
+
+
+def test_reference_angle_derivatives_match_finite_differences():
+    t = np.linspace(0, 6000, 4001)
+    a, da, dda = reference_angles(_coeffs(), W * t, W)
+    np.testing.assert_allclose(np.gradient(a, t, axis=0)[2:-2], da[2:-2], atol=1e-9)
+    np.testing.assert_allclose(np.gradient(da, t, axis=0)[2:-2], dda[2:-2], atol=1e-12)
+
+
+def test_reference_frame_rates_match_finite_differences():
+    t = np.linspace(0, 3000, 6001)
+    # a rotating O1 with a slowly varying out-of-plane component
+    w_o = np.stack([np.zeros_like(t), W + 1e-5 * np.sin(W * t), 2e-6 * np.cos(W * t)], axis=1)
+    w_o_dot = np.stack([np.zeros_like(t), 1e-5 * W * np.cos(W * t), -2e-6 * W * np.sin(W * t)], 1)
+    C, w_R, w_R_dot = reference_frame(_coeffs(), W * t, W, w_o, w_o_dot)
+    # the absolute rate of R is w_R = C w_o + w_rel, and C' = -[w_rel]x C
+    dC = np.gradient(C, t, axis=0, edge_order=2)
+    Wx = -dC @ np.swapaxes(C, 1, 2)
+    w_rel_fd = np.stack([Wx[:, 2, 1], Wx[:, 0, 2], Wx[:, 1, 0]], axis=1)
+    w_rel = w_R - np.einsum("nij,nj->ni", C, w_o)
+    np.testing.assert_allclose(w_rel_fd[3:-3], w_rel[3:-3], atol=1e-10)
+    np.testing.assert_allclose(
+        np.gradient(w_R, t, axis=0)[3:-3], w_R_dot[3:-3], atol=1e-11, rtol=1e-5
+    )
+
+
+def test_tracking_law_gives_the_linear_error_dynamics():
+    """With the exact model, J w_rel' = -k_w w_rel - k_d S_d (P1 eq. 8)."""
+    rng = np.random.default_rng(0)
+    J = np.diag([0.14, 0.125, 0.09])
+    kw, kd = 1e-3, 1e-5
+    dt = 1e-3
+    for _ in range(5):
+        D = dcm_231(*rng.uniform(-0.5, 0.5, 3))
+        w_T = rng.normal(size=3) * 1e-3
+        w_T_dot = rng.normal(size=3) * 1e-6
+        w = D @ w_T + rng.normal(size=3) * 1e-2
+        M_ext = rng.normal(size=3) * 1e-7
+        M, w_rel = tracking_torque(w, D, w_T, w_T_dot, J, kw, kd, M_ext, 0 * M_ext)
+        w_dot = np.linalg.solve(J, M + M_ext - np.cross(w, J @ w))
+        # propagate one tiny step to differentiate w_rel = w - D w_T
+        D2 = (np.eye(3) - skew(w_rel) * dt) @ D
+        w2 = w + w_dot * dt
+        w_rel2 = w2 - D2 @ (w_T + w_T_dot * dt)
+        S = np.array([D[1, 2] - D[2, 1], D[2, 0] - D[0, 2], D[0, 1] - D[1, 0]])
+        np.testing.assert_allclose(
+            J @ (w_rel2 - w_rel) / dt, -kw * w_rel - kd * S, rtol=1e-3, atol=1e-10
+        )

@@ -1,0 +1,120 @@
+"""Rotation conventions of SPEC §3, against P1 eq. (3) and by property tests."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from aocs_lib.rotations import (
+    R1,
+    R2,
+    R3,
+    angles_231,
+    angles_232,
+    dcm_231,
+    dcm_232,
+    dcm_from_quat,
+    orthonormality_error,
+    quat_from_dcm,
+    quat_multiply,
+    quat_normalize,
+    skew,
+)
+
+angle = st.floats(-np.pi, np.pi, allow_nan=False)
+half = st.floats(-np.pi / 2 + 1e-3, np.pi / 2 - 1e-3, allow_nan=False)
+quat = st.lists(st.floats(-1, 1, allow_nan=False), min_size=4, max_size=4).filter(
+    lambda q: np.linalg.norm(q) > 0.1
+)
+
+
+def test_dcm_231_elements_are_p1_eq3():
+    a, b, g = 0.3, -0.2, 0.7
+    ca, sa, cb, sb, cg, sg = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(g), np.sin(g)
+    p1 = np.array(
+        [
+            [ca * cb, sb, -sa * cb],
+            [-ca * sb * cg + sa * sg, cb * cg, sa * sb * cg + ca * sg],
+            [ca * sb * sg + sa * cg, -cb * sg, -sa * sb * sg + ca * cg],
+        ]
+    )
+    np.testing.assert_allclose(dcm_231(a, b, g), p1, atol=1e-15)
+    np.testing.assert_allclose(dcm_231(a, b, g), R1(g) @ R3(b) @ R2(a), atol=1e-15)
+
+
+def test_elementary_rotations_are_passive():
+    # a frame rotated by +90 deg about 3 sees the old x axis at -y
+    np.testing.assert_allclose(R3(np.pi / 2) @ [1, 0, 0], [0, -1, 0], atol=1e-15)
+    np.testing.assert_allclose(R1(np.pi / 2) @ [0, 1, 0], [0, 0, -1], atol=1e-15)
+    np.testing.assert_allclose(R2(np.pi / 2) @ [0, 0, 1], [-1, 0, 0], atol=1e-15)
+
+
+@settings(max_examples=200, deadline=None)
+@given(angle, half, angle)
+def test_231_round_trip_and_orthonormal(a, b, g):
+    D = dcm_231(a, b, g)
+    assert orthonormality_error(D) < 1e-14
+    assert abs(np.linalg.det(D) - 1) < 1e-14
+    np.testing.assert_allclose(angles_231(D), (a, b, g), atol=1e-9)
+
+
+@settings(max_examples=200, deadline=None)
+@given(angle, st.floats(1e-3, np.pi - 1e-3), angle)
+def test_232_round_trip(psi, alpha, phi):
+    A = dcm_232(psi, alpha, phi)
+    assert orthonormality_error(A) < 1e-14
+    np.testing.assert_allclose(
+        np.exp(1j * np.array(angles_232(A))), np.exp(1j * np.array([psi, alpha, phi])), atol=1e-9
+    )
+
+
+def test_vectorised_over_leading_axes():
+    rng = np.random.default_rng(0)
+    a, b, g = rng.uniform(-1, 1, (3, 4, 5))
+    D = dcm_231(a, b, g)
+    assert D.shape == (4, 5, 3, 3)
+    np.testing.assert_allclose(D[2, 3], dcm_231(a[2, 3], b[2, 3], g[2, 3]))
+
+
+@settings(max_examples=200, deadline=None)
+@given(quat)
+def test_quaternion_dcm_round_trip(q):
+    q = quat_normalize(q)
+    A = dcm_from_quat(q)
+    assert orthonormality_error(A) < 1e-13
+    back = quat_from_dcm(A)
+    # q and -q are the same rotation
+    assert min(np.abs(back - q).max(), np.abs(back + q).max()) < 1e-12
+
+
+@settings(max_examples=100, deadline=None)
+@given(quat, quat)
+def test_quaternion_composition(p, q):
+    p, q = quat_normalize(p), quat_normalize(q)
+    np.testing.assert_allclose(
+        dcm_from_quat(quat_multiply(p, q)), dcm_from_quat(q) @ dcm_from_quat(p), atol=1e-12
+    )
+
+
+@settings(max_examples=100, deadline=None)
+@given(angle)
+def test_quaternion_of_axis_rotation_is_elementary(t):
+    c, s = np.cos(t / 2), np.sin(t / 2)
+    np.testing.assert_allclose(dcm_from_quat([c, s, 0, 0]), R1(t), atol=1e-14)
+    np.testing.assert_allclose(dcm_from_quat([c, 0, s, 0]), R2(t), atol=1e-14)
+    np.testing.assert_allclose(dcm_from_quat([c, 0, 0, s]), R3(t), atol=1e-14)
+
+
+def test_skew_is_cross_product():
+    rng = np.random.default_rng(1)
+    v, w = rng.normal(size=(2, 7, 3))
+    np.testing.assert_allclose(skew(v) @ w[..., None], np.cross(v, w)[..., None], atol=1e-14)
+
+
+def test_p2_printed_matrix_is_not_orthonormal_but_ours_is():
+    """P2 eq. (1.1) prints A(q) with symmetric off-diagonals: not a rotation."""
+    q = quat_normalize([0.9, 0.2, -0.3, 0.25])
+    q0, q1, q2, q3 = q
+    typo = dcm_from_quat(q).copy()
+    typo[0, 1] = typo[1, 0] = 2 * (q1 * q2 + q0 * q3)
+    assert orthonormality_error(typo) > 1e-2
+    assert orthonormality_error(dcm_from_quat(q)) < 1e-14

@@ -1,0 +1,163 @@
+"""The batched simulator: kernel against the NumPy reference, conservation laws,
+linear theory, the ideal-actuator limit, noise handling and the output schema."""
+
+import warnings
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from aocs_lib.rotations import dcm_from_quat, quat_normalize
+from aocs_lib.scenario import load_scenario
+from aocs_lib.simulate import (
+    _flags,
+    _rhs,
+    build_track,
+    member_inputs,
+    rhs_reference,
+    simulate,
+    _params_frame,
+)
+
+
+@pytest.fixture(scope="module")
+def paper():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return load_scenario("drobysheva2025")
+
+
+@pytest.fixture(scope="module")
+def short(paper):
+    coeffs = (2.0, -1.0, 0.5, 3.0, -4.0, 1.0, 2.0, -0.5, 1.0, 4.5, -3.0, 1.0)
+    return paper.replace(duration_orbits=0.2, reference="given", reference_coeffs_deg=coeffs)
+
+
+PERTURBED = pd.DataFrame(
+    {
+        "dJ11": [0.0, 0.05, -0.03],
+        "dJ22": [0.0, -0.05, 0.02],
+        "dJ33": [0.0, -0.05, 0.04],
+        "dphi1_deg": [0.0, 5.0, -2.0],
+        "dphi2_deg": [0.0, -5.0, 3.0],
+        "dphi3_deg": [0.0, -5.0, 1.0],
+        "drho": [1.0, 1.25, 0.8],
+    }
+)
+
+
+@pytest.mark.parametrize("variant", [{}, {"actuator": "ideal"}, {"saturation": "clip"},
+                                     {"measured_field": "design"}])
+def test_kernel_rhs_matches_numpy_reference(short, variant):
+    scn = short.replace(**variant)
+    track = build_track(scn)
+    mi = member_inputs(scn, _params_frame(PERTURBED), track)
+    rng = np.random.default_rng(7)
+    Jn = np.ascontiguousarray(scn.inertia)
+    for m in range(3):
+        for k in (0, 17, 101):
+            q = quat_normalize(mi.q0[m] + rng.normal(size=4) * 0.05)
+            w = mi.w0[m] + rng.normal(size=3) * 2e-3
+            u = mi.dist_u[mi.noise_index[m], 0]
+            dq, dw, tq = np.empty(4), np.empty(3), np.empty(9)
+            B_meas = track.B_truth if scn.measured_field == "truth" else track.B_design
+            _rhs(k, q, w, dq, dw, tq, track.r, track.v_rel, track.B_truth, B_meas, track.A_RI,
+                 track.w_R, track.w_R_dot, track.rho, Jn, track.faces_n, track.faces_area,
+                 track.faces_rc, scn.specular_fraction, scn.reemission_speed_ratio,
+                 scn.dipole_limit_A_m2, _flags(scn), mi.J[m], mi.J_inv[m], mi.drho[m],
+                 mi.k_omega[m], mi.k_d[m], u, mi.m_res[mi.noise_index[m]])
+            rdq, rdw, Mc, Mu, w_rel = rhs_reference(scn, track, mi, m, k, q, w, u_dist=u)
+            np.testing.assert_allclose(dq, rdq, rtol=1e-12, atol=1e-18)
+            np.testing.assert_allclose(dw, rdw, rtol=1e-9, atol=1e-16)
+            np.testing.assert_allclose(tq[0:3], Mc, rtol=1e-9, atol=1e-18)
+            np.testing.assert_allclose(tq[3:6], Mu, rtol=1e-9, atol=1e-18)
+            np.testing.assert_allclose(tq[6:9], w_rel, rtol=1e-9, atol=1e-18)
+
+
+def test_torque_free_body_conserves_energy_and_angular_momentum(paper):
+    scn = paper.replace(
+        actuator="none", gravity_gradient=False, aerodynamic=False, random_torque=False,
+        residual_dipole=False, duration_orbits=1.0, step_s=1.0, reference="zero",
+    )
+    p = PERTURBED.assign(init_wx=[0.004, -0.003, 0.002], init_wy=[0.001, 0.005, -0.004],
+                         init_wz=[-0.003, 0.002, 0.005])
+    ds = simulate(scn, p, return_final=True)
+    track = build_track(scn)
+    mi = member_inputs(scn, _params_frame(p), track)
+    for m in range(3):
+        J = mi.J[m]
+        A0, A1 = dcm_from_quat(mi.q0[m]), dcm_from_quat(ds.q_final.values[m])
+        w0, w1 = mi.w0[m], ds.omega_final.values[m]
+        E0, E1 = 0.5 * w0 @ J @ w0, 0.5 * w1 @ J @ w1
+        H0, H1 = A0.T @ J @ w0, A1.T @ J @ w1  # inertial angular momentum
+        assert abs(E1 - E0) / E0 < 1e-9
+        assert np.linalg.norm(H1 - H0) / np.linalg.norm(H0) < 1e-9
+
+
+def test_gravity_gradient_pitch_libration_has_linear_theory_period(paper):
+    scn = paper.replace(
+        actuator="none", aerodynamic=False, random_torque=False, residual_dipole=False,
+        j2=False, reference="zero", duration_orbits=3.0, step_s=2.0,
+    )
+    ds = simulate(scn, {"init_alpha_deg": [0.5]}, timeseries=2.0)
+    a = ds.angles.sel(angle="alpha").values[0]
+    t = ds.time.values
+    up = np.where((a[:-1] < 0) & (a[1:] >= 0))[0]
+    tc = t[up] - a[up] * (t[up + 1] - t[up]) / (a[up + 1] - a[up])
+    period = np.mean(np.diff(tc))
+    J1, J2, J3 = 0.14, 0.125, 0.09
+    theory = scn.orbital_period_s / np.sqrt(3 * (J1 - J3) / J2)
+    assert abs(period / theory - 1) < 0.01
+    assert float(ds.psi) < 0.6  # a small libration stays small
+
+
+def test_ideal_actuator_holds_the_reference(short):
+    scn = short.replace(actuator="ideal", random_torque=False, residual_dipole=False,
+                        duration_orbits=1.0)
+    ds = simulate(scn, None)
+    assert np.radians(float(ds.psi)) < 1e-8
+
+
+def test_common_random_numbers_make_members_independent_of_the_batch(short):
+    one = simulate(short, PERTURBED.iloc[[2]])
+    three = simulate(short, PERTURBED)
+    assert float(one.psi[0]) == float(three.psi[2])
+
+
+def test_per_member_noise_is_keyed_by_member_index(short):
+    scn = short.replace(noise="per_member")
+    ds = simulate(scn, pd.concat([PERTURBED.iloc[[1]]] * 3, ignore_index=True))
+    assert len(set(np.round(ds.psi.values, 12))) == 3  # three realisations
+    again = simulate(scn, PERTURBED.iloc[[1]].assign(noise_member=[2]))
+    assert float(again.psi[0]) == float(ds.psi[2])
+    assert simulate(scn, PERTURBED, seed=1).psi.values.tolist() != simulate(
+        scn, PERTURBED, seed=2).psi.values.tolist()
+
+
+def test_diverging_member_is_flagged_not_fatal(short):
+    p = pd.DataFrame({"k_omega": [1e-3, 1e-3], "init_wx": [0.0, 2.0]})
+    ds = simulate(short, p)
+    assert ds.status.values.tolist() == [0, 1]
+    assert np.isfinite(ds.psi.values[0])
+
+
+def test_bad_parameters_are_refused(short):
+    with pytest.raises(ValueError, match="unknown parameter column"):
+        simulate(short, pd.DataFrame({"dJ44": [0.0]}))
+    with pytest.raises(ValueError, match="NaN"):
+        simulate(short, pd.DataFrame({"drho": [np.nan]}))
+    with pytest.raises(ValueError, match="no rows"):
+        simulate(short, pd.DataFrame({"drho": []}))
+
+
+def test_dataset_schema_has_units_long_names_and_provenance(short):
+    ds = simulate(short, PERTURBED, timeseries=60.0, return_final=True)
+    for name, var in ds.variables.items():
+        if name in ("member", "axis", "angle", "quat"):
+            continue
+        assert "units" in var.attrs and "long_name" in var.attrs, name
+    assert ds.psi.attrs["units"] == "deg"
+    for key in ("package_version", "git_revision", "scenario", "seed", "created"):
+        assert key in ds.attrs
+    assert ds.angles.dims == ("member", "time", "angle")
+    np.testing.assert_allclose(ds.psi, np.abs(ds.angles).max(("time", "angle")), atol=0.5)
