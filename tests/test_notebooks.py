@@ -1,0 +1,70 @@
+"""Every study notebook runs under papermill at profile "quick" and leaves a
+Dataset with units; notebooks in git carry no outputs."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from aocs_lib.pipeline import run_notebook
+
+ROOT = Path(__file__).resolve().parent.parent
+NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9]*.ipynb"))
+
+#: the Dataset each notebook writes and a physical sanity check on it
+PRODUCTS = {
+    "01_nominal": ("nominal.nc", lambda ds: 0 <= float(ds.psi.max()) < 180),
+    "02_boundary_sweep": ("corners.nc", lambda ds: ds.sizes["corner"] == 128),
+    "03_ensembles": ("ensembles.nc", lambda ds: np.all(np.asarray(ds.psi_max) >= 0)),
+    "04_pso_worst_case": ("pso.nc", lambda ds: np.all(np.asarray(ds.psi_worst) >= 0)),
+    "05_bugsat1": ("bugsat1.nc", lambda ds: ds.sizes["interval"] >= 1),
+}
+
+
+@pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.stem)
+def test_committed_notebook_has_no_outputs_and_a_parameters_cell(nb):
+    cells = json.loads(nb.read_text())["cells"]
+    code = [c for c in cells if c["cell_type"] == "code"]
+    assert all(not c.get("outputs") and c.get("execution_count") is None for c in code)
+    tagged = [c for c in code if "parameters" in c.get("metadata", {}).get("tags", [])]
+    assert len(tagged) == 1
+    src = "".join(tagged[0]["source"])
+    for name in ("profile", "results_dir", "figures_dir"):
+        assert name in src
+
+
+@pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.stem)
+def test_notebook_runs_at_quick_profile(nb, tmp_path):
+    out = tmp_path / nb.name
+    rec = run_notebook(nb, out, profile="quick", cwd=ROOT, results_dir=str(tmp_path / "res"),
+                       figures_dir=str(tmp_path / "fig"))
+    assert rec["status"] == "ok" and out.exists()
+    if nb.stem in PRODUCTS:
+        name, check = PRODUCTS[nb.stem]
+        path = tmp_path / "res" / name
+        assert path.exists(), f"{nb.stem} did not write {name}"
+        with xr.open_dataset(path, engine="h5netcdf") as ds:
+            assert check(ds)
+            assert "git_revision" in ds.attrs and "created" in ds.attrs
+            for var in ds.data_vars.values():
+                assert "units" in var.attrs and "long_name" in var.attrs, var.name
+
+
+def test_failing_notebook_names_the_cell(tmp_path):
+    import nbformat
+
+    nb = nbformat.v4.new_notebook()
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nb.metadata["language_info"] = {"name": "python"}
+    p = nbformat.v4.new_code_cell("profile = 'paper'\nresults_dir = ''\nfigures_dir = ''")
+    p.metadata["tags"] = ["parameters"]
+    nb.cells = [p, nbformat.v4.new_code_cell("x = 1"), nbformat.v4.new_code_cell("1 / 0")]
+    src = tmp_path / "bad.ipynb"
+    nbformat.write(nb, src)
+    with pytest.raises(RuntimeError, match=r"bad.ipynb: cell \d+ failed with ZeroDivisionError"):
+        run_notebook(src, tmp_path / "out" / "bad.ipynb", profile="quick",
+                     results_dir=str(tmp_path / "r"), figures_dir=str(tmp_path / "f"))
+    assert (tmp_path / "out" / "bad.failed.ipynb").exists()
+    assert not (tmp_path / "out" / "bad.ipynb").exists()
