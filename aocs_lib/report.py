@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import html
+import itertools
 import json
 import math
 import os
@@ -335,6 +336,17 @@ def _as_list(x):
     return np.ravel(np.asarray(x)).tolist()
 
 
+def _element_names(ds, v) -> list[str]:
+    """Row names of a flattened variable from its coordinates (``case=..., psi_deg``)."""
+    if v.ndim == 0:
+        return [""]
+    axes = []
+    for d in v.dims:
+        vals = ds[d].values if d in ds.coords else np.arange(v.sizes[d])
+        axes.append([str(x) for x in np.ravel(vals)])
+    return [", ".join(ix) for ix in itertools.product(*axes)]
+
+
 def _open_netcdf(path: Path):
     """h5netcdf (SPEC §7); netCDF3 written by scipy where h5py is not installed."""
     import xarray as xr
@@ -372,7 +384,15 @@ def _dataset_info(path: Path) -> DatasetInfo:
                     lab = normalise_label(v.attrs["paper_label"])
                 except ValueError:
                     continue
-                comps.append((lab, k, _as_list(v.values), _as_list(v.attrs["paper_value"])))
+                comps.append(
+                    (
+                        lab,
+                        k,
+                        _element_names(ds, v),
+                        _as_list(v.values),
+                        _as_list(v.attrs["paper_value"]),
+                    )
+                )
         return DatasetInfo(
             path.name, dict(ds.attrs), dict(ds.sizes), variables, comps, complete, detail
         )
@@ -428,14 +448,15 @@ def _comparison_html(label, rows) -> str:
         "</figcaption><table><tr><th>Dataset</th><th>variable</th><th>ours</th>"
         "<th>paper</th><th>relative difference</th></tr>"
     ]
-    for ds_name, var, ours, paper in rows:
+    for ds_name, var, names, ours, paper in rows:
         for i, p in enumerate(paper):
             o = ours[i] if len(ours) == len(paper) else (ours[0] if len(ours) == 1 else np.nan)
             try:
                 rel = (float(o) - float(p)) / abs(float(p)) if float(p) != 0 else np.nan
             except (TypeError, ValueError):
                 rel = np.nan
-            name = var if len(paper) == 1 else f"{var}[{i + 1}]"
+            row = names[i] if len(names) == len(paper) else str(i + 1)
+            name = f"{var} [{row}]" if row else var
             out.append(
                 f"<tr><td>{html.escape(ds_name)}</td><td>{html.escape(name)}</td>"
                 f"<td>{_fmt(o)}</td><td>{_fmt(p)}</td><td>{_pct(rel)}</td></tr>"
@@ -484,8 +505,8 @@ def build_index(reports_dir, results_dir, output_html, notebooks_dir=None) -> Pa
     ds_comps: dict[str, list] = {}
     for info in datasets:
         if info.complete:
-            for label, var, ours, paper in info.comparisons:
-                ds_comps.setdefault(label, []).append((info.name, var, ours, paper))
+            for label, var, names, ours, paper in info.comparisons:
+                ds_comps.setdefault(label, []).append((info.name, var, names, ours, paper))
 
     figures: dict[str, list[Path]] = {}
     other: list[Path] = []

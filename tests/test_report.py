@@ -139,6 +139,17 @@ def fake_run(tmp_path):
             )
         }
     )
+    ds["table1_ours"] = (
+        "table1_row",
+        [545.0, 0.14],
+        {
+            "units": "1",
+            "long_name": "P1 table 1: ours",
+            "paper_label": "P1 table 1",
+            "paper_value": [545.7635, 0.14],
+        },
+    )
+    ds = ds.assign_coords(table1_row=["altitude_km", "J11"])
     ds.attrs.update(
         package_version="0.1.0",
         git_revision="abc1234",
@@ -170,6 +181,8 @@ def test_build_index_reports_tables_figures_provenance_failures_and_missing(fake
         assert s in page
     # the Dataset's own reference value is compared
     assert "+6.25 %" in page
+    # a table carried as Dataset variables, rows named by their coordinate
+    assert "table1_ours [altitude_km]" in page and "-0.14 %" in page
     # failed notebook named with its cell, its table not reported
     assert "02_boundary_sweep" in page and "failed" in page
     assert "cell 3: ZeroDivisionError" in page
@@ -183,7 +196,7 @@ def test_build_index_reports_tables_figures_provenance_failures_and_missing(fake
     missing = page.split('id="missing"')[1]
     for lab in EXPECTED:
         # P1 fig. 4 has a Dataset value but no picture: still missing
-        expect = lab not in ("P1 table 3", "P1 fig. 7")
+        expect = lab not in ("P1 table 1", "P1 table 3", "P1 fig. 7")
         assert (f'data-missing="{lab}"' in missing) == expect, lab
 
 

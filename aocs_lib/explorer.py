@@ -1,0 +1,235 @@
+"""Interactive explorer: sliders for the seven perturbations and the gains, one member
+simulated on every change, the three relative angles redrawn and ψ printed.
+
+``explorer()`` returns an :class:`Explorer`; display it in a notebook to get the widget.
+The figure is rendered to PNG by Agg and shown in an ``ipywidgets.Image``, so the
+explorer works with any matplotlib backend and under papermill (no widget frontend):
+building it runs one update and returns.
+
+Latency (one member, P1 scenario, 2 s RK4 step, 2 cores): about 0.05 s for the
+simulation of 1 orbit and 0.15 s for 6 orbits once the numba kernel is compiled or
+loaded from its cache (the very first update also builds the orbit/field track, about
+1-2 s); drawing adds about 0.1 s. ``Explorer.last_timing`` holds the measured numbers.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .scenario import Scenario, load_scenario
+from .simulate import simulate
+
+__all__ = ["SLIDERS", "Explorer", "explorer", "explorer_scenario", "run_member"]
+
+#: slider name -> (lo, hi, step, description); P1 table 2 ranges
+SLIDERS = {
+    "dJ11": (-0.05, 0.05, 0.005, "δJ11 [1]"),
+    "dJ22": (-0.05, 0.05, 0.005, "δJ22 [1]"),
+    "dJ33": (-0.05, 0.05, 0.005, "δJ33 [1]"),
+    "dphi1_deg": (-5.0, 5.0, 0.25, "δφ1 [deg]"),
+    "dphi2_deg": (-5.0, 5.0, 0.25, "δφ2 [deg]"),
+    "dphi3_deg": (-5.0, 5.0, 0.25, "δφ3 [deg]"),
+    "drho": (0.75, 1.25, 0.025, "δρ [1]"),
+}
+#: gains are explored on a log scale, two decades either side of the scenario's value
+GAIN_DECADES = 2.0
+
+
+def explorer_scenario(scenario: Scenario | str | None = None, orbits: float = 1.0) -> Scenario:
+    """The scenario the explorer runs: ``scenario`` (default P1) cut to ``orbits`` orbits."""
+    if scenario is None or isinstance(scenario, str):
+        with warnings.catch_warnings():
+            # without a design file the TOML's own reference is used; fine for exploring
+            warnings.simplefilter("ignore", UserWarning)
+            scenario = load_scenario(scenario or "drobysheva2025")
+    return scenario.replace(duration_orbits=float(orbits), settle_s=0.0)
+
+
+def _timeseries_step(scn: Scenario) -> float:
+    # about 600 points per curve, on the integration grid
+    return scn.step_s * max(1, round(scn.duration_s / 600 / scn.step_s))
+
+
+def run_member(scenario: Scenario, values: dict):
+    """Simulate one member with ``values`` (perturbations and optionally ``k_omega``,
+    ``k_d``) and return ``(psi_deg, dataset)``; the Dataset has ``angles`` (time, angle).
+    """
+    params = {k: [float(v)] for k, v in values.items()} or None  # None: nominal member
+    ds = simulate(scenario, params, timeseries=_timeseries_step(scenario))
+    return float(ds["psi"][0]), ds.isel(member=0)
+
+
+@dataclass(eq=False)
+class Explorer:
+    """The explorer's state: sliders, the scenario per orbit count, the last result."""
+
+    base: Scenario
+    widget: object = None
+    sliders: dict = field(default_factory=dict)
+    psi: float = math.nan
+    dataset: object = None
+    last_timing: dict = field(default_factory=dict)
+    _scenarios: dict = field(default_factory=dict, repr=False)
+    _quiet: bool = field(default=False, repr=False)
+    _fig: object = field(default=None, repr=False)
+    _ax: object = field(default=None, repr=False)
+    _lines: list = field(default_factory=list, repr=False)
+    _image: object = field(default=None, repr=False)
+    _label: object = field(default=None, repr=False)
+
+    # ------------------------------------------------------------------ values
+    def values(self) -> dict:
+        """Current slider values as simulator inputs (gains in SI, not log10)."""
+        out = {k: float(self.sliders[k].value) for k in SLIDERS}
+        out["k_omega"] = 10.0 ** float(self.sliders["log10_k_omega"].value)
+        out["k_d"] = 10.0 ** float(self.sliders["log10_k_d"].value)
+        return out
+
+    def scenario(self) -> Scenario:
+        orbits = float(self.sliders["orbits"].value)
+        if orbits not in self._scenarios:
+            self._scenarios[orbits] = self.base.replace(duration_orbits=orbits)
+        return self._scenarios[orbits]
+
+    # ------------------------------------------------------------------ update
+    def update(self, *_ignored) -> float:
+        """Simulate the current slider values, redraw, and return ψ [deg]."""
+        if self._quiet:
+            return self.psi
+        t0 = time.perf_counter()
+        scn = self.scenario()
+        self.psi, self.dataset = run_member(scn, self.values())
+        t1 = time.perf_counter()
+        self._draw(scn)
+        t2 = time.perf_counter()
+        self.last_timing = {"simulate_s": t1 - t0, "draw_s": t2 - t1, "total_s": t2 - t0}
+        status = "diverged" if int(self.dataset["status"]) else "ok"
+        self._label.value = (
+            f"<b>ψ = {self.psi:.2f}°</b> ({status}) over {scn.duration_orbits:g} orbit(s); "
+            f"update {1e3 * (t2 - t0):.0f} ms (simulate {1e3 * (t1 - t0):.0f} ms)"
+        )
+        return self.psi
+
+    def _draw(self, scn: Scenario) -> None:
+        ds = self.dataset
+        t_orb = ds["time"].values / scn.orbital_period_s
+        ang = ds["angles"].values
+        for line, col in zip(self._lines, range(3), strict=True):
+            line.set_data(t_orb, ang[:, col])
+        ax = self._ax
+        ax.set_xlim(0, max(t_orb[-1], 1e-9))
+        lim = np.nanmax(np.abs(ang)) if np.isfinite(ang).any() else 1.0
+        ax.set_ylim(-1.1 * lim - 1e-6, 1.1 * lim + 1e-6)
+        ax.set_title(f"ψ = {self.psi:.2f}°  (max |angle| over the run)")
+        buf = io.BytesIO()
+        self._fig.savefig(buf, format="png", dpi=80)
+        self._image.value = buf.getvalue()
+
+    def _ipython_display_(self):
+        from IPython.display import display
+
+        display(self.widget)
+
+    def save_png(self, path) -> None:
+        """Write the current figure (for a static report)."""
+        self._fig.savefig(path, dpi=100)
+
+
+def explorer(scenario: Scenario | str | None = None, orbits: float = 1.0, update: bool = True):
+    """Build the explorer widget for ``scenario`` (default: P1) and run one update.
+
+    Parameters
+    ----------
+    scenario : Scenario or str, optional
+        Any scenario (e.g. ``load_scenario(...).replace(inertia_kg_m2=...)``); its gains
+        centre the gain sliders. Only ``duration_orbits`` is changed by the explorer.
+    orbits : float
+        Initial run length [orbital periods]; the widget offers 1 and 6 (P1's run).
+    update : bool
+        Run one update now (so the figure shows, also under papermill).
+
+    Returns
+    -------
+    Explorer
+        ``.widget`` is the ipywidgets box; ``.update()`` reruns; ``.psi`` [deg];
+        ``.last_timing`` the latency of the last update [s].
+    """
+    import ipywidgets as w
+    from matplotlib.figure import Figure
+
+    base = explorer_scenario(scenario, orbits)
+    ex = Explorer(base=base)
+    style = {"description_width": "8em"}
+    layout = w.Layout(width="28em")
+    for k, (lo, hi, step, desc) in SLIDERS.items():
+        nominal = 1.0 if k == "drho" else 0.0
+        ex.sliders[k] = w.FloatSlider(
+            value=nominal,
+            min=lo,
+            max=hi,
+            step=step,
+            description=desc,
+            continuous_update=True,
+            readout_format=".3g",
+            style=style,
+            layout=layout,
+        )
+    for k, value, unit in (
+        ("log10_k_omega", base.k_omega_N_m_s, "N m s"),
+        ("log10_k_d", base.k_d_N_m, "N m"),
+    ):
+        c = math.log10(value)
+        ex.sliders[k] = w.FloatSlider(
+            value=c,
+            min=c - GAIN_DECADES,
+            max=c + GAIN_DECADES,
+            step=0.05,
+            description=f"log10 {k[6:]} [{unit}]",
+            continuous_update=True,
+            readout_format=".2f",
+            style=style,
+            layout=layout,
+        )
+    choices = sorted({1.0, 6.0, float(orbits)})
+    ex.sliders["orbits"] = w.ToggleButtons(
+        options=[(f"{o:g} orbit{'s' if o != 1 else ''}", o) for o in choices],
+        value=float(orbits),
+        description="run length",
+        style=style,
+    )
+
+    fig = Figure(figsize=(7.5, 3.6), layout="constrained")
+    ax = fig.add_subplot()
+    ex._lines = [ax.plot([], [], label=n)[0] for n in ("α", "β", "γ")]
+    ax.set_xlabel("time [orbits]")
+    ax.set_ylabel("angle of B relative to R [deg]")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper right", fontsize="small", title="2-3-1 angles")
+    ex._fig, ex._ax = fig, ax
+    ex._image = w.Image(format="png")
+    ex._label = w.HTML()
+    reset = w.Button(description="nominal", tooltip="reset the perturbations")
+
+    def _reset(_):
+        ex._quiet = True  # one update, not seven
+        try:
+            for k in SLIDERS:
+                ex.sliders[k].value = 1.0 if k == "drho" else 0.0
+        finally:
+            ex._quiet = False
+        ex.update()
+
+    reset.on_click(_reset)
+    controls = w.VBox([*ex.sliders.values(), reset])
+    ex.widget = w.VBox([w.HBox([controls, ex._image]), ex._label])
+    for s in ex.sliders.values():
+        s.observe(ex.update, names="value")
+    if update:
+        ex.update()
+    return ex
