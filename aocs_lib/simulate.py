@@ -6,7 +6,7 @@ Structure (SPEC §4.4)
    grid ``t_k = k h/2``, everything that is the same for every member: orbit,
    velocity relative to the atmosphere, truth and design fields (inertial),
    the reference frame ``A_RI`` with ``w_R`` and ``w_R'``, and the density.
-2. :func:`_integrate` (numba, parallel over members, cached) integrates the
+2. :func:`aocs_lib.kernel.integrate` (numba, parallel, cached) integrates the
    truth dynamics ``J~ w' = -w x J~w + M_grav(J~) + M_aero(drho rho) + M_ctrl-actual
    + M_res + M_dist`` and the kinematics ``q' = 1/2 q (x) (0, w)`` (``A_BI = A(q)``,
    ``A' = -[w]x A``) with fixed-step RK4, renormalising ``q`` after every step.
@@ -24,12 +24,11 @@ import math
 import subprocess
 from dataclasses import dataclass
 
-import numba as nb
 import numpy as np
 import pandas as pd
 import xarray as xr
 
-from . import __version__
+from . import __version__, kernel
 from .control import reference_frame
 from .environment import (
     EARTH_ROTATION_RATE,
@@ -300,531 +299,56 @@ def member_inputs(scn: Scenario, params: pd.DataFrame, track: Track, seed=None) 
 
 
 # --------------------------------------------------------------------------- kernel
-_FLAG_GRAV, _FLAG_AERO, _FLAG_DIST, _FLAG_RES, _FLAG_IDEAL, _FLAG_CLIP, _FLAG_NONE = (
-    1, 2, 4, 8, 16, 32, 64)
-
-
 def _flags(scn: Scenario) -> int:
     return (
-        _FLAG_GRAV * scn.gravity_gradient
-        + _FLAG_AERO * scn.aerodynamic
-        + _FLAG_DIST * scn.random_torque
-        + _FLAG_RES * scn.residual_dipole
-        + _FLAG_IDEAL * (scn.actuator == "ideal")
-        + _FLAG_CLIP * (scn.saturation == "clip")
-        + _FLAG_NONE * (scn.actuator == "none")
+        kernel.FLAG_GRAV * scn.gravity_gradient
+        + kernel.FLAG_AERO * scn.aerodynamic
+        + kernel.FLAG_DIST * scn.random_torque
+        + kernel.FLAG_RES * scn.residual_dipole
+        + kernel.FLAG_IDEAL * (scn.actuator == "ideal")
+        + kernel.FLAG_CLIP * (scn.saturation == "clip")
+        + kernel.FLAG_NONE * (scn.actuator == "none")
     )
 
 
-@nb.njit(cache=True, fastmath=False, inline="always")
-def _rhs(
-    k,
-    q,
-    w,
-    out_dq,
-    out_dw,
-    torques,
-    tr_r,
-    tr_vrel,
-    tr_Bt,
-    tr_Bm,
-    tr_ARI,
-    tr_wR,
-    tr_dwR,
-    tr_rho,
-    Jn,
-    fn,
-    fa,
-    frc,
-    eps,
-    vratio,
-    mmax,
-    flags,
-    Jt,
-    Jti,
-    drho,
-    kw,
-    kd,
-    u_dist,
-    m_res,
-):
-    """RHS at half-step index k for one member; writes dq, dw and the torques."""
-    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
-    # A = A_BI (passive DCM of q)
-    a00 = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
-    a01 = 2.0 * (q1 * q2 + q0 * q3)
-    a02 = 2.0 * (q1 * q3 - q0 * q2)
-    a10 = 2.0 * (q1 * q2 - q0 * q3)
-    a11 = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
-    a12 = 2.0 * (q2 * q3 + q0 * q1)
-    a20 = 2.0 * (q1 * q3 + q0 * q2)
-    a21 = 2.0 * (q2 * q3 - q0 * q1)
-    a22 = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
-    # body components of the shared inertial vectors
-    rx, ry, rz = tr_r[k, 0], tr_r[k, 1], tr_r[k, 2]
-    rb0 = a00 * rx + a01 * ry + a02 * rz
-    rb1 = a10 * rx + a11 * ry + a12 * rz
-    rb2 = a20 * rx + a21 * ry + a22 * rz
-    bx, by, bz = tr_Bt[k, 0], tr_Bt[k, 1], tr_Bt[k, 2]
-    Bb0 = a00 * bx + a01 * by + a02 * bz
-    Bb1 = a10 * bx + a11 * by + a12 * bz
-    Bb2 = a20 * bx + a21 * by + a22 * bz
-    bx, by, bz = tr_Bm[k, 0], tr_Bm[k, 1], tr_Bm[k, 2]
-    Bm0 = a00 * bx + a01 * by + a02 * bz
-    Bm1 = a10 * bx + a11 * by + a12 * bz
-    Bm2 = a20 * bx + a21 * by + a22 * bz
-    # D = A_BR = A_BI A_RI^T  (d_ij = sum_l a_il R_jl)
-    R = tr_ARI[k]
-    d00 = a00 * R[0, 0] + a01 * R[0, 1] + a02 * R[0, 2]
-    d01 = a00 * R[1, 0] + a01 * R[1, 1] + a02 * R[1, 2]
-    d02 = a00 * R[2, 0] + a01 * R[2, 1] + a02 * R[2, 2]
-    d10 = a10 * R[0, 0] + a11 * R[0, 1] + a12 * R[0, 2]
-    d11 = a10 * R[1, 0] + a11 * R[1, 1] + a12 * R[1, 2]
-    d12 = a10 * R[2, 0] + a11 * R[2, 1] + a12 * R[2, 2]
-    d20 = a20 * R[0, 0] + a21 * R[0, 1] + a22 * R[0, 2]
-    d21 = a20 * R[1, 0] + a21 * R[1, 1] + a22 * R[1, 2]
-    d22 = a20 * R[2, 0] + a21 * R[2, 1] + a22 * R[2, 2]
-    wr0, wr1, wr2 = tr_wR[k, 0], tr_wR[k, 1], tr_wR[k, 2]
-    Dw0 = d00 * wr0 + d01 * wr1 + d02 * wr2
-    Dw1 = d10 * wr0 + d11 * wr1 + d12 * wr2
-    Dw2 = d20 * wr0 + d21 * wr1 + d22 * wr2
-    dw0, dw1, dw2 = tr_dwR[k, 0], tr_dwR[k, 1], tr_dwR[k, 2]
-    Ddw0 = d00 * dw0 + d01 * dw1 + d02 * dw2
-    Ddw1 = d10 * dw0 + d11 * dw1 + d12 * dw2
-    Ddw2 = d20 * dw0 + d21 * dw1 + d22 * dw2
-    w0, w1, w2 = w[0], w[1], w[2]
-    e0, e1, e2 = w0 - Dw0, w1 - Dw1, w2 - Dw2  # omega_rel
-    s0, s1, s2 = d12 - d21, d20 - d02, d01 - d10  # S_d
-    # gravity gradient, truth (Jt) and controller model (Jn)
-    gg0 = gg1 = gg2 = 0.0
-    gn0 = gn1 = gn2 = 0.0
-    r2 = rx * rx + ry * ry + rz * rz
-    if flags & 1:
-        cgg = 3.0 * 3.986004418e14 / (r2 * r2 * math.sqrt(r2))
-        j0 = Jt[0, 0] * rb0 + Jt[0, 1] * rb1 + Jt[0, 2] * rb2
-        j1 = Jt[1, 0] * rb0 + Jt[1, 1] * rb1 + Jt[1, 2] * rb2
-        j2 = Jt[2, 0] * rb0 + Jt[2, 1] * rb1 + Jt[2, 2] * rb2
-        gg0 = cgg * (rb1 * j2 - rb2 * j1)
-        gg1 = cgg * (rb2 * j0 - rb0 * j2)
-        gg2 = cgg * (rb0 * j1 - rb1 * j0)
-        j0 = Jn[0, 0] * rb0 + Jn[0, 1] * rb1 + Jn[0, 2] * rb2
-        j1 = Jn[1, 0] * rb0 + Jn[1, 1] * rb1 + Jn[1, 2] * rb2
-        j2 = Jn[2, 0] * rb0 + Jn[2, 1] * rb1 + Jn[2, 2] * rb2
-        gn0 = cgg * (rb1 * j2 - rb2 * j1)
-        gn1 = cgg * (rb2 * j0 - rb0 * j2)
-        gn2 = cgg * (rb0 * j1 - rb1 * j0)
-    # aerodynamics at nominal density (truth = drho x this)
-    ma0 = ma1 = ma2 = 0.0
-    if flags & 2:
-        vx, vy, vz = tr_vrel[k, 0], tr_vrel[k, 1], tr_vrel[k, 2]
-        vb0 = a00 * vx + a01 * vy + a02 * vz
-        vb1 = a10 * vx + a11 * vy + a12 * vz
-        vb2 = a20 * vx + a21 * vy + a22 * vz
-        V2 = vb0 * vb0 + vb1 * vb1 + vb2 * vb2
-        V = math.sqrt(V2)
-        u0, u1, u2 = vb0 / V, vb1 / V, vb2 / V
-        rho = tr_rho[k]
-        for f in range(fn.shape[0]):
-            n0, n1, n2 = fn[f, 0], fn[f, 1], fn[f, 2]
-            en = u0 * n0 + u1 * n1 + u2 * n2
-            if en > 0.0:
-                cf = -rho * V2 * fa[f] * en
-                cn = 2.0 * eps * en + (1.0 - eps) * vratio
-                F0 = cf * ((1.0 - eps) * u0 + cn * n0)
-                F1 = cf * ((1.0 - eps) * u1 + cn * n1)
-                F2 = cf * ((1.0 - eps) * u2 + cn * n2)
-                c0, c1, c2 = frc[f, 0], frc[f, 1], frc[f, 2]
-                ma0 += c1 * F2 - c2 * F1
-                ma1 += c2 * F0 - c0 * F2
-                ma2 += c0 * F1 - c1 * F0
-    # tracking law (controller: nominal Jn, rho0 aero, measured field)
-    Jw0 = Jn[0, 0] * w0 + Jn[0, 1] * w1 + Jn[0, 2] * w2
-    Jw1 = Jn[1, 0] * w0 + Jn[1, 1] * w1 + Jn[1, 2] * w2
-    Jw2 = Jn[2, 0] * w0 + Jn[2, 1] * w1 + Jn[2, 2] * w2
-    x0 = e1 * Dw2 - e2 * Dw1 - Ddw0  # (w_rel x D w_R) - D w_R'
-    x1 = e2 * Dw0 - e0 * Dw2 - Ddw1
-    x2 = e0 * Dw1 - e1 * Dw0 - Ddw2
-    Jx0 = Jn[0, 0] * x0 + Jn[0, 1] * x1 + Jn[0, 2] * x2
-    Jx1 = Jn[1, 0] * x0 + Jn[1, 1] * x1 + Jn[1, 2] * x2
-    Jx2 = Jn[2, 0] * x0 + Jn[2, 1] * x1 + Jn[2, 2] * x2
-    mc0 = -kw * e0 - kd * s0 + (w1 * Jw2 - w2 * Jw1) - Jx0 - gn0 - ma0
-    mc1 = -kw * e1 - kd * s1 + (w2 * Jw0 - w0 * Jw2) - Jx1 - gn1 - ma1
-    mc2 = -kw * e2 - kd * s2 + (w0 * Jw1 - w1 * Jw0) - Jx2 - gn2 - ma2
-    # actuator
-    if flags & 64:
-        mu0 = mu1 = mu2 = 0.0
-    elif flags & 16:
-        mu0, mu1, mu2 = mc0, mc1, mc2
-    else:
-        bb = Bm0 * Bm0 + Bm1 * Bm1 + Bm2 * Bm2
-        m0 = (Bm1 * mc2 - Bm2 * mc1) / bb
-        m1 = (Bm2 * mc0 - Bm0 * mc2) / bb
-        m2 = (Bm0 * mc1 - Bm1 * mc0) / bb
-        if flags & 32:
-            m0 = min(max(m0, -mmax), mmax)
-            m1 = min(max(m1, -mmax), mmax)
-            m2 = min(max(m2, -mmax), mmax)
-        else:
-            peak = max(abs(m0), abs(m1), abs(m2))
-            if peak > mmax:
-                sc = mmax / peak
-                m0 *= sc
-                m1 *= sc
-                m2 *= sc
-        mu0 = m1 * Bb2 - m2 * Bb1
-        mu1 = m2 * Bb0 - m0 * Bb2
-        mu2 = m0 * Bb1 - m1 * Bb0
-    # residual dipole and random disturbance
-    tq0 = mu0 + gg0 + drho * ma0
-    tq1 = mu1 + gg1 + drho * ma1
-    tq2 = mu2 + gg2 + drho * ma2
-    if flags & 8:
-        tq0 += m_res[1] * Bb2 - m_res[2] * Bb1
-        tq1 += m_res[2] * Bb0 - m_res[0] * Bb2
-        tq2 += m_res[0] * Bb1 - m_res[1] * Bb0
-    if flags & 4:
-        gmag = math.sqrt(gg0 * gg0 + gg1 * gg1 + gg2 * gg2)
-        tq0 += u_dist[0] * gmag
-        tq1 += u_dist[1] * gmag
-        tq2 += u_dist[2] * gmag
-    # truth dynamics
-    Tw0 = Jt[0, 0] * w0 + Jt[0, 1] * w1 + Jt[0, 2] * w2
-    Tw1 = Jt[1, 0] * w0 + Jt[1, 1] * w1 + Jt[1, 2] * w2
-    Tw2 = Jt[2, 0] * w0 + Jt[2, 1] * w1 + Jt[2, 2] * w2
-    h0 = tq0 - (w1 * Tw2 - w2 * Tw1)
-    h1 = tq1 - (w2 * Tw0 - w0 * Tw2)
-    h2 = tq2 - (w0 * Tw1 - w1 * Tw0)
-    out_dw[0] = Jti[0, 0] * h0 + Jti[0, 1] * h1 + Jti[0, 2] * h2
-    out_dw[1] = Jti[1, 0] * h0 + Jti[1, 1] * h1 + Jti[1, 2] * h2
-    out_dw[2] = Jti[2, 0] * h0 + Jti[2, 1] * h1 + Jti[2, 2] * h2
-    # q' = 1/2 q (x) (0, w)
-    out_dq[0] = -0.5 * (q1 * w0 + q2 * w1 + q3 * w2)
-    out_dq[1] = 0.5 * (q0 * w0 + q2 * w2 - q3 * w1)
-    out_dq[2] = 0.5 * (q0 * w1 + q3 * w0 - q1 * w2)
-    out_dq[3] = 0.5 * (q0 * w2 + q1 * w1 - q2 * w0)
-    torques[0], torques[1], torques[2] = mc0, mc1, mc2
-    torques[3], torques[4], torques[5] = mu0, mu1, mu2
-    torques[6], torques[7], torques[8] = e0, e1, e2
+@functools.lru_cache(maxsize=8)
+def _packed(key: str):
+    """Kernel-layout shared and constant arrays of a scenario (cached with the track)."""
+    import json
 
-
-@nb.njit(cache=True, inline="always")
-def _angles(q, R):
-    """2-3-1 angles of D = A(q) R^T (B relative to R)."""
-    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
-    a00 = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
-    a01 = 2.0 * (q1 * q2 + q0 * q3)
-    a02 = 2.0 * (q1 * q3 - q0 * q2)
-    a10 = 2.0 * (q1 * q2 - q0 * q3)
-    a11 = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
-    a12 = 2.0 * (q2 * q3 + q0 * q1)
-    a20 = 2.0 * (q1 * q3 + q0 * q2)
-    a21 = 2.0 * (q2 * q3 - q0 * q1)
-    a22 = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
-    d00 = a00 * R[0, 0] + a01 * R[0, 1] + a02 * R[0, 2]
-    d01 = a00 * R[1, 0] + a01 * R[1, 1] + a02 * R[1, 2]
-    d02 = a00 * R[2, 0] + a01 * R[2, 1] + a02 * R[2, 2]
-    d11 = a10 * R[1, 0] + a11 * R[1, 1] + a12 * R[1, 2]
-    d21 = a20 * R[1, 0] + a21 * R[1, 1] + a22 * R[1, 2]
-    beta = math.asin(min(1.0, max(-1.0, d01)))
-    alpha = math.atan2(-d02, d00)
-    gamma = math.atan2(-d21, d11)
-    return alpha, beta, gamma
-
-
-@nb.njit(parallel=True, cache=True)
-def _integrate(
-    h,
-    n_steps,
-    settle_step,
-    dec,
-    hold,
-    tr_r,
-    tr_vrel,
-    tr_Bt,
-    tr_Bm,
-    tr_ARI,
-    tr_wR,
-    tr_dwR,
-    tr_rho,
-    Jn,
-    fn,
-    fa,
-    frc,
-    eps,
-    vratio,
-    mmax,
-    flags,
-    Jt,
-    Jti,
-    drho,
-    kw,
-    kd,
-    q_init,
-    w_init,
-    noise_index,
-    dist_u,
-    m_res,
-    out_max,
-    out_status,
-    out_q,
-    out_w,
-    out_ts,
-):
-    M = Jt.shape[0]
-    n_out = out_ts.shape[1]
-    for m in nb.prange(M):
-        q = q_init[m].copy()
-        w = w_init[m].copy()
-        qs = np.empty(4)
-        ws = np.empty(3)
-        k1q = np.empty(4)
-        k2q = np.empty(4)
-        k3q = np.empty(4)
-        k4q = np.empty(4)
-        k1w = np.empty(3)
-        k2w = np.empty(3)
-        k3w = np.empty(3)
-        k4w = np.empty(3)
-        tq = np.empty(9)
-        tq_dummy = np.empty(9)
-        Jtm, Jtim = Jt[m], Jti[m]
-        dr, kwm, kdm = drho[m], kw[m], kd[m]
-        ni = noise_index[m]
-        mres = m_res[ni]
-        mx0 = mx1 = mx2 = 0.0
-        status = 0
-        for i in range(n_steps + 1):
-            k = 2 * i
-            ud = dist_u[ni, min(i // hold, dist_u.shape[1] - 1)]
-            _rhs(
-                k,
-                q,
-                w,
-                k1q,
-                k1w,
-                tq,
-                tr_r,
-                tr_vrel,
-                tr_Bt,
-                tr_Bm,
-                tr_ARI,
-                tr_wR,
-                tr_dwR,
-                tr_rho,
-                Jn,
-                fn,
-                fa,
-                frc,
-                eps,
-                vratio,
-                mmax,
-                flags,
-                Jtm,
-                Jtim,
-                dr,
-                kwm,
-                kdm,
-                ud,
-                mres,
-            )
-            al, be, ga = _angles(q, tr_ARI[k])
-            if i >= settle_step:
-                mx0 = max(mx0, abs(al))
-                mx1 = max(mx1, abs(be))
-                mx2 = max(mx2, abs(ga))
-            if n_out > 0 and i % dec == 0 and i // dec < n_out:
-                j = i // dec
-                out_ts[m, j, 0], out_ts[m, j, 1], out_ts[m, j, 2] = al, be, ga
-                for c in range(9):
-                    out_ts[m, j, 3 + c] = tq[c]
-            if not (
-                abs(w[0]) < DIVERGED_RATE
-                and abs(w[1]) < DIVERGED_RATE
-                and abs(w[2]) < DIVERGED_RATE
-            ):
-                status = 1
-                break
-            if i == n_steps:
-                break
-            for c in range(4):
-                qs[c] = q[c] + 0.5 * h * k1q[c]
-            for c in range(3):
-                ws[c] = w[c] + 0.5 * h * k1w[c]
-            _rhs(
-                k + 1,
-                qs,
-                ws,
-                k2q,
-                k2w,
-                tq_dummy,
-                tr_r,
-                tr_vrel,
-                tr_Bt,
-                tr_Bm,
-                tr_ARI,
-                tr_wR,
-                tr_dwR,
-                tr_rho,
-                Jn,
-                fn,
-                fa,
-                frc,
-                eps,
-                vratio,
-                mmax,
-                flags,
-                Jtm,
-                Jtim,
-                dr,
-                kwm,
-                kdm,
-                ud,
-                mres,
-            )
-            for c in range(4):
-                qs[c] = q[c] + 0.5 * h * k2q[c]
-            for c in range(3):
-                ws[c] = w[c] + 0.5 * h * k2w[c]
-            _rhs(
-                k + 1,
-                qs,
-                ws,
-                k3q,
-                k3w,
-                tq_dummy,
-                tr_r,
-                tr_vrel,
-                tr_Bt,
-                tr_Bm,
-                tr_ARI,
-                tr_wR,
-                tr_dwR,
-                tr_rho,
-                Jn,
-                fn,
-                fa,
-                frc,
-                eps,
-                vratio,
-                mmax,
-                flags,
-                Jtm,
-                Jtim,
-                dr,
-                kwm,
-                kdm,
-                ud,
-                mres,
-            )
-            for c in range(4):
-                qs[c] = q[c] + h * k3q[c]
-            for c in range(3):
-                ws[c] = w[c] + h * k3w[c]
-            _rhs(
-                k + 2,
-                qs,
-                ws,
-                k4q,
-                k4w,
-                tq_dummy,
-                tr_r,
-                tr_vrel,
-                tr_Bt,
-                tr_Bm,
-                tr_ARI,
-                tr_wR,
-                tr_dwR,
-                tr_rho,
-                Jn,
-                fn,
-                fa,
-                frc,
-                eps,
-                vratio,
-                mmax,
-                flags,
-                Jtm,
-                Jtim,
-                dr,
-                kwm,
-                kdm,
-                ud,
-                mres,
-            )
-            nq = 0.0
-            for c in range(4):
-                q[c] += h / 6.0 * (k1q[c] + 2.0 * k2q[c] + 2.0 * k3q[c] + k4q[c])
-                nq += q[c] * q[c]
-            nq = math.sqrt(nq)
-            for c in range(4):
-                q[c] /= nq
-            for c in range(3):
-                w[c] += h / 6.0 * (k1w[c] + 2.0 * k2w[c] + 2.0 * k3w[c] + k4w[c])
-        if status == 0 and not (
-            math.isfinite(mx0) and math.isfinite(mx1) and math.isfinite(mx2) and math.isfinite(q[0])
-        ):
-            status = 1
-        out_max[m, 0], out_max[m, 1], out_max[m, 2] = mx0, mx1, mx2
-        out_status[m] = status
-        for c in range(4):
-            out_q[m, c] = q[c]
-        for c in range(3):
-            out_w[m, c] = w[c]
+    scn = Scenario(**json.loads(key))
+    track = build_track(scn)
+    const = kernel.pack_const(scn.inertia, scn.specular_fraction, scn.reemission_speed_ratio,
+                              scn.dipole_limit_A_m2, track.faces_n, track.faces_area,
+                              track.faces_rc)
+    return kernel.pack_shared(track, scn.measured_field), const
 
 
 def _run_kernel(scn: Scenario, track: Track, mi: MemberInputs, decimate_s=None):
     M = mi.J.shape[0]
     h = scn.step_s
-    dec = 1
-    n_out = 0
+    dec, n_out = 1, 0
     if decimate_s is not None:
         dec = max(1, int(round(decimate_s / h)))
         n_out = scn.n_steps // dec + 1
-    B_meas = track.B_truth if scn.measured_field == "truth" else track.B_design
-    out_max = np.zeros((M, 3))
-    out_status = np.zeros(M, dtype=np.int8)
-    out_q = np.zeros((M, 4))
-    out_w = np.zeros((M, 3))
-    out_ts = np.full((M, n_out, 12), np.nan)
-    _integrate(
-        h,
-        scn.n_steps,
-        int(math.ceil(scn.settle_s / h - 1e-9)),
-        dec,
-        int(round(scn.disturbance_hold_s / h)),
-        track.r,
-        track.v_rel,
-        track.B_truth,
-        B_meas,
-        track.A_RI,
-        track.w_R,
-        track.w_R_dot,
-        track.rho,
-        np.ascontiguousarray(scn.inertia),
-        track.faces_n,
-        track.faces_area,
-        track.faces_rc,
-        scn.specular_fraction,
-        scn.reemission_speed_ratio,
-        scn.dipole_limit_A_m2,
-        _flags(scn),
-        mi.J,
-        mi.J_inv,
-        mi.drho,
-        mi.k_omega,
-        mi.k_d,
-        mi.q0,
-        mi.w0,
-        mi.noise_index,
-        mi.dist_u,
-        mi.m_res,
-        out_max,
-        out_status,
-        out_q,
-        out_w,
-        out_ts,
+    shared, const = _packed(_scenario_key(scn))
+    idx = kernel.pad_members(M)  # the tail block repeats the last member
+    P = kernel.pack_members(mi.J[idx], mi.J_inv[idx], mi.drho[idx], mi.k_omega[idx],
+                            mi.k_d[idx])
+    Mp = idx.size
+    out_max = np.zeros((Mp, 3))
+    out_status = np.zeros(Mp, dtype=np.int8)
+    out_q = np.zeros((Mp, 4))
+    out_w = np.zeros((Mp, 3))
+    out_ts = np.full((Mp, n_out, 12), np.nan)
+    kernel.integrate(
+        h, scn.n_steps, int(math.ceil(scn.settle_s / h - 1e-9)), dec,
+        int(round(scn.disturbance_hold_s / h)), shared, const, _flags(scn), P,
+        np.ascontiguousarray(mi.q0[idx]), np.ascontiguousarray(mi.w0[idx]),
+        np.ascontiguousarray(mi.noise_index[idx]), mi.dist_u, mi.m_res,
+        out_max, out_status, out_q, out_w, out_ts,
     )
-    return out_max, out_status, out_q, out_w, out_ts, dec
+    return out_max[:M], out_status[:M], out_q[:M], out_w[:M], out_ts[:M], dec
 
 
 def git_revision() -> str:

@@ -7,16 +7,17 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from aocs_lib import kernel
 from aocs_lib.rotations import dcm_from_quat, quat_normalize
 from aocs_lib.scenario import load_scenario
 from aocs_lib.simulate import (
     _flags,
-    _rhs,
+    _packed,
+    _params_frame,
     build_track,
     member_inputs,
     rhs_reference,
     simulate,
-    _params_frame,
 )
 
 
@@ -46,41 +47,81 @@ PERTURBED = pd.DataFrame(
 )
 
 
-@pytest.mark.parametrize("variant", [{}, {"actuator": "ideal"}, {"saturation": "clip"},
-                                     {"measured_field": "design"}])
+@pytest.mark.parametrize(
+    "variant",
+    [
+        {},
+        {"actuator": "ideal"},
+        {"saturation": "clip"},
+        {"measured_field": "design"},
+        {"actuator": "none"},
+    ],
+)
 def test_kernel_rhs_matches_numpy_reference(short, variant):
     scn = short.replace(**variant)
     track = build_track(scn)
     mi = member_inputs(scn, _params_frame(PERTURBED), track)
     rng = np.random.default_rng(7)
-    Jn = np.ascontiguousarray(scn.inertia)
-    for m in range(3):
-        for k in (0, 17, 101):
-            q = quat_normalize(mi.q0[m] + rng.normal(size=4) * 0.05)
-            w = mi.w0[m] + rng.normal(size=3) * 2e-3
-            u = mi.dist_u[mi.noise_index[m], 0]
-            dq, dw, tq = np.empty(4), np.empty(3), np.empty(9)
-            B_meas = track.B_truth if scn.measured_field == "truth" else track.B_design
-            _rhs(k, q, w, dq, dw, tq, track.r, track.v_rel, track.B_truth, B_meas, track.A_RI,
-                 track.w_R, track.w_R_dot, track.rho, Jn, track.faces_n, track.faces_area,
-                 track.faces_rc, scn.specular_fraction, scn.reemission_speed_ratio,
-                 scn.dipole_limit_A_m2, _flags(scn), mi.J[m], mi.J_inv[m], mi.drho[m],
-                 mi.k_omega[m], mi.k_d[m], u, mi.m_res[mi.noise_index[m]])
-            rdq, rdw, Mc, Mu, w_rel = rhs_reference(scn, track, mi, m, k, q, w, u_dist=u)
-            np.testing.assert_allclose(dq, rdq, rtol=1e-12, atol=1e-18)
-            np.testing.assert_allclose(dw, rdw, rtol=1e-9, atol=1e-16)
-            np.testing.assert_allclose(tq[0:3], Mc, rtol=1e-9, atol=1e-18)
-            np.testing.assert_allclose(tq[3:6], Mu, rtol=1e-9, atol=1e-18)
-            np.testing.assert_allclose(tq[6:9], w_rel, rtol=1e-9, atol=1e-18)
+    shared, const = _packed(scn.to_json())
+    P = kernel.pack_members(mi.J, mi.J_inv, mi.drho, mi.k_omega, mi.k_d)
+    L = 3
+    for k in (0, 17, 101):
+        Q = np.stack([quat_normalize(mi.q0[m] + rng.normal(size=4) * 0.05) for m in range(L)], 1)
+        W = np.stack([mi.w0[m] + rng.normal(size=3) * 2e-3 for m in range(L)], 1)
+        UD = np.ascontiguousarray(mi.dist_u[mi.noise_index, 5].T)
+        MR = np.ascontiguousarray(mi.m_res[mi.noise_index].T)
+        DQ, DW, TQ = np.empty((4, L)), np.empty((3, L)), np.empty((9, L))
+        kernel.rhs_block(
+            shared,
+            k,
+            const,
+            _flags(scn),
+            P,
+            0,
+            UD,
+            MR,
+            np.ascontiguousarray(Q),
+            np.ascontiguousarray(W),
+            DQ,
+            DW,
+            TQ,
+            np.empty((kernel.N_WORK, L)),
+        )
+        for m in range(L):
+            rdq, rdw, Mc, Mu, w_rel = rhs_reference(
+                scn, track, mi, m, k, Q[:, m], W[:, m], u_dist=UD[:, m]
+            )
+            np.testing.assert_allclose(DQ[:, m], rdq, rtol=1e-12, atol=1e-18)
+            np.testing.assert_allclose(DW[:, m], rdw, rtol=1e-9, atol=1e-16)
+            np.testing.assert_allclose(TQ[0:3, m], Mc, rtol=1e-9, atol=1e-18)
+            np.testing.assert_allclose(TQ[3:6, m], Mu, rtol=1e-9, atol=1e-18)
+            np.testing.assert_allclose(TQ[6:9, m], w_rel, rtol=1e-9, atol=1e-18)
+
+
+def test_members_in_a_padded_block_do_not_disturb_each_other(short):
+    """Results per member do not depend on block position or padding."""
+    full = simulate(short, pd.concat([PERTURBED] * 4, ignore_index=True))  # 12: 1.5 blocks
+    for j in range(3):
+        alone = simulate(short, PERTURBED.iloc[[j]])
+        np.testing.assert_array_equal(full.psi.values[j::3], alone.psi.item())
 
 
 def test_torque_free_body_conserves_energy_and_angular_momentum(paper):
     scn = paper.replace(
-        actuator="none", gravity_gradient=False, aerodynamic=False, random_torque=False,
-        residual_dipole=False, duration_orbits=1.0, step_s=1.0, reference="zero",
+        actuator="none",
+        gravity_gradient=False,
+        aerodynamic=False,
+        random_torque=False,
+        residual_dipole=False,
+        duration_orbits=1.0,
+        step_s=1.0,
+        reference="zero",
     )
-    p = PERTURBED.assign(init_wx=[0.004, -0.003, 0.002], init_wy=[0.001, 0.005, -0.004],
-                         init_wz=[-0.003, 0.002, 0.005])
+    p = PERTURBED.assign(
+        init_wx=[0.004, -0.003, 0.002],
+        init_wy=[0.001, 0.005, -0.004],
+        init_wz=[-0.003, 0.002, 0.005],
+    )
     ds = simulate(scn, p, return_final=True)
     track = build_track(scn)
     mi = member_inputs(scn, _params_frame(p), track)
@@ -96,8 +137,14 @@ def test_torque_free_body_conserves_energy_and_angular_momentum(paper):
 
 def test_gravity_gradient_pitch_libration_has_linear_theory_period(paper):
     scn = paper.replace(
-        actuator="none", aerodynamic=False, random_torque=False, residual_dipole=False,
-        j2=False, reference="zero", duration_orbits=3.0, step_s=2.0,
+        actuator="none",
+        aerodynamic=False,
+        random_torque=False,
+        residual_dipole=False,
+        j2=False,
+        reference="zero",
+        duration_orbits=3.0,
+        step_s=2.0,
     )
     ds = simulate(scn, {"init_alpha_deg": [0.5]}, timeseries=2.0)
     a = ds.angles.sel(angle="alpha").values[0]
@@ -108,14 +155,15 @@ def test_gravity_gradient_pitch_libration_has_linear_theory_period(paper):
     J1, J2, J3 = 0.14, 0.125, 0.09
     theory = scn.orbital_period_s / np.sqrt(3 * (J1 - J3) / J2)
     assert abs(period / theory - 1) < 0.01
-    assert float(ds.psi) < 0.6  # a small libration stays small
+    assert ds.psi.item() < 0.6  # a small libration stays small
 
 
 def test_ideal_actuator_holds_the_reference(short):
-    scn = short.replace(actuator="ideal", random_torque=False, residual_dipole=False,
-                        duration_orbits=1.0)
+    scn = short.replace(
+        actuator="ideal", random_torque=False, residual_dipole=False, duration_orbits=1.0
+    )
     ds = simulate(scn, None)
-    assert np.radians(float(ds.psi)) < 1e-8
+    assert np.radians(ds.psi.item()) < 1e-8
 
 
 def test_common_random_numbers_make_members_independent_of_the_batch(short):
@@ -130,8 +178,10 @@ def test_per_member_noise_is_keyed_by_member_index(short):
     assert len(set(np.round(ds.psi.values, 12))) == 3  # three realisations
     again = simulate(scn, PERTURBED.iloc[[1]].assign(noise_member=[2]))
     assert float(again.psi[0]) == float(ds.psi[2])
-    assert simulate(scn, PERTURBED, seed=1).psi.values.tolist() != simulate(
-        scn, PERTURBED, seed=2).psi.values.tolist()
+    assert (
+        simulate(scn, PERTURBED, seed=1).psi.values.tolist()
+        != simulate(scn, PERTURBED, seed=2).psi.values.tolist()
+    )
 
 
 def test_diverging_member_is_flagged_not_fatal(short):
