@@ -25,6 +25,8 @@ members and swarm particles comparable (SPEC §4.4).
 from __future__ import annotations
 
 import json
+import shutil
+import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -275,6 +277,7 @@ def ensembles(
     sobol_seed: int = 7,
     bin_deg: float = 0.5,
     wilks_confidence: float = 0.99,
+    replace_foreign_stores: bool = False,
     progress: bool = True,
 ) -> tuple[xr.Dataset, dict[str, xr.Dataset]]:
     """P1's two statistical ensembles and what is read from them (P1 §7-8, table 4, figs 6-7).
@@ -315,6 +318,10 @@ def ensembles(
         Histogram bin width [deg] (P1: 0.5).
     wilks_confidence : float
         Confidence of the Wilks statement.
+    replace_foreign_stores : bool
+        If a store in ``store_dir`` belongs to another run (e.g. the scenario changed
+        since), delete it with a warning and start afresh; default: refuse
+        (``ValueError``).
 
     Returns
     -------
@@ -346,10 +353,16 @@ def ensembles(
     stores = {"six_params": "ensembles_6.zarr", "seven_params": "ensembles_7.zarr"}
     members = {}
     for case, space in spaces.items():
-        store = None if store_dir is None else f"{store_dir}/{stores[case]}"
-        members[case] = ensemble.run(
-            scenario, space, n, seed, store=store, chunk=chunk, client=client, progress=progress
-        )
+        store = None if store_dir is None else Path(store_dir) / stores[case]
+        kw = dict(store=store, chunk=chunk, client=client, progress=progress)
+        try:
+            members[case] = ensemble.run(scenario, space, n, seed, **kw)
+        except ValueError as exc:
+            if not (replace_foreign_stores and "belongs to another ensemble" in str(exc)):
+                raise
+            warnings.warn(f"replacing {store}: {exc}", stacklevel=2)
+            shutil.rmtree(store)
+            members[case] = ensemble.run(scenario, space, n, seed, **kw)
     ref = paper_reference()
     per_case = [_case_summary(members[c], scenario, c, ref, bin_deg, p) for c in CASES]
     summary = xr.concat(per_case, dim="case", join="outer", combine_attrs="override")
