@@ -61,5 +61,22 @@ def write_netcdf(ds, path):
         )
         if path.exists():
             path.unlink()
-        ds.to_netcdf(path, engine="scipy")
+        ds3, enc = _netcdf3(ds)
+        ds3.to_netcdf(path, engine="scipy", encoding=enc)
         return "scipy"
+
+
+def _netcdf3(ds):
+    """A copy that netCDF3 can hold: times as float seconds, int64 as int32 or float."""
+    import numpy as np
+
+    out = ds.copy()
+    enc = {}
+    for name, var in list(out.variables.items()):
+        if np.issubdtype(var.dtype, np.datetime64):
+            enc[name] = {"units": "seconds since 1970-01-01", "dtype": "float64"}
+        elif var.dtype == np.int64:
+            v = var.values
+            small = v.size == 0 or (v.min() >= -(2**31) and v.max() < 2**31)
+            out[name] = var.astype(np.int32 if small else np.float64)
+    return out, enc

@@ -174,35 +174,8 @@ def _h_angles(w, inertia):
     return theta, phi
 
 
-def euler_motion(omega0, inertia, t, step_s=10.0):
-    """Torque-free motion from ``t0``: rates and the H-frame angles at times ``t``.
-
-    Parameters
-    ----------
-    omega0 : (P, 3) array
-        Body rate at t0 [rad/s].
-    inertia : (P, 3) array
-        Principal moments (any scale).
-    t : (N,) array
-        Times since t0, all >= 0 [s].
-    step_s : float
-        RK4 step; 10 s keeps the Sun-vector error below 0.01 deg at 2 deg/s (tested).
-
-    Returns
-    -------
-    omega : (P, N, 3) [rad/s]
-    theta, phi, psi : (P, N) [rad]
-        ``A_BH(t) = R2(phi) R3(theta) R2(psi)``, with ``psi(t0) = 0``.
-    """
-    omega0 = np.atleast_2d(np.asarray(omega0, dtype=float))
-    inertia = np.broadcast_to(np.asarray(inertia, dtype=float), omega0.shape)
-    t = np.asarray(t, dtype=float)
-    if np.any(t < 0):
-        raise ValueError("euler_motion needs t >= 0 (times since the fit epoch)")
-    tmax = max(float(t.max()), step_s) if t.size else step_s
-    m = int(np.ceil(tmax / step_s))
-    h = tmax / m
-    y = np.concatenate([omega0, np.zeros(omega0.shape[:-1] + (1,))], axis=-1)
+def _rk4_nodes(y, inertia, h, m):
+    """Plain NumPy RK4 of :func:`_rhs` on m steps: node values and derivatives (m+1, P, 4)."""
     ys = np.empty((m + 1,) + y.shape)
     fs = np.empty_like(ys)
     ys[0] = y
@@ -215,6 +188,102 @@ def euler_motion(omega0, inertia, t, step_s=10.0):
         y = y + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
         ys[i + 1] = y
     fs[m] = _rhs(y, inertia)
+    return ys, fs
+
+
+def _make_numba_rk4():
+    import numba
+
+    @numba.njit(cache=True, inline="always")
+    def rhs(w0, w1, w2, Ix, Iy, Iz, out):
+        out[0] = (Iy - Iz) / Ix * w1 * w2
+        out[1] = (Iz - Ix) / Iy * w2 * w0
+        out[2] = (Ix - Iy) / Iz * w0 * w1
+        H = np.sqrt((Ix * w0) ** 2 + (Iy * w1) ** 2 + (Iz * w2) ** 2)
+        den = (Ix * w0) ** 2 + (Iz * w2) ** 2
+        out[3] = H * (Ix * w0 * w0 + Iz * w2 * w2) / max(den, 1e-300)
+
+    @numba.njit(cache=True)
+    def rk4(y, inertia, h, m):
+        P = y.shape[0]
+        ys = np.empty((m + 1, P, 4))
+        fs = np.empty((m + 1, P, 4))
+        k1 = np.empty(4)
+        k2 = np.empty(4)
+        k3 = np.empty(4)
+        k4 = np.empty(4)
+        for p in range(P):
+            Ix, Iy, Iz = inertia[p, 0], inertia[p, 1], inertia[p, 2]
+            a0, a1, a2, a3 = y[p, 0], y[p, 1], y[p, 2], y[p, 3]
+            for i in range(m + 1):
+                ys[i, p, 0], ys[i, p, 1], ys[i, p, 2], ys[i, p, 3] = a0, a1, a2, a3
+                rhs(a0, a1, a2, Ix, Iy, Iz, k1)
+                for j in range(4):
+                    fs[i, p, j] = k1[j]
+                if i == m:
+                    break
+                rhs(
+                    a0 + 0.5 * h * k1[0], a1 + 0.5 * h * k1[1], a2 + 0.5 * h * k1[2], Ix, Iy, Iz, k2
+                )
+                rhs(
+                    a0 + 0.5 * h * k2[0], a1 + 0.5 * h * k2[1], a2 + 0.5 * h * k2[2], Ix, Iy, Iz, k3
+                )
+                rhs(a0 + h * k3[0], a1 + h * k3[1], a2 + h * k3[2], Ix, Iy, Iz, k4)
+                a0 += h / 6.0 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+                a1 += h / 6.0 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+                a2 += h / 6.0 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
+                a3 += h / 6.0 * (k1[3] + 2 * k2[3] + 2 * k3[3] + k4[3])
+        return ys, fs
+
+    return rk4
+
+
+_NUMBA_RK4 = None
+
+
+def _rk4_nodes_numba(y, inertia, h, m):
+    """Compiled twin of :func:`_rk4_nodes` (tested against it)."""
+    global _NUMBA_RK4
+    if _NUMBA_RK4 is None:
+        _NUMBA_RK4 = _make_numba_rk4()
+    return _NUMBA_RK4(y, inertia, float(h), int(m))
+
+
+def euler_motion(omega0, inertia, t, step_s=10.0, use_numba=True):
+    """Torque-free motion from ``t0``: rates and the H-frame angles at times ``t``.
+
+    Parameters
+    ----------
+    omega0 : (P, 3) array
+        Body rate at t0 [rad/s].
+    inertia : (P, 3) array
+        Principal moments (any scale).
+    t : (N,) array
+        Times since t0, all >= 0 [s].
+    step_s : float
+        RK4 step; 10 s keeps the Sun-vector error below 0.01 deg at 2 deg/s (tested).
+    use_numba : bool
+        Compiled RK4 kernel (default) or the plain NumPy reference.
+
+    Returns
+    -------
+    omega : (P, N, 3) [rad/s]
+    theta, phi, psi : (P, N) [rad]
+        ``A_BH(t) = R2(phi) R3(theta) R2(psi)``, with ``psi(t0) = 0``.
+    """
+    omega0 = np.atleast_2d(np.asarray(omega0, dtype=float))
+    inertia = np.ascontiguousarray(np.broadcast_to(np.asarray(inertia, dtype=float), omega0.shape))
+    t = np.asarray(t, dtype=float)
+    if np.any(t < 0):
+        raise ValueError("euler_motion needs t >= 0 (times since the fit epoch)")
+    tmax = max(float(t.max()), step_s) if t.size else step_s
+    m = int(np.ceil(tmax / step_s))
+    h = tmax / m
+    y = np.concatenate([omega0, np.zeros(omega0.shape[:-1] + (1,))], axis=-1)
+    if use_numba:
+        ys, fs = _rk4_nodes_numba(np.ascontiguousarray(y), np.ascontiguousarray(inertia), h, m)
+    else:
+        ys, fs = _rk4_nodes(y, inertia, h, m)
     # cubic Hermite between nodes (values and derivatives known at every node)
     i = np.minimum((t / h).astype(int), m - 1)
     s = (t / h - i)[:, None, None]
@@ -300,6 +369,8 @@ def reference_euler_motion(omega0, inertia, A0, t, rtol=1e-11, atol=1e-13):
         return np.concatenate([qd, euler_rates(w, inertia)])
 
     t = np.asarray(t, dtype=float)
+    if t.max() <= 0.0:
+        return np.repeat(np.asarray(A0, float)[None], len(t), 0), np.tile(omega0, (len(t), 1))
     sol = solve_ivp(
         rhs,
         (0.0, float(t.max())),

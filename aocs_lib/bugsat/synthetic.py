@@ -191,13 +191,15 @@ def p2_reachable(sun_O2, sun_B, alpha_max=np.pi / 2):
 @dataclass(frozen=True)
 class IntervalTruth:
     start: _dt.datetime
+    epoch: _dt.datetime
     duration_s: float
     n_vectors: int
     tle: tuple
     tle_later: tuple
-    omega0: np.ndarray  # rad/s, body, at start
-    A0: np.ndarray  # A_BI at start
+    omega0: np.ndarray  # rad/s, body, at epoch
+    A0: np.ndarray  # A_BI at epoch
     inertia: np.ndarray
+    p2_reachable: bool
 
 
 def _sso_raan_deg(when, ltan_h):
@@ -207,7 +209,7 @@ def _sso_raan_deg(when, ltan_h):
     return (ra_sun + 15.0 * (ltan_h - 12.0)) % 360.0
 
 
-def _interval_truth(k, start, duration, n_vec, rng, cfg):
+def _interval_tles(k, start, rng, cfg):
     epoch_tle = start - _dt.timedelta(days=0.4)
     l1, l2 = format_tle(
         epoch_tle,
@@ -234,8 +236,13 @@ def _interval_truth(k, start, duration, n_vec, rng, cfg):
         element_number=901 + k,
         rev_number=40011 + 15 * k,
     )
+    return (l1, l2), (m1, m2)
+
+
+def _interval_truth(k, start, epoch, duration, n_vec, tle, tle_later, rng, cfg):
+    """Truth state at ``epoch`` (the interval's first sunlit beacon = the fit epoch)."""
     inertia = np.asarray(cfg["inertia"], dtype=float)
-    geo = geometry((l1, l2), start, [0.0])
+    geo = geometry(tle, epoch, [0.0])
     s_I = geo.sun_I[0]
     eps = np.radians(cfg["epsilon_deg"][k])
     alpha_k = np.radians(cfg["alpha_k_deg"][k])
@@ -243,7 +250,8 @@ def _interval_truth(k, start, duration, n_vec, rng, cfg):
     want_unreachable = cfg["p2_unreachable"][k]
     # H at angle eps from the Sun, azimuth about the Sun drawn; then the spin phase
     # zeta about H is searched so that P2's phi = 0 form is (un)reachable as asked
-    for _ in range(200):
+    best = None
+    for _ in range(60):
         az = rng.uniform(0, 2 * np.pi)
         e1 = np.cross(s_I, geo.A_O2I[0, 2])
         e1 /= np.linalg.norm(e1)
@@ -253,20 +261,23 @@ def _interval_truth(k, start, duration, n_vec, rng, cfg):
         x /= np.linalg.norm(x)
         A_HI = np.stack([x, h_I, np.cross(x, h_I)])
         chi = rng.uniform(0, 2 * np.pi)  # azimuth of H about body Y
-        zetas = rng.uniform(0, 2 * np.pi, 64)
-        for zeta in zetas:
+        for zeta in rng.uniform(0, 2 * np.pi, 32):
             A0 = R2(chi) @ R3(alpha_k) @ R2(zeta) @ A_HI
             ok, sols = p2_reachable(geo.sun_O2[0], A0 @ s_I)
-            # margin: keep the truth clearly inside / outside the P2 region
+            # margin: how clearly the truth is inside / outside the P2 region
             margin = min((min(abs(a), abs(a - np.pi / 2)) for _, a in sols), default=1.0)
-            if ok != want_unreachable and margin > np.radians(8):
-                h_B = A0 @ h_I
-                H = wy * inertia[1] / np.cos(alpha_k)
-                omega0 = H * h_B / inertia
-                return IntervalTruth(
-                    start, duration, n_vec, (l1, l2), (m1, m2), omega0, A0, inertia
-                )
-    raise RuntimeError(f"interval {k + 1}: no truth attitude met the reachability request")
+            score = margin if ok != want_unreachable else -margin
+            if best is None or score > best[0]:
+                best = (score, A0, h_I, ok)
+        if best[0] > np.radians(8):
+            break
+    _, A0, h_I, ok = best  # the request may be impossible for this interval's geometry
+    h_B = A0 @ h_I
+    H = wy * inertia[1] / np.cos(alpha_k)
+    omega0 = H * h_B / inertia
+    return IntervalTruth(
+        start, epoch, duration, n_vec, tle, tle_later, omega0, A0, inertia, bool(ok)
+    )
 
 
 # --------------------------------------------------------------------------------------
@@ -312,14 +323,13 @@ def generate(seed=20220110, config=None, intervals=P2_INTERVALS):
     obs_id = 5_100_000
     for k, (start_s, duration, n_vec) in enumerate(intervals):
         start = _dt.datetime.fromisoformat(start_s.replace("Z", "+00:00"))
-        tr = _interval_truth(k, start, duration, n_vec, rng, cfg)
-        truths.append(tr)
-        tles.append((f"BUGSAT-1 (SYNTHETIC {k + 1}a)", *tr.tle))
-        tles.append((f"BUGSAT-1 (SYNTHETIC {k + 1}b)", *tr.tle_later))
-        period = cfg["beacon_period_s"]
-        phase = rng.uniform(0, period)
-        t = np.arange(phase, duration, period)
-        geo = geometry(tr.tle, start, t)
+        tle, tle_later = _interval_tles(k, start, rng, cfg)
+        tles.append((f"BUGSAT-1 (SYNTHETIC {k + 1}a)", *tle))
+        tles.append((f"BUGSAT-1 (SYNTHETIC {k + 1}b)", *tle_later))
+        period = int(cfg["beacon_period_s"])
+        phase = int(rng.integers(0, period))  # rtc_s is whole seconds: so are beacon times
+        t = np.arange(phase, duration, period, dtype=float)
+        geo = geometry(tle, start, t)
         windows = _passes(duration, rng, int(rng.integers(5, 8)))
         in_pass = np.zeros(len(t), bool)
         for a, b in windows:
@@ -330,9 +340,13 @@ def generate(seed=20220110, config=None, intervals=P2_INTERVALS):
         keep_sun = np.sort(rng.choice(cand_sun, n_vec, replace=False))
         cand_dark = np.flatnonzero(in_pass & geo.eclipse)
         keep_dark = np.sort(rng.choice(cand_dark, min(len(cand_dark), 6), replace=False))
+        keep_dark = keep_dark[keep_dark > keep_sun[0]]
         keep = np.union1d(keep_sun, keep_dark)
+        epoch = start + _dt.timedelta(seconds=float(t[keep[0]]))
+        tr = _interval_truth(k, start, epoch, duration, n_vec, tle, tle_later, rng, cfg)
+        truths.append(tr)
         tk = t[keep]
-        A, w = reference_euler_motion(tr.omega0, tr.inertia, tr.A0, tk)
+        A, w = reference_euler_motion(tr.omega0, tr.inertia, tr.A0, tk - tk[0])
         sun_B = np.einsum("nij,nj->ni", A, geo.sun_I[keep])
         sun_B = _perturb_direction(sun_B, np.radians(cfg["sun_noise_deg"]), rng)
         sun_raw = np.round(sun_B * 16384.0)
@@ -431,12 +445,12 @@ def _truth_dataset(truths, rows, cfg, seed):
             "omega0": (
                 ("interval", "axis"),
                 np.degrees([t.omega0 for t in truths]),
-                {"units": "deg/s", "long_name": "true body rate at interval start"},
+                {"units": "deg/s", "long_name": "true body rate at epoch"},
             ),
             "q0": (
                 ("interval", "quat"),
                 np.array([quat_from_dcm(t.A0) for t in truths]),
-                {"units": "1", "long_name": "true A_BI at interval start, scalar-first quaternion"},
+                {"units": "1", "long_name": "true A_BI at epoch, scalar-first quaternion"},
             ),
             "inertia": (
                 ("interval", "axis"),
@@ -451,7 +465,20 @@ def _truth_dataset(truths, rows, cfg, seed):
             "start": (
                 "interval",
                 np.array([np.datetime64(t.start.replace(tzinfo=None), "ns") for t in truths]),
-                {"long_name": "interval start (UTC), epoch of omega0 and q0"},
+                {"long_name": "interval start (UTC)"},
+            ),
+            "epoch": (
+                "interval",
+                np.array([np.datetime64(t.epoch.replace(tzinfo=None), "ns") for t in truths]),
+                {"long_name": "epoch of omega0 and q0: first sunlit beacon (UTC)"},
+            ),
+            "p2_reachable": (
+                "interval",
+                np.array([t.p2_reachable for t in truths]),
+                {
+                    "units": "1",
+                    "long_name": "true S_B(t0) has a phi=0 form with alpha in [0, 90 deg]",
+                },
             ),
             "duration_s": (
                 "interval",
@@ -524,10 +551,10 @@ def truth_state_at(truth, k, when):
     """True ``(A_BI, omega [rad/s])`` of interval ``k`` (0-based) at UTC datetimes ``when``."""
     from ..rotations import dcm_from_quat
 
-    start = (
-        truth["start"].values[k].astype("datetime64[us]").astype(_dt.datetime).replace(tzinfo=UTC)
+    epoch = (
+        truth["epoch"].values[k].astype("datetime64[us]").astype(_dt.datetime).replace(tzinfo=UTC)
     )
-    t = np.array([(w - start).total_seconds() for w in when])
+    t = np.array([(w - epoch).total_seconds() for w in when])
     A0 = dcm_from_quat(truth["q0"].values[k])
     omega0 = np.radians(truth["omega0"].values[k])
     tt = np.concatenate([[0.0], t]) if t.min() > 0 else t
