@@ -6,10 +6,11 @@ The figure is rendered to PNG by Agg and shown in an ``ipywidgets.Image``, so th
 explorer works with any matplotlib backend and under papermill (no widget frontend):
 building it runs one update and returns.
 
-Latency (one member, P1 scenario, 2 s RK4 step, 2 cores): about 0.05 s for the
-simulation of 1 orbit and 0.15 s for 6 orbits once the numba kernel is compiled or
-loaded from its cache (the very first update also builds the orbit/field track, about
-1-2 s); drawing adds about 0.1 s. ``Explorer.last_timing`` holds the measured numbers.
+Latency (one member, P1 scenario, 2 s RK4 step, 2 shared cores), once the numba kernel
+is compiled or loaded from its cache: 1 orbit about 0.04 s simulation + 0.12 s drawing
+(~0.15 s per update, smooth enough to drag); 6 orbits about 0.1 s + 0.14 s (~0.3 s).
+The first update of a scenario also builds its orbit/field track (1-3 s, cached).
+``Explorer.last_timing`` holds the measured numbers of the last update.
 """
 
 from __future__ import annotations
