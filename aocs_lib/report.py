@@ -379,7 +379,7 @@ def _dataset_info(path: Path) -> DatasetInfo:
                     v.attrs.get("long_name", "—"),
                 )
             )
-            if "paper_label" in v.attrs and "paper_value" in v.attrs and v.size <= 64:
+            if "paper_label" in v.attrs and "paper_value" in v.attrs and v.size <= 4096:
                 try:
                     lab = normalise_label(v.attrs["paper_label"])
                 except ValueError:
@@ -498,6 +498,13 @@ def build_index(reports_dir, results_dir, output_html, notebooks_dir=None) -> Pa
     runs = _collect_notebooks(reports_dir, notebooks_dir)
     datasets = _collect_datasets(results_dir)
 
+    # a Dataset left by a notebook that did not finish is partial, whatever it contains
+    by_name = {d.name: d for d in datasets}
+    for run in runs:
+        d = by_name.get(PRODUCTS.get(run.name, ""))
+        if d is not None and run.status != "ok" and d.complete:
+            d.complete, d.detail = False, f"written by {run.name}, which is {run.status}"
+
     tables: dict[str, list[tuple[str, str]]] = {}
     for run in runs:
         for label, frag in run.tables:
@@ -566,7 +573,6 @@ def build_index(reports_dir, results_dir, output_html, notebooks_dir=None) -> Pa
         "<th>Dataset</th><th>version</th><th>git revision</th><th>scenario hash</th>"
         "<th>seed</th></tr>"
     )
-    by_name = {d.name: d for d in datasets}
     for r in runs:
         d = by_name.get(PRODUCTS.get(r.name, ""))
         a = d.attrs if d else {}

@@ -231,3 +231,13 @@ def test_partial_zarr_store_is_flagged(tmp_path):
     ds.to_zarr(res / "ensembles.zarr")
     page = build_index(rep, res, rep / "index.html", notebooks_dir=tmp_path).read_text()
     assert "partial store: 4 of 10 members committed" in page and "INCOMPLETE" in page
+
+
+def test_dataset_of_a_failed_notebook_is_partial_and_its_values_not_reported(fake_run):
+    rep, res, nbs = fake_run
+    (rep / "01_nominal.ipynb").unlink()
+    _notebook(rep / "01_nominal.failed.ipynb", [], error=True)
+    page = build_index(rep, res, rep / "index.html", notebooks_dir=nbs).read_text()
+    assert "nominal.nc: written by 01_nominal, which is failed" in page
+    assert "table1_ours [altitude_km]" not in page
+    assert 'data-missing="P1 table 1"' in page
