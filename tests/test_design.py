@@ -1,0 +1,187 @@
+"""Tests of aocs_lib.design: P1 eq. (16) objective, Floquet multipliers (eq. 17), design file.
+
+Authorities: an independent per-time-step loop over aocs_lib.torques and
+aocs_lib.control.reference_frame (eq. 16); the analytic closed loop
+``J_i theta'' + k_w theta' + 2 k_d theta = 0`` (ideal actuator); the committed design file.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from aocs_lib import design as d
+from aocs_lib.control import reference_frame, tracking_error_vector
+from aocs_lib.rotations import dcm_231
+from aocs_lib.scenario import load_scenario
+from aocs_lib.simulate import build_track
+from aocs_lib.torques import aerodynamic_torque, gravity_gradient_torque
+
+
+@pytest.fixture(scope="module")
+def scn():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return load_scenario("drobysheva2025", reference="zero")
+
+
+@pytest.fixture(scope="module")
+def design_ds():
+    return d.open_design()
+
+
+def _phi_loop(scn, coeffs_deg):
+    """eq. (16) by a plain loop over the simulator's track (one orbit), torque by torque."""
+    s1 = scn.replace(reference="given", reference_coeffs_deg=tuple(coeffs_deg), duration_orbits=1.0)
+    tr = build_track(s1)
+    J = s1.inertia
+    worst = 0.0
+    for k in range(tr.t.size):
+        A = tr.A_RI[k]
+        w, wd = tr.w_R[k], tr.w_R_dot[k]
+        M = np.cross(w, J @ w) + J @ wd
+        M = M - gravity_gradient_torque(A @ tr.r[k], J)
+        M = M - aerodynamic_torque(
+            A @ tr.v_rel[k],
+            tr.rho[k],
+            tr.faces_n,
+            tr.faces_area,
+            tr.faces_rc,
+            s1.specular_fraction,
+            s1.reemission_speed_ratio,
+        )
+        B = A @ tr.B_design[k]
+        worst = max(worst, abs(B @ M) / np.linalg.norm(B))
+    return worst, tr.t.size
+
+
+def test_reference_frame_closed_form_matches_control_module(scn):
+    rng = np.random.default_rng(3)
+    c = rng.uniform(-5, 5, (2, 12))
+    u = np.linspace(0, 2 * np.pi, 50)
+    n = scn.orbital_rate
+    w_O = np.tile([0.0, n, 1e-7], (50, 1))
+    w_O_dot = np.tile([0.0, 0.0, 1e-10], (50, 1))
+    C, w, wd = d._reference_frame_batch(np.radians(c).reshape(-1, 3, 4), u, n, w_O, w_O_dot)
+    for p in range(2):
+        C2, w2, wd2 = reference_frame(np.radians(c[p]).reshape(3, 4), u, n, w_O, w_O_dot)
+        np.testing.assert_allclose(C[p], C2, atol=1e-14)
+        np.testing.assert_allclose(w[p], w2, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(wd[p], wd2, rtol=0, atol=1e-18)
+
+
+@pytest.mark.parametrize("which", ["zero", "random"])
+def test_phi_vectorised_equals_plain_loop_over_time(scn, which):
+    c = np.zeros(12) if which == "zero" else np.random.default_rng(7).uniform(-5, 5, 12)
+    phi_loop, K = _phi_loop(scn, c)
+    phi_vec = d.reference_objective(c[None], scn, n_grid=K, n_orbits=1.0)
+    assert phi_vec.shape == (1,)
+    np.testing.assert_allclose(phi_vec[0], phi_loop, rtol=1e-9)
+
+
+def test_phi_time_grid_is_converged(scn):
+    c = np.random.default_rng(1).uniform(-5, 5, (3, 12))
+    coarse = d.reference_objective(c, scn, n_grid=720)
+    fine = d.reference_objective(c, scn, n_grid=2880)
+    np.testing.assert_allclose(coarse, fine, rtol=1e-3)
+
+
+def test_small_angle_tracking_error_is_twice_the_rotation_vector():
+    # D = R1(g) R3(b) R2(a) ~ E - [theta]x with theta = (g, a, b): S_d ~ 2 theta
+    a, b, g = 1e-4, -2e-4, 3e-4
+    np.testing.assert_allclose(
+        tracking_error_vector(dcm_231(a, b, g)), 2 * np.array([g, a, b]), rtol=1e-3
+    )
+
+
+def _analytic_multipliers(scn, k_omega, k_d):
+    """exp(lambda T) of J_i theta'' + k_w theta' + 2 k_d theta = 0, per principal axis."""
+    T = d.linearisation_scenario(scn).duration_s
+    lam = [np.exp(r * T) for J in np.diag(scn.inertia) for r in np.roots([J, k_omega, 2 * k_d])]
+    return np.sort_complex(np.array(lam))
+
+
+@pytest.mark.parametrize("k_omega,k_d", [(5e-5, 1e-8), (2e-5, 5e-9)])
+def test_ideal_actuator_multipliers_match_analytic_closed_loop(scn, k_omega, k_d):
+    ideal = scn.replace(actuator="ideal")
+    fm = d.floquet_multipliers(ideal, k_omega, k_d)
+    lam = np.sort_complex(fm["multiplier_real"].values + 1j * fm["multiplier_imag"].values)
+    np.testing.assert_allclose(lam, _analytic_multipliers(scn, k_omega, k_d), atol=2e-5)
+
+
+def test_designed_pair_stable_and_insensitive_to_delta(design_ds):
+    scn = d.designed_scenario(design_ds=design_ds)
+    kw, kd = float(design_ds["k_omega_floquet"]), float(design_ds["k_d_floquet"])
+    mods = [
+        d.floquet_multipliers(scn, kw, kd, delta=delta)["multiplier_abs"].values
+        for delta in (1e-5, 1e-4, 1e-3)
+    ]
+    assert np.all(mods[1] < 1.0)
+    np.testing.assert_allclose(mods[0], mods[1], atol=2e-4)  # a decade below the default
+    np.testing.assert_allclose(mods[2], mods[1], atol=2e-3)  # a decade above
+    np.testing.assert_allclose(mods[1].max(), float(design_ds["max_abs_multiplier"]), rtol=1e-6)
+
+
+def test_gain_objective_penalises_diverging_and_unstable_pairs_without_raising(scn):
+    lin = d.linearisation_scenario(scn.replace(actuator="ideal"))
+    # k_omega = 10 N m s: explicit RK4 with h = 2 s blows up (|omega| > 1 rad/s)
+    x = np.log10([[10.0, 1e-6], [5e-5, 1e-8]])
+    val = d.gains_objective(x, lin)
+    assert val[0] == d.DIVERGED_PENALTY
+    assert 0.0 < val[1] < 1.0
+    # magnetic loop at the top corner of P1's box: unstable, penalised as >= 2
+    mag = d.gains_objective(np.log10([[1e-2, 5e-5]]), d.linearisation_scenario(scn))
+    assert np.isfinite(mag[0]) and mag[0] >= 2.0
+
+
+def test_gain_search_runs_on_a_tiny_swarm(scn):
+    ds = d.gains(scn, n_particles=3, max_iter=2, seed=0)
+    lo, hi = d.GAIN_BOUNDS["k_omega"]
+    assert lo <= float(ds["k_omega"]) <= hi
+    assert ds["multiplier_abs"].sizes["multiplier"] == 6
+    assert "gain_iteration" in ds.dims and "git_revision" in ds.attrs
+
+
+def test_committed_design_file_has_what_load_scenario_reads(design_ds):
+    for v, unit in (("reference_coeffs", "deg"), ("k_omega", "N m s"), ("k_d", "N m")):
+        assert v in design_ds and design_ds[v].attrs["units"] == unit
+    assert design_ds["reference_coeffs"].size == 12
+    scn = d.designed_scenario()
+    np.testing.assert_allclose(scn.reference_coeffs_deg, design_ds["reference_coeffs"].values)
+    assert scn.k_omega_N_m_s == float(design_ds["k_omega"])
+    assert scn.k_d_N_m == float(design_ds["k_d"])
+    assert np.all(np.abs(design_ds["reference_coeffs"].values) <= d.COEFF_BOUND_DEG)
+    for v in design_ds.data_vars:
+        assert "units" in design_ds[v].attrs, v
+    # no h5py: the design must not sit where load_scenario would crash on it
+    if not d._have_h5py():
+        assert not d.DESIGN_PATH.exists()
+        with pytest.warns(UserWarning, match="not found"):
+            load_scenario("drobysheva2025")
+
+
+def test_designed_phi_below_zero_reference_phi(design_ds, scn):
+    n_orbits = float(design_ds.attrs["ref_n_orbits"])
+    n_grid = int(design_ds.attrs["ref_n_grid"])
+    c = design_ds["reference_coeffs"].values
+    phi = d.reference_objective(np.vstack([c, np.zeros(12)]), scn, n_grid, n_orbits)
+    np.testing.assert_allclose(phi[0], float(design_ds["phi"]), rtol=1e-9)
+    np.testing.assert_allclose(phi[1], float(design_ds["phi_zero"]), rtol=1e-9)
+    assert phi[0] < 0.5 * phi[1]
+
+
+def test_tuned_pair_is_admissible(design_ds):
+    assert np.all(design_ds["tuned_multiplier_abs"].values < 1.0)
+    assert np.all(design_ds["multiplier_abs"].values < 1.0)
+
+
+@pytest.mark.slow
+def test_paper_scale_design_is_reproducible(design_ds):
+    scn = load_scenario("drobysheva2025", reference="zero")
+    seed = int(design_ds.attrs["seed"])
+    ds = d.design(scn, seed=seed, write=False, gain_choice=design_ds.attrs["gain_choice"])
+    np.testing.assert_allclose(ds["reference_coeffs"], design_ds["reference_coeffs"], atol=1e-9)
+    np.testing.assert_allclose(float(ds["k_omega"]), float(design_ds["k_omega"]), rtol=1e-9)
+    np.testing.assert_allclose(float(ds["k_d"]), float(design_ds["k_d"]), rtol=1e-9)
