@@ -59,6 +59,8 @@ def run_notebook(notebook, output, *, profile="paper", parameters=None, kernel="
         )
     except pm.PapermillExecutionError as e:
         output.rename(failed) if output.exists() else None
+        # an older index must not keep saying "complete"
+        (output.parent / "index.html").unlink(missing_ok=True)
         raise RuntimeError(
             f"{notebook}: cell {e.exec_count} failed with {e.ename}: {e.evalue}\n"
             f"partial output kept in {failed}"

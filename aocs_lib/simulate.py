@@ -189,7 +189,7 @@ def _build_track(scn: Scenario) -> Track:
 
 # --------------------------------------------------------------------------- members
 def _params_frame(params) -> pd.DataFrame:
-    if params is None:
+    if params is None or (isinstance(params, dict) and not params):
         params = pd.DataFrame(index=[0])
     if isinstance(params, xr.Dataset):
         keep = [k for k in params.data_vars if k in _INPUT_COLUMNS]
