@@ -70,23 +70,7 @@ def test_kernel_rhs_matches_numpy_reference(short, variant):
         W = np.stack([mi.w0[m] + rng.normal(size=3) * 2e-3 for m in range(L)], 1)
         UD = np.ascontiguousarray(mi.dist_u[mi.noise_index, 5].T)
         MR = np.ascontiguousarray(mi.m_res[mi.noise_index].T)
-        DQ, DW, TQ = np.empty((4, L)), np.empty((3, L)), np.empty((9, L))
-        kernel.rhs_block(
-            shared,
-            k,
-            const,
-            _flags(scn),
-            P,
-            0,
-            UD,
-            MR,
-            np.ascontiguousarray(Q),
-            np.ascontiguousarray(W),
-            DQ,
-            DW,
-            TQ,
-            np.empty((kernel.N_WORK, L)),
-        )
+        DQ, DW, TQ = kernel.rhs_lanes(shared, k, const, _flags(scn), P, UD, MR, Q, W)
         for m in range(L):
             rdq, rdw, Mc, Mu, w_rel = rhs_reference(
                 scn, track, mi, m, k, Q[:, m], W[:, m], u_dist=UD[:, m]
