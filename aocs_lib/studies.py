@@ -531,6 +531,7 @@ def pso_worst_case(
     patience: int = 10,
     radius: float = 0.05,
     schedule: pso.Schedule | None = None,
+    restarts: int = 1,
     progress: bool = True,
 ) -> xr.Dataset:
     """Worst ψ over ``space`` by particle swarm (P1 §6, tables 5-6).
@@ -548,6 +549,11 @@ def pso_worst_case(
         seven with 35), 150 iterations.
     n_particles, max_iter, seed, tol, patience, radius, schedule
         Passed to :func:`aocs_lib.pso.maximize`.
+    restarts : int
+        Independent swarms with seeds ``seed, seed + 1, ...``; the best is kept (its
+        history and table 5), every swarm's best ψ and evaluations are stored
+        (``restart_*`` over ``restart``). A single swarm with P1's settings can stop
+        early on a local maximum of the rugged ψ landscape; restarts are the cheap cure.
 
     Returns
     -------
@@ -564,19 +570,26 @@ def pso_worst_case(
     def objective(x):
         return _psi_or_nan(simulate(scenario, _params_frame(space, x)))
 
-    res = pso.maximize(
-        objective,
-        bounds,
-        n_particles=n_particles,
-        max_iter=max_iter,
-        seed=seed,
-        tol=tol,
-        patience=patience,
-        radius=radius,
-        schedule=schedule,
-        names=list(free),
-        progress=progress,
-    )
+    if isinstance(restarts, bool) or int(restarts) != restarts or restarts < 1:
+        raise ValueError(f"restarts = {restarts} must be an integer >= 1")
+    results = [
+        pso.maximize(
+            objective,
+            bounds,
+            n_particles=n_particles,
+            max_iter=max_iter,
+            seed=seed + r,
+            tol=tol,
+            patience=patience,
+            radius=radius,
+            schedule=schedule,
+            names=list(free),
+            progress=progress,
+        )
+        for r in range(int(restarts))
+    ]
+    best_r = int(np.argmax([r.fun if np.isfinite(r.fun) else -np.inf for r in results]))
+    res = results[best_r]
     case = case_of(space)
     ref = paper_reference()
     best = simulate(scenario, _params_frame(space, res.x))
@@ -627,6 +640,24 @@ def pso_worst_case(
         {"units": "1", "long_name": "objective evaluations (initial swarm included)"},
     )
     out["n_nonfinite"] = ((), int(res.n_nonfinite), {"units": "1", "long_name": "NaN values"})
+    rr = {"long_name": "independent swarm (seed + restart)", "units": "1"}
+    out["restart_psi_worst"] = (
+        "restart",
+        [float(r.fun) for r in results],
+        {"units": "deg", "long_name": "best psi of each swarm"},
+    )
+    out["restart_n_iterations"] = (
+        "restart",
+        [int(r.nit) for r in results],
+        {"units": "1", "long_name": "iterations at stop of each swarm"},
+    )
+    out["restart_n_evaluations"] = (
+        "restart",
+        [int(r.nfev) for r in results],
+        {"units": "1", "long_name": "evaluations of each swarm"},
+    )
+    out = out.assign_coords(restart=("restart", np.arange(len(results)), rr))
+    out["best_restart"] = ((), best_r, {"units": "1", "long_name": "swarm kept"})
     out["stop_reason"] = ((), str(res.stop_reason), {"units": "1", "long_name": "why it stopped"})
     parameter_units = [space.units_of(k) for k in free]
     out["parameter_units"] = (
@@ -641,6 +672,7 @@ def pso_worst_case(
         seed=int(seed),
         noise=scenario.noise,
         sampler="pso",
+        restarts=int(restarts),
         **_space_attrs(space),
         **{f"pso_{k}": v for k, v in hist_attrs.items() if k not in ("seed",)},
         **_ref_attrs(f"P1_table5_{case}", ref["table5"][case]),

@@ -217,3 +217,14 @@ def test_results_written_with_units_and_paper_labels(corners, tiny, tmp_path):
                     .attrs["paper_label"]
                     .startswith("P1 table")
                 )
+
+
+def test_pso_restarts_keep_the_best_swarm(tiny):
+    space = studies.paper_space(drho=1.25)
+    ds = studies.pso_worst_case(tiny, space, 4, 2, seed=3, restarts=3, progress=False)
+    one = studies.pso_worst_case(tiny, space, 4, 2, seed=4, progress=False)
+    assert ds.sizes["restart"] == 3
+    assert float(ds["psi_worst"]) == float(ds["restart_psi_worst"].max())
+    assert float(ds["restart_psi_worst"][1]) == float(one["psi_worst"])  # seed + 1
+    with pytest.raises(ValueError, match="restarts"):
+        studies.pso_worst_case(tiny, space, 4, 2, seed=3, restarts=0, progress=False)
