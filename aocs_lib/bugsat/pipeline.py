@@ -686,9 +686,9 @@ def default_data_paths(root=REPO_DATA / "bugsat1"):
     root = Path(root)
     raw = root / "raw"
     frames = sorted(raw.glob("frames_*.json")) + sorted(raw.glob("*.csv")) if raw.exists() else []
-    tles = sorted(raw.glob("tle*.txt")) if raw.exists() else []
-    if frames and tles:
-        return [str(f) for f in frames], str(tles[-1]), "real"
+    tle = raw / "tle_40014.txt"  # a validated history (fetch --tle-history)
+    if frames and tle.exists():
+        return [str(f) for f in frames], str(tle), "real"
     return (
         str(root / "bugsat1_synthetic_frames.json"),
         str(root / "bugsat1_synthetic_tle.txt"),
@@ -697,3 +697,67 @@ def default_data_paths(root=REPO_DATA / "bugsat1"):
 
 
 _ = _dt  # datetime is part of the public types (intervals accept datetimes)
+
+
+def compare_with_truth(result, truth):
+    """Errors of a :func:`reconstruct` result against the synthetic truth, per interval.
+
+    Observables only where the Sun-only fit cannot see more: the Sun in body
+    axes at t0 and the angle epsilon between K (angular momentum) and the Sun;
+    the body rate at t0 (for the constant-omega model also against the true
+    interval-mean rate); mu; the full attitude at t0 once the magnetometer has
+    fixed the rotation about the Sun line.
+
+    Parameters
+    ----------
+    result : Dataset from :func:`reconstruct` on the synthetic frames
+    truth : Dataset ``data/bugsat1/bugsat1_synthetic_truth.nc``
+    """
+    from ..rotations import dcm_from_quat
+    from .synthetic import truth_state_at
+
+    rows = []
+    for i in range(result.sizes["interval"]):
+        # the truth interval is the one whose start matches (results number from 1)
+        dt_start = np.abs(
+            (truth["start"].values - result["start"].values[i]) / np.timedelta64(1, "s")
+        )
+        k = int(np.argmin(dt_start))
+        if dt_start[k] > 1.0:
+            raise ValueError(
+                f"result interval starting {result['start'].values[i]} is not in the truth file"
+            )
+        t0 = result["t0"].values[i].astype("datetime64[us]").astype(_dt.datetime)
+        t0 = t0.replace(tzinfo=_dt.timezone.utc)
+        A, w = truth_state_at(truth, int(k), [t0])
+        sun_I = result["sun_inertial_t0"].values[i]
+        sb_true = A[0] @ sun_I
+        inertia = truth["inertia"].values[k]
+        h_I = A[0].T @ (inertia * w[0])
+        eps_true = np.degrees(np.arccos(np.clip(h_I @ sun_I / np.linalg.norm(h_I), -1, 1)))
+        # true interval-mean body rate (what the constant-omega model can return)
+        sel = truth["beacon_interval"].values == k
+        w_mean = truth["beacon_omega"].values[sel].mean(axis=0)
+        sb_fit = result["sun_body_t0"].values[i]
+        row = {
+            "interval": int(k + 1),
+            "omega_true": np.degrees(w[0]),
+            "omega_err": result["omega"].values[i] - np.degrees(w[0]),
+            "omega_z": (result["omega"].values[i] - np.degrees(w[0]))
+            / result["omega_sigma"].values[i],
+            "omega_mean_true": w_mean,
+            "omega_err_vs_mean": result["omega"].values[i] - w_mean,
+            "sun_body_err_deg": float(np.degrees(np.arccos(np.clip(sb_fit @ sb_true, -1, 1)))),
+            "epsilon_true": float(eps_true),
+            "epsilon_err": float(result["epsilon"].values[i] - eps_true),
+            "mu_true": float(truth["mu"].values[k]),
+            "p2_reachable_true": bool(truth["p2_reachable"].values[k]),
+        }
+        if "mu" in result:
+            row["mu_err"] = float(result["mu"].values[i] - truth["mu"].values[k])
+        A_full = result["A_BI_t0_full"].values[i]
+        if np.all(np.isfinite(A_full)):
+            row["attitude_err_full_deg"] = float(np.degrees(angle_between_dcms(A_full, A[0])))
+        rows.append(row)
+    _ = dcm_from_quat
+    return rows

@@ -1,0 +1,34 @@
+"""The shipped synthetic set: labelled synthetic, P2 table 1 counts, truth beside the frames."""
+
+import json
+
+import numpy as np
+import xarray as xr
+
+from aocs_lib.bugsat.frames import read_frames
+from aocs_lib.bugsat.intervals import parse_intervals
+from aocs_lib.bugsat.synthetic import P2_INTERVALS, TRUTH_DEFAULTS
+
+
+def test_truth_file_documents_mu_rates_and_is_labelled_synthetic():
+    truth = xr.open_dataset("data/bugsat1/bugsat1_synthetic_truth.nc")
+    assert truth.attrs["data_source"] == "synthetic" and "SYNTHETIC" in truth.attrs["title"]
+    np.testing.assert_allclose(truth.mu.values, 0.30)
+    np.testing.assert_allclose(
+        truth.omega0.values[:, 1], TRUTH_DEFAULTS["omega_y_deg_s"], atol=0.02
+    )
+    cfg = json.loads(truth.attrs["config"])
+    assert cfg["sun_noise_deg"] == 1.0
+
+
+def test_each_interval_has_p2_counts_eclipse_gaps_and_starts_near_its_start():
+    ds = read_frames("data/bugsat1/bugsat1_synthetic_frames.json")
+    t = ds.time.values
+    for (start, dur), (_, _, n) in zip(parse_intervals(None), P2_INTERVALS, strict=True):
+        lo = np.datetime64(start.replace(tzinfo=None), "ns")
+        m = (t >= lo) & (t <= lo + np.timedelta64(int(dur), "s"))
+        assert int(ds.sun_valid.values[m].sum()) == n
+        assert int((~ds.sun_valid.values[m]).sum()) > 0  # eclipse beacons: Sun vector zero
+    # the sunlit vectors are unit vectors to the 1/16384 quantisation
+    norms = np.linalg.norm(ds.sun_body.values[ds.sun_valid.values], axis=1)
+    assert np.abs(norms - 1).max() < 3e-4
