@@ -211,7 +211,7 @@ def fig11_hodographs(ds):
 
 
 def combine_models(ds_const, ds_euler):
-    """One Dataset with a ``model`` dimension (variables only one model has are NaN in the other)."""
+    """One Dataset with a ``model`` dimension (a variable one model lacks is NaN there)."""
     both = xr.concat(
         [ds_const, ds_euler],
         dim=pd.Index(["constant_omega", "euler"], name="model"),
