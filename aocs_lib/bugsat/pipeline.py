@@ -128,8 +128,9 @@ def _p2_angles(prob, x, cov, n_mc, rng):
     draws = rng.multivariate_normal(x, cov, size=n_mc, method="eigh") if n_mc else []
     vals = np.array([enc(d)[1:] for d in draws]) if len(draws) else np.empty((0, 2))
     dpsi = np.degrees(np.angle(np.exp(1j * np.radians(vals[:, 0] - psi)))) if len(vals) else []
-    s_psi = float(np.nanstd(dpsi)) if len(vals) else np.nan
-    s_alpha = float(np.nanstd(vals[:, 1])) if len(vals) else np.nan
+    finite = np.isfinite(vals[:, 1]) if len(vals) else np.zeros(0, bool)
+    s_psi = float(np.std(np.asarray(dpsi)[finite])) if finite.sum() > 1 else np.nan
+    s_alpha = float(np.std(vals[finite, 1])) if finite.sum() > 1 else np.nan
     return bool(ok), psi, alpha, s_psi, s_alpha
 
 
