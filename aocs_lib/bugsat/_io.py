@@ -29,11 +29,13 @@ def provenance(seed=None, data_source="unknown", **extra):
     """Dataset attrs: package version, git revision, seed, created (UTC), data source."""
     from .. import __version__
 
+    now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
     attrs = {
-        "package": "aocs_lib",
+        "package": "aocs-workbench",
         "package_version": __version__,
         "git_revision": git_revision(),
-        "created_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "created": now,
+        "created_utc": now,
         "data_source": data_source,
     }
     if seed is not None:

@@ -372,21 +372,12 @@ def _dataset(results, model, telemetry, seed, is_p2, sizes):
         vt[i, : r["data"].n] = r["data"].t
     ds = xr.Dataset(
         {
-            "start": ("interval", start, {"long_name": "interval start (UTC)"}),
             "duration_s": (
                 "interval",
                 [r["data"].duration_s for r in results],
                 _a("s", "interval length"),
             ),
             "n_vectors": ("interval", [r["data"].n for r in results], _a("1", "valid Sun vectors")),
-            "t0": ("interval", t0, {"long_name": "fit epoch: first valid Sun vector (UTC)"}),
-            "tle_epoch": (
-                "interval",
-                np.array(
-                    [np.datetime64(r["data"].tle.epoch.replace(tzinfo=None), "ns") for r in results]
-                ),
-                {"long_name": "epoch of the TLE used"},
-            ),
             "omega": (
                 ("interval", "axis"),
                 omega,
@@ -535,7 +526,20 @@ def _dataset(results, model, telemetry, seed, is_p2, sizes):
                 _a("1", "Sun direction at t0, GCRS"),
             ),
         },
-        coords={"interval": idx, "axis": ["x", "y", "z"]},
+        coords={
+            "interval": idx,
+            "axis": ["x", "y", "z"],
+            # times are coordinates: netCDF keeps their units in the encoding
+            "start": ("interval", start, {"long_name": "interval start (UTC)"}),
+            "t0": ("interval", t0, {"long_name": "fit epoch: first valid Sun vector (UTC)"}),
+            "tle_epoch": (
+                "interval",
+                np.array(
+                    [np.datetime64(r["data"].tle.epoch.replace(tzinfo=None), "ns") for r in results]
+                ),
+                {"long_name": "epoch of the TLE used"},
+            ),
+        },
     )
     if model == "euler":
         ds["mu"] = ("interval", [r.x[5] for r in R], _a("1", "inertia ratio (Iy-Iz)/Ix, Euler fit"))
@@ -579,6 +583,16 @@ def _dataset(results, model, telemetry, seed, is_p2, sizes):
             frames_source=telemetry.attrs.get("source", ""),
             frame_counts=telemetry.attrs.get("frame_counts", ""),
             de_settings=json.dumps({"F": 0.5, "CR": 0.9, **sizes}),
+            sampler="scipy.optimize.differential_evolution (F=0.5, CR=0.9), Latin hypercube",
+            scenario=json.dumps(
+                {
+                    "model": model,
+                    "intervals": [
+                        [r["data"].start.isoformat(), r["data"].duration_s] for r in results
+                    ],
+                    "tles": [list(r["data"].tle.lines) for r in results],
+                }
+            ),
             title=f"BugSat-1 rotation reconstruction ({model})",
             references="P2: Belokonov & Lomaka 2023, DOI 10.31857/S0002338823020051",
         )

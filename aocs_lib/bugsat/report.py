@@ -219,8 +219,19 @@ def combine_models(ds_const, ds_euler):
         data_vars="all",
         coords="minimal",
         compat="override",
-        combine_attrs="drop_conflicts",
+        combine_attrs="override",
     )
     both["model"].attrs["long_name"] = "rotation model"
-    both.attrs["title"] = "BugSat-1 rotation reconstruction (constant-omega and Euler models)"
+    # provenance of the later run; the per-model settings and times kept under their names
+    attrs = dict(ds_euler.attrs)
+    for key in ("model", "de_settings", "scenario", "created", "git_revision"):
+        attrs.pop(key, None)
+        for name, d in (("constant_omega", ds_const), ("euler", ds_euler)):
+            if key in d.attrs:
+                attrs[f"{key}_{name}"] = d.attrs[key]
+    attrs["created"] = ds_euler.attrs.get("created", "")
+    attrs["git_revision"] = ds_euler.attrs.get("git_revision", "unknown")
+    attrs["models"] = "constant_omega, euler"
+    attrs["title"] = "BugSat-1 rotation reconstruction (constant-omega and Euler models)"
+    both.attrs = attrs
     return both
