@@ -54,7 +54,7 @@ FLAG_GRAV, FLAG_AERO, FLAG_DIST, FLAG_RES, FLAG_IDEAL, FLAG_CLIP, FLAG_NONE = (
     64,
 )
 
-_FM = {"contract", "nsz", "arcp"}  # no nnan/ninf: NaN detection must keep working
+_FM = {"nsz"}  # no contract/arcp: every lane rounds alike; no nnan/ninf: NaN checks work
 
 
 @nb.njit(cache=True, fastmath=_FM, error_model="numpy")

@@ -140,12 +140,6 @@ def test_bad_chunk_is_refused(tiny, space):
         ensemble.run(tiny, space, 2, seed=1, chunk=0, progress=False)
 
 
-KERNEL_BATCH_BUG = (
-    "kernel.py (2cd7b5e, member blocks): with per-member noise or time series a member's "
-    "result depends on its batch neighbours at the 1e-15 level; members must be independent"
-)
-
-
 def test_per_member_noise_does_not_depend_on_chunking(tiny, space):
     scn = tiny.replace(noise="per_member")
     a = ensemble.run(scn, space, 6, seed=2, chunk=2, progress=False)
@@ -166,7 +160,6 @@ def test_timeseries_are_appended_along_member(tiny, space, tmp_path):
     xr.testing.assert_allclose(_data(ds), _data(mem), rtol=1e-12, atol=1e-12)
 
 
-@pytest.mark.xfail(reason=KERNEL_BATCH_BUG, strict=False)
 @pytest.mark.parametrize("variant", ["per_member", "timeseries"])
 def test_chunking_is_bit_identical_with_noise_per_member_and_time_series(tiny, space, variant):
     scn = tiny.replace(noise="per_member") if variant == "per_member" else tiny

@@ -195,3 +195,14 @@ def test_dataset_schema_has_units_long_names_and_provenance(short):
         assert key in ds.attrs
     assert ds.angles.dims == ("member", "time", "angle")
     np.testing.assert_allclose(ds.psi, np.abs(ds.angles).max(("time", "angle")), atol=0.5)
+
+
+@pytest.mark.parametrize("variant", [{"noise": "per_member"}, {"timeseries": 60.0}])
+def test_member_results_are_bit_identical_whatever_the_batch(short, variant):
+    """A member's lane in its block must not change a single bit (no FMA contraction)."""
+    scn = short.replace(noise=variant.get("noise", "common"))
+    p = pd.concat([PERTURBED] * 5, ignore_index=True).assign(noise_member=np.arange(15))
+    ts = variant.get("timeseries")
+    whole = simulate(scn, p, timeseries=ts)
+    parts = [simulate(scn, p.iloc[i : i + 4], timeseries=ts) for i in range(0, 15, 4)]
+    np.testing.assert_array_equal(whole.psi.values, np.concatenate([d.psi.values for d in parts]))
