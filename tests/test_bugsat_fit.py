@@ -111,3 +111,17 @@ def test_euler_recovers_all_five_intervals_and_joint_mu():
         assert r["attitude_err_full_deg"] < 3.0
     assert abs(float(ds.mu_joint) - 0.30) < 0.02
     assert sum(abs(r["mu_err"]) < 0.02 for r in rows) >= 4
+
+
+def test_reconstruct_takes_read_objects_and_datetime_intervals():
+    import datetime as dt
+
+    from aocs_lib.bugsat.frames import read_frames
+    from aocs_lib.bugsat.tle import read_tles
+
+    start = dt.datetime(2022, 5, 15, 8, 41, tzinfo=dt.timezone.utc)
+    ds = reconstruct(read_frames(FRAMES), read_tles(TLES), [(start, 6420)], profile="quick")
+    assert ds.sizes["interval"] == 1 and int(ds.n_vectors[0]) == 117
+    assert "p2_omega" not in ds  # P2 reference values only for P2's own intervals
+    with pytest.raises(ValueError, match="no time zone"):
+        reconstruct(FRAMES, TLES, [(dt.datetime(2022, 5, 15), 6420)])
