@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as _dt
+import hashlib
 import json
 import os
 import time
@@ -573,8 +574,18 @@ def _dataset(results, model, telemetry, seed, is_p2, sizes):
         _a("mixed", "Gauss-Newton covariance of params"),
     )
     ds = ds.assign_coords(parameter_2=names)
+    scenario = json.dumps(
+        {
+            "model": model,
+            "intervals": [[r["data"].start.isoformat(), r["data"].duration_s] for r in results],
+            "tles": [list(r["data"].tle.lines) for r in results],
+        }
+    )
     if is_p2:
         _add_p2_reference(ds)
+    for name in ("interval", "axis", "parameter", "parameter_2"):
+        ds[name].attrs.setdefault("units", "1")
+        ds[name].attrs.setdefault("long_name", name.replace("_", " "))
     ds.attrs.update(
         provenance(
             seed=seed,
@@ -584,15 +595,8 @@ def _dataset(results, model, telemetry, seed, is_p2, sizes):
             frame_counts=telemetry.attrs.get("frame_counts", ""),
             de_settings=json.dumps({"F": 0.5, "CR": 0.9, **sizes}),
             sampler="scipy.optimize.differential_evolution (F=0.5, CR=0.9), Latin hypercube",
-            scenario=json.dumps(
-                {
-                    "model": model,
-                    "intervals": [
-                        [r["data"].start.isoformat(), r["data"].duration_s] for r in results
-                    ],
-                    "tles": [list(r["data"].tle.lines) for r in results],
-                }
-            ),
+            scenario=scenario,
+            scenario_digest=hashlib.sha256(scenario.encode()).hexdigest()[:16],
             title=f"BugSat-1 rotation reconstruction ({model})",
             references="P2: Belokonov & Lomaka 2023, DOI 10.31857/S0002338823020051",
         )
@@ -630,6 +634,22 @@ def _add_p2_reference(ds):
         ("p2_mu_sigma", "mu_sigma", "1"),
     ):
         ds[key] = ("interval", [r[src] for r in t4], _a(units, f"P2 table 4 {src}"))
+    refs = {
+        "n_vectors": ("P2 table 1", [n for _, _, n in P2_INTERVALS]),
+        "omega": ("P2 table 3", np.array([r["omega_deg_s"] for r in t3]).ravel().tolist()),
+        "omega_norm": ("P2 table 3", [r["omega_norm_deg_s"] for r in t3]),
+        "psi": ("P2 table 3", [r["psi_deg"] for r in t3]),
+        "alpha": ("P2 table 3", [r["alpha_deg"] for r in t3]),
+        "sigma_J": ("P2 table 3", [r["sigma_J"] for r in t3]),
+        "delta_S": ("P2 table 3", [r["delta_S_deg"] for r in t3]),
+        "alpha_k": ("P2 table 4", [r["alpha_k_deg"] for r in t4]),
+        "precession_rate": ("P2 table 4", [r["precession_rate_deg_s"] for r in t4]),
+        "epsilon": ("P2 table 4", [r["epsilon_deg"] for r in t4]),
+        "mu" if "mu" in ds else "mu_p2_formula": ("P2 table 4", [r["mu_mean"] for r in t4]),
+    }
+    for name, (label, value) in refs.items():
+        ds[name].attrs["paper_label"] = label
+        ds[name].attrs["paper_value"] = np.asarray(value, dtype=float)
     ds["p2_n_vectors"] = (
         "interval",
         [n for _, _, n in P2_INTERVALS],
