@@ -157,13 +157,13 @@ def main(argv=None):
             with tempfile.TemporaryDirectory() as d:
                 t0 = time.perf_counter()
                 local = ensemble.run(s, space, 2048, seed=5, store=Path(d) / "a.zarr",
-                                     progress=False)
+                                     progress=False).load()  # before the store is deleted
                 t_threads = time.perf_counter() - t0
                 with LocalCluster(n_workers=2, threads_per_worker=1, processes=True) as c, \
                         Client(c) as client:
                     t0 = time.perf_counter()
                     remote = ensemble.run(s, space, 2048, seed=5, store=Path(d) / "b.zarr",
-                                          client=client, progress=False)
+                                          client=client, progress=False).load()
                     t_dask = time.perf_counter() - t0
             res["dask"] = {"members": 2048, "orbits": 1.0, "threaded_s": round(t_threads, 2),
                            "localcluster_2workers_s": round(t_dask, 2),
