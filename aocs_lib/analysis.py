@@ -386,11 +386,12 @@ def ecss_interpretations(angles_deg, xi_deg) -> xr.Dataset:
     """
     if isinstance(angles_deg, xr.DataArray):
         da = angles_deg
-        if "axis" in da.dims:
-            da = abs(da).max("axis", skipna=False)
+        for dim in ("angle", "axis"):  # the simulator's "angle" (alpha, beta, gamma)
+            if dim in da.dims:
+                da = abs(da).max(dim, skipna=False)
         if da.ndim != 2:
             raise ValueError(
-                f"angles_deg has dims {angles_deg.dims}; expected (member, time[, axis])"
+                f"angles_deg has dims {angles_deg.dims}; expected (member, time[, angle])"
             )
         other = [d for d in da.dims if d != "time"]
         member_dim = other[0] if "time" in da.dims else da.dims[0]

@@ -414,7 +414,7 @@ def ensembles(
         ).load()
         members["timeseries"] = ts
         # simulate names the angle dimension "angle"; ecss_interpretations expects "axis"
-        angles = ts["angles"].rename(angle="axis")
+        angles = ts["angles"]
         ecss = analysis.ecss_interpretations(angles, np.asarray(xi_deg, dtype=float))
         for k in ("ensemble", "temporal_min", "temporal_mean", "mixed"):
             summary[f"ecss_{k}"] = ecss[k]

@@ -213,3 +213,15 @@ def test_wilks_statement_for_p1_ensemble():
     w = wilks_statement(26492, 0.99, psi_max_deg=45.70)
     assert w["quantile"] == pytest.approx(0.01 ** (1 / 26492), rel=1e-12)
     assert "45.70°" in w["text"] and "99.983 %" in w["text"]
+
+
+def test_ecss_accepts_the_simulators_angle_dimension():
+
+    rng = np.random.default_rng(0)
+    a = rng.uniform(-12, 12, (4, 50, 3))
+    with_angle = xr.DataArray(a, dims=("member", "time", "angle"))
+    with_axis = xr.DataArray(a, dims=("member", "time", "axis"))
+    r1 = ecss_interpretations(with_angle, 10.0)
+    r2 = ecss_interpretations(with_axis, 10.0)
+    assert float(r1["ensemble"]) == float(r2["ensemble"])
+    assert float(r1["mixed"]) == pytest.approx(np.mean(np.abs(a).max(axis=2) <= 10.0), abs=1e-12)
