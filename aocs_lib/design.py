@@ -508,6 +508,26 @@ def gains_objective(log_gains, scenario: Scenario, delta: float = 1e-4) -> np.nd
     return np.where(ok & np.isfinite(m), val, DIVERGED_PENALTY)
 
 
+GAIN_NAMES = ("log10_k_omega", "log10_k_d")
+
+
+def _log_gain_search(objective, n_particles, max_iter, seed, progress):
+    """PSO over (log10 k_omega, log10 k_d) in P1 eq. (17)'s box; returns (res, wall, kw, kd)."""
+    bounds = [tuple(np.log10(GAIN_BOUNDS[k])) for k in ("k_omega", "k_d")]
+    t0 = time.perf_counter()
+    res = minimize(
+        objective,
+        bounds,
+        n_particles=n_particles,
+        max_iter=max_iter,
+        seed=seed,
+        names=GAIN_NAMES,
+        progress=progress,
+    )
+    kw, kd = (float(v) for v in 10**res.x)
+    return res, time.perf_counter() - t0, kw, kd
+
+
 def gains(
     scenario: Scenario,
     *,
@@ -539,20 +559,9 @@ def gains(
         history (positions in log10), provenance attrs.
     """
     scn = linearisation_scenario(scenario)
-    bounds = [tuple(np.log10(GAIN_BOUNDS[k])) for k in ("k_omega", "k_d")]
-    names = ("log10_k_omega", "log10_k_d")
-    t0 = time.perf_counter()
-    res = minimize(
-        lambda x: gains_objective(x, scn, delta),
-        bounds,
-        n_particles=n_particles,
-        max_iter=max_iter,
-        seed=seed,
-        names=names,
-        progress=progress,
+    res, wall, kw, kd = _log_gain_search(
+        lambda x: gains_objective(x, scn, delta), n_particles, max_iter, seed, progress
     )
-    wall = time.perf_counter() - t0
-    kw, kd = (float(v) for v in 10**res.x)
     fm = floquet_multipliers(scn, kw, kd, delta, linearise=False)
     ds = fm.drop_vars(["monodromy", "state", "state_in"])
     ds = ds.rename({"ok": "multipliers_ok", "nonlinearity": "floquet_nonlinearity"})
@@ -563,7 +572,7 @@ def gains(
         res.fun,
         {"units": "1", "long_name": "P1 eq. (17) objective at the design (penalised)"},
     )
-    ds = ds.merge(_history(res, "gain", names, "log10", "1"))
+    ds = ds.merge(_history(res, "gain", GAIN_NAMES, "log10", "1"))
     ds.attrs = provenance(
         scn,
         seed=seed,
@@ -626,20 +635,9 @@ def tuned_gains(
     xarray.Dataset
         ``k_omega_tuned``, ``k_d_tuned``, ``psi_tuned``, ``tuned_*`` PSO history, attrs.
     """
-    bounds = [tuple(np.log10(GAIN_BOUNDS[k])) for k in ("k_omega", "k_d")]
-    names = ("log10_k_omega", "log10_k_d")
-    t0 = time.perf_counter()
-    res = minimize(
-        lambda x: tuned_gains_objective(x, scenario, delta),
-        bounds,
-        n_particles=n_particles,
-        max_iter=max_iter,
-        seed=seed,
-        names=names,
-        progress=progress,
+    res, wall, kw, kd = _log_gain_search(
+        lambda x: tuned_gains_objective(x, scenario, delta), n_particles, max_iter, seed, progress
     )
-    wall = time.perf_counter() - t0
-    kw, kd = (float(v) for v in 10**res.x)
     ds = xr.Dataset()
     ds["k_omega_tuned"] = ((), kw, {"units": "N m s", "long_name": "k_omega, best nominal psi"})
     ds["k_d_tuned"] = ((), kd, {"units": "N m", "long_name": "k_d, best nominal psi"})
@@ -648,7 +646,7 @@ def tuned_gains(
         res.fun,
         {"units": "deg", "long_name": "nominal psi (design field, no noise) of the tuned pair"},
     )
-    ds = ds.merge(_history(res, "tuned", names, "log10", "deg"))
+    ds = ds.merge(_history(res, "tuned", GAIN_NAMES, "log10", "deg"))
     ds.attrs = provenance(
         nominal_scenario(scenario),
         seed=seed,
