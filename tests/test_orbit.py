@@ -90,3 +90,27 @@ def test_o2_frame_axes():
     assert orthonormality_error(O2).max() < 1e-14
     np.testing.assert_allclose(O2[:, 0], r / A, atol=1e-15)
     np.testing.assert_allclose(O2[:, 1], v / np.linalg.norm(v, axis=1)[:, None], atol=1e-12)
+
+
+def test_sgp4_matches_vallado_verification_case_00005():
+    """Vallado et al. (2006) SGP4 verification, satellite 00005 at t_since = 0 (TEME).
+
+    skyfield returns GCRS; in mid-2000 TEME and GCRS differ by < 0.02 deg
+    (precession since J2000 plus nutation), lengths are frame-free.
+    """
+    import datetime as dt
+
+    from aocs_lib.orbit import sgp4_state
+
+    lines = (
+        "1 00005U 58002B   00179.78495062  .00000023  00000-0  28098-4 0  4753",
+        "2 00005  34.2682 348.7242 1859667 331.7664  19.3264 10.82419157413667",
+    )
+    epoch = dt.datetime(2000, 1, 1, tzinfo=dt.UTC) + dt.timedelta(days=179.78495062 - 1)
+    r, v = sgp4_state(lines, [epoch])
+    r_teme = np.array([7022.46529266, -1400.08296755, 0.03995155]) * 1e3
+    v_teme = np.array([1.893841015, 6.405893759, 4.534807250]) * 1e3
+    np.testing.assert_allclose(np.linalg.norm(r[0]), np.linalg.norm(r_teme), atol=1.0)
+    np.testing.assert_allclose(np.linalg.norm(v[0]), np.linalg.norm(v_teme), atol=1e-3)
+    ang = np.degrees(np.arccos(r[0] @ r_teme / np.linalg.norm(r[0]) / np.linalg.norm(r_teme)))
+    assert ang < 0.02
