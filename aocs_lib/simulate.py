@@ -42,6 +42,7 @@ from .orbit import MU_EARTH, R_EARTH, circular_orbit_state, frame_o1, kepler_j2_
 from .rotations import dcm_231, quat_from_dcm
 from .scenario import Scenario
 from .spacecraft import BoxGeometry, perturbed_inertia
+from .torques import noise_realisation
 
 __all__ = [
     "PARAMETERS",
@@ -280,9 +281,9 @@ def member_inputs(scn: Scenario, params: pd.DataFrame, track: Track, seed=None) 
     dist_u = np.zeros((len(real), n_hold, 3))
     m_res = np.zeros((len(real), 3))
     for j, rid in enumerate(real):
-        rng = np.random.default_rng(np.random.SeedSequence([seed, int(rid)]))
-        m_res[j] = rng.uniform(-1.0, 1.0, 3) * scn.residual_dipole_A_m2
-        dist_u[j] = rng.uniform(-1.0, 1.0, (n_hold, 3)) * scn.random_torque_fraction
+        m_res[j], dist_u[j] = noise_realisation(
+            seed, rid, n_hold, scn.random_torque_fraction, scn.residual_dipole_A_m2
+        )
     return MemberInputs(
         J=Jt,
         J_inv=np.ascontiguousarray(np.linalg.inv(Jt)),
@@ -318,9 +319,15 @@ def _packed(key: str):
 
     scn = Scenario(**json.loads(key))
     track = build_track(scn)
-    const = kernel.pack_const(scn.inertia, scn.specular_fraction, scn.reemission_speed_ratio,
-                              scn.dipole_limit_A_m2, track.faces_n, track.faces_area,
-                              track.faces_rc)
+    const = kernel.pack_const(
+        scn.inertia,
+        scn.specular_fraction,
+        scn.reemission_speed_ratio,
+        scn.dipole_limit_A_m2,
+        track.faces_n,
+        track.faces_area,
+        track.faces_rc,
+    )
     return kernel.pack_shared(track, scn.measured_field), const
 
 
@@ -333,8 +340,7 @@ def _run_kernel(scn: Scenario, track: Track, mi: MemberInputs, decimate_s=None):
         n_out = scn.n_steps // dec + 1
     shared, const = _packed(_scenario_key(scn))
     idx = kernel.pad_members(M)  # the tail block repeats the last member
-    P = kernel.pack_members(mi.J[idx], mi.J_inv[idx], mi.drho[idx], mi.k_omega[idx],
-                            mi.k_d[idx])
+    P = kernel.pack_members(mi.J[idx], mi.J_inv[idx], mi.drho[idx], mi.k_omega[idx], mi.k_d[idx])
     Mp = idx.size
     out_max = np.zeros((Mp, 3))
     out_status = np.zeros(Mp, dtype=np.int8)
@@ -342,11 +348,25 @@ def _run_kernel(scn: Scenario, track: Track, mi: MemberInputs, decimate_s=None):
     out_w = np.zeros((Mp, 3))
     out_ts = np.full((Mp, n_out, 12), np.nan)
     kernel.integrate(
-        h, scn.n_steps, int(math.ceil(scn.settle_s / h - 1e-9)), dec,
-        int(round(scn.disturbance_hold_s / h)), shared, const, _flags(scn), P,
-        np.ascontiguousarray(mi.q0[idx]), np.ascontiguousarray(mi.w0[idx]),
-        np.ascontiguousarray(mi.noise_index[idx]), mi.dist_u, mi.m_res,
-        out_max, out_status, out_q, out_w, out_ts,
+        h,
+        scn.n_steps,
+        int(math.ceil(scn.settle_s / h - 1e-9)),
+        dec,
+        int(round(scn.disturbance_hold_s / h)),
+        shared,
+        const,
+        _flags(scn),
+        P,
+        np.ascontiguousarray(mi.q0[idx]),
+        np.ascontiguousarray(mi.w0[idx]),
+        np.ascontiguousarray(mi.noise_index[idx]),
+        mi.dist_u,
+        mi.m_res,
+        out_max,
+        out_status,
+        out_q,
+        out_w,
+        out_ts,
     )
     return out_max[:M], out_status[:M], out_q[:M], out_w[:M], out_ts[:M], dec
 

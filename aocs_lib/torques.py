@@ -15,7 +15,7 @@ __all__ = [
     "aerodynamic_torque",
     "gravity_gradient_torque",
     "magnetic_torque",
-    "piecewise_constant_disturbance",
+    "noise_realisation",
 ]
 
 
@@ -99,16 +99,21 @@ def magnetic_torque(m, B_body):
     return np.cross(m, B_body)
 
 
-def piecewise_constant_disturbance(seed, member, n_hold, fraction):
-    """Random torque factors ``u ~ U(-f, f)`` per component, held ``n_hold`` intervals.
+def noise_realisation(seed, realisation, n_hold, fraction, residual_A_m2):
+    """One realisation of the random inputs: residual dipole and held torque factors.
 
-    The torque is ``M_dist = u_k |M_grav(t)|`` on hold interval ``k`` (SPEC §4.1).
-    The stream is keyed by ``SeedSequence([seed, member])`` so every member's
-    noise is reproducible on its own, serially or in parallel.
+    The residual dipole has components ``U(-d, d)`` [A m^2], constant over the run;
+    the random torque is ``M_dist = u_k |M_grav(t)|`` on hold interval ``k`` with
+    ``u_k ~ U(-f, f)`` per component (SPEC §4.1).  The stream is keyed by
+    ``SeedSequence([seed, realisation])``, so every realisation is reproducible on
+    its own, serially or in parallel.
 
     Returns
     -------
-    (n_hold, 3) array [1]
+    m_res : (3,) array [A m^2]
+    u : (n_hold, 3) array [1]
     """
-    rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(member)]))
-    return rng.uniform(-fraction, fraction, size=(n_hold, 3))
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(realisation)]))
+    m_res = rng.uniform(-1.0, 1.0, 3) * residual_A_m2
+    u = rng.uniform(-1.0, 1.0, (n_hold, 3)) * fraction
+    return m_res, u

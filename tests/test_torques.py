@@ -81,3 +81,18 @@ def test_saturation_keeps_direction_or_clips():
     np.testing.assert_allclose(s, m / 3.0)
     np.testing.assert_allclose(saturate_dipole(m, 1.0, "clip"), [1.0, -1.0, 0.5])
     np.testing.assert_allclose(saturate_dipole(m / 10, 1.0, "scale"), m / 10)
+
+
+def test_noise_realisation_is_seeded_per_realisation_and_bounded():
+    from aocs_lib.torques import noise_realisation
+
+    m1, u1 = noise_realisation(7, 3, 500, 0.1, 2e-5)
+    m2, u2 = noise_realisation(7, 3, 500, 0.1, 2e-5)
+    m3, u3 = noise_realisation(7, 4, 500, 0.1, 2e-5)
+    np.testing.assert_array_equal(u1, u2)
+    np.testing.assert_array_equal(m1, m2)
+    assert not np.array_equal(u1, u3)
+    assert np.abs(u1).max() <= 0.1 and np.abs(m1).max() <= 2e-5
+    # uniform on (-f, f): mean ~0 and variance f^2/3 within 4 sigma of the estimate
+    assert abs(u1.mean()) < 4 * 0.1 / np.sqrt(3 * u1.size)
+    np.testing.assert_allclose(u1.var(), 0.1**2 / 3, rtol=0.1)
