@@ -622,7 +622,16 @@ def sobol_indices(
     ds["first_order"].attrs.update(units="1", long_name="first-order Sobol' index of psi")
     ds["total_order"].attrs.update(units="1", long_name="total Sobol' index of psi")
     if confidence_level is not None:
-        boot = res.bootstrap(confidence_level=confidence_level, n_resamples=n_resamples)
+        # scipy's SobolResult.bootstrap takes no rng and draws from NumPy's legacy
+        # global state: seed that from ``seed`` for the call, then restore it
+        saved = np.random.get_state()
+        np.random.seed(
+            int(np.random.SeedSequence([0 if seed is None else seed, 1]).generate_state(1)[0])
+        )
+        try:
+            boot = res.bootstrap(confidence_level=confidence_level, n_resamples=n_resamples)
+        finally:
+            np.random.set_state(saved)
         for key in ("first_order", "total_order"):
             ci = getattr(boot, key).confidence_interval
             ds[f"{key}_lo"] = ("parameter", per_parameter(ci.low))

@@ -225,3 +225,19 @@ def test_ecss_accepts_the_simulators_angle_dimension():
     r2 = ecss_interpretations(with_axis, 10.0)
     assert float(r1["ensemble"]) == float(r2["ensemble"])
     assert float(r1["mixed"]) == pytest.approx(np.mean(np.abs(a).max(axis=2) <= 10.0), abs=1e-12)
+
+
+def test_sobol_bootstrap_bounds_are_reproducible_from_the_seed():
+    space = ParameterSpace.paper().fix(drho=1.0)
+
+    def func(df):
+        return 10 * df["dJ11"].to_numpy() + 0.2 * df["dphi1_deg"].to_numpy()
+
+    np.random.seed(123)  # the global state must not matter ...
+    a = sobol_indices(func, space, n=64, seed=3, confidence_level=0.9, n_resamples=20)
+    np.random.seed(456)
+    b = sobol_indices(func, space, n=64, seed=3, confidence_level=0.9, n_resamples=20)
+    xr.testing.assert_identical(a, b)
+    state = np.random.get_state()[1].copy()
+    sobol_indices(func, space, n=64, seed=3, confidence_level=0.9, n_resamples=20)
+    np.testing.assert_array_equal(np.random.get_state()[1], state)  # ... and is restored
