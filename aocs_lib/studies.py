@@ -686,7 +686,8 @@ def pso_worst_case(
 def combine_cases(datasets: Mapping[str, xr.Dataset], dim: str = "case") -> xr.Dataset:
     """Stack study Datasets of several cases along ``dim`` (outer join, NaN padded).
 
-    Attrs that agree are kept; the rest are kept per case as ``<case>:<attr>``.
+    Attrs that agree are kept; the rest are kept per case as ``<case>:<attr>``;
+    ``created`` is always set at the top (the latest of the cases).
     """
     labels = list(datasets)
     dss = list(datasets.values())
@@ -707,6 +708,9 @@ def combine_cases(datasets: Mapping[str, xr.Dataset], dim: str = "case") -> xr.D
     attrs = dict(common)
     for label, ds in zip(labels, dss, strict=True):
         attrs.update({f"{label}:{k}": v for k, v in ds.attrs.items() if k not in common})
+    created = [str(ds.attrs["created"]) for ds in dss if "created" in ds.attrs]
+    if created:  # cases finished in different seconds: the whole Dataset is as new as the last
+        attrs["created"] = max(created)
     out.attrs = attrs
     return out
 

@@ -228,3 +228,15 @@ def test_pso_restarts_keep_the_best_swarm(tiny):
     assert float(ds["restart_psi_worst"][1]) == float(one["psi_worst"])  # seed + 1
     with pytest.raises(ValueError, match="restarts"):
         studies.pso_worst_case(tiny, space, 4, 2, seed=3, restarts=0, progress=False)
+
+
+def test_combined_cases_keep_a_top_level_created_stamp():
+    import xarray as xr
+
+    from aocs_lib.studies import combine_cases
+
+    a = xr.Dataset({"x": ("i", [1.0])}, attrs={"created": "2026-01-01T00:00:00+00:00", "k": 1})
+    b = xr.Dataset({"x": ("i", [2.0])}, attrs={"created": "2026-01-01T00:00:07+00:00", "k": 1})
+    out = combine_cases({"six": a, "seven": b})
+    assert out.attrs["created"] == "2026-01-01T00:00:07+00:00"
+    assert out.attrs["k"] == 1 and out.attrs["six:created"] == "2026-01-01T00:00:00+00:00"
