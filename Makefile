@@ -63,9 +63,10 @@ bench: $(STAMP)
 	@mkdir -p reports
 	$(PY) benchmarks/bench.py --out reports/bench.json
 
-lock:
-	$(PYTHON) -m pip install --quiet uv
-	$(PYTHON) -m uv pip compile pyproject.toml --extra test --extra build --generate-hashes \
+# uv is a maintainer's tool, installed into the project's venv (not part of the lock)
+lock: $(STAMP)
+	$(PY) -m pip install --quiet --disable-pip-version-check uv
+	$(VENV)/bin/uv pip compile pyproject.toml --extra test --extra build --generate-hashes \
 		--python-version 3.11 --no-header --quiet -o environment.lock
 
 fetch-bugsat1: $(STAMP)
