@@ -33,10 +33,11 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from .io import open_netcdf, provenance, write_netcdf
 from .pso import minimize
 from .rotations import angles_231, dcm_231, dcm_from_quat
 from .scenario import DATA_DIR, Scenario
-from .simulate import build_track, provenance, simulate
+from .simulate import build_track, simulate
 from .torques import aerodynamic_torque, gravity_gradient_torque
 
 __all__ = [
@@ -674,79 +675,16 @@ def nominal_psi(scenario: Scenario, k_omega: float, k_d: float) -> dict:
 # =========================================================================== both
 #: Where the design lives (``Scenario.design_file`` of the P1 scenario, netCDF-4).
 DESIGN_PATH = DATA_DIR / "designs" / "drobysheva2025.nc"
-#: netCDF-3 copy written where h5py is missing (see :func:`write_design`).
-DESIGN_PATH_NETCDF3 = DATA_DIR / "designs" / "drobysheva2025_netcdf3.nc"
-
-
-def _have_h5py() -> bool:
-    try:
-        import h5py  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-def write_netcdf(ds: xr.Dataset, path) -> Path:
-    """Write a Dataset as netCDF-4 (h5netcdf), or netCDF-3 (scipy) where h5py is missing.
-
-    h5netcdf 1.8 needs h5py (or pyfive) as its HDF5 backend, and ``environment.lock``
-    pins neither, so in the locked environment h5netcdf can neither write nor read.
-    The netCDF-3 fallback stores int64 as int32 and booleans as int8.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if _have_h5py():
-        ds.to_netcdf(path, engine="h5netcdf", invalid_netcdf=False)
-        return path
-    out = ds.copy()
-    for name, var in out.variables.items():
-        if var.dtype == np.int64:
-            out[name] = var.astype(np.int32)
-        elif var.dtype == bool:
-            out[name] = var.astype(np.int8)
-        elif var.dtype.kind in "OU":
-            out[name] = var.astype(str)
-    out.attrs = {k: (int(v) if isinstance(v, bool) else v) for k, v in out.attrs.items()}
-    out.to_netcdf(path, engine="scipy")
-    return path
-
-
-def open_netcdf(path) -> xr.Dataset:
-    """Open a file written by :func:`write_netcdf` (h5netcdf first, then scipy)."""
-    try:
-        return xr.open_dataset(path, engine="h5netcdf")
-    except (ImportError, OSError, ValueError):
-        return xr.open_dataset(path, engine="scipy")
 
 
 def write_design(ds: xr.Dataset, path=None) -> Path:
-    """Write the design Dataset where :func:`aocs_lib.scenario.load_scenario` finds it.
-
-    ``load_scenario`` opens ``data/designs/drobysheva2025.nc`` with ``engine="h5netcdf"``
-    only.  Without h5py that open raises ``ImportError`` for *any* file there, which
-    would break every ``load_scenario("drobysheva2025")``; so without h5py the design is
-    written to :data:`DESIGN_PATH_NETCDF3` instead (netCDF-3) and a warning says so.
-    Read it with :func:`open_design`; :func:`designed_scenario` applies it.
-    """
-    import warnings
-
-    if path is None:
-        path = DESIGN_PATH
-        if not _have_h5py():
-            warnings.warn(
-                "h5py is not installed: h5netcdf cannot write or read netCDF-4, and "
-                f"load_scenario would fail on any file at {DESIGN_PATH.name}; writing the "
-                f"design as netCDF-3 to {DESIGN_PATH_NETCDF3.name} (use designed_scenario())",
-                stacklevel=2,
-            )
-            path = DESIGN_PATH_NETCDF3
-    return write_netcdf(ds, path)
+    """Write the design Dataset where :func:`aocs_lib.scenario.load_scenario` finds it."""
+    return write_netcdf(ds, DESIGN_PATH if path is None else path)
 
 
 def open_design(path=None) -> xr.Dataset:
-    """The design Dataset (loaded into memory): the netCDF-4 file, else its netCDF-3 copy."""
-    if path is None:
-        path = DESIGN_PATH if DESIGN_PATH.is_file() else DESIGN_PATH_NETCDF3
+    """The design Dataset (loaded into memory)."""
+    path = DESIGN_PATH if path is None else Path(path)
     if not Path(path).is_file():
         raise FileNotFoundError(f"design file {path} not found; run aocs_lib.design.design()")
     with open_netcdf(path) as ds:
@@ -756,8 +694,8 @@ def open_design(path=None) -> xr.Dataset:
 def designed_scenario(name: str = "drobysheva2025", design_ds=None, **changes) -> Scenario:
     """``load_scenario(name)`` with the design's reference coefficients and gains.
 
-    Works whichever netCDF flavour the design was written in (see :func:`write_design`);
-    ``changes`` are applied last, as in ``load_scenario``.
+    ``design_ds`` (default: the committed design file) supplies them; ``changes`` are
+    applied last, as in ``load_scenario``.
     """
     from .scenario import load_scenario
 

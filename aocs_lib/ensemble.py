@@ -10,7 +10,7 @@ Store layout (zarr format 3, written through xarray)
 ----------------------------------------------------
 - every variable of :func:`~aocs_lib.simulate.simulate` with dimension ``member``;
   ``noise_member`` too when the scenario draws noise per member;
-- group attrs: provenance (:func:`aocs_lib.simulate.provenance`), and the identity of
+- group attrs: provenance (:func:`aocs_lib.io.provenance`), and the identity of
   the run: ``scenario_digest``, ``seed``, ``n``, ``sampler``, ``space`` (JSON),
   ``timeseries_s``; plus ``members_done``, the commit marker, written *after* each
   chunk's data.
@@ -36,9 +36,10 @@ import xarray as xr
 import zarr
 from tqdm.auto import tqdm
 
+from .io import provenance
 from .perturbations import ParameterSpace
 from .scenario import Scenario
-from .simulate import provenance, simulate
+from .simulate import simulate
 
 __all__ = ["run", "space_json", "store_identity"]
 

@@ -2,7 +2,8 @@
 
 Command line (used by the Makefile)::
 
-    python -m aocs_lib.pipeline run notebooks/01_nominal.ipynb reports/01_nominal.ipynb --profile paper
+    python -m aocs_lib.pipeline run notebooks/01_nominal.ipynb reports/01_nominal.ipynb \
+        --profile paper
     python -m aocs_lib.pipeline index reports results reports/index.html
 
 ``run`` executes one notebook with ``profile``, ``results_dir`` and

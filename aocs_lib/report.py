@@ -31,6 +31,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .io import open_netcdf
+
 __all__ = [
     "EXPECTED",
     "PaperTable",
@@ -347,16 +349,6 @@ def _element_names(ds, v) -> list[str]:
     return [", ".join(ix) for ix in itertools.product(*axes)]
 
 
-def _open_netcdf(path: Path):
-    """h5netcdf (SPEC §7); netCDF3 written by scipy where h5py is not installed."""
-    import xarray as xr
-
-    try:
-        return xr.open_dataset(path, engine="h5netcdf")
-    except (ImportError, OSError, ValueError):
-        return xr.open_dataset(path, engine="scipy")
-
-
 def _dataset_info(path: Path) -> DatasetInfo:
     import xarray as xr
 
@@ -367,7 +359,7 @@ def _dataset_info(path: Path) -> DatasetInfo:
         if n is not None and (done is None or int(done) < int(n)):
             complete, detail = False, f"partial store: {done} of {n} members committed"
     else:
-        ds = _open_netcdf(path)
+        ds = open_netcdf(path)
     with ds:
         variables, comps = [], []
         for k, v in ds.variables.items():

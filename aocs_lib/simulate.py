@@ -18,17 +18,15 @@ the tests check the kernel against it.
 
 from __future__ import annotations
 
-import datetime as _dt
 import functools
 import math
-import subprocess
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 import xarray as xr
 
-from . import __version__, kernel
+from . import kernel
 from .control import reference_frame
 from .environment import (
     EARTH_ROTATION_RATE,
@@ -38,6 +36,7 @@ from .environment import (
     exponential_density,
     igrf_field_eci,
 )
+from .io import provenance
 from .orbit import MU_EARTH, R_EARTH, circular_orbit_state, frame_o1, kepler_j2_state, omega_o1
 from .rotations import dcm_231, quat_from_dcm
 from .scenario import Scenario
@@ -369,37 +368,6 @@ def _run_kernel(scn: Scenario, track: Track, mi: MemberInputs, decimate_s=None):
         out_ts,
     )
     return out_max[:M], out_status[:M], out_q[:M], out_w[:M], out_ts[:M], dec
-
-
-def git_revision() -> str:
-    """Short git revision of the checkout (``"unknown"`` outside git)."""
-    try:
-        from pathlib import Path
-
-        root = Path(__file__).resolve().parent.parent
-        return subprocess.run(
-            ["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
-            capture_output=True,
-            text=True,
-            timeout=5,
-            check=True,
-        ).stdout.strip()
-    except Exception:  # noqa: BLE001 - provenance is best effort
-        return "unknown"
-
-
-def provenance(scn: Scenario, **extra) -> dict:
-    """Provenance attrs of SPEC §7 (values are str/number so netCDF can store them)."""
-    attrs = {
-        "package": "aocs-workbench",
-        "package_version": __version__,
-        "git_revision": git_revision(),
-        "scenario": scn.to_json(),
-        "scenario_digest": scn.digest(),
-        "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-    }
-    attrs.update({k: (v if isinstance(v, (int, float, str)) else str(v)) for k, v in extra.items()})
-    return attrs
 
 
 def simulate(

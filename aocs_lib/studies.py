@@ -34,10 +34,11 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from . import analysis, ensemble, pso
+from . import analysis, ensemble, io, pso
+from .io import provenance
 from .perturbations import ParameterSpace, hoeffding_sample_size
 from .scenario import DATA_DIR, Scenario
-from .simulate import provenance, simulate
+from .simulate import simulate
 
 __all__ = [
     "CASES",
@@ -726,31 +727,5 @@ def label_tables(ds: xr.Dataset) -> xr.Dataset:
 
 
 def write_netcdf(ds: xr.Dataset, path) -> Path:
-    """Write a study Dataset as netCDF-4 with h5netcdf (SPEC §7).
-
-    Where h5py (h5netcdf's backend) is not installed the file is written as netCDF-3
-    by scipy instead (strings as characters, int64 as int32) and a warning says so;
-    ``xr.open_dataset`` reads either.
-    """
-    import warnings
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    ds = label_tables(ds.copy())
-    for name, var in ds.variables.items():
-        if var.dtype.kind in "OU":
-            ds[name] = var.astype(str)
-    try:
-        import h5py  # noqa: F401
-    except ImportError:
-        warnings.warn(
-            f"h5py is not installed, so h5netcdf cannot write; {path.name} is netCDF-3 (scipy)",
-            stacklevel=2,
-        )
-        for name, var in ds.variables.items():
-            if var.dtype == np.int64:
-                ds[name] = var.astype(np.int32)
-        ds.to_netcdf(path, engine="scipy")
-    else:
-        ds.to_netcdf(path, engine="h5netcdf", invalid_netcdf=False)
-    return path
+    """Write a study Dataset (tables labelled for the report) as netCDF-4 (SPEC §7)."""
+    return io.write_netcdf(label_tables(ds.copy()), path)

@@ -87,7 +87,7 @@ def test_p2_form_is_detected_unreachable_on_interval_3_and_fine_on_interval_5():
     for name, var in ds.data_vars.items():
         if not np.issubdtype(var.dtype, np.datetime64):
             assert "units" in var.attrs and "long_name" in var.attrs, name
-    for key in ("package_version", "git_revision", "seed", "created_utc", "data_source"):
+    for key in ("package_version", "git_revision", "seed", "created", "data_source"):
         assert key in ds.attrs
     assert ds.attrs["data_source"] == "synthetic"
 

@@ -9,7 +9,9 @@ W = 1.1e-3
 
 
 def _coeffs():
-    return np.radians(np.array([[2.0, -1.0, 0.5, 3.0], [-4.0, 1.0, 2.0, -0.5], [1.0, 4.5, -3.0, 1.0]]))
+    return np.radians(
+        np.array([[2.0, -1.0, 0.5, 3.0], [-4.0, 1.0, 2.0, -0.5], [1.0, 4.5, -3.0, 1.0]])
+    )
 
 
 def test_reference_angle_derivatives_match_finite_differences():

@@ -155,12 +155,9 @@ def test_committed_design_file_has_what_load_scenario_reads(design_ds):
     assert np.all(np.abs(design_ds["reference_coeffs"].values) <= d.COEFF_BOUND_DEG)
     for v in design_ds.data_vars:
         assert "units" in design_ds[v].attrs, v
-    if d._have_h5py():  # load_scenario itself reads the committed file
-        direct = load_scenario("drobysheva2025")
-        assert direct.k_d_N_m == scn.k_d_N_m
-        assert direct.reference_coeffs_deg == scn.reference_coeffs_deg
-    else:  # the design must not sit where load_scenario would crash on it
-        assert not d.DESIGN_PATH.exists()
+    direct = load_scenario("drobysheva2025")  # load_scenario itself reads the committed file
+    assert direct.k_d_N_m == scn.k_d_N_m
+    assert direct.reference_coeffs_deg == scn.reference_coeffs_deg
 
 
 def test_designed_phi_below_zero_reference_phi(design_ds, scn):

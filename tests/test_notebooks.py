@@ -38,8 +38,14 @@ def test_committed_notebook_has_no_outputs_and_a_parameters_cell(nb):
 @pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.stem)
 def test_notebook_runs_at_quick_profile(nb, tmp_path):
     out = tmp_path / nb.name
-    rec = run_notebook(nb, out, profile="quick", cwd=ROOT, results_dir=str(tmp_path / "res"),
-                       figures_dir=str(tmp_path / "fig"))
+    rec = run_notebook(
+        nb,
+        out,
+        profile="quick",
+        cwd=ROOT,
+        results_dir=str(tmp_path / "res"),
+        figures_dir=str(tmp_path / "fig"),
+    )
     assert rec["status"] == "ok" and out.exists()
     if nb.stem in PRODUCTS:
         name, check = PRODUCTS[nb.stem]
@@ -56,7 +62,11 @@ def test_failing_notebook_names_the_cell(tmp_path):
     import nbformat
 
     nb = nbformat.v4.new_notebook()
-    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nb.metadata["kernelspec"] = {
+        "name": "python3",
+        "display_name": "Python 3",
+        "language": "python",
+    }
     nb.metadata["language_info"] = {"name": "python"}
     p = nbformat.v4.new_code_cell("profile = 'paper'\nresults_dir = ''\nfigures_dir = ''")
     p.metadata["tags"] = ["parameters"]
@@ -64,7 +74,12 @@ def test_failing_notebook_names_the_cell(tmp_path):
     src = tmp_path / "bad.ipynb"
     nbformat.write(nb, src)
     with pytest.raises(RuntimeError, match=r"bad.ipynb: cell \d+ failed with ZeroDivisionError"):
-        run_notebook(src, tmp_path / "out" / "bad.ipynb", profile="quick",
-                     results_dir=str(tmp_path / "r"), figures_dir=str(tmp_path / "f"))
+        run_notebook(
+            src,
+            tmp_path / "out" / "bad.ipynb",
+            profile="quick",
+            results_dir=str(tmp_path / "r"),
+            figures_dir=str(tmp_path / "f"),
+        )
     assert (tmp_path / "out" / "bad.failed.ipynb").exists()
     assert not (tmp_path / "out" / "bad.ipynb").exists()

@@ -157,10 +157,7 @@ def fake_run(tmp_path):
         seed=7,
         created="2025-01-01T00:00:00+00:00",
     )
-    try:
-        ds.to_netcdf(res / "nominal.nc", engine="h5netcdf")
-    except ImportError:  # h5py not installed: netCDF3, as aocs_lib.bugsat._io falls back
-        ds.to_netcdf(res / "nominal.nc", engine="scipy")
+    ds.to_netcdf(res / "nominal.nc", engine="h5netcdf")
     return rep, res, nbs
 
 

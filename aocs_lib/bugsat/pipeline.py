@@ -34,9 +34,9 @@ import numpy as np
 import xarray as xr
 
 from ..environment import eci_to_ecef, igrf_field_eci
+from ..io import provenance
 from ..rotations import angles_232
 from . import fit as F
-from ._io import provenance
 from .attitude import angle_between_dcms, sun_line_rotation, triad
 from .frames import read_frames
 from .geometry import geometry

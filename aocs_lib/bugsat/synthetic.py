@@ -43,8 +43,8 @@ import numpy as np
 import xarray as xr
 
 from ..environment import eci_to_ecef, igrf_field_eci, sun_position_eci
+from ..io import write_netcdf
 from ..rotations import R2, R3, quat_from_dcm
-from ._io import write_netcdf
 from .geometry import geometry, utc_datetimes
 from .models import attitude_p2, reference_euler_motion
 from .tle import format_tle
