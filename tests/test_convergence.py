@@ -1,14 +1,11 @@
 """The default RK4 step is converged on the paper scenario (SPEC §4.4):
 psi changes by less than 0.01 deg against a step four times smaller."""
 
-import warnings
 
 import numpy as np
 import pandas as pd
-import pytest
 
 from aocs_lib.perturbations import ParameterSpace
-from aocs_lib.scenario import load_scenario
 from aocs_lib.simulate import simulate
 
 # nominal, 7 corners and 8 interior points of P1's space (eq. 20)
@@ -17,13 +14,6 @@ MEMBERS = pd.concat(
     [_SPACE.nominal(), _SPACE.corners().sample(7, random_state=1), _SPACE.sample(8, seed=3)],
     ignore_index=True,
 )
-
-
-@pytest.fixture(scope="module")
-def paper():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return load_scenario("drobysheva2025")
 
 
 def _psi(scn):

@@ -1,7 +1,6 @@
 """Chunked, resumable, zarr-streamed ensembles: determinism, resume after an interruption,
 refusal of a foreign store, dask workers against the threaded path, diverged members kept."""
 
-import warnings
 
 import numpy as np
 import pytest
@@ -9,14 +8,6 @@ import xarray as xr
 
 from aocs_lib import ensemble
 from aocs_lib.perturbations import ParameterSpace
-from aocs_lib.scenario import load_scenario
-
-
-@pytest.fixture(scope="module")
-def tiny():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return load_scenario("drobysheva2025", duration_orbits=0.05)
 
 
 @pytest.fixture(scope="module")

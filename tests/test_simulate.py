@@ -1,7 +1,6 @@
 """The batched simulator: kernel against the NumPy reference, conservation laws,
 linear theory, the ideal-actuator limit, noise handling and the output schema."""
 
-import warnings
 
 import numpy as np
 import pandas as pd
@@ -9,7 +8,6 @@ import pytest
 
 from aocs_lib import kernel
 from aocs_lib.rotations import dcm_from_quat, quat_normalize
-from aocs_lib.scenario import load_scenario
 from aocs_lib.simulate import (
     _flags,
     _packed,
@@ -19,13 +17,6 @@ from aocs_lib.simulate import (
     rhs_reference,
     simulate,
 )
-
-
-@pytest.fixture(scope="module")
-def paper():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return load_scenario("drobysheva2025")
 
 
 @pytest.fixture(scope="module")
@@ -206,3 +197,30 @@ def test_member_results_are_bit_identical_whatever_the_batch(short, variant):
     whole = simulate(scn, p, timeseries=ts)
     parts = [simulate(scn, p.iloc[i : i + 4], timeseries=ts) for i in range(0, 15, 4)]
     np.testing.assert_array_equal(whole.psi.values, np.concatenate([d.psi.values for d in parts]))
+
+
+def test_velocity_relative_to_the_corotating_atmosphere_at_the_node(paper):
+    """At the ascending node the atmosphere moves east at w_E r; for inclination i,
+    |v_rel|^2 = v^2 + (w_E r)^2 - 2 v w_E r cos i (law of cosines)."""
+    from aocs_lib.environment import EARTH_ROTATION_RATE
+
+    scn = paper.replace(j2=False, duration_orbits=0.01)
+    track = build_track(scn)
+    v, r = np.linalg.norm(track.v[0]), np.linalg.norm(track.r[0])
+    u = EARTH_ROTATION_RATE * r
+    cos_i = np.cos(np.radians(scn.inclination_deg))
+    expected = np.sqrt(v**2 + u**2 - 2 * v * u * cos_i)
+    np.testing.assert_allclose(np.linalg.norm(track.v_rel[0]), expected, rtol=1e-12)
+    still = build_track(scn.replace(corotating_atmosphere=False))
+    np.testing.assert_array_equal(still.v_rel, still.v)
+
+
+def test_psi_counts_only_after_settle_s(short):
+    """psi is the max of |angles| over t >= settle_s (SPEC §4.2)."""
+    full = simulate(short, PERTURBED, timeseries=short.step_s)
+    settle = 0.5 * short.duration_s
+    late = simulate(short.replace(settle_s=settle), PERTURBED)
+    a = np.abs(full.angles.where(full.time >= settle)).max(("time", "angle"))
+    np.testing.assert_allclose(late.psi.values, a.values, rtol=0, atol=1e-12)
+    assert np.all(late.psi.values <= full.psi.values)
+    assert np.any(late.psi.values < full.psi.values)  # the window really cut something

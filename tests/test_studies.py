@@ -10,14 +10,6 @@ import xarray as xr
 
 from aocs_lib import studies
 from aocs_lib.perturbations import ParameterSpace
-from aocs_lib.scenario import load_scenario
-
-
-@pytest.fixture(scope="module")
-def tiny():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return load_scenario("drobysheva2025", duration_orbits=0.05)
 
 
 @pytest.fixture(scope="module")
