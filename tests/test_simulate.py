@@ -217,9 +217,10 @@ def test_velocity_relative_to_the_corotating_atmosphere_at_the_node(paper):
 
 def test_psi_counts_only_after_settle_s(short):
     """psi is the max of |angles| over t >= settle_s (SPEC §4.2)."""
-    full = simulate(short, PERTURBED, timeseries=short.step_s)
+    p = PERTURBED.assign(init_alpha_deg=3.0)  # a start error the loop then reduces
+    full = simulate(short, p, timeseries=short.step_s)
     settle = 0.5 * short.duration_s
-    late = simulate(short.replace(settle_s=settle), PERTURBED)
+    late = simulate(short.replace(settle_s=settle), p)
     a = np.abs(full.angles.where(full.time >= settle)).max(("time", "angle"))
     np.testing.assert_allclose(late.psi.values, a.values, rtol=0, atol=1e-12)
     assert np.all(late.psi.values <= full.psi.values)
