@@ -210,33 +210,25 @@ def _sso_raan_deg(when, ltan_h):
 
 
 def _interval_tles(k, start, rng, cfg):
-    epoch_tle = start - _dt.timedelta(days=0.4)
-    l1, l2 = format_tle(
-        epoch_tle,
-        cfg["inclination_deg"],
-        _sso_raan_deg(epoch_tle, cfg["ltan_h"]),
-        cfg["eccentricity"],
-        rng.uniform(0, 360),
-        rng.uniform(0, 360),
-        cfg["mean_motion_rev_day"],
-        bstar=2.4e-5,
-        element_number=900 + k,
-        rev_number=40000 + 15 * k,
-    )
-    epoch_later = start + _dt.timedelta(days=0.7)
-    m1, m2 = format_tle(
-        epoch_later,
-        cfg["inclination_deg"],
-        _sso_raan_deg(epoch_later, cfg["ltan_h"]),
-        cfg["eccentricity"],
-        rng.uniform(0, 360),
-        rng.uniform(0, 360),
-        cfg["mean_motion_rev_day"],
-        bstar=2.4e-5,
-        element_number=901 + k,
-        rev_number=40011 + 15 * k,
-    )
-    return (l1, l2), (m1, m2)
+    """Two TLEs per interval, 0.4 d before and 0.7 d after its start (random phases)."""
+
+    def one(epoch, element_number, rev_number):
+        return format_tle(
+            epoch,
+            cfg["inclination_deg"],
+            _sso_raan_deg(epoch, cfg["ltan_h"]),
+            cfg["eccentricity"],
+            rng.uniform(0, 360),
+            rng.uniform(0, 360),
+            cfg["mean_motion_rev_day"],
+            bstar=2.4e-5,
+            element_number=element_number,
+            rev_number=rev_number,
+        )
+
+    before = one(start - _dt.timedelta(days=0.4), 900 + k, 40000 + 15 * k)
+    after = one(start + _dt.timedelta(days=0.7), 901 + k, 40011 + 15 * k)
+    return before, after
 
 
 def _interval_truth(k, start, epoch, duration, n_vec, tle, tle_later, rng, cfg):
