@@ -457,6 +457,12 @@ def _comparison_html(label, rows) -> str:
     return "".join(out)
 
 
+def _labels(kind: str, *found) -> list:
+    """Paper labels of one kind ("table" or "fig"): found in any source, or expected."""
+    labels = {lab for src in found for lab in src if kind in lab}
+    return sorted(labels | {lab for lab in EXPECTED if kind in lab}, key=_sort_key)
+
+
 def build_index(reports_dir, results_dir, output_html, notebooks_dir=None) -> Path:
     """Write the one-page HTML report of a batch run.
 
@@ -590,11 +596,7 @@ def build_index(reports_dir, results_dir, output_html, notebooks_dir=None) -> Pa
 
     # tables
     h.append('<h2 id="tables">Tables</h2>')
-    t_labels = sorted(
-        {lab for lab in set(tables) | set(ds_comps) if "table" in lab}
-        | {lab for lab in EXPECTED if "table" in lab},
-        key=_sort_key,
-    )
+    t_labels = _labels("table", tables, ds_comps)
     for lab in t_labels:
         h.append(f'<section id="{_anchor(lab)}"><h3>{html.escape(lab)}</h3>')
         if lab not in tables and lab not in ds_comps and lab not in figures:
@@ -609,11 +611,7 @@ def build_index(reports_dir, results_dir, output_html, notebooks_dir=None) -> Pa
 
     # figures
     h.append('<h2 id="figures">Figures</h2>')
-    f_labels = sorted(
-        {lab for lab in set(figures) | set(ds_comps) if "fig" in lab}
-        | {lab for lab in EXPECTED if "fig" in lab},
-        key=_sort_key,
-    )
+    f_labels = _labels("fig", figures, ds_comps)
     for lab in f_labels:
         h.append(f'<section id="{_anchor(lab)}"><h3>{html.escape(lab)}</h3>')
         if lab not in figures:
