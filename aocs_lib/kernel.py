@@ -29,6 +29,8 @@ import math
 import numba as nb
 import numpy as np
 
+from .orbit import MU_EARTH
+
 __all__ = ["LANES", "N_CONST_HEAD", "N_MPAR", "N_SHARED", "integrate", "rhs_block", "rhs_lanes"]
 
 LANES = 8
@@ -39,10 +41,13 @@ N_WORK = 31
 # rows of the per-block lane buffer (each row holds LANES values); q (4 rows) is
 # followed by omega (3 rows) in every state / derivative block
 ROW_Q, ROW_IN, ROW_OUT, ROW_K1, ROW_K2, ROW_K3, ROW_K4 = 0, 7, 14, 21, 28, 35, 42
-ROW_TQ, ROW_WK, ROW_UD, ROW_MR, ROW_P = 49, 58, 89, 92, 95
-N_ROWS = ROW_P + 21
-MU = 3.986004418e14
-DIVERGED_RATE = 1.0  # [rad/s]
+ROW_TQ, ROW_WK = 49, 58
+ROW_UD = ROW_WK + N_WORK  # held random-torque factors (3 rows)
+ROW_MR = ROW_UD + 3  # residual dipole (3 rows)
+ROW_P = ROW_MR + 3  # member parameters (N_MPAR rows)
+N_ROWS = ROW_P + N_MPAR
+MU = MU_EARTH
+DIVERGED_RATE = 1.0  # [rad/s]; far beyond anything a 1 A m^2 torquer can spin up
 
 FLAG_GRAV, FLAG_AERO, FLAG_DIST, FLAG_RES, FLAG_IDEAL, FLAG_CLIP, FLAG_NONE = (
     1,

@@ -82,9 +82,6 @@ _INPUT_COLUMNS = (
     }
 )
 
-STATUS_OK, STATUS_DIVERGED = 0, 1
-DIVERGED_RATE = 1.0  # [rad/s]; far beyond anything a 1 A m^2 torquer can spin up
-
 
 @dataclass(frozen=True, eq=False)
 class Track:
@@ -109,10 +106,6 @@ class Track:
     faces_n: np.ndarray  # (6, 3)
     faces_area: np.ndarray  # (6,)
     faces_rc: np.ndarray  # (6, 3)
-
-    @property
-    def B_measured(self):  # pragma: no cover - convenience
-        return self.B_truth
 
 
 def _scenario_key(scn: Scenario):
