@@ -20,6 +20,8 @@ import datetime as _dt
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from .rotations import unit as _unit
+
 __all__ = [
     "MU_EARTH",
     "R_EARTH",
@@ -140,10 +142,6 @@ def kepler_j2_state(t, r0, v0, eps_j2, rtol=1e-12, atol=1e-6):
     r, v = sol.y[:3].T, sol.y[3:].T
     a = -MU_EARTH * r / np.linalg.norm(r, axis=-1, keepdims=True) ** 3 + j2_acceleration(r, eps_j2)
     return r, v, a
-
-
-def _unit(x):
-    return x / np.linalg.norm(x, axis=-1, keepdims=True)
 
 
 def frame_o1(r, v):

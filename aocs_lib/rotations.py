@@ -32,7 +32,14 @@ __all__ = [
     "quat_multiply",
     "quat_normalize",
     "orthonormality_error",
+    "unit",
 ]
+
+
+def unit(x):
+    """``x / |x|`` along the last axis."""
+    x = np.asarray(x, dtype=float)
+    return x / np.linalg.norm(x, axis=-1, keepdims=True)
 
 
 def skew(v):

@@ -118,3 +118,10 @@ def test_p2_printed_matrix_is_not_orthonormal_but_ours_is():
     typo[0, 1] = typo[1, 0] = 2 * (q1 * q2 + q0 * q3)
     assert orthonormality_error(typo) > 1e-2
     assert orthonormality_error(dcm_from_quat(q)) < 1e-14
+
+
+def test_unit_normalises_along_the_last_axis():
+    from aocs_lib.rotations import unit
+
+    v = np.array([[3.0, 4.0, 0.0], [0.0, 0.0, -2.0]])
+    np.testing.assert_allclose(unit(v), [[0.6, 0.8, 0.0], [0.0, 0.0, -1.0]])

@@ -14,12 +14,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..rotations import dcm_from_quat
+from ..rotations import unit as _unit
 
 __all__ = ["triad", "quest", "sun_line_rotation", "rotation_about", "angle_between_dcms"]
-
-
-def _unit(x):
-    return x / np.linalg.norm(x, axis=-1, keepdims=True)
 
 
 def triad(b1, b2, r1, r2):

@@ -44,6 +44,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ..rotations import R2, R3, dcm_232, dcm_from_quat
+from ..rotations import unit as _unit
 
 __all__ = [
     "sun_frame",
@@ -59,10 +60,6 @@ __all__ = [
     "euler_attitude",
     "reference_euler_motion",
 ]
-
-
-def _unit(x):
-    return x / np.linalg.norm(x, axis=-1, keepdims=True)
 
 
 def sun_frame(s_I, n_I):
