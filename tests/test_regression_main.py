@@ -1,0 +1,248 @@
+"""Regression against stored values of main at 999be83 (before the layout of issue 10).
+
+Every case below calls the library the way the notebooks do and compares the numbers
+bit for bit (``np.array_equal``, NaN equal to NaN) with ``tests/data/regression_main.json``,
+which was written by running this very module on that commit
+(``python tests/test_regression_main.py --write``). A refactoring that changes a single
+bit of ψ, a corner, an ensemble member, a swarm, a design step or a BugSat-1 fit fails
+here and names the case and the quantity.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+DATA = Path(__file__).resolve().parent / "data" / "regression_main.json"
+
+
+def _scenario(**changes):
+    from aocs_lib.scenario import load_scenario
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return load_scenario("drobysheva2025", **changes)
+
+
+def _members():
+    from aocs_lib.perturbations import ParameterSpace
+
+    space = ParameterSpace.paper()
+    p = space.sample(12, seed=11)
+    extra = space.corners().iloc[[0, 77, 127]]
+    return pd.concat([space.nominal(), p, extra], ignore_index=True)
+
+
+def _sim_values(ds):
+    out = {k: ds[k].values for k in ("psi", "psi_alpha", "psi_beta", "psi_gamma", "status")}
+    return out
+
+
+SIM_VARIANTS = {
+    "paper": {},
+    "dipole_truth": {"truth_field": "dipole"},
+    "per_member_noise": {"noise": "per_member"},
+    "ideal_actuator": {"actuator": "ideal"},
+    "passive": {"actuator": "none"},
+    "clip_weak_torquer": {"saturation": "clip", "dipole_limit_A_m2": 2e-3},
+    "scale_weak_torquer": {"dipole_limit_A_m2": 2e-3},
+    "measured_design": {"measured_field": "design"},
+    "exponential_density": {"density_model": "exponential"},
+    "no_j2": {"j2": False},
+    "zero_reference": {"reference": "zero", "k_omega_N_m_s": 1e-4, "k_d_N_m": 1e-7},
+    "settle": {"settle_s": 1500.0},
+}
+
+
+def case_simulate():
+    from aocs_lib.simulate import simulate
+
+    out = {}
+    m = _members()
+    for name, ch in SIM_VARIANTS.items():
+        scn = _scenario(duration_orbits=0.5, **ch)
+        ds = simulate(scn, m, return_final=(name == "paper"))
+        for k, v in _sim_values(ds).items():
+            out[f"{name}.{k}"] = v
+        if name == "paper":
+            out["paper.q_final"] = ds["q_final"].values
+            out["paper.omega_final"] = ds["omega_final"].values
+    scn = _scenario(duration_orbits=0.25)
+    ds = simulate(scn, m.iloc[:3], timeseries=60.0)
+    for k in ("angles", "torque_ideal", "torque_magnetic", "omega_rel"):
+        out[f"timeseries.{k}"] = ds[k].values
+    out["timeseries.time"] = ds["time"].values
+    gains = m.iloc[:4].assign(k_omega=[1e-4, 2e-4, 5e-5, 1e-3], k_d=[1e-7, 5e-8, 1e-6, 1e-5])
+    out["gains.psi"] = simulate(_scenario(duration_orbits=0.25), gains)["psi"].values
+    init = pd.DataFrame({"init_alpha_deg": [3.0, 0.0], "init_wy": [0.0, 1e-3]})
+    out["init.psi"] = simulate(_scenario(duration_orbits=0.25), init)["psi"].values
+    return out
+
+
+def case_corners():
+    from aocs_lib import studies
+
+    c = studies.corner_sweep(_scenario(duration_orbits=1.0))
+    out = {"psi": c["psi"].values, "status": c["status"].values}
+    out["psi_nominal"] = c["psi_nominal"].values
+    out["main_effect"] = c["main_effect"].values
+    out["table3_ours"] = c["table3_ours"].values
+    c2 = studies.corner_sweep(
+        _scenario(duration_orbits=0.5), studies.paper_space(0.0873, drho=1.25)
+    )
+    out["p1_effective_six.psi"] = c2["psi"].values
+    return out
+
+
+def case_ensembles():
+    from aocs_lib import studies
+
+    summary, members = studies.ensembles(
+        _scenario(duration_orbits=0.25),
+        n=64,
+        seed=2025,
+        n_timeseries=8,
+        timeseries_s=60.0,
+        sobol_n=8,
+        progress=False,
+    )
+    out = {}
+    for case in ("six_params", "seven_params"):
+        out[f"{case}.psi"] = members[case]["psi"].values
+    for k in ("psi_median", "psi_max", "table4_ours", "probability", "ecdf", "ecss_mixed",
+              "ecss_ensemble", "ecss_temporal_min", "sobol_first_order", "sobol_total_order",
+              "wilks_quantile"):
+        out[k] = summary[k].values
+    out["timeseries.psi"] = members["timeseries"]["psi"].values
+    return out
+
+
+def case_pso():
+    from aocs_lib import studies
+
+    scn = _scenario(duration_orbits=0.25)
+    out = {}
+    for case, space in (
+        ("six", studies.paper_space(drho=1.25)),
+        ("seven", studies.paper_space()),
+    ):
+        r = studies.pso_worst_case(scn, space, 8, 4, seed=3, restarts=2, progress=False)
+        out[f"{case}.psi_worst"] = r["psi_worst"].values
+        out[f"{case}.x_worst"] = r["x_worst"].values
+        out[f"{case}.value"] = r["value"].values
+        out[f"{case}.table6_ours"] = r["table6_ours"].values
+        out[f"{case}.restart_psi_worst"] = r["restart_psi_worst"].values
+    return out
+
+
+def case_design():
+    from aocs_lib import design
+
+    scn = _scenario()
+    ref = design.reference_motion(scn, n_particles=6, max_iter=3, seed=1, n_grid=721)
+    out = {"ref.coeffs": ref["reference_coeffs"].values, "ref.phi": ref["phi"].values,
+           "ref.value": ref["ref_value"].values}
+    out["phi_designed"] = design.reference_objective(
+        np.array(scn.reference_coeffs_deg)[None], scn, 721, 1.0
+    )
+    fm = design.floquet_multipliers(scn, scn.k_omega_N_m_s, scn.k_d_N_m)
+    out["floquet.abs"] = fm["multiplier_abs"].values
+    out["floquet.monodromy"] = fm["monodromy"].values
+    g = design.gains(scn, n_particles=4, max_iter=2, seed=2)
+    out["gains.k"] = np.array([float(g["k_omega"]), float(g["k_d"])])
+    out["gains.value"] = g["gain_value"].values
+    nom = design.nominal_dataset(scn.replace(duration_orbits=0.25), timeseries_s=60.0)
+    out["nominal.psi"] = nom["psi"].values
+    out["nominal.torque_difference"] = nom["torque_difference"].values
+    out["nominal.reference_angles"] = nom["reference_angles"].values
+    out["nominal.phi"] = np.array([float(nom["phi"]), float(nom["phi_zero"])])
+    return out
+
+
+def case_bugsat():
+    from aocs_lib.bugsat.pipeline import default_data_paths, reconstruct
+
+    frames, tles, _ = default_data_paths()
+    ivs = [("2022-02-05T07:45:00Z", 6550.0)]
+    out = {}
+    keys = ("omega", "omega_sigma", "psi", "alpha", "sigma_J", "delta_S", "alpha_k",
+            "precession_rate", "epsilon", "mu_p2_formula", "mu_precession")
+    for model in ("constant_omega", "euler"):
+        ds = reconstruct(frames, tles, ivs, model=model, seed=0, profile="quick")
+        for k in keys + (("mu", "kappa") if model == "euler" else ()):
+            out[f"{model}.{k}"] = ds[k].values
+    return out
+
+
+CASES = {
+    "simulate": case_simulate,
+    "corners": case_corners,
+    "ensembles": case_ensembles,
+    "pso": case_pso,
+    "design": case_design,
+    "bugsat": case_bugsat,
+}
+
+
+def _encode(a):
+    a = np.asarray(a)
+    if a.dtype.kind == "M":
+        return {"dtype": "datetime64[ns]", "data": a.astype("datetime64[ns]").astype(np.int64)
+                .tolist()}
+    if a.dtype.kind == "c":
+        return {"dtype": "complex", "shape": list(a.shape),
+                "data": [[float(x.real), float(x.imag)] for x in a.ravel()]}
+    return {"dtype": str(a.dtype), "shape": list(a.shape),
+            "data": [float.hex(float(x)) for x in a.ravel()]}
+
+
+def _decode(e):
+    if e["dtype"].startswith("datetime64"):
+        return np.array(e["data"], dtype=np.int64).astype("datetime64[ns]")
+    if e["dtype"] == "complex":
+        d = np.array(e["data"], dtype=float)
+        return (d[:, 0] + 1j * d[:, 1]).reshape(e["shape"])
+    return np.array([float.fromhex(x) for x in e["data"]]).reshape(e["shape"])
+
+
+def _stored():
+    return json.loads(DATA.read_text())
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_bit_identical_to_main_999be83(name):
+    stored = _stored()["cases"][name]
+    got = CASES[name]()
+    assert sorted(got) == sorted(stored), f"{name}: quantities differ"
+    for k, v in got.items():
+        want = _decode(stored[k])
+        have = np.asarray(v)
+        if have.dtype.kind == "M":
+            have = have.astype("datetime64[ns]")
+        else:
+            have = have.astype(complex if have.dtype.kind == "c" else float)
+        assert have.shape == want.shape, f"{name}.{k}: shape {have.shape} != {want.shape}"
+        assert np.array_equal(have, want, equal_nan=True), (
+            f"{name}.{k} differs from main 999be83: max |diff| = "
+            f"{np.nanmax(np.abs(have - want)) if have.dtype.kind != 'M' else 'n/a'}"
+        )
+
+
+if __name__ == "__main__" and "--write" in sys.argv:
+    import subprocess
+
+    rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                         text=True).stdout.strip()
+    cases = {}
+    for name, fn in CASES.items():
+        print("case", name, flush=True)
+        cases[name] = {k: _encode(v) for k, v in fn().items()}
+    DATA.parent.mkdir(exist_ok=True)
+    DATA.write_text(json.dumps({"revision": rev, "cases": cases}, indent=0))
+    print("wrote", DATA)
