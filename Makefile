@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-$(shell sha256sum environment.lock pyproject.toml 2>/dev/null | sha256sum | cut -c1-12)
 NOTEBOOKS := $(sort $(wildcard notebooks/[0-9]*.ipynb))
-LIB := $(wildcard aocs_lib/*.py aocs_lib/*/*.py) $(wildcard data/scenarios/*.toml data/designs/*.nc)
+LIB := $(wildcard aocs_lib/*.py aocs_lib/*/*.py) $(wildcard aocs_lib/data/scenarios/*.toml aocs_lib/data/designs/*.nc)
 PROFILE ?= paper
 export PYTHONHASHSEED := 0
 export MPLBACKEND := Agg
@@ -40,17 +40,17 @@ lint: $(STAMP)
 # ---------------------------------------------------------------- notebooks
 reports/%.ipynb: notebooks/%.ipynb $(LIB) | $(STAMP)
 	@mkdir -p reports results reports/figures
-	$(PY) -m aocs_lib.pipeline run $< $@ --profile paper
+	$(PY) -m aocs_lib.report.runner run $< $@ --profile paper
 
 reports/quick/%.ipynb: notebooks/%.ipynb $(LIB) | $(STAMP)
 	@mkdir -p reports/quick results/quick reports/quick/figures
-	$(PY) -m aocs_lib.pipeline run $< $@ --profile quick
+	$(PY) -m aocs_lib.report.runner run $< $@ --profile quick
 
 reports/index.html: $(NOTEBOOKS:notebooks/%=reports/%) | $(STAMP)
-	$(PY) -m aocs_lib.pipeline index reports results $@
+	$(PY) -m aocs_lib.report.runner index reports results $@
 
 reports/quick/index.html: $(NOTEBOOKS:notebooks/%=reports/quick/%) | $(STAMP)
-	$(PY) -m aocs_lib.pipeline index reports/quick results/quick $@
+	$(PY) -m aocs_lib.report.runner index reports/quick results/quick $@
 
 reproduce: reports/index.html
 
@@ -70,7 +70,7 @@ lock: $(STAMP)
 		--python-version 3.11 --no-header --quiet -o environment.lock
 
 fetch-bugsat1: $(STAMP)
-	$(PY) -m aocs_lib.bugsat.fetch --out data/bugsat1/raw
+	$(PY) -m aocs_lib.telemetry.fetch --out data/bugsat1/raw
 
 clean:
 	rm -rf reports results

@@ -23,20 +23,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .scenario import Scenario, load_scenario
-from .simulate import simulate
+from aocs_lib.parameters import CONTROL, PARAMETERS
+from aocs_lib.sim.scenario import Scenario, load_scenario
+from aocs_lib.sim.simulate import simulate
 
 __all__ = ["SLIDERS", "Explorer", "explorer", "explorer_scenario", "run_member"]
 
-#: slider name -> (lo, hi, step, description); P1 table 2 ranges
+#: slider name -> (lo, hi, step, description): the registry's box in 20 steps
 SLIDERS = {
-    "dJ11": (-0.05, 0.05, 0.005, "δJ11 [1]"),
-    "dJ22": (-0.05, 0.05, 0.005, "δJ22 [1]"),
-    "dJ33": (-0.05, 0.05, 0.005, "δJ33 [1]"),
-    "dphi1_deg": (-5.0, 5.0, 0.25, "δφ1 [deg]"),
-    "dphi2_deg": (-5.0, 5.0, 0.25, "δφ2 [deg]"),
-    "dphi3_deg": (-5.0, 5.0, 0.25, "δφ3 [deg]"),
-    "drho": (0.75, 1.25, 0.025, "δρ [1]"),
+    k: (*p.bounds, (p.bounds[1] - p.bounds[0]) / 20, p.label) for k, p in PARAMETERS.items()
 }
 #: gains are explored on a log scale, two decades either side of the scenario's value
 GAIN_DECADES = 2.0
@@ -169,9 +164,8 @@ def explorer(scenario: Scenario | str | None = None, orbits: float = 1.0, update
     style = {"description_width": "8em"}
     layout = w.Layout(width="28em")
     for k, (lo, hi, step, desc) in SLIDERS.items():
-        nominal = 1.0 if k == "drho" else 0.0
         ex.sliders[k] = w.FloatSlider(
-            value=nominal,
+            value=PARAMETERS[k].nominal,
             min=lo,
             max=hi,
             step=step,
@@ -182,8 +176,8 @@ def explorer(scenario: Scenario | str | None = None, orbits: float = 1.0, update
             layout=layout,
         )
     for k, value, unit in (
-        ("log10_k_omega", base.k_omega_N_m_s, "N m s"),
-        ("log10_k_d", base.k_d_N_m, "N m"),
+        ("log10_k_omega", base.k_omega_N_m_s, CONTROL["k_omega"].unit),
+        ("log10_k_d", base.k_d_N_m, CONTROL["k_d"].unit),
     ):
         c = math.log10(value)
         ex.sliders[k] = w.FloatSlider(
@@ -221,7 +215,7 @@ def explorer(scenario: Scenario | str | None = None, orbits: float = 1.0, update
         ex._quiet = True  # one update, not seven
         try:
             for k in SLIDERS:
-                ex.sliders[k].value = 1.0 if k == "drho" else 0.0
+                ex.sliders[k].value = PARAMETERS[k].nominal
         finally:
             ex._quiet = False
         ex.update()

@@ -2,19 +2,32 @@
 
 Every Dataset the workbench writes goes through :func:`write_netcdf` (netCDF-4 via
 h5netcdf, whose HDF5 backend h5py is pinned in the lock) and carries the attrs of
-:func:`provenance`.
+:func:`provenance`. Files shipped with the package (scenarios, designs, the papers'
+printed values, the BugSat-1 set) are found by :func:`data_path`, through
+``importlib.resources``, so an installed wheel finds them as a checkout does.
 """
 
 from __future__ import annotations
 
 import datetime as _dt
 import functools
+import importlib.resources
 import subprocess
 from pathlib import Path
 
 import xarray as xr
 
-__all__ = ["git_revision", "open_netcdf", "provenance", "write_netcdf"]
+__all__ = ["data_path", "git_revision", "open_netcdf", "provenance", "write_netcdf"]
+
+
+def data_path(*parts: str) -> Path:
+    """Path of a file shipped in the package's ``data/`` folder (``importlib.resources``).
+
+    ``data_path("scenarios", "drobysheva2025.toml")``. The package is installed as
+    plain files (no zip), so the resource is a real path that numpy, h5netcdf and
+    skyfield can open.
+    """
+    return Path(str(importlib.resources.files("aocs_lib").joinpath("data", *parts)))
 
 
 @functools.lru_cache(maxsize=1)
@@ -43,7 +56,7 @@ def provenance(scenario=None, **extra) -> dict:
     (any other value, e.g. a JSON string, is stored as it is); ``extra`` (seed,
     sampler, ...) is added with non-numeric values as strings, ``None`` values left out.
     """
-    from . import __version__
+    from aocs_lib import __version__
 
     attrs = {
         "package": "aocs-workbench",

@@ -14,10 +14,10 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
 
-from aocs_lib.control import allocate_dipole, saturate_dipole, tracking_torque
-from aocs_lib.rotations import angles_231, dcm_from_quat
-from aocs_lib.simulate import _params_frame, build_track, member_inputs
-from aocs_lib.torques import aerodynamic_torque, gravity_gradient_torque
+from aocs_lib.physics.control import allocate_dipole, saturate_dipole, tracking_torque
+from aocs_lib.physics.rotations import angles_231, dcm_from_quat
+from aocs_lib.physics.torques import aerodynamic_torque, gravity_gradient_torque
+from aocs_lib.sim.simulate import _params_frame, build_track, member_inputs
 
 
 def psi_scipy(scn, params, member=0, rtol=1e-10, atol=1e-12):

@@ -27,9 +27,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 warnings.simplefilter("ignore", UserWarning)
 
-from aocs_lib.perturbations import ParameterSpace  # noqa: E402
-from aocs_lib.scenario import load_scenario  # noqa: E402
-from aocs_lib.simulate import build_track, simulate  # noqa: E402
+from aocs_lib.methods.sampling import ParameterSpace  # noqa: E402
+from aocs_lib.sim.scenario import load_scenario  # noqa: E402
+from aocs_lib.sim.simulate import build_track, simulate  # noqa: E402
 
 
 def _cpu():
@@ -78,7 +78,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
 
     scn = load_scenario("drobysheva2025")
-    space = ParameterSpace.paper()
+    space = ParameterSpace.default()
     res = {
         "machine": {"cpu": _cpu(), "cores": os.cpu_count(), "python": platform.python_version(),
                     "numba": numba.__version__, "numpy": np.__version__,
@@ -149,7 +149,7 @@ def main(argv=None):
         try:
             from dask.distributed import Client, LocalCluster
 
-            from aocs_lib import ensemble
+            from aocs_lib.methods import ensemble
         except ImportError:
             pass
         else:

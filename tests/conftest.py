@@ -4,7 +4,7 @@ import warnings
 
 import pytest
 
-from aocs_lib.scenario import load_scenario
+from aocs_lib.sim.scenario import load_scenario
 
 
 def _load(**changes):

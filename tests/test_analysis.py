@@ -1,14 +1,13 @@
 """Tests of aocs_lib.analysis on hand-built Datasets of the simulator's shape."""
 
-import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 import xarray as xr
 from matplotlib.cbook import boxplot_stats
 
-from aocs_lib.analysis import (
+from aocs_lib.methods.sampling import PARAMETER_NAMES, ParameterSpace, dkw_epsilon
+from aocs_lib.methods.statistics import (
     box_stats,
     compare_with_paper,
     diverged_members,
@@ -20,16 +19,16 @@ from aocs_lib.analysis import (
     wilks_statement,
     worst_member_table,
 )
-from aocs_lib.perturbations import PARAMETER_NAMES, ParameterSpace, dkw_epsilon
+from aocs_lib.papers import p1
 
-REF = json.loads((Path(__file__).parents[1] / "data" / "reference_values.json").read_text())["P1"]
+REF = p1.reference()
 J = (0.14, 0.125, 0.09)
 
 
 def ensemble(params, psi, status=None):
     """A Dataset shaped like the simulator's output."""
     n = len(psi)
-    ds = ParameterSpace.paper().to_dataset(params)  # params from .sample(): dim "member"
+    ds = ParameterSpace.default().to_dataset(params)  # params from .sample(): dim "member"
     ds["psi"] = ("member", np.asarray(psi, float), {"units": "deg", "long_name": "worst angle"})
     st = np.zeros(n, np.int8) if status is None else np.asarray(status, np.int8)
     ds["status"] = ("member", st, {"units": "1", "long_name": "0 ok, 1 diverged"})
@@ -37,7 +36,7 @@ def ensemble(params, psi, status=None):
 
 
 def test_worst_member_table_reproduces_p1_table6_and_counts_diverged():
-    params = ParameterSpace.paper().fix(drho=1.25).sample(20, seed=0)
+    params = ParameterSpace.default().fix(drho=1.25).sample(20, seed=0)
     t6 = REF["table6"]["six_params"]
     params.loc[7, list(PARAMETER_NAMES)] = t6["dJ_ii"] + t6["dphi_deg"] + [1.25]
     psi = np.full(20, 30.0)
@@ -59,7 +58,7 @@ def test_worst_member_table_reproduces_p1_table6_and_counts_diverged():
 
 
 def test_worst_member_table_without_converged_member_raises():
-    params = ParameterSpace.paper().sample(3, seed=0)
+    params = ParameterSpace.default().sample(3, seed=0)
     with pytest.raises(ValueError, match="no converged member"):
         worst_member_table(ensemble(params, [1.0, 2.0, 3.0], [1, 1, 1]), J)
 
@@ -146,7 +145,7 @@ def test_ecss_interpretations_on_hand_built_time_series():
 def test_factorial_effects_recover_planted_coefficients():
     # psi = 30 + 2 x_dJ11 - x_dphi2 + 0.5 x_dJ11 x_drho on the 2^7 paper corners:
     # effect = 2 * coefficient in +-1 coding
-    s = ParameterSpace.paper()
+    s = ParameterSpace.default()
     c = s.corners()
     x = {k: np.where(c[k] == s.bounds_of(k)[1], 1.0, -1.0) for k in PARAMETER_NAMES}
     psi = 30 + 2 * x["dJ11"] - x["dphi2_deg"] + 0.5 * x["dJ11"] * x["drho"]
@@ -180,7 +179,7 @@ def test_factorial_effects_recover_planted_coefficients():
 @pytest.mark.filterwarnings("ignore:invalid value encountered in divide:RuntimeWarning")
 def test_sobol_indices_of_additive_function_match_variance_shares():
     # y = 10 dJ11 + 0.2 dphi1: Var shares 1/12 : 4/12 -> S = 0.2, 0.8, no interactions
-    space = ParameterSpace.paper().fix(drho=1.0)
+    space = ParameterSpace.default().fix(drho=1.0)
     calls = []
 
     def func(df):
@@ -228,7 +227,7 @@ def test_ecss_accepts_the_simulators_angle_dimension():
 
 
 def test_sobol_bootstrap_bounds_are_reproducible_from_the_seed():
-    space = ParameterSpace.paper().fix(drho=1.0)
+    space = ParameterSpace.default().fix(drho=1.0)
 
     def func(df):
         return 10 * df["dJ11"].to_numpy() + 0.2 * df["dphi1_deg"].to_numpy()

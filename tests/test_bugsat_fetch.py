@@ -9,9 +9,9 @@ from urllib.parse import parse_qs, urlparse
 
 import pytest
 
-from aocs_lib.bugsat.fetch import FetchError, fetch_telemetry, main
-from aocs_lib.bugsat.frames import read_frames
-from aocs_lib.bugsat.synthetic import ax25_ui_frame, beacon_info
+from aocs_lib.telemetry.fetch import FetchError, fetch_telemetry, main
+from aocs_lib.telemetry.frames import read_frames
+from aocs_lib.telemetry.synthetic import ax25_ui_frame, beacon_info
 
 UTC = dt.timezone.utc
 ISS1 = "1 25544U 98067A   08264.51782528 -.00002182  00000-0 -11606-4 0  2927"

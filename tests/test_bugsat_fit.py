@@ -13,15 +13,16 @@ import pytest
 import xarray as xr
 from scipy.optimize import least_squares
 
-from aocs_lib.bugsat import fit as F
-from aocs_lib.bugsat import reconstruct
-from aocs_lib.bugsat.pipeline import CHI2_2_999, compare_with_truth
-from aocs_lib.bugsat.synthetic import P2_INTERVALS, _perturb_direction
-from aocs_lib.rotations import dcm_232
+from aocs_lib.io import data_path
+from aocs_lib.physics.rotations import dcm_232
+from aocs_lib.telemetry import fit as F
+from aocs_lib.telemetry import reconstruct
+from aocs_lib.telemetry.reconstruct import CHI2_2_999, compare_with_truth
+from aocs_lib.telemetry.synthetic import P2_INTERVALS, _perturb_direction
 
-FRAMES = "data/bugsat1/bugsat1_synthetic_frames.json"
-TLES = "data/bugsat1/bugsat1_synthetic_tle.txt"
-TRUTH = "data/bugsat1/bugsat1_synthetic_truth.nc"
+FRAMES = str(data_path("bugsat1", "bugsat1_synthetic_frames.json"))
+TLES = str(data_path("bugsat1", "bugsat1_synthetic_tle.txt"))
+TRUTH = str(data_path("bugsat1", "bugsat1_synthetic_truth.nc"))
 
 
 def _toy_problem(n=60, seed=0):
@@ -116,8 +117,8 @@ def test_euler_recovers_all_five_intervals_and_joint_mu():
 def test_reconstruct_takes_read_objects_and_datetime_intervals():
     import datetime as dt
 
-    from aocs_lib.bugsat.frames import read_frames
-    from aocs_lib.bugsat.tle import read_tles
+    from aocs_lib.telemetry.frames import read_frames
+    from aocs_lib.telemetry.tle import read_tles
 
     start = dt.datetime(2022, 5, 15, 8, 41, tzinfo=dt.timezone.utc)
     ds = reconstruct(read_frames(FRAMES), read_tles(TLES), [(start, 6420)], profile="quick")

@@ -13,14 +13,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from aocs_lib.bugsat.frames import (
+from aocs_lib.io import data_path
+from aocs_lib.telemetry.frames import (
     SCALINGS,
     decode_frame,
     decode_receptions,
     read_frames,
     read_receptions,
 )
-from aocs_lib.bugsat.synthetic import ax25_ui_frame, beacon_info, message_frame
+from aocs_lib.telemetry.synthetic import ax25_ui_frame, beacon_info, message_frame
 
 
 def _beacon(rtc, sun=(8192, -11585, 8192), wheel=(0, 0, 0, 0)):
@@ -135,8 +136,8 @@ def test_bare_list_paginated_page_list_of_pages_and_csv_agree(tmp_path):
 
 
 def test_shipped_synthetic_set_both_formats_agree_and_say_synthetic():
-    js = read_frames("data/bugsat1/bugsat1_synthetic_frames.json")
-    cs = read_frames("data/bugsat1/bugsat1_synthetic_frames.csv")
+    js = read_frames(str(data_path("bugsat1", "bugsat1_synthetic_frames.json")))
+    cs = read_frames(str(data_path("bugsat1", "bugsat1_synthetic_frames.csv")))
     assert js.attrs["data_source"] == cs.attrs["data_source"] == "synthetic"
     assert js.attrs["frame_counts"] == cs.attrs["frame_counts"]
     np.testing.assert_array_equal(js.rtc_s.values, cs.rtc_s.values)

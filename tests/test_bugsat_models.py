@@ -7,14 +7,15 @@ equations; the closed-form rigid rotation; known rotations for TRIAD.
 import numpy as np
 import pytest
 
-from aocs_lib.bugsat.attitude import (
+from aocs_lib.physics.rotations import R3, dcm_232, orthonormality_error
+from aocs_lib.telemetry.attitude import (
     angle_between_dcms,
     quest,
     rotation_about,
     sun_line_rotation,
     triad,
 )
-from aocs_lib.bugsat.models import (
+from aocs_lib.telemetry.models import (
     constant_omega_sun,
     euler_attitude,
     euler_motion,
@@ -22,8 +23,7 @@ from aocs_lib.bugsat.models import (
     inertia_from_ratios,
     reference_euler_motion,
 )
-from aocs_lib.bugsat.synthetic import p2_reachable
-from aocs_lib.rotations import R3, dcm_232, orthonormality_error
+from aocs_lib.telemetry.synthetic import p2_reachable
 
 RNG = np.random.default_rng(7)
 A0 = dcm_232(0.3, 1.0, 0.5)

@@ -5,13 +5,14 @@ import json
 import numpy as np
 import xarray as xr
 
-from aocs_lib.bugsat.frames import read_frames
-from aocs_lib.bugsat.intervals import parse_intervals
-from aocs_lib.bugsat.synthetic import P2_INTERVALS, TRUTH_DEFAULTS
+from aocs_lib.io import data_path
+from aocs_lib.telemetry.frames import read_frames
+from aocs_lib.telemetry.intervals import parse_intervals
+from aocs_lib.telemetry.synthetic import P2_INTERVALS, TRUTH_DEFAULTS
 
 
 def test_truth_file_documents_mu_rates_and_is_labelled_synthetic():
-    truth = xr.open_dataset("data/bugsat1/bugsat1_synthetic_truth.nc")
+    truth = xr.open_dataset(str(data_path("bugsat1", "bugsat1_synthetic_truth.nc")))
     assert truth.attrs["data_source"] == "synthetic" and "SYNTHETIC" in truth.attrs["title"]
     np.testing.assert_allclose(truth.mu.values, 0.30)
     np.testing.assert_allclose(
@@ -22,7 +23,7 @@ def test_truth_file_documents_mu_rates_and_is_labelled_synthetic():
 
 
 def test_each_interval_has_p2_counts_eclipse_gaps_and_starts_near_its_start():
-    ds = read_frames("data/bugsat1/bugsat1_synthetic_frames.json")
+    ds = read_frames(str(data_path("bugsat1", "bugsat1_synthetic_frames.json")))
     t = ds.time.values
     for (start, dur), (_, _, n) in zip(parse_intervals(None), P2_INTERVALS, strict=True):
         lo = np.datetime64(start.replace(tzinfo=None), "ns")

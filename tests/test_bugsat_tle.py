@@ -9,7 +9,8 @@ import datetime as dt
 
 import pytest
 
-from aocs_lib.bugsat.tle import (
+from aocs_lib.io import data_path
+from aocs_lib.telemetry.tle import (
     TLEError,
     format_tle,
     read_tles,
@@ -84,5 +85,5 @@ def test_selection_latest_at_or_before_and_nearest():
 
 
 def test_shipped_synthetic_tle_file_validates():
-    tles = read_tles("data/bugsat1/bugsat1_synthetic_tle.txt")
+    tles = read_tles(str(data_path("bugsat1", "bugsat1_synthetic_tle.txt")))
     assert len(tles) == 10 and all("SYNTHETIC" in t.name for t in tles)

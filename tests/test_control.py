@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from aocs_lib.control import reference_angles, reference_frame, tracking_torque
-from aocs_lib.rotations import dcm_231, skew
+from aocs_lib.physics.control import reference_angles, reference_frame, tracking_torque
+from aocs_lib.physics.rotations import dcm_231, skew
 
 W = 1.1e-3
 

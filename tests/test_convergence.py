@@ -5,11 +5,11 @@ psi changes by less than 0.01 deg against a step four times smaller."""
 import numpy as np
 import pandas as pd
 
-from aocs_lib.perturbations import ParameterSpace
-from aocs_lib.simulate import simulate
+from aocs_lib.methods.sampling import ParameterSpace
+from aocs_lib.sim.simulate import simulate
 
 # nominal, 7 corners and 8 interior points of P1's space (eq. 20)
-_SPACE = ParameterSpace.paper()
+_SPACE = ParameterSpace.default()
 MEMBERS = pd.concat(
     [_SPACE.nominal(), _SPACE.corners().sample(7, random_state=1), _SPACE.sample(8, seed=3)],
     ignore_index=True,

@@ -12,12 +12,12 @@ import warnings
 import numpy as np
 import pytest
 
-from aocs_lib import design as d
-from aocs_lib.control import reference_frame, tracking_error_vector
-from aocs_lib.rotations import dcm_231
-from aocs_lib.scenario import load_scenario
-from aocs_lib.simulate import build_track
-from aocs_lib.torques import aerodynamic_torque, gravity_gradient_torque
+from aocs_lib.physics.control import reference_frame, tracking_error_vector
+from aocs_lib.physics.rotations import dcm_231
+from aocs_lib.physics.torques import aerodynamic_torque, gravity_gradient_torque
+from aocs_lib.sim.scenario import load_scenario
+from aocs_lib.sim.simulate import build_track
+from aocs_lib.studies import design as d
 
 
 @pytest.fixture(scope="module")

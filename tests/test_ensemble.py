@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from aocs_lib import ensemble
-from aocs_lib.perturbations import ParameterSpace
+from aocs_lib.methods import ensemble
+from aocs_lib.methods.sampling import ParameterSpace
 
 
 @pytest.fixture(scope="module")
 def space():
-    return ParameterSpace.paper()
+    return ParameterSpace.default()
 
 
 def _data(ds):

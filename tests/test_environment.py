@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from skyfield.framelib import itrs
 
-from aocs_lib import environment as env
-from aocs_lib.orbit import R_EARTH, circular_orbit_state
+from aocs_lib.physics import environment as env
+from aocs_lib.physics.orbit import R_EARTH, circular_orbit_state
 
 EPOCH = "2024-01-01T00:00:00Z"
 

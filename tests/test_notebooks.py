@@ -1,6 +1,9 @@
 """Every study notebook runs under papermill at profile "quick" and leaves a
-Dataset with units; notebooks in git carry no outputs."""
+Dataset with units and, for ψ and the fit results, the very bits main 999be83 left
+(``tests/data/regression_notebooks_quick.json``: SHA-256 of each variable's float64
+bytes from ``make quick`` on that commit); notebooks in git carry no outputs."""
 
+import hashlib
 import json
 from pathlib import Path
 
@@ -8,7 +11,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from aocs_lib.pipeline import run_notebook
+from aocs_lib.report.runner import run_notebook
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9]*.ipynb"))
@@ -21,6 +24,22 @@ PRODUCTS = {
     "04_pso_worst_case": ("pso.nc", lambda ds: np.all(np.asarray(ds.psi_worst) >= 0)),
     "05_bugsat1": ("bugsat1.nc", lambda ds: ds.sizes["interval"] >= 1),
 }
+
+
+#: results that must stay bit-identical to main 999be83 at profile quick
+REGRESSION = {
+    "nominal.nc": ("psi",),
+    "corners.nc": ("psi", "psi_nominal", "main_effect"),
+    "ensembles.nc": ("psi_max", "psi_median", "table4_ours", "ecss_mixed", "sobol_total_order"),
+    "pso.nc": ("psi_worst", "x_worst", "restart_psi_worst"),
+    "bugsat1.nc": ("omega", "psi", "alpha", "sigma_J", "delta_S", "mu", "mu_sigma", "alpha_k"),
+}
+_STORED = json.loads((ROOT / "tests" / "data" / "regression_notebooks_quick.json").read_text())
+
+
+def _sha(values) -> str:
+    a = np.ascontiguousarray(np.asarray(values).astype(float))
+    return hashlib.sha256(a.tobytes()).hexdigest()[:20]
 
 
 @pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.stem)
@@ -56,6 +75,12 @@ def test_notebook_runs_at_quick_profile(nb, tmp_path):
             assert "git_revision" in ds.attrs and "created" in ds.attrs
             for var in ds.data_vars.values():
                 assert "units" in var.attrs and "long_name" in var.attrs, var.name
+            for var in REGRESSION.get(name, ()):
+                want = _STORED[f"{name}:{var}"]
+                assert list(ds[var].dims) == want["dims"], f"{name}:{var} dims changed"
+                assert _sha(ds[var].values) == want["sha256"], (
+                    f"{name}:{var} differs from main 999be83 at profile quick"
+                )
 
 
 def test_failing_notebook_names_the_cell(tmp_path):

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from aocs_lib.orbit import (
+from aocs_lib.physics.orbit import (
     J2_EARTH,
     MU_EARTH,
     R_EARTH,
@@ -14,7 +14,7 @@ from aocs_lib.orbit import (
     omega_o1,
     orbital_rate,
 )
-from aocs_lib.rotations import orthonormality_error
+from aocs_lib.physics.rotations import orthonormality_error
 
 A = R_EARTH + 545.7635e3
 INC, RAAN = np.radians(97.7125), np.radians(141.5575)
@@ -100,7 +100,7 @@ def test_sgp4_matches_vallado_verification_case_00005():
     """
     import datetime as dt
 
-    from aocs_lib.orbit import sgp4_state
+    from aocs_lib.physics.orbit import sgp4_state
 
     lines = (
         "1 00005U 58002B   00179.78495062  .00000023  00000-0  28098-4 0  4753",

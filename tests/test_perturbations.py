@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from aocs_lib.perturbations import (
+from aocs_lib.methods.sampling import (
     PARAMETER_NAMES,
     ParameterSpace,
     dkw_epsilon,
@@ -17,7 +17,7 @@ from aocs_lib.perturbations import (
 
 
 def test_paper_space_is_p1_eq20():
-    s = ParameterSpace.paper()
+    s = ParameterSpace.default()
     assert s.names == PARAMETER_NAMES and s.dim == 7
     assert s.bounds_of("dJ22") == (-0.05, 0.05)
     assert s.bounds_of("dphi3_deg") == (-5.0, 5.0) and s.units_of("dphi3_deg") == "deg"
@@ -28,12 +28,12 @@ def test_paper_space_is_p1_eq20():
 
 
 def test_corners_of_paper_space_are_the_128_nodal_points():
-    c = ParameterSpace.paper().corners()
+    c = ParameterSpace.default().corners()
     assert c.shape == (2**7, 7) and c.index.name == "corner"
     assert list(c.columns) == list(PARAMETER_NAMES)
     assert len(c.drop_duplicates()) == 128
     for name in PARAMETER_NAMES:
-        lo, hi = ParameterSpace.paper().bounds_of(name)
+        lo, hi = ParameterSpace.default().bounds_of(name)
         assert set(c[name]) == {lo, hi}
         assert (c[name] == hi).sum() == 64  # balanced design
     # row number in binary is the corner: first parameter slowest
@@ -42,7 +42,7 @@ def test_corners_of_paper_space_are_the_128_nodal_points():
 
 
 def test_fix_drho_gives_64_corners_and_keeps_original():
-    s7 = ParameterSpace.paper()
+    s7 = ParameterSpace.default()
     s6 = s7.fix(drho=1.25)
     assert s6.free_names == PARAMETER_NAMES[:6] and s6.dim == 6 and s7.dim == 7
     c = s6.corners()
@@ -53,9 +53,9 @@ def test_fix_drho_gives_64_corners_and_keeps_original():
 
 def test_fix_outside_bounds_names_parameter():
     with pytest.raises(ValueError, match=r"drho = 1.3 is outside its bounds \[0.75, 1.25\]"):
-        ParameterSpace.paper().fix(drho=1.3)
+        ParameterSpace.default().fix(drho=1.3)
     with pytest.raises(ValueError, match="unknown parameter"):
-        ParameterSpace.paper().fix(rho=1.0)
+        ParameterSpace.default().fix(rho=1.0)
 
 
 def test_reversed_bounds_message_follows_style():
@@ -67,7 +67,7 @@ def test_reversed_bounds_message_follows_style():
 
 @pytest.mark.parametrize("method", ["uniform", "sobol", "lhs"])
 def test_sample_in_bounds_seeded_and_fixed(method):
-    s = ParameterSpace.paper().fix(drho=1.25)
+    s = ParameterSpace.default().fix(drho=1.25)
     a = s.sample(256, seed=3, method=method)
     b = s.sample(256, seed=3, method=method)
     assert a.shape == (256, 7) and a.index.name == "member"
@@ -83,14 +83,14 @@ def test_sample_in_bounds_seeded_and_fixed(method):
 
 
 def test_lhs_puts_one_point_per_stratum():
-    s = ParameterSpace.paper()
+    s = ParameterSpace.default()
     x = s.sample(50, seed=0, method="lhs")["dphi1_deg"].to_numpy()
     strata = np.floor((x + 5.0) / 10.0 * 50).astype(int)
     assert sorted(strata) == list(range(50))
 
 
 def test_sample_validation():
-    s = ParameterSpace.paper()
+    s = ParameterSpace.default()
     with pytest.raises(ValueError, match="n = 0"):
         s.sample(0, seed=1)
     with pytest.raises(ValueError, match="unknown method 'halton'"):
@@ -98,7 +98,7 @@ def test_sample_validation():
 
 
 def test_to_dataset_has_units_and_long_names():
-    s = ParameterSpace.paper()
+    s = ParameterSpace.default()
     ds = s.to_dataset(s.corners())
     assert ds.sizes == {"corner": 128}
     assert ds["dphi2_deg"].attrs["units"] == "deg"

@@ -8,8 +8,8 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 import xarray as xr  # noqa: E402
 
-from aocs_lib.analysis import histogram_probabilities  # noqa: E402
-from aocs_lib.plots import fig6_boxplots, fig7_histograms, savefig  # noqa: E402
+from aocs_lib.methods.statistics import histogram_probabilities  # noqa: E402
+from aocs_lib.report.figures import fig6_boxplots, fig7_histograms, savefig  # noqa: E402
 
 
 def fake_ensemble(n, seed, drho=None):

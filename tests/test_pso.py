@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from aocs_lib.pso import VELOCITY_CLAMP, PSOResult, Schedule, maximize, minimize
+from aocs_lib.methods.pso import VELOCITY_CLAMP, PSOResult, Schedule, maximize, minimize
 
 
 def sphere(x):

@@ -23,7 +23,7 @@ DATA = Path(__file__).resolve().parent / "data" / "regression_main.json"
 
 
 def _scenario(**changes):
-    from aocs_lib.scenario import load_scenario
+    from aocs_lib.sim.scenario import load_scenario
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -31,9 +31,9 @@ def _scenario(**changes):
 
 
 def _members():
-    from aocs_lib.perturbations import ParameterSpace
+    from aocs_lib.methods.sampling import ParameterSpace
 
-    space = ParameterSpace.paper()
+    space = ParameterSpace.default()
     p = space.sample(12, seed=11)
     extra = space.corners().iloc[[0, 77, 127]]
     return pd.concat([space.nominal(), p, extra], ignore_index=True)
@@ -61,7 +61,7 @@ SIM_VARIANTS = {
 
 
 def case_simulate():
-    from aocs_lib.simulate import simulate
+    from aocs_lib.sim.simulate import simulate
 
     out = {}
     m = _members()
@@ -86,24 +86,24 @@ def case_simulate():
 
 
 def case_corners():
-    from aocs_lib import studies
+    from aocs_lib.studies import corners, tables
 
-    c = studies.corner_sweep(_scenario(duration_orbits=1.0))
+    c = corners.corner_sweep(_scenario(duration_orbits=1.0))
     out = {"psi": c["psi"].values, "status": c["status"].values}
     out["psi_nominal"] = c["psi_nominal"].values
     out["main_effect"] = c["main_effect"].values
     out["table3_ours"] = c["table3_ours"].values
-    c2 = studies.corner_sweep(
-        _scenario(duration_orbits=0.5), studies.paper_space(0.0873, drho=1.25)
+    c2 = corners.corner_sweep(
+        _scenario(duration_orbits=0.5), tables.paper_space(0.0873, drho=1.25)
     )
     out["p1_effective_six.psi"] = c2["psi"].values
     return out
 
 
 def case_ensembles():
-    from aocs_lib import studies
+    from aocs_lib.studies import ensembles
 
-    summary, members = studies.ensembles(
+    summary, members = ensembles.ensembles(
         _scenario(duration_orbits=0.25),
         n=64,
         seed=2025,
@@ -124,15 +124,15 @@ def case_ensembles():
 
 
 def case_pso():
-    from aocs_lib import studies
+    from aocs_lib.studies import tables, worst_case
 
     scn = _scenario(duration_orbits=0.25)
     out = {}
     for case, space in (
-        ("six", studies.paper_space(drho=1.25)),
-        ("seven", studies.paper_space()),
+        ("six", tables.paper_space(drho=1.25)),
+        ("seven", tables.paper_space()),
     ):
-        r = studies.pso_worst_case(scn, space, 8, 4, seed=3, restarts=2, progress=False)
+        r = worst_case.pso_worst_case(scn, space, 8, 4, seed=3, restarts=2, progress=False)
         out[f"{case}.psi_worst"] = r["psi_worst"].values
         out[f"{case}.x_worst"] = r["x_worst"].values
         out[f"{case}.value"] = r["value"].values
@@ -142,7 +142,7 @@ def case_pso():
 
 
 def case_design():
-    from aocs_lib import design
+    from aocs_lib.studies import design, nominal
 
     scn = _scenario()
     ref = design.reference_motion(scn, n_particles=6, max_iter=3, seed=1, n_grid=721)
@@ -157,7 +157,7 @@ def case_design():
     g = design.gains(scn, n_particles=4, max_iter=2, seed=2)
     out["gains.k"] = np.array([float(g["k_omega"]), float(g["k_d"])])
     out["gains.value"] = g["gain_value"].values
-    nom = design.nominal_dataset(scn.replace(duration_orbits=0.25), timeseries_s=60.0)
+    nom = nominal.nominal_dataset(scn.replace(duration_orbits=0.25), timeseries_s=60.0)
     out["nominal.psi"] = nom["psi"].values
     out["nominal.torque_difference"] = nom["torque_difference"].values
     out["nominal.reference_angles"] = nom["reference_angles"].values
@@ -166,7 +166,7 @@ def case_design():
 
 
 def case_bugsat():
-    from aocs_lib.bugsat.pipeline import default_data_paths, reconstruct
+    from aocs_lib.telemetry.reconstruct import default_data_paths, reconstruct
 
     frames, tles, _ = default_data_paths()
     ivs = [("2022-02-05T07:45:00Z", 6550.0)]

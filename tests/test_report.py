@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 import xarray as xr
 
-from aocs_lib.report import (
+from aocs_lib.report.index import (
     EXPECTED,
     build_index,
     figure_label,

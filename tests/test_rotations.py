@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from aocs_lib.rotations import (
+from aocs_lib.physics.rotations import (
     R1,
     R2,
     R3,
@@ -121,7 +121,7 @@ def test_p2_printed_matrix_is_not_orthonormal_but_ours_is():
 
 
 def test_unit_normalises_along_the_last_axis():
-    from aocs_lib.rotations import unit
+    from aocs_lib.physics.rotations import unit
 
     v = np.array([[3.0, 4.0, 0.0], [0.0, 0.0, -2.0]])
     np.testing.assert_allclose(unit(v), [[0.6, 0.8, 0.0], [0.0, 0.0, -1.0]])

@@ -6,9 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from aocs_lib.scenario import DATA_DIR, Scenario, load_scenario
+from aocs_lib.papers import p1
+from aocs_lib.sim.scenario import Scenario, load_scenario
 
-REF = json.loads((DATA_DIR / "reference_values.json").read_text())["P1"]
+REF = p1.reference()
 
 
 def test_paper_values_match_p1_tables_1_and_2(paper):

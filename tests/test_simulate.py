@@ -6,9 +6,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from aocs_lib import kernel
-from aocs_lib.rotations import dcm_from_quat, quat_normalize
-from aocs_lib.simulate import (
+from aocs_lib.physics.rotations import dcm_from_quat, quat_normalize
+from aocs_lib.sim import kernel
+from aocs_lib.sim.simulate import (
     _flags,
     _packed,
     _params_frame,
@@ -202,7 +202,7 @@ def test_member_results_are_bit_identical_whatever_the_batch(short, variant):
 def test_velocity_relative_to_the_corotating_atmosphere_at_the_node(paper):
     """At the ascending node the atmosphere moves east at w_E r; for inclination i,
     |v_rel|^2 = v^2 + (w_E r)^2 - 2 v w_E r cos i (law of cosines)."""
-    from aocs_lib.environment import EARTH_ROTATION_RATE
+    from aocs_lib.physics.environment import EARTH_ROTATION_RATE
 
     scn = paper.replace(j2=False, duration_orbits=0.01)
     track = build_track(scn)

@@ -1,19 +1,18 @@
 """Tests of aocs_lib.spacecraft against P1 tables 4 and 6 and rigid-body facts."""
 
-import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from aocs_lib.spacecraft import (
+from aocs_lib.papers import p1
+from aocs_lib.physics.spacecraft import (
     P1_INERTIA_KG_M2,
     BoxGeometry,
     perturbed_inertia,
     validate_inertia,
 )
 
-REF = json.loads((Path(__file__).parents[1] / "data" / "reference_values.json").read_text())["P1"]
+REF = p1.reference()
 J = np.diag(P1_INERTIA_KG_M2)
 
 

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from aocs_lib.control import allocate_dipole, saturate_dipole
-from aocs_lib.orbit import MU_EARTH
-from aocs_lib.rotations import R2, R3
-from aocs_lib.spacecraft import BoxGeometry
-from aocs_lib.torques import (
+from aocs_lib.physics.control import allocate_dipole, saturate_dipole
+from aocs_lib.physics.orbit import MU_EARTH
+from aocs_lib.physics.rotations import R2, R3
+from aocs_lib.physics.spacecraft import BoxGeometry
+from aocs_lib.physics.torques import (
     aerodynamic_force_torque,
     aerodynamic_torque,
     gravity_gradient_torque,
@@ -84,7 +84,7 @@ def test_saturation_keeps_direction_or_clips():
 
 
 def test_noise_realisation_is_seeded_per_realisation_and_bounded():
-    from aocs_lib.torques import noise_realisation
+    from aocs_lib.physics.torques import noise_realisation
 
     m1, u1 = noise_realisation(7, 3, 500, 0.1, 2e-5)
     m2, u2 = noise_realisation(7, 3, 500, 0.1, 2e-5)

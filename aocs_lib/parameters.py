@@ -1,0 +1,134 @@
+"""The registry of per-member inputs: each declared once, read everywhere else.
+
+A *member* of a batch is one set of the uncertain parameters (and optionally its
+own gains and initial state). Each input is declared here with its name (the
+DataFrame column, Dataset variable and keyword everywhere), unit, description,
+plot label, nominal value and — for the uncertain parameters — the default
+uncertainty box. :func:`~aocs_lib.sim.simulate.simulate`,
+:class:`~aocs_lib.methods.sampling.ParameterSpace`, the explorer's sliders, the
+statistics and the figures read these declarations; nothing else spells a unit
+or a bound of them.
+
+The uncertain parameters (the perturbation model of the truth spacecraft):
+
+- ``dJ11, dJ22, dJ33`` [1]: relative errors of the principal moments,
+  ``J~ = dJ^T J dJ`` with ``dJ = diag(sqrt(1 + dJii)) D(dphi)``;
+- ``dphi1_deg, dphi2_deg, dphi3_deg`` [deg]: small rotations of the principal axes
+  about body axes 2, 3, 1 (the 2-3-1 sequence);
+- ``drho`` [1]: factor on the atmospheric density the controller assumes.
+
+Their default box (±5 %, ±5°, 0.75–1.25) is the one of the Drobysheva–Tkachev
+study; a scenario or a study may use any other box through
+:class:`~aocs_lib.methods.sampling.ParameterSpace`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from types import MappingProxyType
+
+__all__ = [
+    "CONTROL",
+    "INERTIA_ERRORS",
+    "INITIAL_STATE",
+    "INPUTS",
+    "MISALIGNMENTS",
+    "PARAMETERS",
+    "Parameter",
+    "label",
+]
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One per-member input.
+
+    Attributes
+    ----------
+    name : str
+        Column / variable / keyword name (units in the name where ambiguous).
+    unit : str
+        Unit as written in Dataset attrs (``"1"`` for dimensionless).
+    long_name : str
+        Description (the ``long_name`` attr).
+    symbol : str
+        Short label for plots and tables (``"δφ₁"``).
+    nominal : float
+        Value of the unperturbed spacecraft (the default when a column is missing).
+    bounds : (lo, hi) or None
+        Default uncertainty box, for the uncertain parameters.
+    group : str
+        ``"inertia"``, ``"misalignment"``, ``"environment"``, ``"control"`` or ``"initial"``.
+    """
+
+    name: str
+    unit: str
+    long_name: str
+    symbol: str
+    nominal: float
+    bounds: tuple[float, float] | None = None
+    group: str = ""
+
+    @property
+    def label(self) -> str:
+        """``symbol [unit]`` for an axis or a column header."""
+        return f"{self.symbol} [{self.unit}]"
+
+
+def _registry(*params: Parameter) -> MappingProxyType:
+    return MappingProxyType({p.name: p for p in params})
+
+
+#: the seven uncertain parameters, in canonical order
+PARAMETERS = _registry(
+    Parameter("dJ11", "1", "relative error of principal moment J11", "δJ₁₁", 0.0,
+              (-0.05, 0.05), "inertia"),
+    Parameter("dJ22", "1", "relative error of principal moment J22", "δJ₂₂", 0.0,
+              (-0.05, 0.05), "inertia"),
+    Parameter("dJ33", "1", "relative error of principal moment J33", "δJ₃₃", 0.0,
+              (-0.05, 0.05), "inertia"),
+    Parameter("dphi1_deg", "deg", "principal-axis misalignment about body axis 2", "δφ₁", 0.0,
+              (-5.0, 5.0), "misalignment"),
+    Parameter("dphi2_deg", "deg", "principal-axis misalignment about body axis 3", "δφ₂", 0.0,
+              (-5.0, 5.0), "misalignment"),
+    Parameter("dphi3_deg", "deg", "principal-axis misalignment about body axis 1", "δφ₃", 0.0,
+              (-5.0, 5.0), "misalignment"),
+    Parameter("drho", "1", "atmospheric density factor", "δρ", 1.0, (0.75, 1.25),
+              "environment"),
+)
+
+#: optional per-member gains of the tracking law (default: the scenario's)
+CONTROL = _registry(
+    Parameter("k_omega", "N m s", "rate gain k_omega", "k_ω", float("nan"), None, "control"),
+    Parameter("k_d", "N m", "attitude gain k_d", "k_d", float("nan"), None, "control"),
+)
+
+#: optional per-member initial deviation from the reference (default: none)
+INITIAL_STATE = _registry(
+    Parameter("init_alpha_deg", "deg", "initial 2-3-1 angle alpha of B relative to R", "α₀",
+              0.0, None, "initial"),
+    Parameter("init_beta_deg", "deg", "initial 2-3-1 angle beta of B relative to R", "β₀",
+              0.0, None, "initial"),
+    Parameter("init_gamma_deg", "deg", "initial 2-3-1 angle gamma of B relative to R", "γ₀",
+              0.0, None, "initial"),
+    Parameter("init_wx", "rad/s", "initial body rate relative to R, axis 1", "ω₀₁", 0.0, None,
+              "initial"),
+    Parameter("init_wy", "rad/s", "initial body rate relative to R, axis 2", "ω₀₂", 0.0, None,
+              "initial"),
+    Parameter("init_wz", "rad/s", "initial body rate relative to R, axis 3", "ω₀₃", 0.0, None,
+              "initial"),
+)
+
+#: every per-member input by name
+INPUTS = MappingProxyType({**PARAMETERS, **CONTROL, **INITIAL_STATE})
+
+#: the uncertain parameters by role, in canonical order
+INERTIA_ERRORS = tuple(n for n, p in PARAMETERS.items() if p.group == "inertia")
+MISALIGNMENTS = tuple(n for n, p in PARAMETERS.items() if p.group == "misalignment")
+
+
+def label(name: str) -> str:
+    """Plot / table label of a registered input (``"δφ₁ [deg]"``); the name itself
+    for anything else (so a figure never fails on a new column)."""
+    p = INPUTS.get(name)
+    return p.label if p is not None else name

@@ -1,0 +1,1 @@
+"""Batch runs of the notebooks (papermill), the HTML index and the figures."""

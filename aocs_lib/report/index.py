@@ -1,0 +1,691 @@
+"""The HTML report of a batch run, and the helpers notebooks use to label their output.
+
+A notebook run by :mod:`aocs_lib.pipeline` leaves three kinds of product, and the
+report (:func:`build_index`) reads all three; it holds no numbers of its own:
+
+- **tables** -- displayed with :func:`paper_table` (or :func:`paper_comparison`), whose
+  HTML carries ``data-paper-label="P1 table 3"`` between two comment markers, so the
+  index finds it in the executed notebook's JSON;
+- **figures** -- written with :func:`save_paper_figure` into ``figures_dir`` as
+  ``P1_fig7_<name>.png`` + ``.svg`` (the label is in the file name); every other PNG
+  there is shown as well, under "other figures";
+- **Datasets** -- ``*.nc`` files and ``*.zarr`` stores in ``results_dir`` with the
+  provenance attrs of SPEC §7; a variable with attrs ``paper_label`` and
+  ``paper_value`` is compared with the paper in the report too.
+
+The conventions are written out in ``docs/results.md``.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import html
+import itertools
+import json
+import math
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from aocs_lib.io import open_netcdf
+
+__all__ = [
+    "EXPECTED",
+    "PaperTable",
+    "build_index",
+    "figure_label",
+    "normalise_label",
+    "paper_comparison",
+    "paper_figure_stem",
+    "paper_table",
+    "save_paper_figure",
+]
+
+#: every table and figure of the two papers that the workbench reproduces (issue #6)
+EXPECTED = tuple(
+    [f"P1 table {i}" for i in (1, 3, 4, 5, 6)]
+    + [f"P1 fig. {i}" for i in range(3, 8)]
+    + [f"P2 table {i}" for i in (1, 3, 4)]
+    + [f"P2 fig. {i}" for i in range(4, 12)]
+)
+
+#: the Dataset each study notebook writes (as in tests/test_notebooks.py)
+PRODUCTS = {
+    "01_nominal": "nominal.nc",
+    "02_boundary_sweep": "corners.nc",
+    "03_ensembles": "ensembles.nc",
+    "04_pso_worst_case": "pso.nc",
+    "05_bugsat1": "bugsat1.nc",
+}
+
+PROVENANCE_ATTRS = (
+    "package_version",
+    "git_revision",
+    "scenario_digest",
+    "seed",
+    "sampler",
+    "created",
+)
+
+_LABEL_RE = re.compile(r"^\s*(P[12])\s*[_ ]?\s*(fig|table)\.?\s*[_ ]?\s*(\d+)\s*$", re.I)
+_FILE_RE = re.compile(r"^(P[12])_(fig|table)(\d+)(?:[_.-](.*))?$", re.I)
+_BEGIN = "<!-- paper-table:begin {label} -->"
+_BEGIN_RE = re.compile(r"<!-- paper-table:begin (.+?) -->(.*?)<!-- paper-table:end -->", re.S)
+
+
+# --------------------------------------------------------------------------- labels
+def normalise_label(label: str) -> str:
+    """Canonical form of a paper label: ``"P1 table 3"``, ``"P2 fig. 10"``.
+
+    Accepts ``"p1 Table 3"``, ``"P2_fig10"``, ``"P2 fig 10"`` and the like.
+
+    Raises
+    ------
+    ValueError
+        When ``label`` does not name a table or figure of P1 or P2.
+    """
+    m = _LABEL_RE.match(str(label))
+    if not m:
+        raise ValueError(
+            f"paper label {label!r} not understood; expected e.g. 'P1 table 3' or 'P2 fig. 10'"
+        )
+    paper, kind, num = m.group(1).upper(), m.group(2).lower(), int(m.group(3))
+    return f"{paper} table {num}" if kind == "table" else f"{paper} fig. {num}"
+
+
+def figure_label(path) -> str | None:
+    """Paper label of a figure file named ``P1_fig7_<name>.png`` (None for other names)."""
+    m = _FILE_RE.match(Path(path).stem)
+    if not m:
+        return None
+    return normalise_label(f"{m.group(1)} {m.group(2)} {m.group(3)}")
+
+
+def paper_figure_stem(figures_dir, label: str, name: str = "") -> Path:
+    """File stem for a figure reproducing ``label``: ``<figures_dir>/P1_fig7_<name>``.
+
+    ``name`` tells several files of one figure apart (``"drho1.25"``); characters other
+    than letters, digits, ``.``, ``-`` and ``_`` become ``_``.
+    """
+    lab = normalise_label(label)
+    paper, kind, num = lab.replace(".", "").split()
+    stem = f"{paper}_{kind}{num}"
+    if name:
+        stem += "_" + re.sub(r"[^A-Za-z0-9._-]+", "_", str(name)).strip("_")
+    return Path(figures_dir) / stem
+
+
+def save_paper_figure(fig, figures_dir, label: str, name: str = "", caption: str = ""):
+    """Save ``fig`` as PNG + SVG under the paper-label file name; return both paths.
+
+    ``caption`` (optional) goes to ``<stem>.caption.txt`` and is shown under the figure in
+    the report.
+    """
+    from aocs_lib.report.figures import savefig
+
+    stem = paper_figure_stem(figures_dir, label, name)
+    paths = savefig(fig, stem)
+    cap = stem.parent / f"{stem.name}.caption.txt"
+    if caption:
+        cap.write_text(str(caption).strip() + "\n")
+    else:
+        cap.unlink(missing_ok=True)
+    return paths
+
+
+# --------------------------------------------------------------------------- tables
+def _fmt(x) -> str:
+    if isinstance(x, bool | np.bool_):
+        return str(x)
+    if isinstance(x, int | np.integer):
+        return str(int(x))
+    if isinstance(x, float | np.floating):
+        return "" if math.isnan(x) else f"{x:.6g}"
+    return html.escape(str(x))
+
+
+def _pct(x) -> str:
+    try:
+        x = float(x)
+    except (TypeError, ValueError):
+        return ""
+    return "" if math.isnan(x) else f"{100 * x:+.2f} %"
+
+
+@dataclass(frozen=True, eq=False)
+class PaperTable:
+    """A DataFrame labelled with the paper table it reproduces (see :func:`paper_table`)."""
+
+    df: pd.DataFrame
+    label: str
+    caption: str = ""
+    note: str = ""
+    _extra: dict = field(default_factory=dict)
+
+    def to_html(self) -> str:
+        df = self.df
+        fmt = {c: _fmt for c in df.columns}
+        if "rel_diff" in df.columns:
+            fmt["rel_diff"] = _pct
+        body = df.to_html(
+            index=not isinstance(df.index, pd.RangeIndex),
+            formatters=fmt,
+            escape=False,
+            na_rep="",
+            border=0,
+            classes="paper-table",
+        )
+        # tag the <table> itself, so the label survives any re-wrapping
+        body = body.replace("<table", f'<table data-paper-label="{html.escape(self.label)}"', 1)
+        cap = f"<b>{html.escape(self.label)}</b>"
+        if self.caption:
+            cap += f" — {html.escape(self.caption)}"
+        note = f'<p class="note">{html.escape(self.note)}</p>' if self.note else ""
+        return (
+            _BEGIN.format(label=self.label)
+            + f'<figure class="paper-table" data-paper-label="{html.escape(self.label)}">'
+            + f"<figcaption>{cap}</figcaption>{body}{note}</figure>"
+            + "<!-- paper-table:end -->"
+        )
+
+    def _repr_html_(self) -> str:
+        return self.to_html()
+
+    def _repr_mimebundle_(self, include=None, exclude=None):
+        data = {"text/html": self.to_html(), "text/plain": repr(self)}
+        return data, {"text/html": {"paper_label": self.label}}
+
+    def __repr__(self) -> str:
+        head = self.label + (f" — {self.caption}" if self.caption else "")
+        return f"{head}\n{self.df.to_string()}"
+
+
+def paper_table(df: pd.DataFrame, label: str, caption: str = "", note: str = "") -> PaperTable:
+    """Label a table for the report: display the returned object as the cell's output.
+
+    Parameters
+    ----------
+    df : DataFrame
+        The table. With the columns of :func:`aocs_lib.analysis.compare_with_paper`
+        (``quantity, ours, paper, abs_diff, rel_diff``) ``rel_diff`` is shown in percent.
+    label : str
+        The paper's name for it, e.g. ``"P1 table 3"`` (normalised by
+        :func:`normalise_label`).
+    caption, note : str
+        One line under the label; a remark below the table (misprints, our choices).
+
+    Returns
+    -------
+    PaperTable
+        Renders in Jupyter as the labelled HTML table that :func:`build_index` collects.
+    """
+    if not isinstance(df, pd.DataFrame):
+        raise TypeError(f"paper_table needs a DataFrame, got {type(df).__name__}")
+    return PaperTable(df, normalise_label(label), str(caption), str(note))
+
+
+def paper_comparison(ours, paper, label: str, caption: str = "", note: str = "") -> PaperTable:
+    """``paper_table(compare_with_paper(ours, paper), label, ...)``: ours beside the paper's."""
+    from aocs_lib.methods.statistics import compare_with_paper
+
+    return paper_table(compare_with_paper(ours, paper), label, caption, note)
+
+
+# --------------------------------------------------------------------------- reading
+@dataclass
+class NotebookRun:
+    name: str
+    status: str  # "ok", "failed", "incomplete", "not run"
+    path: Path | None = None
+    record: dict = field(default_factory=dict)
+    tables: list = field(default_factory=list)  # (label, html)
+    detail: str = ""
+
+
+def _text(data) -> str:
+    return "".join(data) if isinstance(data, list) else str(data)
+
+
+def _notebook_tables(nb: dict) -> list[tuple[str, str]]:
+    found = []
+    for cell in nb.get("cells", []):
+        for out in cell.get("outputs", []) or []:
+            if out.get("output_type") not in ("display_data", "execute_result"):
+                continue
+            text = _text(out.get("data", {}).get("text/html", ""))
+            for m in _BEGIN_RE.finditer(text):
+                try:
+                    found.append((normalise_label(m.group(1)), m.group(0)))
+                except ValueError:
+                    continue
+    return found
+
+
+def _error_cell(nb: dict) -> str:
+    for i, cell in enumerate(nb.get("cells", [])):
+        for out in cell.get("outputs", []) or []:
+            if out.get("output_type") == "error":
+                n = cell.get("execution_count")
+                where = f"cell {n}" if n is not None else f"cell #{i}"
+                return f"{where}: {out.get('ename', '')}: {out.get('evalue', '')}"
+    return "no error cell recorded"
+
+
+def _read_json(path: Path) -> dict | None:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _collect_notebooks(reports_dir: Path, notebooks_dir: Path | None) -> list[NotebookRun]:
+    names = set()
+    if notebooks_dir is not None and notebooks_dir.is_dir():
+        names |= {p.stem for p in notebooks_dir.glob("[0-9]*.ipynb")}
+    for p in reports_dir.glob("*.ipynb"):
+        names.add(p.name[: -len(".failed.ipynb")] if p.name.endswith(".failed.ipynb") else p.stem)
+    runs = []
+    for name in sorted(names):
+        out = reports_dir / f"{name}.ipynb"
+        failed = reports_dir / f"{name}.failed.ipynb"
+        record = _read_json(reports_dir / f"{name}.run.json") or {}
+        if failed.exists() and (not out.exists() or failed.stat().st_mtime >= out.stat().st_mtime):
+            nb = _read_json(failed) or {}
+            runs.append(NotebookRun(name, "failed", failed, record, detail=_error_cell(nb)))
+            continue
+        if not out.exists():
+            runs.append(NotebookRun(name, "not run", detail="no executed notebook in reports"))
+            continue
+        nb = _read_json(out)
+        if nb is None:
+            runs.append(NotebookRun(name, "incomplete", out, detail="executed notebook unreadable"))
+            continue
+        pm = nb.get("metadata", {}).get("papermill", {})
+        if pm.get("exception"):
+            runs.append(NotebookRun(name, "failed", out, record, detail=_error_cell(nb)))
+        elif record.get("status") != "ok":
+            runs.append(
+                NotebookRun(
+                    name,
+                    "incomplete",
+                    out,
+                    record,
+                    detail="no run record (*.run.json): "
+                    "still running, interrupted, or not run by the pipeline",
+                )
+            )
+        else:
+            runs.append(NotebookRun(name, "ok", out, record, _notebook_tables(nb)))
+    return runs
+
+
+@dataclass
+class DatasetInfo:
+    name: str
+    attrs: dict
+    dims: dict
+    variables: list  # (name, dims, units, long_name)
+    comparisons: list  # (label, variable, ours, paper)
+    complete: bool = True
+    detail: str = ""
+
+
+def _as_list(x):
+    return np.ravel(np.asarray(x)).tolist()
+
+
+def _element_names(ds, v) -> list[str]:
+    """Row names of a flattened variable from its coordinates (``case=..., psi_deg``)."""
+    if v.ndim == 0:
+        return [""]
+    axes = []
+    for d in v.dims:
+        vals = ds[d].values if d in ds.coords else np.arange(v.sizes[d])
+        axes.append([str(x) for x in np.ravel(vals)])
+    return [", ".join(ix) for ix in itertools.product(*axes)]
+
+
+def _dataset_info(path: Path) -> DatasetInfo:
+    import xarray as xr
+
+    complete, detail = True, ""
+    if path.suffix == ".zarr":
+        ds = xr.open_zarr(path, consolidated=None)
+        n, done = ds.attrs.get("n"), ds.attrs.get("members_done")
+        if n is not None and (done is None or int(done) < int(n)):
+            complete, detail = False, f"partial store: {done} of {n} members committed"
+    else:
+        ds = open_netcdf(path)
+    with ds:
+        variables, comps = [], []
+        for k, v in ds.variables.items():
+            variables.append(
+                (
+                    k,
+                    ",".join(map(str, v.dims)),
+                    v.attrs.get("units", "—"),
+                    v.attrs.get("long_name", "—"),
+                )
+            )
+            if "paper_label" in v.attrs and "paper_value" in v.attrs and v.size <= 4096:
+                try:
+                    lab = normalise_label(v.attrs["paper_label"])
+                except ValueError:
+                    continue
+                comps.append(
+                    (
+                        lab,
+                        k,
+                        _element_names(ds, v),
+                        _as_list(v.values),
+                        _as_list(v.attrs["paper_value"]),
+                    )
+                )
+        return DatasetInfo(
+            path.name, dict(ds.attrs), dict(ds.sizes), variables, comps, complete, detail
+        )
+
+
+def _collect_datasets(results_dir: Path) -> list[DatasetInfo]:
+    infos = []
+    if not results_dir.is_dir():
+        return infos
+    paths = sorted(results_dir.glob("*.nc")) + sorted(results_dir.glob("*.zarr"))
+    for p in paths:
+        try:
+            infos.append(_dataset_info(p))
+        except Exception as exc:  # noqa: BLE001 - an unreadable file is reported, not fatal
+            infos.append(DatasetInfo(p.name, {}, {}, [], [], False, f"unreadable: {exc}"))
+    return infos
+
+
+# --------------------------------------------------------------------------- writing
+_CSS = """
+body{font-family:system-ui,sans-serif;max-width:75em;margin:2em auto;padding:0 1em;color:#222}
+h1{margin-bottom:.2em} h2{border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:2em}
+table{border-collapse:collapse;margin:.5em 0;font-size:90%}
+td,th{border:1px solid #ccc;padding:.2em .5em;text-align:right}
+th{background:#f2f2f2} td:first-child,th:first-child{text-align:left}
+.banner{padding:.6em 1em;border-radius:4px;font-weight:bold}
+.ok{background:#e3f4e3;color:#185c18} .bad{background:#fde2e2;color:#8a1010}
+.status-failed,.status-incomplete,.status-notrun{color:#8a1010;font-weight:bold}
+.status-ok{color:#185c18}
+figure{margin:1em 0} figcaption{margin:.3em 0} .note{font-size:85%;color:#555}
+img{max-width:100%;border:1px solid #eee} .missing li{color:#8a1010}
+nav a{margin-right:1em}
+"""
+
+
+def _sort_key(label: str):
+    paper, kind, num = label.replace(".", "").split()
+    return (paper, kind != "table", int(num))
+
+
+def _anchor(label: str) -> str:
+    return re.sub(r"[^a-z0-9]+", "-", label.lower()).strip("-")
+
+
+def _rel(path: Path, base: Path) -> str:
+    return Path(os.path.relpath(path, base)).as_posix()
+
+
+def _comparison_html(label, rows) -> str:
+    out = [
+        f'<figure class="paper-table" data-paper-label="{html.escape(label)}">'
+        f"<figcaption><b>{html.escape(label)}</b> — values carried in the Datasets"
+        "</figcaption><table><tr><th>Dataset</th><th>variable</th><th>ours</th>"
+        "<th>paper</th><th>relative difference</th></tr>"
+    ]
+    for ds_name, var, names, ours, paper in rows:
+        for i, p in enumerate(paper):
+            o = ours[i] if len(ours) == len(paper) else (ours[0] if len(ours) == 1 else np.nan)
+            try:
+                rel = (float(o) - float(p)) / abs(float(p)) if float(p) != 0 else np.nan
+            except (TypeError, ValueError):
+                rel = np.nan
+            row = names[i] if len(names) == len(paper) else str(i + 1)
+            name = f"{var} [{row}]" if row else var
+            out.append(
+                f"<tr><td>{html.escape(ds_name)}</td><td>{html.escape(name)}</td>"
+                f"<td>{_fmt(o)}</td><td>{_fmt(p)}</td><td>{_pct(rel)}</td></tr>"
+            )
+    out.append("</table></figure>")
+    return "".join(out)
+
+
+def _labels(kind: str, *found) -> list:
+    """Paper labels of one kind ("table" or "fig"): found in any source, or expected."""
+    labels = {lab for src in found for lab in src if kind in lab}
+    return sorted(labels | {lab for lab in EXPECTED if kind in lab}, key=_sort_key)
+
+
+def build_index(reports_dir, results_dir, output_html, notebooks_dir=None) -> Path:
+    """Write the one-page HTML report of a batch run.
+
+    Parameters
+    ----------
+    reports_dir : path
+        Executed notebooks (``*.ipynb``), their ``*.run.json`` sidecars, ``*.failed.ipynb``
+        of failed runs, and ``figures/``.
+    results_dir : path
+        The Datasets (``*.nc``, ``*.zarr``).
+    output_html : path
+        The page to write; figures are linked relative to it.
+    notebooks_dir : path, optional
+        Source notebooks; one without an executed copy is listed as "not run".
+        Default: ``notebooks/`` of this checkout.
+
+    Returns
+    -------
+    Path
+        ``output_html``. The page starts with a banner that says "complete" only when
+        every notebook ran, no Dataset is partial and every item of :data:`EXPECTED`
+        was found; the rest is listed under "Missing or failed".
+    """
+    reports_dir, results_dir, output_html = Path(reports_dir), Path(results_dir), Path(output_html)
+    if notebooks_dir is None:
+        notebooks_dir = Path(__file__).resolve().parent.parent / "notebooks"
+    notebooks_dir = Path(notebooks_dir)
+    base = output_html.parent
+    base.mkdir(parents=True, exist_ok=True)
+
+    runs = _collect_notebooks(reports_dir, notebooks_dir)
+    datasets = _collect_datasets(results_dir)
+
+    # a Dataset left by a notebook that did not finish is partial, whatever it contains
+    by_name = {d.name: d for d in datasets}
+    for run in runs:
+        d = by_name.get(PRODUCTS.get(run.name, ""))
+        if d is not None and run.status != "ok" and d.complete:
+            d.complete, d.detail = False, f"written by {run.name}, which is {run.status}"
+
+    tables: dict[str, list[tuple[str, str]]] = {}
+    for run in runs:
+        for label, frag in run.tables:
+            tables.setdefault(label, []).append((run.name, frag))
+    ds_comps: dict[str, list] = {}
+    for info in datasets:
+        if info.complete:
+            for label, var, names, ours, paper in info.comparisons:
+                ds_comps.setdefault(label, []).append((info.name, var, names, ours, paper))
+
+    figures: dict[str, list[Path]] = {}
+    other: list[Path] = []
+    fig_dir = reports_dir / "figures"
+    for png in sorted(fig_dir.rglob("*.png")) if fig_dir.is_dir() else []:
+        lab = figure_label(png)
+        (figures.setdefault(lab, []) if lab else other).append(png)
+
+    # a figure needs its picture; a table may come as HTML, Dataset attrs or a picture
+    found = set(tables) | {lab for lab in ds_comps if "table" in lab} | set(figures)
+    missing = [lab for lab in EXPECTED if lab not in found]
+    bad_runs = [r for r in runs if r.status != "ok"]
+    partial = [d for d in datasets if not d.complete]
+    complete = not (missing or bad_runs or partial)
+
+    h = [
+        '<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">',
+        "<title>aocs-workbench report</title>",
+        f"<style>{_CSS}</style></head><body>",
+        "<h1>aocs-workbench report</h1>",
+    ]
+    profiles = sorted({str(r.record.get("profile")) for r in runs if r.record.get("profile")})
+    now = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+    h.append(
+        f"<p>Built {now} from <code>{html.escape(str(reports_dir))}</code> and "
+        f"<code>{html.escape(str(results_dir))}</code>; profile: "
+        f"{html.escape(', '.join(profiles) or 'unknown')}. P1: Drobysheva &amp; Tkachev "
+        "(2025); P2: Belokonov &amp; Lomaka (2023). Labels are the papers' own.</p>"
+    )
+    if complete:
+        h.append(
+            '<p class="banner ok">Complete: every notebook ran and every expected '
+            "table and figure is present.</p>"
+        )
+    else:
+        parts = []
+        if bad_runs:
+            parts.append(f"{len(bad_runs)} notebook(s) failed or did not finish")
+        if partial:
+            parts.append(f"{len(partial)} Dataset(s) partial or unreadable")
+        if missing:
+            parts.append(f"{len(missing)} expected item(s) missing")
+        h.append(
+            f'<p class="banner bad" id="incomplete">INCOMPLETE: {"; ".join(parts)}. '
+            'See <a href="#missing">Missing or failed</a>.</p>'
+        )
+    h.append(
+        '<nav><a href="#notebooks">Notebooks</a><a href="#tables">Tables</a>'
+        '<a href="#figures">Figures</a><a href="#datasets">Datasets</a>'
+        '<a href="#missing">Missing or failed</a></nav>'
+    )
+
+    # notebooks and their provenance
+    h.append(
+        '<h2 id="notebooks">Notebooks and provenance</h2><table><tr><th>notebook</th>'
+        "<th>status</th><th>profile</th><th>wall time [s]</th><th>finished (UTC)</th>"
+        "<th>Dataset</th><th>version</th><th>git revision</th><th>scenario hash</th>"
+        "<th>seed</th></tr>"
+    )
+    for r in runs:
+        d = by_name.get(PRODUCTS.get(r.name, ""))
+        a = d.attrs if d else {}
+        link = (
+            f'<a href="{html.escape(_rel(r.path, base))}">{html.escape(r.name)}</a>'
+            if r.path
+            else html.escape(r.name)
+        )
+        cls = "status-" + r.status.replace(" ", "")
+        h.append(
+            f"<tr><td>{link}</td><td class='{cls}'>{html.escape(r.status)}</td>"
+            f"<td>{html.escape(str(r.record.get('profile', '')))}</td>"
+            f"<td>{_fmt(r.record.get('wall_s', ''))}</td>"
+            f"<td>{html.escape(str(r.record.get('finished', '')))}</td>"
+            f"<td>{html.escape(d.name if d else '')}</td>"
+            + "".join(
+                f"<td>{html.escape(str(a.get(k, '')))}</td>"
+                for k in ("package_version", "git_revision", "scenario_digest", "seed")
+            )
+            + "</tr>"
+        )
+    h.append("</table>")
+
+    # tables
+    h.append('<h2 id="tables">Tables</h2>')
+    t_labels = _labels("table", tables, ds_comps)
+    for lab in t_labels:
+        h.append(f'<section id="{_anchor(lab)}"><h3>{html.escape(lab)}</h3>')
+        if lab not in tables and lab not in ds_comps and lab not in figures:
+            h.append('<p class="status-notrun">missing</p>')
+        for nb_name, frag in tables.get(lab, []):
+            h.append(f'<p class="note">from {html.escape(nb_name)}</p>{frag}')
+        if lab in ds_comps:
+            h.append(_comparison_html(lab, ds_comps[lab]))
+        for png in figures.get(lab, []):
+            h.append(_figure_html(png, base, lab))
+        h.append("</section>")
+
+    # figures
+    h.append('<h2 id="figures">Figures</h2>')
+    f_labels = _labels("fig", figures, ds_comps)
+    for lab in f_labels:
+        h.append(f'<section id="{_anchor(lab)}"><h3>{html.escape(lab)}</h3>')
+        if lab not in figures:
+            h.append('<p class="status-notrun">missing</p>')
+        for png in figures.get(lab, []):
+            h.append(_figure_html(png, base, lab))
+        if lab in ds_comps:
+            h.append(_comparison_html(lab, ds_comps[lab]))
+        h.append("</section>")
+    if other:
+        h.append("<h3>Other figures</h3>")
+        h.extend(_figure_html(png, base, None) for png in other)
+
+    # datasets
+    h.append('<h2 id="datasets">Datasets</h2>')
+    if not datasets:
+        h.append("<p>No Dataset found.</p>")
+    for d in datasets:
+        state = (
+            "" if d.complete else f' <span class="status-failed">({html.escape(d.detail)})</span>'
+        )
+        dims = ", ".join(f"{k}={v}" for k, v in d.dims.items())
+        h.append(f"<h3>{html.escape(d.name)}{state}</h3><p>dimensions: {html.escape(dims)}</p>")
+        prov = "".join(
+            f"<tr><td>{k}</td><td>{html.escape(str(d.attrs[k]))}</td></tr>"
+            for k in PROVENANCE_ATTRS
+            if k in d.attrs
+        )
+        if prov:
+            h.append(f"<table><tr><th>provenance</th><th>value</th></tr>{prov}</table>")
+        if d.variables:
+            h.append(
+                "<details><summary>variables</summary><table><tr><th>name</th>"
+                "<th>dims</th><th>units</th><th>long_name</th></tr>"
+            )
+            h.extend(
+                "<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in row) + "</tr>"
+                for row in d.variables
+            )
+            h.append("</table></details>")
+
+    # missing
+    h.append('<h2 id="missing">Missing or failed</h2>')
+    if complete:
+        h.append("<p>Nothing.</p>")
+    if bad_runs:
+        h.append('<ul class="missing">')
+        h.extend(
+            f"<li>{html.escape(r.name)}: <b>{html.escape(r.status)}</b> — "
+            f"{html.escape(r.detail)}</li>"
+            for r in bad_runs
+        )
+        h.append("</ul>")
+    if partial:
+        h.append('<ul class="missing">')
+        h.extend(f"<li>{html.escape(d.name)}: {html.escape(d.detail)}</li>" for d in partial)
+        h.append("</ul>")
+    if missing:
+        h.append('<p>Expected but not found:</p><ul class="missing">')
+        h.extend(f'<li data-missing="{html.escape(m)}">{html.escape(m)}</li>' for m in missing)
+        h.append("</ul>")
+    h.append("</body></html>")
+    output_html.write_text("\n".join(h), encoding="utf-8")
+    return output_html
+
+
+def _figure_html(png: Path, base: Path, label: str | None) -> str:
+    cap_file = png.parent / f"{png.stem}.caption.txt"
+    cap = cap_file.read_text().strip() if cap_file.exists() else ""
+    svg = png.with_suffix(".svg")
+    links = f' (<a href="{html.escape(_rel(svg, base))}">SVG</a>)' if svg.exists() else ""
+    head = f"<b>{html.escape(label)}</b> — " if label else ""
+    return (
+        f'<figure data-paper-label="{html.escape(label or "")}">'
+        f'<img src="{html.escape(_rel(png, base))}" alt="{html.escape(png.name)}" loading="lazy">'
+        f"<figcaption>{head}{html.escape(cap or png.name)}{links}</figcaption></figure>"
+    )

@@ -1,0 +1,111 @@
+"""Batch runs of the study notebooks with papermill, and the HTML report.
+
+Command line (used by the Makefile)::
+
+    python -m aocs_lib.pipeline run notebooks/01_nominal.ipynb reports/01_nominal.ipynb \
+        --profile paper
+    python -m aocs_lib.pipeline index reports results reports/index.html
+
+``run`` executes one notebook with ``profile``, ``results_dir`` and
+``figures_dir`` injected into its ``parameters`` cell and writes a sidecar
+``<output>.run.json`` (wall time, status, parameters).  A failing notebook
+stops with a message naming the notebook and the cell; its partial output is
+renamed ``*.failed.ipynb`` so it is never mistaken for a finished report.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import json
+import sys
+import time
+from pathlib import Path
+
+__all__ = ["run_notebook", "main"]
+
+
+def _dirs_for(output: Path, profile: str):
+    root = output.parent
+    results = Path("results") / ("quick" if profile == "quick" else "")
+    return str(results).rstrip("/"), str(root / "figures")
+
+
+def run_notebook(notebook, output, *, profile="paper", parameters=None, kernel="python3",
+                 cwd=None, results_dir=None, figures_dir=None, log_output=False):
+    """Execute ``notebook`` with papermill into ``output``.
+
+    Returns the sidecar record (dict).  Raises ``RuntimeError`` naming the
+    notebook and the failing cell when execution fails.
+    """
+    import papermill as pm
+
+    notebook, output = Path(notebook), Path(output)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    res, fig = _dirs_for(output, profile)
+    params = {"profile": profile, "results_dir": results_dir or res,
+              "figures_dir": figures_dir or fig}
+    params.update(parameters or {})
+    Path(params["results_dir"]).mkdir(parents=True, exist_ok=True)
+    Path(params["figures_dir"]).mkdir(parents=True, exist_ok=True)
+    failed = output.with_suffix(".failed.ipynb")
+    sidecar = output.with_suffix(".run.json")
+    for stale in (failed, sidecar):
+        stale.unlink(missing_ok=True)
+    t0 = time.perf_counter()
+    try:
+        pm.execute_notebook(
+            str(notebook), str(output), parameters=params, kernel_name=kernel,
+            cwd=str(cwd) if cwd else None, progress_bar=False, log_output=log_output,
+        )
+    except pm.PapermillExecutionError as e:
+        output.rename(failed) if output.exists() else None
+        # an older index must not keep saying "complete"
+        (output.parent / "index.html").unlink(missing_ok=True)
+        raise RuntimeError(
+            f"{notebook}: cell {e.exec_count} failed with {e.ename}: {e.evalue}\n"
+            f"partial output kept in {failed}"
+        ) from None
+    record = {
+        "notebook": str(notebook),
+        "output": str(output),
+        "profile": profile,
+        "parameters": params,
+        "wall_s": round(time.perf_counter() - t0, 2),
+        "finished": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        "status": "ok",
+    }
+    sidecar.write_text(json.dumps(record, indent=1))
+    return record
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m aocs_lib.pipeline")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run", help="execute one notebook with papermill")
+    r.add_argument("notebook")
+    r.add_argument("output")
+    r.add_argument("--profile", default="paper", choices=("paper", "quick"))
+    r.add_argument("--kernel", default="python3")
+    i = sub.add_parser("index", help="build the HTML report")
+    i.add_argument("reports")
+    i.add_argument("results")
+    i.add_argument("output")
+    a = ap.parse_args(argv)
+    if a.cmd == "run":
+        try:
+            rec = run_notebook(a.notebook, a.output, profile=a.profile, kernel=a.kernel)
+        except RuntimeError as e:
+            print(f"pipeline: {e}", file=sys.stderr)
+            return 1
+        print(f"{a.notebook} -> {a.output} ({rec['wall_s']:.1f} s)")
+        return 0
+    from aocs_lib.report.index import build_index
+
+    build_index(a.reports, a.results, a.output)
+    print(f"report written to {a.output}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,505 @@
+"""The batched simulator: a scenario and a table of parameter sets -> an xarray Dataset.
+
+Structure (SPEC §4.4)
+---------------------
+1. :func:`build_track` computes, once per scenario and on the RK4 half-step
+   grid ``t_k = k h/2``, everything that is the same for every member: orbit,
+   velocity relative to the atmosphere, truth and design fields (inertial),
+   the reference frame ``A_RI`` with ``w_R`` and ``w_R'``, and the density.
+2. :func:`aocs_lib.kernel.integrate` (numba, parallel, cached) integrates the
+   truth dynamics ``J~ w' = -w x J~w + M_grav(J~) + M_aero(drho rho) + M_ctrl-actual
+   + M_res + M_dist`` and the kinematics ``q' = 1/2 q (x) (0, w)`` (``A_BI = A(q)``,
+   ``A' = -[w]x A``) with fixed-step RK4, renormalising ``q`` after every step.
+3. :func:`simulate` wraps it: parameters in (DataFrame or Dataset), Dataset out.
+
+:func:`rhs_reference` is the same right-hand side in plain NumPy for one member;
+the tests check the kernel against it.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from aocs_lib.io import provenance
+from aocs_lib.parameters import (
+    CONTROL,
+    INERTIA_ERRORS,
+    INITIAL_STATE,
+    INPUTS,
+    MISALIGNMENTS,
+    PARAMETERS,
+)
+from aocs_lib.physics.control import reference_frame
+from aocs_lib.physics.environment import (
+    EARTH_ROTATION_RATE,
+    dipole_coefficients,
+    dipole_field_eci,
+    eci_to_ecef,
+    exponential_density,
+    igrf_field_eci,
+)
+from aocs_lib.physics.orbit import (
+    MU_EARTH,
+    R_EARTH,
+    circular_orbit_state,
+    frame_o1,
+    kepler_j2_state,
+    omega_o1,
+)
+from aocs_lib.physics.rotations import dcm_231, quat_from_dcm
+from aocs_lib.physics.spacecraft import BoxGeometry, perturbed_inertia
+from aocs_lib.physics.torques import noise_realisation
+from aocs_lib.sim import kernel
+from aocs_lib.sim.scenario import Scenario
+
+__all__ = [
+    "Track",
+    "build_track",
+    "member_inputs",
+    "rhs_reference",
+    "simulate",
+]
+
+#: columns a member may have: the registry's inputs and its noise realisation
+_INPUT_COLUMNS = frozenset(INPUTS) | {"noise_member"}
+
+
+@dataclass(frozen=True, eq=False)
+class Track:
+    """Per-scenario data on the half-step grid ``t[k] = k h / 2`` (k = 0..2N).
+
+    All vectors are in inertial axes (I) unless named otherwise.
+    """
+
+    t: np.ndarray  # (K,) [s]
+    r: np.ndarray  # (K, 3) position [m]
+    v: np.ndarray  # (K, 3) inertial velocity [m/s]
+    v_rel: np.ndarray  # (K, 3) velocity relative to the atmosphere [m/s]
+    B_truth: np.ndarray  # (K, 3) field acting on the spacecraft [T]
+    B_design: np.ndarray  # (K, 3) tilted dipole [T]
+    A_O1I: np.ndarray  # (K, 3, 3)
+    A_RO1: np.ndarray  # (K, 3, 3)
+    A_RI: np.ndarray  # (K, 3, 3)
+    w_R: np.ndarray  # (K, 3) reference angular velocity, R axes [rad/s]
+    w_R_dot: np.ndarray  # (K, 3) [rad/s^2]
+    w_O: np.ndarray  # (K, 3) O1 angular velocity, O1 axes [rad/s]
+    rho: np.ndarray  # (K,) nominal density [kg/m^3]
+    faces_n: np.ndarray  # (6, 3)
+    faces_area: np.ndarray  # (6,)
+    faces_rc: np.ndarray  # (6, 3)
+
+
+def _scenario_key(scn: Scenario):
+    return scn.to_json()
+
+
+@functools.lru_cache(maxsize=8)
+def _build_track_cached(key: str) -> Track:
+    import json
+
+    return _build_track(Scenario(**json.loads(key)))
+
+
+def build_track(scn: Scenario) -> Track:
+    """Everything shared by all members, computed once per scenario (cached)."""
+    return _build_track_cached(_scenario_key(scn))
+
+
+def _build_track(scn: Scenario) -> Track:
+    h = scn.step_s
+    t = 0.5 * h * np.arange(2 * scn.n_steps + 1)
+    inc, raan, u0 = np.radians([scn.inclination_deg, scn.raan_deg, scn.u0_deg])
+    r0, v0 = circular_orbit_state([0.0], scn.radius_m, inc, raan, u0)
+    if scn.j2 and scn.eps_j2_m5_s2 > 0:
+        r, v, a = kepler_j2_state(t, r0[0], v0[0], scn.eps_j2_m5_s2)
+    else:
+        r, v = circular_orbit_state(t, scn.radius_m, inc, raan, u0)
+        a = -MU_EARTH * r / np.linalg.norm(r, axis=-1, keepdims=True) ** 3
+    A_O1I = frame_o1(r, v)
+    w_O = omega_o1(r, v, a)
+    w_O_dot = np.gradient(w_O, t, axis=0, edge_order=2)
+    n = scn.orbital_rate
+    A_RO1, w_R, w_R_dot = reference_frame(scn.reference_coeffs, n * t, n, w_O, w_O_dot)
+    A_RI = A_RO1 @ A_O1I
+    A_EI = eci_to_ecef(scn.epoch, t)
+    coeffs = dipole_coefficients(scn.epoch)
+    B_design = dipole_field_eci(r, A_EI, coeffs)
+    if scn.truth_field == "igrf":
+        B_truth = igrf_field_eci(r, A_EI, scn.epoch, max_degree=int(scn.igrf_degree))
+    else:
+        B_truth = B_design
+    if scn.corotating_atmosphere:
+        v_rel = v - np.cross([0.0, 0.0, EARTH_ROTATION_RATE], r)
+    else:
+        v_rel = v.copy()
+    if scn.density_model == "constant":
+        rho = np.full(t.shape, scn.density_kg_m3)
+    else:
+        alt = np.linalg.norm(r, axis=-1) - R_EARTH
+        rho = exponential_density(
+            alt, scn.density_kg_m3, 1e3 * scn.altitude_km, 1e3 * scn.scale_height_km
+        )
+    faces = BoxGeometry(scn.size_m, scn.com_offset_m).faces()
+    c = lambda x: np.ascontiguousarray(x, dtype=np.float64)  # noqa: E731
+    return Track(
+        t=c(t),
+        r=c(r),
+        v=c(v),
+        v_rel=c(v_rel),
+        B_truth=c(B_truth),
+        B_design=c(B_design),
+        A_O1I=c(A_O1I),
+        A_RO1=c(A_RO1),
+        A_RI=c(A_RI),
+        w_R=c(w_R),
+        w_R_dot=c(w_R_dot),
+        w_O=c(w_O),
+        rho=c(rho),
+        faces_n=c(faces.normals),
+        faces_area=c(faces.areas_m2),
+        faces_rc=c(faces.centres_m),
+    )
+
+
+# --------------------------------------------------------------------------- members
+def _params_frame(params) -> pd.DataFrame:
+    if params is None or (isinstance(params, dict) and not params):
+        params = pd.DataFrame(index=[0])
+    if isinstance(params, xr.Dataset):
+        keep = [k for k in params.data_vars if k in _INPUT_COLUMNS]
+        sub = params[keep]
+        params = (
+            sub.to_dataframe()[keep]
+            if sub.sizes
+            else pd.DataFrame([{k: float(sub[k]) for k in keep}])
+        )
+    elif isinstance(params, dict):
+        params = pd.DataFrame(params, index=None if np.ndim(next(iter(params.values()))) else [0])
+    if not isinstance(params, pd.DataFrame):
+        raise TypeError(f"params must be a DataFrame, Dataset or dict, got {type(params)}")
+    allowed = _INPUT_COLUMNS
+    unknown = [c for c in params.columns if c not in allowed]
+    if unknown:
+        raise ValueError(
+            f"unknown parameter column(s) {unknown}; expected some of {sorted(allowed)}"
+        )
+    if len(params) < 1:
+        raise ValueError("params has no rows; give at least one member")
+    out = params.reset_index(drop=True).copy()
+    for k, par in PARAMETERS.items():
+        if k not in out:
+            out[k] = par.nominal
+    vals = out[list(PARAMETERS)].to_numpy(float)
+    if not np.all(np.isfinite(vals)):
+        raise ValueError("params contain NaN or infinite values")
+    if np.any(out["drho"] < 0):
+        raise ValueError("drho must be >= 0")
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class MemberInputs:
+    J: np.ndarray  # (M, 3, 3) truth inertia
+    J_inv: np.ndarray
+    drho: np.ndarray
+    k_omega: np.ndarray
+    k_d: np.ndarray
+    q0: np.ndarray  # (M, 4)
+    w0: np.ndarray  # (M, 3)
+    noise_index: np.ndarray  # (M,) int64 index into the noise arrays
+    dist_u: np.ndarray  # (R, n_hold, 3)
+    m_res: np.ndarray  # (R, 3)
+
+
+def member_inputs(scn: Scenario, params: pd.DataFrame, track: Track, seed=None) -> MemberInputs:
+    """Per-member arrays: truth inertia, gains, initial state, noise realisations.
+
+    Noise (SPEC §4.4): realisation ``j`` is drawn from ``SeedSequence([seed, j])``;
+    by default every member uses realisation 0 (common random numbers), with
+    ``noise="per_member"`` member ``i`` uses realisation ``noise_member`` (default
+    its row number), so a member reruns alone from its stored parameters.
+    """
+    seed = scn.seed if seed is None else int(seed)
+    M = len(params)
+    dJd = params[list(INERTIA_ERRORS)].to_numpy(float)
+    dphi = params[list(MISALIGNMENTS)].to_numpy(float)
+    _, Jt = perturbed_inertia(scn.inertia, dJd, dphi)
+    Jt = np.ascontiguousarray(Jt)
+    kw = params["k_omega"].to_numpy(float) if "k_omega" in params else np.full(M, scn.k_omega_N_m_s)
+    kd = params["k_d"].to_numpy(float) if "k_d" in params else np.full(M, scn.k_d_N_m)
+    init = np.zeros((M, 3))
+    angles, rates = list(INITIAL_STATE)[:3], list(INITIAL_STATE)[3:]
+    for i, k in enumerate(angles):
+        if k in params:
+            init[:, i] = np.radians(params[k].to_numpy(float))
+    D0 = dcm_231(init[:, 0], init[:, 1], init[:, 2])
+    A0 = D0 @ track.A_RI[0]
+    q0 = quat_from_dcm(A0)
+    w0 = np.einsum("mij,j->mi", D0, track.w_R[0])
+    for i, k in enumerate(rates):
+        if k in params:
+            w0[:, i] += params[k].to_numpy(float)
+    hold = int(round(scn.disturbance_hold_s / scn.step_s))
+    n_hold = -(-scn.n_steps // hold)
+    if scn.noise == "common":
+        real = np.zeros(1, dtype=np.int64)
+        noise_index = np.zeros(M, dtype=np.int64)
+    else:
+        ids = (
+            params["noise_member"].to_numpy(np.int64)
+            if "noise_member" in params
+            else np.arange(M, dtype=np.int64)
+        )
+        real, noise_index = np.unique(ids, return_inverse=True)
+        noise_index = noise_index.astype(np.int64)
+    dist_u = np.zeros((len(real), n_hold, 3))
+    m_res = np.zeros((len(real), 3))
+    for j, rid in enumerate(real):
+        m_res[j], dist_u[j] = noise_realisation(
+            seed, rid, n_hold, scn.random_torque_fraction, scn.residual_dipole_A_m2
+        )
+    return MemberInputs(
+        J=Jt,
+        J_inv=np.ascontiguousarray(np.linalg.inv(Jt)),
+        # writable C-contiguous copies, so every call hits one compiled signature
+        drho=np.array(params["drho"].to_numpy(float)),
+        k_omega=np.array(kw, dtype=float),
+        k_d=np.array(kd, dtype=float),
+        q0=np.ascontiguousarray(q0),
+        w0=np.ascontiguousarray(w0),
+        noise_index=noise_index,
+        dist_u=np.ascontiguousarray(dist_u),
+        m_res=np.ascontiguousarray(m_res),
+    )
+
+
+# --------------------------------------------------------------------------- kernel
+def _flags(scn: Scenario) -> int:
+    return (
+        kernel.FLAG_GRAV * scn.gravity_gradient
+        + kernel.FLAG_AERO * scn.aerodynamic
+        + kernel.FLAG_DIST * scn.random_torque
+        + kernel.FLAG_RES * scn.residual_dipole
+        + kernel.FLAG_IDEAL * (scn.actuator == "ideal")
+        + kernel.FLAG_CLIP * (scn.saturation == "clip")
+        + kernel.FLAG_NONE * (scn.actuator == "none")
+    )
+
+
+@functools.lru_cache(maxsize=8)
+def _packed(key: str):
+    """Kernel-layout shared and constant arrays of a scenario (cached with the track)."""
+    import json
+
+    scn = Scenario(**json.loads(key))
+    track = build_track(scn)
+    const = kernel.pack_const(
+        scn.inertia,
+        scn.specular_fraction,
+        scn.reemission_speed_ratio,
+        scn.dipole_limit_A_m2,
+        track.faces_n,
+        track.faces_area,
+        track.faces_rc,
+    )
+    return kernel.pack_shared(track, scn.measured_field), const
+
+
+def _run_kernel(scn: Scenario, track: Track, mi: MemberInputs, decimate_s=None):
+    M = mi.J.shape[0]
+    h = scn.step_s
+    dec, n_out = 1, 0
+    if decimate_s is not None:
+        dec = max(1, int(round(decimate_s / h)))
+        n_out = scn.n_steps // dec + 1
+    shared, const = _packed(_scenario_key(scn))
+    idx = kernel.pad_members(M)  # the tail block repeats the last member
+    P = kernel.pack_members(mi.J[idx], mi.J_inv[idx], mi.drho[idx], mi.k_omega[idx], mi.k_d[idx])
+    Mp = idx.size
+    out_max = np.zeros((Mp, 3))
+    out_status = np.zeros(Mp, dtype=np.int8)
+    out_q = np.zeros((Mp, 4))
+    out_w = np.zeros((Mp, 3))
+    out_ts = np.full((Mp, n_out, 12), np.nan)
+    kernel.integrate(
+        h,
+        scn.n_steps,
+        int(math.ceil(scn.settle_s / h - 1e-9)),
+        dec,
+        int(round(scn.disturbance_hold_s / h)),
+        shared,
+        const,
+        _flags(scn),
+        P,
+        np.ascontiguousarray(mi.q0[idx]),
+        np.ascontiguousarray(mi.w0[idx]),
+        np.ascontiguousarray(mi.noise_index[idx]),
+        mi.dist_u,
+        mi.m_res,
+        out_max,
+        out_status,
+        out_q,
+        out_w,
+        out_ts,
+    )
+    return out_max[:M], out_status[:M], out_q[:M], out_w[:M], out_ts[:M], dec
+
+
+def simulate(
+    scenario: Scenario, params=None, *, timeseries=None, seed=None, return_final=False
+) -> xr.Dataset:
+    """Integrate every member (row of ``params``) over the scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    params : DataFrame, Dataset or dict, optional
+        One row per member with columns of :data:`aocs_lib.parameters.PARAMETERS`
+        (missing columns take nominal values), optionally ``k_omega``, ``k_d`` (per-member gains),
+        ``init_alpha_deg`` .. ``init_gamma_deg``, ``init_wx`` .. ``init_wz`` (initial
+        deviation from the reference [deg], [rad/s]) and ``noise_member``.
+        ``None`` runs the nominal spacecraft once.
+    timeseries : float, optional
+        Store time series decimated to this interval [s]: 2-3-1 angles of B
+        relative to R, relative rates, the ideal (wanted) and the produced torque.
+    seed : int, optional
+        Noise seed (default ``scenario.seed``).
+    return_final : bool
+        Also return the final quaternion ``q_BI`` and rate (used by the monodromy).
+
+    Returns
+    -------
+    xarray.Dataset
+        Dimension ``member``; ``psi`` [deg] = max over ``t >= settle_s`` of
+        ``max(|alpha|, |beta|, |gamma|)`` (SPEC §4.2), per-axis maxima,
+        ``status`` (0 ok, 1 diverged: non-finite or ``|omega_i| > 1 rad/s``; the
+        angles then cover the run until divergence).
+    """
+    scn = scenario
+    p = _params_frame(params)
+    track = build_track(scn)
+    mi = member_inputs(scn, p, track, seed)
+    out_max, status, q, w, ts, dec = _run_kernel(scn, track, mi, timeseries)
+    M = len(p)
+    deg = np.degrees(out_max)
+    seed_used = scn.seed if seed is None else int(seed)
+    ds = xr.Dataset(coords={"member": np.arange(M)})
+    for k, par in PARAMETERS.items():
+        ds[k] = ("member", p[k].to_numpy(float), {"units": par.unit, "long_name": par.long_name})
+    for k, v in (("k_omega", mi.k_omega), ("k_d", mi.k_d)):
+        ds[k] = ("member", v, {"units": CONTROL[k].unit, "long_name": CONTROL[k].long_name})
+    for i, ax in enumerate(("alpha", "beta", "gamma")):
+        ds[f"psi_{ax}"] = (
+            "member",
+            deg[:, i],
+            {"units": "deg", "long_name": f"max |{ax}| of B relative to R (2-3-1)"},
+        )
+    ds["psi"] = (
+        "member",
+        deg.max(axis=1),
+        {"units": "deg", "long_name": "worst relative attitude angle over the run (P1 psi)"},
+    )
+    ds["status"] = (
+        "member",
+        status,
+        {"units": "1", "long_name": "0 ok, 1 diverged (non-finite or |omega| > 1 rad/s)"},
+    )
+    if return_final:
+        ds["q_final"] = (
+            ("member", "quat"),
+            q,
+            {"units": "1", "long_name": "final q_BI (scalar first)"},
+        )
+        ds["omega_final"] = (
+            ("member", "axis"),
+            w,
+            {"units": "rad/s", "long_name": "final body rate"},
+        )
+    if timeseries is not None:
+        t_out = scn.step_s * dec * np.arange(ts.shape[1])
+        ds = ds.assign_coords(
+            time=("time", t_out, {"units": "s", "long_name": "time since epoch"}),
+            axis=("axis", ["1", "2", "3"]),
+            angle=("angle", ["alpha", "beta", "gamma"]),
+        )
+        ds["angles"] = (
+            ("member", "time", "angle"),
+            np.degrees(ts[:, :, 0:3]),
+            {"units": "deg", "long_name": "2-3-1 angles of B relative to R"},
+        )
+        ds["torque_ideal"] = (
+            ("member", "time", "axis"),
+            ts[:, :, 3:6],
+            {"units": "N m", "long_name": "wanted control torque (tracking law)"},
+        )
+        ds["torque_magnetic"] = (
+            ("member", "time", "axis"),
+            ts[:, :, 6:9],
+            {"units": "N m", "long_name": "control torque produced by the actuator"},
+        )
+        ds["omega_rel"] = (
+            ("member", "time", "axis"),
+            ts[:, :, 9:12],
+            {"units": "rad/s", "long_name": "body rate relative to R"},
+        )
+    ds.attrs.update(provenance(scn, seed=seed_used, noise=scn.noise, step_s=scn.step_s))
+    return ds
+
+
+# --------------------------------------------------------------------------- reference
+def rhs_reference(scn: Scenario, track: Track, mi: MemberInputs, m: int, k: int, q, w, u_dist=None):
+    """Plain-NumPy right-hand side for member ``m`` at half-step ``k`` (tests only).
+
+    Returns ``dq, dw, M_ctrl, M_actual, omega_rel``.
+    """
+    from aocs_lib.physics.control import allocate_dipole, saturate_dipole, tracking_torque
+    from aocs_lib.physics.rotations import dcm_from_quat
+    from aocs_lib.physics.torques import aerodynamic_torque, gravity_gradient_torque
+
+    A = dcm_from_quat(q)
+    r_b = A @ track.r[k]
+    B_b = A @ track.B_truth[k]
+    Bm_b = A @ (track.B_truth[k] if scn.measured_field == "truth" else track.B_design[k])
+    D = A @ track.A_RI[k].T
+    zero = np.zeros(3)
+    Mg_t = gravity_gradient_torque(r_b, mi.J[m]) if scn.gravity_gradient else zero
+    Mg_n = gravity_gradient_torque(r_b, scn.inertia) if scn.gravity_gradient else zero
+    Ma = (
+        aerodynamic_torque(
+            A @ track.v_rel[k],
+            track.rho[k],
+            track.faces_n,
+            track.faces_area,
+            track.faces_rc,
+            scn.specular_fraction,
+            scn.reemission_speed_ratio,
+        )
+        if scn.aerodynamic
+        else zero
+    )
+    Mc, w_rel = tracking_torque(
+        w, D, track.w_R[k], track.w_R_dot[k], scn.inertia, mi.k_omega[m], mi.k_d[m], Mg_n, Ma
+    )
+    if scn.actuator == "none":
+        Mu = zero
+    elif scn.actuator == "ideal":
+        Mu = Mc
+    else:
+        mdip = allocate_dipole(Mc, Bm_b, np.inf)
+        mdip = saturate_dipole(mdip, scn.dipole_limit_A_m2, scn.saturation)
+        Mu = np.cross(mdip, B_b)
+    T = Mu + Mg_t + mi.drho[m] * Ma
+    if scn.residual_dipole:
+        T = T + np.cross(mi.m_res[mi.noise_index[m]], B_b)
+    if scn.random_torque:
+        T = T + (u_dist if u_dist is not None else zero) * np.linalg.norm(Mg_t)
+    dw = np.linalg.solve(mi.J[m], T - np.cross(w, mi.J[m] @ w))
+    q0, qv = q[0], np.asarray(q[1:])
+    dq = 0.5 * np.concatenate([[-qv @ w], q0 * w + np.cross(qv, w)])
+    return dq, dw, Mc, Mu, w_rel

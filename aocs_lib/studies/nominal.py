@@ -1,0 +1,121 @@
+"""The nominal study: reference motion, unperturbed relative motion, ideal vs magnetic
+torque (P1 figs. 3-5)."""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from aocs_lib.io import provenance
+from aocs_lib.sim.scenario import Scenario
+from aocs_lib.sim.simulate import simulate
+from aocs_lib.studies.design import nominal_scenario, reference_objective
+
+NOMINAL_CASES = {
+    "unperturbed": "design field = truth (tilted dipole), no random torque or residual dipole "
+    "(P1 fig. 4: only the magnetic implementation error)",
+    "dipole": "tilted-dipole truth, all disturbances",
+    "igrf": "IGRF truth, all disturbances (the scenario as loaded)",
+}
+
+
+def nominal_dataset(
+    scenario: Scenario,
+    *,
+    timeseries_s: float = 20.0,
+    n_reference: int = 361,
+    cases=tuple(NOMINAL_CASES),
+    design_ds: xr.Dataset | None = None,
+) -> xr.Dataset:
+    """The nominal study (SPEC §5 item 1): P1 figs. 3-5 and psi, as one Dataset.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The designed scenario (``load_scenario("drobysheva2025")``).
+    timeseries_s : float
+        Sampling of the stored time series [s].
+    n_reference : int
+        Points of the reference angles over one orbit (fig. 3).
+    cases : sequence of str
+        Keys of :data:`NOMINAL_CASES` to simulate.
+    design_ds : Dataset, optional
+        The design file's Dataset; its Phi and multipliers are copied in.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``reference_angles`` (u_time, angle) [deg]; ``angles`` (case, time, angle) [deg];
+        ``torque_ideal``, ``torque_magnetic``, ``torque_difference`` (case, time, axis)
+        [N m]; ``psi`` (case) [deg]; ``phi``, ``phi_zero`` [N m]; P1's psi as attr.
+    """
+    from aocs_lib.physics.control import reference_angles
+
+    n = scenario.orbital_rate
+    t_ref = np.linspace(0.0, scenario.orbital_period_s, int(n_reference))
+    ang, _, _ = reference_angles(scenario.reference_coeffs, n * t_ref, n)
+    build = {
+        "unperturbed": nominal_scenario,
+        "dipole": lambda s: s.replace(truth_field="dipole"),
+        "igrf": lambda s: s.replace(truth_field="igrf"),
+    }
+    runs = [simulate(build[c](scenario), timeseries=timeseries_s).isel(member=0) for c in cases]
+    sim = xr.concat(runs, dim="case", coords="minimal", compat="override", join="override")
+    sim = sim.assign_coords(case=("case", list(cases), {"long_name": "simulated case"}))
+    ds = xr.Dataset(
+        coords={
+            "u_time": ("u_time", t_ref, {"units": "s", "long_name": "time over one orbit"}),
+            "angle": ("angle", ["alpha", "beta", "gamma"]),
+            "time": sim["time"],
+            "axis": sim["axis"],
+            "case": sim["case"],
+        }
+    )
+    ds["reference_angles"] = (
+        ("u_time", "angle"),
+        np.degrees(ang),
+        {"units": "deg", "long_name": "2-3-1 angles of R relative to O1 (P1 eq. 15, fig. 3)"},
+    )
+    ds["angles"] = sim["angles"].assign_attrs(
+        units="deg", long_name="2-3-1 angles of B relative to R (P1 fig. 4)"
+    )
+    ds["torque_ideal"] = sim["torque_ideal"].assign_attrs(
+        units="N m", long_name="wanted control torque, body axes (P1 fig. 5)"
+    )
+    ds["torque_magnetic"] = sim["torque_magnetic"].assign_attrs(
+        units="N m", long_name="torque produced by the magnetorquers, body axes (P1 fig. 5)"
+    )
+    ds["torque_difference"] = (ds["torque_ideal"] - ds["torque_magnetic"]).assign_attrs(
+        units="N m", long_name="ideal minus magnetic torque (the part along B, P1 fig. 5)"
+    )
+    ds["psi"] = sim["psi"].assign_attrs(units="deg", long_name="worst relative angle psi")
+    ds["status"] = sim["status"].assign_attrs(units="1", long_name="0 ok, 1 diverged")
+    ds["case_description"] = (
+        "case",
+        [NOMINAL_CASES[c] for c in cases],
+        {"units": "1", "long_name": "what each case simulates"},
+    )
+    phi = reference_objective(
+        np.vstack([np.array(scenario.reference_coeffs_deg), np.zeros(12)]),
+        scenario,
+        n_grid=int(round(720 * scenario.duration_orbits)) + 1,
+        n_orbits=scenario.duration_orbits,
+    )
+    ds["phi"] = ((), phi[0], {"units": "N m", "long_name": "P1 eq. (16) Phi of the reference"})
+    ds["phi_zero"] = ((), phi[1], {"units": "N m", "long_name": "Phi of the zero reference"})
+    extra = {}
+    if design_ds is not None:
+        for v in ("multiplier_abs", "tuned_multiplier_abs"):
+            if v in design_ds:
+                ds[f"design_{v}"] = design_ds[v].assign_attrs(design_ds[v].attrs)
+        extra["design_gain_choice"] = design_ds.attrs.get("gain_choice", "unknown")
+    ds.attrs = provenance(
+        scenario,
+        title="P1 nominal case: reference motion, relative motion, ideal vs magnetic torque",
+        P1_nominal_psi_deg=8.0,
+        P1_nominal_note="P1 fig. 4: about 8 deg in the unperturbed case",
+        phi_grid="whole run, 720 points per orbit",
+        timeseries_s=float(timeseries_s),
+        **extra,
+    )
+    return ds

@@ -1,0 +1,357 @@
+"""Fitting Sun-vector models to one interval (SPEC §6 steps 5-6, P2 §1-2).
+
+``J(b) = sum_i |S_meas(t_i) - S_mod(b, t_i)|^2`` (P2 eq. 1.1) is minimised by
+``scipy.optimize.differential_evolution`` (F = 0.5, CR = 0.9, seeded, whole
+population per call) and polished by ``scipy.optimize.least_squares`` (TRF,
+inside the same bounds).
+
+Uncertainty
+-----------
+* ``sigma_J = sqrt(J / (3N - 5))`` and ``delta_S = arccos(1 - sigma_J^2 / 2)``
+  exactly as P2 defines them (eq. 1.4; for p != 5 parameters ``3N - p``).
+  Note that ``delta_S`` is the angle whose *chord* is the RMS residual per
+  *component*; the RMS angle between measured and modelled vectors is about
+  ``sqrt(3/2) * sqrt(2)`` times larger for small errors, so it is reported
+  beside it (``rms_angle``).
+* Parameter errors: Gauss-Newton covariance ``s^2 (G^T G)^-1``, G the residual
+  Jacobian (central differences).  P2 eq. (1.3), ``sigma_J^2 (dJ/db_i)^-1``, is
+  undefined at the optimum, where the gradient vanishes, so it is not used.
+  The residual of two unit vectors has only two degrees of freedom (the radial
+  component is second order), so ``s^2 = J / (2N - p)``; with P2's ``3N - 5``
+  the errors would come out ``sqrt(3/2)`` too small (a Monte Carlo test pins this).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import differential_evolution, least_squares
+
+from aocs_lib.telemetry.models import (
+    attitude_p2,
+    attitude_sun_gauge,
+    constant_omega_sun,
+    euler_sun,
+    inertia_from_ratios,
+    sun_frame,
+)
+
+__all__ = [
+    "Problem",
+    "FitResult",
+    "problem",
+    "residuals",
+    "fit",
+    "gauss_newton_covariance",
+    "sigma_J",
+    "delta_S",
+    "P2_BOUNDS",
+]
+
+#: P2 table 2 (deg/s, deg)
+P2_BOUNDS = {
+    "omega_x": (-3.0, 3.0),
+    "omega_y": (-3.0, 3.0),
+    "omega_z": (-3.0, 3.0),
+    "psi": (0.0, 360.0),
+    "alpha": (0.0, 90.0),
+}
+
+UNITS = {
+    "omega_x": "deg/s",
+    "omega_y": "deg/s",
+    "omega_z": "deg/s",
+    "psi": "deg",
+    "alpha": "deg",
+    "beta": "deg",
+    "lam": "deg",
+    "mu": "1",
+    "kappa": "1",
+}
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A model, its parameter vector and bounds, for one interval's data.
+
+    ``kind``: ``"p2"`` (constant omega, P2's phi = 0 angles), ``"free"``
+    (constant omega, Sun gauge: every observable attitude), ``"euler"``
+    (torque-free, Sun gauge, inertia ratios mu and kappa = Iz/Ix).
+    """
+
+    kind: str
+    names: tuple
+    bounds: tuple
+    t: np.ndarray  # (N,) s since t0
+    sun_I: np.ndarray  # (N, 3)
+    sun_meas: np.ndarray  # (N, 3) unit
+    A_O2I0: np.ndarray  # (3, 3) at t0
+    A_SI0: np.ndarray  # (3, 3) Sun frame at t0
+    step_s: float = 10.0
+
+    @property
+    def n(self):
+        return len(self.t)
+
+
+def problem(kind, data, bounds=None, step_s=10.0):
+    """Build a :class:`Problem` from an interval's data (see ``pipeline.IntervalData``).
+
+    Default bounds: P2 table 2 for ``p2``; for ``free`` the same rates with
+    beta in [0, 180], lam in [0, 360]; ``euler`` needs explicit bounds.
+    """
+    names = {
+        "p2": ("omega_x", "omega_y", "omega_z", "psi", "alpha"),
+        "free": ("omega_x", "omega_y", "omega_z", "beta", "lam"),
+        "euler": ("omega_x", "omega_y", "omega_z", "beta", "lam", "mu", "kappa"),
+    }[kind]
+    if bounds is None:
+        if kind == "euler":
+            raise ValueError("the euler problem needs bounds (see pipeline.euler_bounds)")
+        b = dict(P2_BOUNDS, beta=(0.0, 180.0), lam=(0.0, 360.0))
+        bounds = tuple(b[k] for k in names)
+    bounds = tuple(tuple(map(float, b)) for b in bounds)
+    for name, (lo, hi) in zip(names, bounds, strict=True):
+        if lo > hi:
+            raise ValueError(f"{name} bounds ({lo}, {hi}) are reversed; expected lo <= hi")
+    A_O2I0 = data.A_O2I[0]
+    A_SI0 = sun_frame(data.sun_I[0], A_O2I0[2])
+    return Problem(kind, names, bounds, data.t, data.sun_I, data.sun_meas, A_O2I0, A_SI0, step_s)
+
+
+def initial_attitude(prob, x):
+    """``A_BI(t0)`` (P, 3, 3) for parameter rows x (P, D)."""
+    x = np.atleast_2d(x)
+    a, b = np.radians(x[:, 3]), np.radians(x[:, 4])
+    if prob.kind == "p2":
+        return attitude_p2(a, b, prob.A_O2I0)
+    return attitude_sun_gauge(a, b, prob.A_SI0)
+
+
+def predict(prob, x, t=None, sun_I=None):
+    """Modelled Sun vectors (P, N, 3) for parameter rows x (P, D)."""
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    t = prob.t if t is None else t
+    sun_I = prob.sun_I if sun_I is None else sun_I
+    omega = np.radians(x[:, :3])
+    A0 = initial_attitude(prob, x)
+    if prob.kind == "euler":
+        inertia = inertia_from_ratios(x[:, 5], x[:, 6])
+        return euler_sun(omega, inertia, A0, sun_I, t, prob.step_s)
+    return constant_omega_sun(omega, A0, sun_I, t)
+
+
+def residuals(prob, x):
+    """``S_meas - S_mod`` flattened, (P, 3N)."""
+    S = predict(prob, x)
+    return (prob.sun_meas[None] - S).reshape(S.shape[0], -1)
+
+
+def sigma_J(J, n_vectors, n_params=5):
+    """P2's ``sigma_J = sqrt(J / (3N - p))`` (P2 text under eq. 1.3)."""
+    return np.sqrt(J / (3 * n_vectors - n_params))
+
+
+def delta_S(sig):
+    """P2 eq. (1.4): ``delta_S = arccos(1 - sigma_J^2 / 2)`` [deg]."""
+    return np.degrees(np.arccos(np.clip(1.0 - 0.5 * np.asarray(sig) ** 2, -1.0, 1.0)))
+
+
+def _fd_jacobian(prob, x, rel=1e-6):
+    """Central-difference Jacobian (3N, D) with all 2D perturbations in one model call."""
+    x = np.asarray(x, dtype=float)
+    d = len(x)
+    scale = np.array([1e-4 if UNITS[k] == "deg/s" else 1e-3 for k in prob.names])
+    h = np.maximum(scale, rel * np.abs(x))
+    X = np.repeat(x[None], 2 * d, axis=0)
+    X[np.arange(d), np.arange(d)] += h
+    X[d + np.arange(d), np.arange(d)] -= h
+    R = residuals(prob, X)
+    return (R[:d] - R[d:]).T / (2 * h)
+
+
+def gauss_newton_covariance(G, J, n_vectors):
+    """``s^2 (G^T G)^-1`` with ``s^2 = J / (2N - p)`` (two d.o.f. per unit vector).
+
+    Parameters
+    ----------
+    G : (3N, p) array
+        Jacobian of the residuals ``S_meas - S_mod`` (sign irrelevant).
+    J : float
+        Cost at the optimum.
+    n_vectors : int
+    """
+    p = G.shape[1]
+    s2 = J / (2 * n_vectors - p)
+    return s2 * np.linalg.pinv(G.T @ G)
+
+
+@dataclass
+class FitResult:
+    kind: str
+    names: tuple
+    x: np.ndarray
+    J: float
+    n: int
+    cov: np.ndarray
+    de_wall_s: float
+    de_nfev: int
+    polish_wall_s: float
+    x_de: np.ndarray
+    J_de: float
+    bounds: tuple
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def sigma(self):
+        return np.sqrt(np.clip(np.diag(self.cov), 0, None))
+
+    @property
+    def sigma_J(self):
+        return float(sigma_J(self.J, self.n, len(self.x)))
+
+    @property
+    def delta_S(self):
+        return float(delta_S(self.sigma_J))
+
+    def at_bound(self, tol=0.05):
+        """Parameter names within ``tol`` of a bound (periodic angles excluded)."""
+        out = []
+        for name, v, (lo, hi) in zip(self.names, self.x, self.bounds, strict=True):
+            if name in ("psi", "lam"):
+                continue
+            if min(v - lo, hi - v) <= tol * (1.0 if UNITS[name] == "deg" else 0.01):
+                out.append(name)
+        return out
+
+    def as_dict(self):
+        return {n: float(v) for n, v in zip(self.names, self.x, strict=True)}
+
+
+def _wrap(prob, x):
+    """Bring periodic angles into their bounds (DE and TRF may sit on the seam)."""
+    x = np.array(x, dtype=float)
+    for i, name in enumerate(prob.names):
+        if name in ("psi", "lam"):
+            lo, hi = prob.bounds[i]
+            if hi - lo >= 360.0 - 1e-9:
+                x[i] = lo + np.mod(x[i] - lo, 360.0)
+    return x
+
+
+def fit(
+    prob,
+    seed=0,
+    popsize=15,
+    maxiter=300,
+    tol=1e-7,
+    x0=None,
+    polish=True,
+    init="latinhypercube",
+    n_starts=3,
+    extra_starts=(),
+):
+    """Minimise J over the bounds by differential evolution, then polish.
+
+    Parameters
+    ----------
+    prob : Problem
+    seed : int
+        DE seed (``rng``).
+    popsize, maxiter, tol : DE settings (F = 0.5, CR = 0.9 as P2 table 2 / Storn & Price).
+    x0 : (D,) array, optional
+        A member of the initial population (e.g. a simpler model's solution).
+    n_starts : int
+        Independent DE runs (seeds spawned from ``seed``); the best is kept.  J is
+        sharply multimodal in the rates (0.01 deg/s over 6400 s is 64 deg of
+        phase), and one DE run converges early into a wrong-rate basin in about
+        one seed of three; three runs cost less than one run with a 3x population.
+    extra_starts : sequence of (D,) arrays
+        Further points polished beside each DE run's best (e.g. a gyro reading).
+    polish : bool
+        Local least-squares polish inside the bounds.
+
+    Returns
+    -------
+    FitResult
+    """
+    lo = np.array([b[0] for b in prob.bounds])
+    hi = np.array([b[1] for b in prob.bounds])
+
+    def cost(X):  # X: (D, S) as scipy's vectorized DE passes it
+        R = residuals(prob, X.T)
+        return np.sum(R**2, axis=1)
+
+    t_start = time.perf_counter()
+    de, nfev, candidates = None, 0, []
+    for child in np.random.SeedSequence(seed).spawn(n_starts):
+        run = differential_evolution(
+            cost,
+            list(zip(lo, hi, strict=True)),
+            mutation=0.5,
+            recombination=0.9,
+            popsize=popsize,
+            maxiter=maxiter,
+            tol=tol,
+            rng=np.random.default_rng(child),
+            polish=False,
+            init=init,
+            x0=None if x0 is None else np.clip(x0, lo, hi),
+            vectorized=True,
+            updating="deferred",
+        )
+        nfev += int(run.nfev)
+        candidates.append((float(run.fun), run.x))
+        if de is None or run.fun < de.fun:
+            de = run
+    de_wall = time.perf_counter() - t_start
+    t_start = time.perf_counter()
+    candidates += [
+        (float(cost(np.clip(z, lo, hi)[:, None])[0]), np.clip(z, lo, hi)) for z in extra_starts
+    ]
+    best_J, x = min(candidates, key=lambda c: c[0])
+    if polish:
+        scale = np.array([0.01 if UNITS[k] == "deg/s" else 1.0 for k in prob.names])
+        scale[[i for i, k in enumerate(prob.names) if k in ("mu", "kappa")]] = 0.01
+        for _, z in candidates:
+            ls = least_squares(
+                lambda zz: residuals(prob, zz)[0],
+                z,
+                jac=lambda zz: _fd_jacobian(prob, zz),
+                bounds=(lo, hi),
+                method="trf",
+                x_scale=scale,
+                xtol=1e-10,
+                ftol=1e-12,
+                gtol=1e-10,
+                max_nfev=200,
+            )
+            if 2 * ls.cost < best_J:
+                best_J, x = 2 * ls.cost, ls.x
+    x = _wrap(prob, x)
+    J = float(np.sum(residuals(prob, x) ** 2))
+    G = _fd_jacobian(prob, x)
+    cov = gauss_newton_covariance(G, J, prob.n)
+    return FitResult(
+        prob.kind,
+        prob.names,
+        x,
+        J,
+        prob.n,
+        cov,
+        de_wall,
+        nfev,
+        time.perf_counter() - t_start,
+        np.asarray(de.x),
+        float(de.fun),
+        prob.bounds,
+    )
+
+
+def rms_angle_deg(prob, x):
+    """RMS angle between measured and modelled Sun vectors [deg]."""
+    S = predict(prob, x)[0]
+    c = np.clip(np.sum(S * prob.sun_meas, axis=1) / np.linalg.norm(S, axis=1), -1, 1)
+    return float(np.degrees(np.sqrt(np.mean(np.arccos(c) ** 2))))

@@ -1,0 +1,111 @@
+"""Measurement intervals (SPEC §6 step 2): telemetry + TLE -> what a fit needs."""
+
+from __future__ import annotations
+
+import datetime as _dt
+from dataclasses import dataclass
+
+import numpy as np
+
+from aocs_lib.telemetry.geometry import Geometry, geometry
+from aocs_lib.telemetry.synthetic import P2_INTERVALS
+from aocs_lib.telemetry.tle import TLE, select_tle
+
+__all__ = ["IntervalData", "interval_data", "parse_intervals"]
+
+UTC = _dt.timezone.utc
+
+
+def _as_utc(t):
+    if isinstance(t, str):
+        t = _dt.datetime.fromisoformat(t.strip().replace("Z", "+00:00"))
+    if isinstance(t, np.datetime64):
+        t = t.astype("datetime64[us]").astype(_dt.datetime).replace(tzinfo=UTC)
+    if t.tzinfo is None:
+        raise ValueError(f"time {t!r} has no time zone; give UTC, e.g. '2022-01-10T18:13:00Z'")
+    return t.astimezone(UTC)
+
+
+def parse_intervals(intervals=None):
+    """``[(start_utc, duration_s), ...]`` -> list of (datetime, float); None -> P2 table 1."""
+    if intervals is None:
+        intervals = [(s, d) for s, d, _ in P2_INTERVALS]
+    out = []
+    for item in intervals:
+        start, duration = item[0], item[1]
+        duration = float(duration)
+        if duration <= 0:
+            raise ValueError(f"interval duration {duration} s must be positive")
+        out.append((_as_utc(start), duration))
+    return out
+
+
+@dataclass(frozen=True)
+class IntervalData:
+    """Sun vectors of one interval with the orbit and Sun at their times.
+
+    ``t0`` (the fit epoch) is the time of the first valid Sun vector; ``t`` is
+    seconds since ``t0``.
+    """
+
+    index: int
+    start: _dt.datetime
+    duration_s: float
+    t0: _dt.datetime
+    t: np.ndarray
+    sun_meas: np.ndarray
+    sun_norm: np.ndarray
+    geo: Geometry
+    tle: TLE
+    telemetry: object  # the interval's slice of the telemetry Dataset (all beacons)
+
+    @property
+    def sun_I(self):
+        return self.geo.sun_I
+
+    @property
+    def A_O2I(self):
+        return self.geo.A_O2I
+
+    @property
+    def n(self):
+        return len(self.t)
+
+
+def interval_data(telemetry, tles, start, duration_s, index=0, tle_mode="latest", min_vectors=10):
+    """Select an interval's valid Sun vectors and compute the geometry at their times.
+
+    Parameters
+    ----------
+    telemetry : xarray.Dataset from :func:`aocs_lib.bugsat.frames.read_frames`
+    tles : sequence of TLE
+    start : datetime or ISO string (UTC); duration_s : float
+    tle_mode : "latest" (at or before the start) or "nearest"
+
+    Raises
+    ------
+    ValueError
+        If fewer than ``min_vectors`` valid Sun vectors fall in the interval.
+    """
+    start = _as_utc(start)
+    end = start + _dt.timedelta(seconds=float(duration_s))
+    t64 = telemetry["time"].values
+    lo = np.datetime64(start.replace(tzinfo=None), "ns")
+    hi = np.datetime64(end.replace(tzinfo=None), "ns")
+    sel = telemetry.isel(time=np.flatnonzero((t64 >= lo) & (t64 <= hi)))
+    good = sel.isel(time=np.flatnonzero(sel["sun_valid"].values))
+    if good.sizes["time"] < min_vectors:
+        raise ValueError(
+            f"interval {index + 1} ({start.isoformat()}, {duration_s:.0f} s) has "
+            f"{good.sizes['time']} valid Sun vectors; need at least {min_vectors}"
+        )
+    s = good["sun_body"].values
+    norm = np.linalg.norm(s, axis=1)
+    tt = good["time"].values
+    t0 = _as_utc(tt[0])
+    t = (tt - tt[0]) / np.timedelta64(1, "s")
+    tle = select_tle(tles, start, mode=tle_mode)
+    geo = geometry(tle.lines, t0, t)
+    return IntervalData(
+        index, start, float(duration_s), t0, t, s / norm[:, None], norm, geo, tle, sel
+    )
