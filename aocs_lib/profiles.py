@@ -1,0 +1,171 @@
+"""Run sizes of every study, per level of effort: defined once, read by every notebook,
+the command line and the pipeline.
+
+Two profiles: ``"paper"`` (full size: what ``make reproduce`` runs) and ``"quick"``
+(small sizes and short runs, for CI and for a first look; its numbers are not
+comparable with a paper). A paper's module (:mod:`aocs_lib.papers.p1`) may refine a
+profile with the sizes that paper printed; :func:`profile` is the one way to get one.
+
+Sizes only: what a study computes and how (seeds, requirements, bins) is the study's
+business; how *much* of it is the profile's.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+__all__ = [
+    "DESizes",
+    "DesignSizes",
+    "EnsembleSizes",
+    "NAMES",
+    "PROFILES",
+    "Profile",
+    "ReconstructSizes",
+    "WorstCaseSizes",
+    "profile",
+]
+
+
+@dataclass(frozen=True)
+class DesignSizes:
+    """Particle swarms of the reference-motion (eq. 16) and gain (eq. 17) searches."""
+
+    n_particles: int
+    max_iter: int
+
+
+@dataclass(frozen=True)
+class EnsembleSizes:
+    """Statistical ensembles.
+
+    ``n = None``: the Hoeffding/DKW size from the study's ``eps`` and ``p``;
+    ``n_timeseries`` members keep decimated time series (every ``timeseries_s``);
+    ``sobol_n`` is the base size of the Sobol' design (``sobol_n * (d + 2)`` runs);
+    ``chunk`` members per simulator call and per zarr chunk.
+    """
+
+    n: int | None
+    n_timeseries: int
+    timeseries_s: float
+    sobol_n: int
+    chunk: int = 2048
+
+
+@dataclass(frozen=True)
+class WorstCaseSizes:
+    """Particle-swarm worst-case search.
+
+    ``n_particles`` maps the number of free parameters to the swarm size; a dimension
+    not listed takes ``10 + 2 d`` particles.
+    """
+
+    n_particles: MappingProxyType
+    max_iter: int
+    restarts: int
+
+    def particles(self, dim: int) -> int:
+        """Swarm size for ``dim`` free parameters."""
+        return int(self.n_particles.get(int(dim), 10 + 2 * int(dim)))
+
+
+@dataclass(frozen=True)
+class DESizes:
+    """One differential-evolution fit: population, iterations, independent starts."""
+
+    popsize: int
+    maxiter: int
+    n_starts: int
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class ReconstructSizes:
+    """Telemetry reconstruction: the DE of each model and the Monte Carlo draws of the
+    derived quantities (precession, inertia ratio)."""
+
+    constant: DESizes
+    euler: DESizes
+    n_mc: int
+
+
+@dataclass(frozen=True)
+class Profile:
+    """Every size of every study at one level of effort.
+
+    ``duration_orbits = None`` keeps the scenario's run; a number shortens every run
+    but the nominal one, which uses ``nominal_duration_orbits`` (None: the scenario's).
+    """
+
+    name: str
+    duration_orbits: float | None
+    nominal_duration_orbits: float | None
+    nominal_timeseries_s: float
+    design: DesignSizes
+    ensemble: EnsembleSizes
+    worst_case: WorstCaseSizes
+    reconstruct: ReconstructSizes
+    comparable: bool = field(default=True)
+
+    def scenario_changes(self, nominal: bool = False) -> dict:
+        """``load_scenario`` keywords this profile imposes (the run length)."""
+        d = self.nominal_duration_orbits if nominal else self.duration_orbits
+        return {} if d is None else {"duration_orbits": float(d)}
+
+
+PROFILES = MappingProxyType(
+    {
+        "paper": Profile(
+            name="paper",
+            duration_orbits=None,
+            nominal_duration_orbits=None,
+            nominal_timeseries_s=20.0,
+            design=DesignSizes(n_particles=24, max_iter=150),
+            ensemble=EnsembleSizes(n=None, n_timeseries=256, timeseries_s=60.0, sobol_n=512),
+            worst_case=WorstCaseSizes(MappingProxyType({}), max_iter=150, restarts=4),
+            reconstruct=ReconstructSizes(
+                constant=DESizes(popsize=20, maxiter=400, n_starts=3),
+                euler=DESizes(popsize=20, maxiter=400, n_starts=4),
+                n_mc=200,
+            ),
+        ),
+        "quick": Profile(
+            name="quick",
+            duration_orbits=1.0,
+            nominal_duration_orbits=2.0,
+            nominal_timeseries_s=60.0,
+            design=DesignSizes(n_particles=6, max_iter=5),
+            ensemble=EnsembleSizes(n=256, n_timeseries=32, timeseries_s=60.0, sobol_n=16),
+            worst_case=WorstCaseSizes(MappingProxyType({6: 8, 7: 8}), max_iter=5, restarts=1),
+            reconstruct=ReconstructSizes(
+                constant=DESizes(popsize=12, maxiter=200, n_starts=2),
+                euler=DESizes(popsize=15, maxiter=200, n_starts=3),
+                n_mc=50,
+            ),
+            comparable=False,
+        ),
+    }
+)
+
+#: the profile names every entry point accepts
+NAMES = tuple(PROFILES)
+
+
+def profile(name: str | Profile) -> Profile:
+    """The profile called ``name`` (a :class:`Profile` is returned as it is).
+
+    Raises
+    ------
+    ValueError
+        For any other name, naming the allowed ones (``"quik"`` is not silently
+        ``"paper"``).
+    """
+    if isinstance(name, Profile):
+        return name
+    if name not in PROFILES:
+        raise ValueError(f"profile = {name!r}; expected one of {NAMES}")
+    return PROFILES[name]
