@@ -40,17 +40,17 @@ lint: $(STAMP)
 # ---------------------------------------------------------------- notebooks
 reports/%.ipynb: notebooks/%.ipynb $(LIB) | $(STAMP)
 	@mkdir -p reports results reports/figures
-	$(PY) -m aocs_lib.report.runner run $< $@ --profile paper
+	$(PY) -m aocs_lib run $< $@ --profile paper
 
 reports/quick/%.ipynb: notebooks/%.ipynb $(LIB) | $(STAMP)
 	@mkdir -p reports/quick results/quick reports/quick/figures
-	$(PY) -m aocs_lib.report.runner run $< $@ --profile quick
+	$(PY) -m aocs_lib run $< $@ --profile quick
 
 reports/index.html: $(NOTEBOOKS:notebooks/%=reports/%) | $(STAMP)
-	$(PY) -m aocs_lib.report.runner index reports results $@
+	$(PY) -m aocs_lib index reports results $@
 
 reports/quick/index.html: $(NOTEBOOKS:notebooks/%=reports/quick/%) | $(STAMP)
-	$(PY) -m aocs_lib.report.runner index reports/quick results/quick $@
+	$(PY) -m aocs_lib index reports/quick results/quick $@
 
 reproduce: reports/index.html
 

@@ -81,20 +81,43 @@ def _registry(*params: Parameter) -> MappingProxyType:
 
 #: the seven uncertain parameters, in canonical order
 PARAMETERS = _registry(
-    Parameter("dJ11", "1", "relative error of principal moment J11", "δJ₁₁", 0.0,
-              (-0.05, 0.05), "inertia"),
-    Parameter("dJ22", "1", "relative error of principal moment J22", "δJ₂₂", 0.0,
-              (-0.05, 0.05), "inertia"),
-    Parameter("dJ33", "1", "relative error of principal moment J33", "δJ₃₃", 0.0,
-              (-0.05, 0.05), "inertia"),
-    Parameter("dphi1_deg", "deg", "principal-axis misalignment about body axis 2", "δφ₁", 0.0,
-              (-5.0, 5.0), "misalignment"),
-    Parameter("dphi2_deg", "deg", "principal-axis misalignment about body axis 3", "δφ₂", 0.0,
-              (-5.0, 5.0), "misalignment"),
-    Parameter("dphi3_deg", "deg", "principal-axis misalignment about body axis 1", "δφ₃", 0.0,
-              (-5.0, 5.0), "misalignment"),
-    Parameter("drho", "1", "atmospheric density factor", "δρ", 1.0, (0.75, 1.25),
-              "environment"),
+    Parameter(
+        "dJ11", "1", "relative error of principal moment J11", "δJ₁₁", 0.0, (-0.05, 0.05), "inertia"
+    ),
+    Parameter(
+        "dJ22", "1", "relative error of principal moment J22", "δJ₂₂", 0.0, (-0.05, 0.05), "inertia"
+    ),
+    Parameter(
+        "dJ33", "1", "relative error of principal moment J33", "δJ₃₃", 0.0, (-0.05, 0.05), "inertia"
+    ),
+    Parameter(
+        "dphi1_deg",
+        "deg",
+        "principal-axis misalignment about body axis 2",
+        "δφ₁",
+        0.0,
+        (-5.0, 5.0),
+        "misalignment",
+    ),
+    Parameter(
+        "dphi2_deg",
+        "deg",
+        "principal-axis misalignment about body axis 3",
+        "δφ₂",
+        0.0,
+        (-5.0, 5.0),
+        "misalignment",
+    ),
+    Parameter(
+        "dphi3_deg",
+        "deg",
+        "principal-axis misalignment about body axis 1",
+        "δφ₃",
+        0.0,
+        (-5.0, 5.0),
+        "misalignment",
+    ),
+    Parameter("drho", "1", "atmospheric density factor", "δρ", 1.0, (0.75, 1.25), "environment"),
 )
 
 #: optional per-member gains of the tracking law (default: the scenario's)
@@ -105,18 +128,42 @@ CONTROL = _registry(
 
 #: optional per-member initial deviation from the reference (default: none)
 INITIAL_STATE = _registry(
-    Parameter("init_alpha_deg", "deg", "initial 2-3-1 angle alpha of B relative to R", "α₀",
-              0.0, None, "initial"),
-    Parameter("init_beta_deg", "deg", "initial 2-3-1 angle beta of B relative to R", "β₀",
-              0.0, None, "initial"),
-    Parameter("init_gamma_deg", "deg", "initial 2-3-1 angle gamma of B relative to R", "γ₀",
-              0.0, None, "initial"),
-    Parameter("init_wx", "rad/s", "initial body rate relative to R, axis 1", "ω₀₁", 0.0, None,
-              "initial"),
-    Parameter("init_wy", "rad/s", "initial body rate relative to R, axis 2", "ω₀₂", 0.0, None,
-              "initial"),
-    Parameter("init_wz", "rad/s", "initial body rate relative to R, axis 3", "ω₀₃", 0.0, None,
-              "initial"),
+    Parameter(
+        "init_alpha_deg",
+        "deg",
+        "initial 2-3-1 angle alpha of B relative to R",
+        "α₀",
+        0.0,
+        None,
+        "initial",
+    ),
+    Parameter(
+        "init_beta_deg",
+        "deg",
+        "initial 2-3-1 angle beta of B relative to R",
+        "β₀",
+        0.0,
+        None,
+        "initial",
+    ),
+    Parameter(
+        "init_gamma_deg",
+        "deg",
+        "initial 2-3-1 angle gamma of B relative to R",
+        "γ₀",
+        0.0,
+        None,
+        "initial",
+    ),
+    Parameter(
+        "init_wx", "rad/s", "initial body rate relative to R, axis 1", "ω₀₁", 0.0, None, "initial"
+    ),
+    Parameter(
+        "init_wy", "rad/s", "initial body rate relative to R, axis 2", "ω₀₂", 0.0, None, "initial"
+    ),
+    Parameter(
+        "init_wz", "rad/s", "initial body rate relative to R, axis 3", "ω₀₃", 0.0, None, "initial"
+    ),
 )
 
 #: every per-member input by name

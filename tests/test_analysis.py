@@ -1,4 +1,4 @@
-"""Tests of aocs_lib.analysis on hand-built Datasets of the simulator's shape."""
+"""Tests of aocs_lib.methods.statistics on hand-built Datasets of the simulator's shape."""
 
 
 import numpy as np
@@ -9,17 +9,15 @@ from matplotlib.cbook import boxplot_stats
 from aocs_lib.methods.sampling import PARAMETER_NAMES, ParameterSpace, dkw_epsilon
 from aocs_lib.methods.statistics import (
     box_stats,
-    compare_with_paper,
     diverged_members,
     ecss_interpretations,
     factorial_effects,
     histogram_probabilities,
-    paper_worst_values,
     sobol_indices,
     wilks_statement,
     worst_member_table,
 )
-from aocs_lib.papers import p1
+from aocs_lib.papers import compare_with_paper, p1
 
 REF = p1.reference()
 J = (0.14, 0.125, 0.09)
@@ -48,7 +46,7 @@ def test_worst_member_table_reproduces_p1_table6_and_counts_diverged():
     t = worst_member_table(ds, J)
     assert t["member"] == 7 and t["psi_deg"] == t6["psi_deg"]
     assert t["n_diverged"] == 2 and t["n_members"] == 20
-    cmp = compare_with_paper(t.to_dict(), paper_worst_values(t6)).set_index("quantity")
+    cmp = compare_with_paper(t.to_dict(), p1.paper_worst_values(t6)).set_index("quantity")
     jp = [k for k in cmp.index if k.startswith("J_pert")]
     assert len(jp) == 9 and cmp.loc[jp, "abs_diff"].abs().max() <= 2e-4  # SPEC §4.2
     assert cmp.loc["psi_deg", "rel_diff"] == 0.0

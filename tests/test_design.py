@@ -1,4 +1,5 @@
-"""Tests of aocs_lib.design: P1 eq. (16) objective, Floquet multipliers (eq. 17), design file.
+"""Tests of aocs_lib.studies.design: P1 eq. (16) objective, Floquet multipliers (eq. 17),
+the design file and its key, designs for a scenario of one's own.
 
 Authorities: an independent per-time-step loop over aocs_lib.torques and
 aocs_lib.control.reference_frame (eq. 16); the analytic closed loop
@@ -12,11 +13,12 @@ import warnings
 import numpy as np
 import pytest
 
+from aocs_lib.io import data_path, open_netcdf, write_netcdf
 from aocs_lib.physics.control import reference_frame, tracking_error_vector
 from aocs_lib.physics.rotations import dcm_231
 from aocs_lib.physics.torques import aerodynamic_torque, gravity_gradient_torque
-from aocs_lib.sim.scenario import load_scenario
-from aocs_lib.sim.simulate import build_track
+from aocs_lib.sim.scenario import DesignMissingError, apply_design, load_scenario
+from aocs_lib.sim.simulate import build_track, simulate
 from aocs_lib.studies import design as d
 
 
@@ -29,7 +31,8 @@ def scn():
 
 @pytest.fixture(scope="module")
 def design_ds():
-    return d.open_design()
+    with open_netcdf(data_path("designs", "drobysheva2025.nc")) as ds:
+        return ds.load()
 
 
 def _phi_loop(scn, coeffs_deg):
@@ -112,7 +115,7 @@ def test_ideal_actuator_multipliers_match_analytic_closed_loop(scn, k_omega, k_d
 
 
 def test_designed_pair_stable_and_insensitive_to_delta(design_ds):
-    scn = d.designed_scenario(design_ds=design_ds)
+    scn = load_scenario("drobysheva2025", design=design_ds)
     kw, kd = float(design_ds["k_omega_floquet"]), float(design_ds["k_d_floquet"])
     mods = [
         d.floquet_multipliers(scn, kw, kd, delta=delta)["multiplier_abs"].values
@@ -138,7 +141,8 @@ def test_gain_objective_penalises_diverging_and_unstable_pairs_without_raising(s
 
 def test_gain_search_runs_on_a_tiny_swarm(scn):
     ds = d.gains(scn, n_particles=3, max_iter=2, seed=0)
-    lo, hi = d.GAIN_BOUNDS["k_omega"]
+    lo, hi = scn.gain_bounds["k_omega"]
+    assert (lo, hi) == (5e-5, 1e-2)  # P1's box, as its scenario file states
     assert lo <= float(ds["k_omega"]) <= hi
     assert ds["multiplier_abs"].sizes["multiplier"] == 6
     assert "gain_iteration" in ds.dims and "git_revision" in ds.attrs
@@ -148,16 +152,14 @@ def test_committed_design_file_has_what_load_scenario_reads(design_ds):
     for v, unit in (("reference_coeffs", "deg"), ("k_omega", "N m s"), ("k_d", "N m")):
         assert v in design_ds and design_ds[v].attrs["units"] == unit
     assert design_ds["reference_coeffs"].size == 12
-    scn = d.designed_scenario()
+    scn = load_scenario("drobysheva2025")  # load_scenario itself reads the committed file
     np.testing.assert_allclose(scn.reference_coeffs_deg, design_ds["reference_coeffs"].values)
     assert scn.k_omega_N_m_s == float(design_ds["k_omega"])
     assert scn.k_d_N_m == float(design_ds["k_d"])
-    assert np.all(np.abs(design_ds["reference_coeffs"].values) <= d.COEFF_BOUND_DEG)
+    assert np.all(np.abs(design_ds["reference_coeffs"].values) <= scn.reference_bound_deg)
     for v in design_ds.data_vars:
         assert "units" in design_ds[v].attrs, v
-    direct = load_scenario("drobysheva2025")  # load_scenario itself reads the committed file
-    assert direct.k_d_N_m == scn.k_d_N_m
-    assert direct.reference_coeffs_deg == scn.reference_coeffs_deg
+    assert design_ds.attrs["design_key"] == scn.design_key()
 
 
 def test_designed_phi_below_zero_reference_phi(design_ds, scn):
@@ -177,9 +179,51 @@ def test_tuned_pair_is_admissible(design_ds):
 
 @pytest.mark.slow
 def test_paper_scale_design_is_reproducible(design_ds):
-    scn = load_scenario("drobysheva2025", reference="zero")
-    seed = int(design_ds.attrs["seed"])
-    ds = d.design(scn, seed=seed, write=False, gain_choice=design_ds.attrs["gain_choice"])
+    scn = load_scenario("drobysheva2025", design=False)
+    ds = d.design(scn, profile="paper", seed=int(design_ds.attrs["seed"]))
     np.testing.assert_allclose(ds["reference_coeffs"], design_ds["reference_coeffs"], atol=1e-9)
     np.testing.assert_allclose(float(ds["k_omega"]), float(design_ds["k_omega"]), rtol=1e-9)
     np.testing.assert_allclose(float(ds["k_d"]), float(design_ds["k_d"]), rtol=1e-9)
+
+
+# ------------------------------------------------------------------ designs and scenarios
+def test_a_scenario_without_its_design_says_which_command_makes_it():
+    scn = load_scenario("cubesat3u")
+    assert scn.reference == "design"
+    with pytest.raises(DesignMissingError, match=r"python -m aocs_lib design cubesat3u"):
+        simulate(scn)
+
+
+def test_design_is_keyed_by_the_scenario_and_refused_elsewhere(tmp_path):
+    scn = load_scenario("cubesat3u").replace(duration_orbits=0.2)
+    ds = d.design(scn, profile="quick", seed=0)
+    assert ds.attrs["design_key"] == scn.design_key()
+    designed = apply_design(scn, ds)
+    assert designed.reference == "given" and designed.k_d_N_m == float(ds["k_d"])
+    assert np.isfinite(simulate(designed)["psi"].values).all()
+    # run length, truth field, noise do not change a design; inertia does
+    assert apply_design(scn.replace(duration_orbits=1.0, truth_field="dipole"), ds).k_omega_N_m_s \
+        == designed.k_omega_N_m_s
+    other = scn.replace(inertia_kg_m2=(0.05, 0.07, 0.028))
+    with pytest.raises(ValueError, match=r"another scenario.*inertia_kg_m2"):
+        apply_design(other, ds)
+    # written and found again by load_scenario(design=...)
+    path = write_netcdf(ds, tmp_path / "design.nc")
+    again = load_scenario("cubesat3u", design=path, duration_orbits=0.2)
+    assert again.reference_coeffs_deg == designed.reference_coeffs_deg
+
+
+def test_gain_box_scales_with_the_spacecraft():
+    p1_box = load_scenario("drobysheva2025").gain_bounds
+    assert p1_box == {"k_omega": (5e-5, 1e-2), "k_d": (1e-8, 5e-5)}  # stated in its file
+    scn = load_scenario("drobysheva2025").replace(k_omega_bounds_N_m_s=(), k_d_bounds_N_m=())
+    scaled = scn.gain_bounds
+    # for P1's 6U the scaled box is within a factor 2 of P1's own
+    for k in ("k_omega", "k_d"):
+        for got, want in zip(scaled[k], p1_box[k], strict=True):
+            assert 0.5 < got / want < 2.0, (k, got, want)
+    # a spacecraft of half the inertia gets half the gains
+    half = scn.replace(inertia_kg_m2=tuple(0.5 * x for x in (0.14, 0.125, 0.09))).gain_bounds
+    np.testing.assert_allclose(half["k_omega"], np.multiply(scaled["k_omega"], 0.5))
+    with pytest.raises(ValueError, match="k_d_bounds_N_m"):
+        scn.replace(k_d_bounds_N_m=(1e-5, 1e-8))

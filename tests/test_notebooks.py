@@ -21,7 +21,7 @@ PRODUCTS = {
     "01_nominal": ("nominal.nc", lambda ds: 0 <= float(ds.psi.max()) < 180),
     "02_boundary_sweep": ("corners.nc", lambda ds: ds.sizes["corner"] == 128),
     "03_ensembles": ("ensembles.nc", lambda ds: np.all(np.asarray(ds.psi_max) >= 0)),
-    "04_pso_worst_case": ("pso.nc", lambda ds: np.all(np.asarray(ds.psi_worst) >= 0)),
+    "04_pso_worst_case": ("worst_case.nc", lambda ds: np.all(np.asarray(ds.psi_worst) >= 0)),
     "05_bugsat1": ("bugsat1.nc", lambda ds: ds.sizes["interval"] >= 1),
 }
 
@@ -31,10 +31,12 @@ REGRESSION = {
     "nominal.nc": ("psi",),
     "corners.nc": ("psi", "psi_nominal", "main_effect"),
     "ensembles.nc": ("psi_max", "psi_median", "table4_ours", "ecss_mixed", "sobol_total_order"),
-    "pso.nc": ("psi_worst", "x_worst", "restart_psi_worst"),
+    "worst_case.nc": ("psi_worst", "x_worst", "restart_psi_worst"),
     "bugsat1.nc": ("omega", "psi", "alpha", "sigma_J", "delta_S", "mu", "mu_sigma", "alpha_k"),
 }
 _STORED = json.loads((ROOT / "tests" / "data" / "regression_notebooks_quick.json").read_text())
+#: files renamed since main 999be83
+_STORED_NAME = {"worst_case.nc": "pso.nc"}
 
 
 def _sha(values) -> str:
@@ -76,7 +78,7 @@ def test_notebook_runs_at_quick_profile(nb, tmp_path):
             for var in ds.data_vars.values():
                 assert "units" in var.attrs and "long_name" in var.attrs, var.name
             for var in REGRESSION.get(name, ()):
-                want = _STORED[f"{name}:{var}"]
+                want = _STORED[f"{_STORED_NAME.get(name, name)}:{var}"]
                 assert list(ds[var].dims) == want["dims"], f"{name}:{var} dims changed"
                 assert _sha(ds[var].values) == want["sha256"], (
                     f"{name}:{var} differs from main 999be83 at profile quick"

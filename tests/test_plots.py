@@ -9,7 +9,7 @@ import pytest  # noqa: E402
 import xarray as xr  # noqa: E402
 
 from aocs_lib.methods.statistics import histogram_probabilities  # noqa: E402
-from aocs_lib.report.figures import fig6_boxplots, fig7_histograms, savefig  # noqa: E402
+from aocs_lib.report.figures import ensemble_boxplots, fig7_histograms, savefig  # noqa: E402
 
 
 def fake_ensemble(n, seed, drho=None):
@@ -34,7 +34,9 @@ def axes_by_label(fig, label):
 
 def test_fig6_has_one_box_per_case_and_per_drho_bin(tmp_path):
     ds6, ds7 = fake_ensemble(300, 0, drho=1.25), fake_ensemble(400, 1)
-    fig = fig6_boxplots(ds6, ds7)
+    fig = ensemble_boxplots(
+        {"6 parameters": ds6, "7 parameters": ds7}, (0.75, 0.85, 0.95, 1.05, 1.15, 1.25)
+    )
     (ax_case,) = axes_by_label(fig, "by case")
     (ax_rho,) = axes_by_label(fig, "by drho")
     assert len(ax_case.patches) == 2

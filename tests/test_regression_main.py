@@ -86,32 +86,34 @@ def case_simulate():
 
 
 def case_corners():
-    from aocs_lib.studies import corners, tables
+    from aocs_lib.papers import p1
+    from aocs_lib.studies.corners import corner_sweep
 
-    c = corners.corner_sweep(_scenario(duration_orbits=1.0))
+    c = corner_sweep(_scenario(duration_orbits=1.0), p1.space())
     out = {"psi": c["psi"].values, "status": c["status"].values}
     out["psi_nominal"] = c["psi_nominal"].values
     out["main_effect"] = c["main_effect"].values
-    out["table3_ours"] = c["table3_ours"].values
-    c2 = corners.corner_sweep(
-        _scenario(duration_orbits=0.5), tables.paper_space(0.0873, drho=1.25)
+    out["table3_ours"] = p1.table3(c)["table3_ours"].values
+    c2 = corner_sweep(
+        _scenario(duration_orbits=0.5), p1.cases(p1.TABLE3_ANGLE_BOUND_DEG)["six_params"]
     )
     out["p1_effective_six.psi"] = c2["psi"].values
     return out
 
 
 def case_ensembles():
-    from aocs_lib.studies import ensembles
+    from aocs_lib.papers import p1
+    from aocs_lib.profiles import EnsembleSizes
+    from aocs_lib.studies.ensembles import ensembles
 
-    summary, members = ensembles.ensembles(
+    summary, members = ensembles(
         _scenario(duration_orbits=0.25),
-        n=64,
+        p1.cases(),
+        sizes=EnsembleSizes(n=64, n_timeseries=8, timeseries_s=60.0, sobol_n=8),
         seed=2025,
-        n_timeseries=8,
-        timeseries_s=60.0,
-        sobol_n=8,
         progress=False,
     )
+    summary = summary.merge(p1.table4(summary))
     out = {}
     for case in ("six_params", "seven_params"):
         out[f"{case}.psi"] = members[case]["psi"].values
@@ -123,20 +125,25 @@ def case_ensembles():
     return out
 
 
+#: main 999be83 listed the member index (always 0) in table 6 as the first row after
+#: P1's own; the worst point of a swarm has no member index, so it is no longer a row
+TABLE6_DROPPED_ROW = "member"
+
+
 def case_pso():
-    from aocs_lib.studies import tables, worst_case
+    from aocs_lib.papers import p1
+    from aocs_lib.profiles import WorstCaseSizes
+    from aocs_lib.studies.worst_case import worst_case
 
     scn = _scenario(duration_orbits=0.25)
     out = {}
-    for case, space in (
-        ("six", tables.paper_space(drho=1.25)),
-        ("seven", tables.paper_space()),
-    ):
-        r = worst_case.pso_worst_case(scn, space, 8, 4, seed=3, restarts=2, progress=False)
+    sizes = WorstCaseSizes({6: 8, 7: 8}, max_iter=4, restarts=2)
+    for case, name in (("six", "six_params"), ("seven", "seven_params")):
+        r = worst_case(scn, p1.cases()[name], sizes=sizes, seed=3, progress=False)
         out[f"{case}.psi_worst"] = r["psi_worst"].values
         out[f"{case}.x_worst"] = r["x_worst"].values
         out[f"{case}.value"] = r["value"].values
-        out[f"{case}.table6_ours"] = r["table6_ours"].values
+        out[f"{case}.table6_ours"] = p1.table6(r, name)["table6_ours"].values
         out[f"{case}.restart_psi_worst"] = r["restart_psi_worst"].values
     return out
 
@@ -222,6 +229,12 @@ def test_bit_identical_to_main_999be83(name):
     assert sorted(got) == sorted(stored), f"{name}: quantities differ"
     for k, v in got.items():
         want = _decode(stored[k])
+        if k.endswith("table6_ours"):
+            from aocs_lib.papers import p1
+
+            case = "six_params" if k.startswith("six") else "seven_params"
+            row = len(p1.paper_worst_values(p1.reference()["table6"][case]))
+            want = np.delete(want, row)  # TABLE6_DROPPED_ROW, the first row beyond P1's
         have = np.asarray(v)
         if have.dtype.kind == "M":
             have = have.astype("datetime64[ns]")

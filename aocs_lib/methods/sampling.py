@@ -220,8 +220,10 @@ class ParameterSpace:
         b = np.array([self.bounds_of(n) for n in self.free_names], dtype=float).reshape(-1, 2)
         return b[:, 0], b[:, 1]
 
-    def _frame(self, free_values: np.ndarray, index_name: str) -> pd.DataFrame:
-        """DataFrame with every parameter column (free from ``free_values``, fixed filled)."""
+    def frame(self, free_values, index_name: str = "member") -> pd.DataFrame:
+        """Rows of free-parameter values ``(m, dim)`` -> DataFrame with every parameter
+        column in canonical order (fixed ones filled), index named ``index_name``."""
+        free_values = np.atleast_2d(np.asarray(free_values, dtype=float))
         n = free_values.shape[0]
         fixed = self.fixed_values
         cols = {}
@@ -249,7 +251,7 @@ class ParameterSpace:
         lo, hi = self._free_bounds()
         pattern = np.array(list(itertools.product((0, 1), repeat=self.dim)), dtype=float)
         pattern = pattern.reshape(2**self.dim, self.dim)
-        return self._frame(lo + pattern * (hi - lo), "corner")
+        return self.frame(lo + pattern * (hi - lo), "corner")
 
     def sample(self, n: int, seed: int | None, method: str = "uniform") -> pd.DataFrame:
         """Draw ``n`` parameter sets, independent and uniform over the free box.
@@ -293,7 +295,7 @@ class ParameterSpace:
         else:
             u = qmc.LatinHypercube(d, rng=seed).random(n)
         lo, hi = self._free_bounds()
-        return self._frame(lo + u * (hi - lo), "member")
+        return self.frame(lo + u * (hi - lo), "member")
 
     def nominal(self) -> pd.DataFrame:
         """The unperturbed parameter set as a one-row DataFrame (index ``"member"``).
@@ -361,7 +363,7 @@ def hoeffding_sample_size(eps: float, p: float) -> int:
     Returns
     -------
     int
-        Number of independent runs; ``eps = p = 0.01`` gives 26492.
+        Number of independent runs; ``eps = p = 0.01`` gives 26 492.
 
     References
     ----------

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 
 import numpy as np
 import pandas as pd
@@ -34,19 +34,18 @@ from aocs_lib.methods.sampling import (
     wilks_confidence,
     wilks_quantile,
 )
-from aocs_lib.parameters import INERTIA_ERRORS, MISALIGNMENTS
+from aocs_lib.parameters import INERTIA_ERRORS, MISALIGNMENTS, PARAMETERS
 from aocs_lib.physics.spacecraft import perturbed_inertia
 
 __all__ = [
     "box_stats",
-    "compare_with_paper",
     "diverged_members",
     "ecss_interpretations",
     "factorial_effects",
     "histogram_probabilities",
-    "paper_worst_values",
     "sobol_indices",
     "wilks_statement",
+    "worst_member",
     "worst_member_table",
 ]
 
@@ -129,6 +128,59 @@ def worst_member_table(ds: xr.Dataset, J_nominal) -> pd.Series:
     return s
 
 
+def worst_member(ds: xr.Dataset, J_nominal) -> xr.Dataset:
+    """:func:`worst_member_table` as Dataset variables ``worst_*`` (scalars and 3 x 3).
+
+    ``worst_member`` (index along the member dimension; -1 when no member converged),
+    ``worst_psi`` [deg], ``worst_<parameter>`` for every registered parameter,
+    ``worst_dJ`` and ``worst_J_pert`` [kg m^2] over (``axis``, ``axis_2``),
+    ``n_members``, ``n_diverged``. All NaN when no member converged.
+    """
+    try:
+        s = worst_member_table(ds, J_nominal)
+    except ValueError:
+        if _ok_mask(ds).any():
+            raise
+        s = None
+    n = int(ds["psi"].size)
+    get = (lambda k: float(s[k])) if s is not None else (lambda k: np.nan)  # noqa: E731
+    out = xr.Dataset(
+        coords={
+            "axis": ("axis", ["1", "2", "3"], {"units": "1", "long_name": "body axis (row)"}),
+            "axis_2": ("axis_2", ["1", "2", "3"], {"units": "1", "long_name": "body axis (col)"}),
+        }
+    )
+    out["worst_member"] = (
+        (),
+        int(s["member"]) if s is not None else -1,
+        {"units": "1", "long_name": "index of the worst converged member (-1: none)"},
+    )
+    out["worst_psi"] = ((), get("psi_deg"), {"units": "deg", "long_name": "worst psi"})
+    for name, par in PARAMETERS.items():
+        out[f"worst_{name}"] = (
+            (),
+            get(name),
+            {"units": par.unit, "long_name": f"{par.long_name} of the worst member"},
+        )
+    for key, what, unit in (
+        ("dJ", "perturbation matrix dJ", "1"),
+        ("J_pert", "inertia J~", "kg m^2"),
+    ):
+        m = np.array([[get(f"{key}[{i},{j}]") for j in (1, 2, 3)] for i in (1, 2, 3)])
+        out[f"worst_{key}"] = (
+            ("axis", "axis_2"),
+            m,
+            {"units": unit, "long_name": f"{what} of the worst member"},
+        )
+    out["n_members"] = ((), n, {"units": "1", "long_name": "members"})
+    out["n_diverged"] = (
+        (),
+        int((~_ok_mask(ds)).sum()),
+        {"units": "1", "long_name": "members that diverged (kept, status != 0)"},
+    )
+    return out
+
+
 def _matrix_items(prefix: str, m) -> dict[str, float]:
     m = np.asarray(m, dtype=float)
     return {f"{prefix}[{i + 1},{j + 1}]": float(m[i, j]) for i in range(3) for j in range(3)}
@@ -141,70 +193,6 @@ def diverged_members(ds: xr.Dataset) -> pd.DataFrame:
     cols = [n for n in (*PARAMETER_NAMES, "psi", "status") if n in ds]
     sub = ds[cols].isel({dim: np.flatnonzero(bad)})
     return sub.to_dataframe()[cols]
-
-
-def paper_worst_values(entry: Mapping) -> dict[str, float]:
-    """Flatten a P1 table entry of ``reference_values.json`` to :func:`worst_member_table` keys.
-
-    Parameters
-    ----------
-    entry : mapping
-        E.g. ``ref["P1"]["table4"]["six_params"]`` with ``psi_deg``, ``drho``,
-        ``dphi_deg`` (3), ``dJ_ii`` (3) and optionally ``dJ`` and ``J_pert`` (3 x 3).
-    """
-    out = {"psi_deg": float(entry["psi_deg"]), "drho": float(entry["drho"])}
-    out.update({n: float(v) for n, v in zip(_DPHI, entry["dphi_deg"], strict=True)})
-    out.update({n: float(v) for n, v in zip(_DJ, entry["dJ_ii"], strict=True)})
-    for key in ("dJ", "J_pert"):
-        if key in entry:
-            out.update(_matrix_items(key, entry[key]))
-    if "n" in entry:
-        out["n_members"] = int(entry["n"])
-    return out
-
-
-def _flatten(d: Mapping) -> dict:
-    out = {}
-    for key, v in d.items():
-        if isinstance(v, str | bytes) or np.ndim(v) == 0:
-            out[key] = v
-        else:
-            arr = np.asarray(v)
-            for idx in np.ndindex(arr.shape):
-                out[f"{key}[{','.join(str(k + 1) for k in idx)}]"] = arr[idx].item()
-    return out
-
-
-def compare_with_paper(ours: Mapping, paper: Mapping) -> pd.DataFrame:
-    """Our values beside the paper's, with the differences.
-
-    Parameters
-    ----------
-    ours, paper : mapping of str to value
-        Scalars, or nested sequences (flattened to ``key[i]`` / ``key[i,j]``, 1-based).
-
-    Returns
-    -------
-    DataFrame
-        Columns ``quantity``, ``ours``, ``paper``, ``abs_diff = ours - paper``,
-        ``rel_diff = (ours - paper) / |paper|``. Rows: the paper's quantities in its
-        order, then ours that the paper lacks. A quantity missing on one side, a
-        non-numeric one, or ``paper == 0`` (for ``rel_diff``) gives NaN there; no row is
-        dropped.
-    """
-    o, p = _flatten(ours), _flatten(paper)
-    keys = list(p) + [k for k in o if k not in p]
-    rows = []
-    for k in keys:
-        a, b = o.get(k, np.nan), p.get(k, np.nan)
-        numeric = all(
-            isinstance(x, int | float | np.integer | np.floating) and not isinstance(x, bool)
-            for x in (a, b)
-        )
-        diff = float(a) - float(b) if numeric else np.nan
-        rel = diff / abs(float(b)) if numeric and float(b) != 0.0 else np.nan
-        rows.append({"quantity": k, "ours": a, "paper": b, "abs_diff": diff, "rel_diff": rel})
-    return pd.DataFrame(rows, columns=["quantity", "ours", "paper", "abs_diff", "rel_diff"])
 
 
 # ---------------------------------------------------------------------- distributions
@@ -674,7 +662,7 @@ def wilks_statement(n: int, confidence: float = 0.99, psi_max_deg: float | None 
     text = (
         f"With {n} independent runs, {bound} bounds the {100 * q:.3f} % quantile of ψ "
         f"with {100 * confidence:g} % confidence (first-order one-sided Wilks); it does "
-        "not bound the true worst case, which P1 searches for by PSO."
+        "not bound the true worst case, which a worst-case search looks for."
     )
     return {
         "n": int(n),

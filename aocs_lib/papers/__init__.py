@@ -1,4 +1,5 @@
-"""The two papers the workbench reproduces, each in one module.
+"""The two papers the workbench reproduces, each in one module, and the machinery to
+set our numbers beside a paper's.
 
 A paper's printed numbers, its profiles, its table layouts and the labels of its
 tables and figures live in its module and nowhere else; the library it calls knows
@@ -8,16 +9,32 @@ no paper.
   6U cubesat: worst attitude accuracy over uncertain parameters.
 - :mod:`~aocs_lib.papers.p2` — Belokonov & Lomaka (2023), BugSat-1 rotation from
   sun-sensor telemetry.
+
+A comparison table is stored in a Dataset as three variables ``tableN_ours``,
+``tableN_paper``, ``tableN_abs_diff`` over the dimension ``tableN_row`` (see
+:func:`table_variables`); :func:`label_tables` marks them for the report.
 """
 
 from __future__ import annotations
 
 import functools
 import json
+from collections.abc import Mapping
+
+import numpy as np
+import pandas as pd
+import xarray as xr
 
 from aocs_lib.io import data_path
 
-__all__ = ["printed_values"]
+__all__ = [
+    "compare_with_paper",
+    "label_tables",
+    "of",
+    "printed_values",
+    "table_frame",
+    "table_variables",
+]
 
 
 @functools.lru_cache(maxsize=1)
@@ -32,3 +49,103 @@ def printed_values(paper: str) -> dict:
     if paper not in table or paper.startswith("_"):
         raise ValueError(f"unknown paper {paper!r}; expected one of ['P1', 'P2']")
     return json.loads(json.dumps(table[paper]))
+
+
+def of(scenario):
+    """The paper module whose reproduction ``scenario`` is (by its ``name``), or None.
+
+    A user's own scenario has no paper: notebooks then show our numbers only.
+    """
+    from aocs_lib.papers import p1
+
+    name = getattr(scenario, "name", scenario)
+    return p1 if name == p1.SCENARIO else None
+
+
+# ---------------------------------------------------------------------------- tables
+def _flatten(d: Mapping) -> dict:
+    out = {}
+    for key, v in d.items():
+        if isinstance(v, str | bytes) or np.ndim(v) == 0:
+            out[key] = v
+        else:
+            arr = np.asarray(v)
+            for idx in np.ndindex(arr.shape):
+                out[f"{key}[{','.join(str(k + 1) for k in idx)}]"] = arr[idx].item()
+    return out
+
+
+def compare_with_paper(ours: Mapping, paper: Mapping) -> pd.DataFrame:
+    """Our values beside the paper's, with the differences.
+
+    Parameters
+    ----------
+    ours, paper : mapping of str to value
+        Scalars, or nested sequences (flattened to ``key[i]`` / ``key[i,j]``, 1-based).
+
+    Returns
+    -------
+    DataFrame
+        Columns ``quantity``, ``ours``, ``paper``, ``abs_diff = ours - paper``,
+        ``rel_diff = (ours - paper) / |paper|``. Rows: the paper's quantities in its
+        order, then ours that the paper lacks. A quantity missing on one side, a
+        non-numeric one, or ``paper == 0`` (for ``rel_diff``) gives NaN there; no row is
+        dropped.
+    """
+    o, p = _flatten(ours), _flatten(paper)
+    keys = list(p) + [k for k in o if k not in p]
+    rows = []
+    for k in keys:
+        a, b = o.get(k, np.nan), p.get(k, np.nan)
+        numeric = all(
+            isinstance(x, int | float | np.integer | np.floating) and not isinstance(x, bool)
+            for x in (a, b)
+        )
+        diff = float(a) - float(b) if numeric else np.nan
+        rel = diff / abs(float(b)) if numeric and float(b) != 0.0 else np.nan
+        rows.append({"quantity": k, "ours": a, "paper": b, "abs_diff": diff, "rel_diff": rel})
+    return pd.DataFrame(rows, columns=["quantity", "ours", "paper", "abs_diff", "rel_diff"])
+
+
+def table_variables(table: str, comp: pd.DataFrame, what: str, paper: str, units: str):
+    """:func:`compare_with_paper` output -> ``{table}_ours/_paper/_abs_diff`` over
+    ``{table}_row`` (``units`` describes the rows' units; ``paper`` is "P1" or "P2")."""
+    row = f"{table}_row"
+    num = lambda s: pd.to_numeric(s, errors="coerce").to_numpy(float)  # noqa: E731
+    ds = xr.Dataset(
+        {
+            f"{table}_ours": (row, num(comp["ours"])),
+            f"{table}_paper": (row, num(comp["paper"])),
+            f"{table}_abs_diff": (row, num(comp["abs_diff"])),
+        },
+        coords={row: comp["quantity"].astype(str).to_numpy().astype(object)},
+    )
+    ds[f"{table}_ours"].attrs.update(units=units, long_name=f"{what}: ours")
+    ds[f"{table}_paper"].attrs.update(units=units, long_name=f"{what}: {paper} printed")
+    ds[f"{table}_abs_diff"].attrs.update(units=units, long_name=f"{what}: ours - {paper}")
+    ds[row].attrs.update(units="1", long_name=f"row of {table}")
+    return ds
+
+
+def table_frame(ds: xr.Dataset, table: str) -> pd.DataFrame:
+    """A stored table as a DataFrame ``quantity, ours, paper, abs_diff``."""
+    row = f"{table}_row"
+    return pd.DataFrame(
+        {
+            "quantity": ds[row].values.astype(str),
+            "ours": ds[f"{table}_ours"].values,
+            "paper": ds[f"{table}_paper"].values,
+            "abs_diff": ds[f"{table}_abs_diff"].values,
+        }
+    )
+
+
+def label_tables(ds: xr.Dataset, paper: str) -> xr.Dataset:
+    """Mark each ``tableN_ours`` with ``paper_label`` ("P1 table N") and ``paper_value``
+    (what the report index reads)."""
+    for name in list(ds.data_vars):
+        if name.startswith("table") and name.endswith("_ours"):
+            table = name[: -len("_ours")]
+            ds[name].attrs["paper_label"] = f"{paper} table {table[len('table') :]}"
+            ds[name].attrs["paper_value"] = np.ravel(ds[f"{table}_paper"].values).astype(float)
+    return ds

@@ -10,7 +10,11 @@ from __future__ import annotations
 
 from aocs_lib.papers import printed_values
 
-__all__ = ["reference"]
+__all__ = ["FIGURES", "TABLES", "reference"]
+
+#: the report's expected P2 items (figs. 1-3, a photo and frame dumps, are not reproduced)
+TABLES = tuple(f"P2 table {i}" for i in (1, 3, 4))
+FIGURES = tuple(f"P2 fig. {i}" for i in range(4, 12))
 
 
 def reference() -> dict:

@@ -8,7 +8,7 @@ statistics and their number is written on the axes.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -18,8 +18,9 @@ import xarray as xr
 from matplotlib.figure import Figure
 
 from aocs_lib.methods.statistics import histogram_probabilities
+from aocs_lib.parameters import label as param_label
 
-__all__ = ["fig6_boxplots", "fig7_histograms", "savefig"]
+__all__ = ["ensemble_boxplots", "fig7_histograms", "savefig"]
 
 _FLIERS = {"marker": "+", "markeredgecolor": "tab:red", "markersize": 5}
 
@@ -46,51 +47,54 @@ def _diverged_note(ax, n_bad: int, what: str = "not shown") -> None:
         )
 
 
-def fig6_boxplots(
-    ds_6param: xr.Dataset,
-    ds_7param: xr.Dataset,
-    drho_edges: Sequence[float] = (0.75, 0.85, 0.95, 1.05, 1.15, 1.25),
-    labels: tuple[str, str] = ("6 parameters, δρ = 1.25", "7 parameters"),
+def ensemble_boxplots(
+    members: Mapping[str, xr.Dataset],
+    group_edges: Sequence[float] | None = None,
+    group_by: str = "drho",
 ) -> Figure:
-    """Box plots of the worst relative angle ψ of the two ensembles (P1 fig. 6).
+    """Box plots of the worst relative angle ψ of ensembles (P1 fig. 6).
 
     Parameters
     ----------
-    ds_6param, ds_7param : Dataset
-        Ensembles with ``psi`` [deg] (and ``status``); the second also with ``drho``.
-    drho_edges : sequence of float
-        Bin edges of δρ [1] for the right panel (default five bins of 0.1 over P1's
-        range [0.75, 1.25]).
-    labels : (str, str)
-        Names of the two cases.
+    members : mapping of label to Dataset
+        Ensembles with ``psi`` [deg] (and ``status``); the last also with ``group_by``.
+    group_edges : sequence of float, optional
+        Bin edges of ``group_by`` for the right panel (default: five equal bins over the
+        last ensemble's values).
+    group_by : str
+        The parameter the last ensemble is grouped by (default the density factor).
 
     Returns
     -------
     Figure
-        Left axes (label ``"by case"``): one box per case. Right axes (label
-        ``"by drho"``): the 7-parameter ensemble grouped by δρ bin, one box per bin.
+        Left axes (label ``"by case"``): one box per ensemble. Right axes (label
+        ``"by drho"``): the last ensemble grouped by ``group_by`` bin, one box per bin.
         Boxes: quartiles, median, whiskers at 1.5 IQR, outliers as red ``+`` (as P1).
 
     References
     ----------
     P1 fig. 6 and §8.
     """
+    labels = list(members)
     groups_case, n_bad = [], 0
-    for ds in (ds_6param, ds_7param):
+    for ds in members.values():
         psi, ok = _ok_psi(ds)
         groups_case.append(psi[ok])
         n_bad += int((~ok).sum())
 
-    psi7, ok7 = _ok_psi(ds_7param)
-    drho = ds_7param["drho"].to_numpy().astype(float)
-    edges = np.asarray(drho_edges, dtype=float)
+    last = members[labels[-1]]
+    psi7, ok7 = _ok_psi(last)
+    drho = last[group_by].to_numpy().astype(float)
+    if group_edges is None:
+        group_edges = np.linspace(np.nanmin(drho), np.nanmax(drho), 6)
+    edges = np.asarray(group_edges, dtype=float)
     codes = pd.cut(drho[ok7], edges, include_lowest=True).codes
     names = [f"{a:.2f}–{b:.2f}" for a, b in zip(edges[:-1], edges[1:], strict=True)]
     groups_rho = [psi7[ok7][codes == k] for k in range(len(names))]
 
     fig = Figure(figsize=(11, 4.5), layout="constrained")
     with sns.axes_style("whitegrid"):
-        ax_case, ax_rho = fig.subplots(1, 2, width_ratios=(2, len(names)), sharey=True)
+        ax_case, ax_rho = fig.subplots(1, 2, width_ratios=(len(labels), len(names)), sharey=True)
     for ax, groups, ticks in ((ax_case, groups_case, labels), (ax_rho, groups_rho, names)):
         ax.boxplot(
             groups,
@@ -101,8 +105,9 @@ def fig6_boxplots(
             boxprops={"facecolor": "none", "edgecolor": "tab:blue"},
             medianprops={"color": "tab:red"},
         )
+    symbol = param_label(group_by).split(" [")[0]
     ax_case.set(xlabel="", ylabel="ψ [deg]", title="by case")
-    ax_rho.set(xlabel="δρ", ylabel="", title=f"{labels[1]}, grouped by δρ")
+    ax_rho.set(xlabel=param_label(group_by), ylabel="", title=f"{labels[-1]}, grouped by {symbol}")
     ax_case.set_label("by case")
     ax_rho.set_label("by drho")
     ax_rho.tick_params(axis="x", labelrotation=30)

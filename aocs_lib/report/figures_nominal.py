@@ -30,7 +30,7 @@ def fig3_reference_motion(ds: xr.Dataset) -> Figure:
     return fig
 
 
-def fig4_relative_motion(ds: xr.Dataset, cases=None, p1_psi_deg: float | None = 8.0) -> Figure:
+def fig4_relative_motion(ds: xr.Dataset, cases=None, paper_psi_deg: float | None = None) -> Figure:
     """2-3-1 angles of B relative to R over the run, one panel per case (P1 fig. 4)."""
     cases = list(ds["case"].values) if cases is None else list(cases)
     fig = Figure(figsize=(8, 2.6 * len(cases)), layout="constrained")
@@ -41,10 +41,10 @@ def fig4_relative_motion(ds: xr.Dataset, cases=None, p1_psi_deg: float | None = 
         for a in ds["angle"].values:
             ax.plot(t_h, sub["angles"].sel(angle=a), lw=0.8, label=_ANGLE_LABEL[str(a)])
         title = f"{c}: ψ = {float(sub['psi']):.2f}°"
-        if p1_psi_deg is not None:
-            title += f" (P1 ≈ {p1_psi_deg:g}°)"
+        if paper_psi_deg is not None:
+            title += f" (paper ≈ {paper_psi_deg:g}°)"
             for s in (-1, 1):
-                ax.axhline(s * p1_psi_deg, color="0.5", ls=":", lw=0.8)
+                ax.axhline(s * paper_psi_deg, color="0.5", ls=":", lw=0.8)
         ax.set(ylabel="angle [deg]", title=title)
         ax.legend(ncols=3, fontsize="small", loc="upper right")
     axes[-1].set_xlabel("time [h]")

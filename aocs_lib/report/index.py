@@ -32,6 +32,7 @@ import numpy as np
 import pandas as pd
 
 from aocs_lib.io import open_netcdf
+from aocs_lib.papers import p1, p2
 
 __all__ = [
     "EXPECTED",
@@ -45,22 +46,21 @@ __all__ = [
     "save_paper_figure",
 ]
 
-#: every table and figure of the two papers that the workbench reproduces (issue #6)
-EXPECTED = tuple(
-    [f"P1 table {i}" for i in (1, 3, 4, 5, 6)]
-    + [f"P1 fig. {i}" for i in range(3, 8)]
-    + [f"P2 table {i}" for i in (1, 3, 4)]
-    + [f"P2 fig. {i}" for i in range(4, 12)]
-)
+#: every table and figure of the two papers that the workbench reproduces (the papers'
+#: modules say which)
+EXPECTED = p1.TABLES + p1.FIGURES + p2.TABLES + p2.FIGURES
 
 #: the Dataset each study notebook writes (as in tests/test_notebooks.py)
 PRODUCTS = {
     "01_nominal": "nominal.nc",
     "02_boundary_sweep": "corners.nc",
     "03_ensembles": "ensembles.nc",
-    "04_pso_worst_case": "pso.nc",
+    "04_pso_worst_case": "worst_case.nc",
     "05_bugsat1": "bugsat1.nc",
 }
+
+#: the notebooks of a checkout (absent in an installed wheel)
+NOTEBOOKS_DIR = Path(__file__).resolve().parents[2] / "notebooks"
 
 PROVENANCE_ATTRS = (
     "package_version",
@@ -119,15 +119,21 @@ def paper_figure_stem(figures_dir, label: str, name: str = "") -> Path:
     return Path(figures_dir) / stem
 
 
-def save_paper_figure(fig, figures_dir, label: str, name: str = "", caption: str = ""):
+def save_paper_figure(fig, figures_dir, label: str | None, name: str = "", caption: str = ""):
     """Save ``fig`` as PNG + SVG under the paper-label file name; return both paths.
 
-    ``caption`` (optional) goes to ``<stem>.caption.txt`` and is shown under the figure in
-    the report.
+    ``label`` None (a figure no paper has, e.g. of your own scenario): the file is
+    ``<figures_dir>/<name>``. ``caption`` (optional) goes to ``<stem>.caption.txt`` and is
+    shown under the figure in the report.
     """
     from aocs_lib.report.figures import savefig
 
-    stem = paper_figure_stem(figures_dir, label, name)
+    if label is None:
+        if not name:
+            raise ValueError("a figure without a paper label needs a name")
+        stem = Path(figures_dir) / re.sub(r"[^A-Za-z0-9._-]+", "_", str(name)).strip("_")
+    else:
+        stem = paper_figure_stem(figures_dir, label, name)
     paths = savefig(fig, stem)
     cap = stem.parent / f"{stem.name}.caption.txt"
     if caption:
@@ -210,7 +216,7 @@ def paper_table(df: pd.DataFrame, label: str, caption: str = "", note: str = "")
     Parameters
     ----------
     df : DataFrame
-        The table. With the columns of :func:`aocs_lib.analysis.compare_with_paper`
+        The table. With the columns of :func:`aocs_lib.papers.compare_with_paper`
         (``quantity, ours, paper, abs_diff, rel_diff``) ``rel_diff`` is shown in percent.
     label : str
         The paper's name for it, e.g. ``"P1 table 3"`` (normalised by
@@ -230,7 +236,7 @@ def paper_table(df: pd.DataFrame, label: str, caption: str = "", note: str = "")
 
 def paper_comparison(ours, paper, label: str, caption: str = "", note: str = "") -> PaperTable:
     """``paper_table(compare_with_paper(ours, paper), label, ...)``: ours beside the paper's."""
-    from aocs_lib.methods.statistics import compare_with_paper
+    from aocs_lib.papers import compare_with_paper
 
     return paper_table(compare_with_paper(ours, paper), label, caption, note)
 
@@ -282,10 +288,12 @@ def _read_json(path: Path) -> dict | None:
         return None
 
 
-def _collect_notebooks(reports_dir: Path, notebooks_dir: Path | None) -> list[NotebookRun]:
+def _collect_notebooks(reports_dir: Path, notebooks) -> list[NotebookRun]:
     names = set()
-    if notebooks_dir is not None and notebooks_dir.is_dir():
-        names |= {p.stem for p in notebooks_dir.glob("[0-9]*.ipynb")}
+    if isinstance(notebooks, list | tuple):
+        names |= {Path(p).stem for p in notebooks}
+    elif notebooks is not None and Path(notebooks).is_dir():
+        names |= {p.stem for p in Path(notebooks).glob("[0-9]*.ipynb")}
     for p in reports_dir.glob("*.ipynb"):
         names.add(p.name[: -len(".failed.ipynb")] if p.name.endswith(".failed.ipynb") else p.stem)
     runs = []
@@ -332,6 +340,36 @@ class DatasetInfo:
     comparisons: list  # (label, variable, ours, paper)
     complete: bool = True
     detail: str = ""
+    headlines: list = field(default_factory=list)  # (variable, long_name, units, {coord: value})
+
+
+#: the results a reader looks for first, where a Dataset has them
+HEADLINES = (
+    "k_omega",
+    "k_d",
+    "phi",
+    "max_abs_multiplier",
+    "psi_nominal",
+    "worst_psi",
+    "psi_median",
+    "psi_max",
+    "psi_worst",
+)
+
+
+def _headlines(ds) -> list:
+    out = []
+    for k in HEADLINES:
+        if k not in ds.data_vars or ds[k].ndim > 1 or ds[k].size > 16:
+            continue
+        v = ds[k]
+        if v.ndim == 0:
+            values = {"": float(v.values)}
+        else:
+            dim = v.dims[0]
+            values = {str(c): float(x) for c, x in zip(ds[dim].values, v.values, strict=True)}
+        out.append((k, v.attrs.get("long_name", ""), v.attrs.get("units", ""), values))
+    return out
 
 
 def _as_list(x):
@@ -385,8 +423,9 @@ def _dataset_info(path: Path) -> DatasetInfo:
                         _as_list(v.attrs["paper_value"]),
                     )
                 )
+        heads = _headlines(ds) if path.suffix == ".nc" else []
         return DatasetInfo(
-            path.name, dict(ds.attrs), dict(ds.sizes), variables, comps, complete, detail
+            path.name, dict(ds.attrs), dict(ds.sizes), variables, comps, complete, detail, heads
         )
 
 
@@ -457,13 +496,15 @@ def _comparison_html(label, rows) -> str:
     return "".join(out)
 
 
-def _labels(kind: str, *found) -> list:
+def _labels(kind: str, expected, *found) -> list:
     """Paper labels of one kind ("table" or "fig"): found in any source, or expected."""
     labels = {lab for src in found for lab in src if kind in lab}
-    return sorted(labels | {lab for lab in EXPECTED if kind in lab}, key=_sort_key)
+    return sorted(labels | {lab for lab in expected if kind in lab}, key=_sort_key)
 
 
-def build_index(reports_dir, results_dir, output_html, notebooks_dir=None) -> Path:
+def build_index(
+    reports_dir, results_dir, output_html, notebooks_dir=None, expected=EXPECTED, title=None
+) -> Path:
     """Write the one-page HTML report of a batch run.
 
     Parameters
@@ -475,21 +516,27 @@ def build_index(reports_dir, results_dir, output_html, notebooks_dir=None) -> Pa
         The Datasets (``*.nc``, ``*.zarr``).
     output_html : path
         The page to write; figures are linked relative to it.
-    notebooks_dir : path, optional
-        Source notebooks; one without an executed copy is listed as "not run".
-        Default: ``notebooks/`` of this checkout.
+    notebooks_dir : path or sequence of paths, optional
+        Source notebooks (a folder, or the notebooks of this run); one without an
+        executed copy is listed as "not run". Default: ``notebooks/`` of this checkout.
+    expected : sequence of str
+        Paper labels that must be found (default: every item of both papers); ``()``
+        for a scenario of your own, whose index has no paper columns.
+    title : str, optional
+        Heading of the page (default "aocs-workbench report").
 
     Returns
     -------
     Path
         ``output_html``. The page starts with a banner that says "complete" only when
-        every notebook ran, no Dataset is partial and every item of :data:`EXPECTED`
+        every notebook ran, no Dataset is partial and every item of ``expected``
         was found; the rest is listed under "Missing or failed".
     """
     reports_dir, results_dir, output_html = Path(reports_dir), Path(results_dir), Path(output_html)
     if notebooks_dir is None:
-        notebooks_dir = Path(__file__).resolve().parent.parent / "notebooks"
-    notebooks_dir = Path(notebooks_dir)
+        notebooks_dir = NOTEBOOKS_DIR
+    if not isinstance(notebooks_dir, list | tuple):
+        notebooks_dir = Path(notebooks_dir)
     base = output_html.parent
     base.mkdir(parents=True, exist_ok=True)
 
@@ -522,16 +569,16 @@ def build_index(reports_dir, results_dir, output_html, notebooks_dir=None) -> Pa
 
     # a figure needs its picture; a table may come as HTML, Dataset attrs or a picture
     found = set(tables) | {lab for lab in ds_comps if "table" in lab} | set(figures)
-    missing = [lab for lab in EXPECTED if lab not in found]
+    missing = [lab for lab in expected if lab not in found]
     bad_runs = [r for r in runs if r.status != "ok"]
     partial = [d for d in datasets if not d.complete]
     complete = not (missing or bad_runs or partial)
 
     h = [
         '<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">',
-        "<title>aocs-workbench report</title>",
+        f"<title>{html.escape(title or 'aocs-workbench report')}</title>",
         f"<style>{_CSS}</style></head><body>",
-        "<h1>aocs-workbench report</h1>",
+        f"<h1>{html.escape(title or 'aocs-workbench report')}</h1>",
     ]
     profiles = sorted({str(r.record.get("profile")) for r in runs if r.record.get("profile")})
     now = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
@@ -559,9 +606,9 @@ def build_index(reports_dir, results_dir, output_html, notebooks_dir=None) -> Pa
             'See <a href="#missing">Missing or failed</a>.</p>'
         )
     h.append(
-        '<nav><a href="#notebooks">Notebooks</a><a href="#tables">Tables</a>'
-        '<a href="#figures">Figures</a><a href="#datasets">Datasets</a>'
-        '<a href="#missing">Missing or failed</a></nav>'
+        '<nav><a href="#notebooks">Notebooks</a><a href="#results">Results</a>'
+        '<a href="#tables">Tables</a><a href="#figures">Figures</a>'
+        '<a href="#datasets">Datasets</a><a href="#missing">Missing or failed</a></nav>'
     )
 
     # notebooks and their provenance
@@ -594,9 +641,31 @@ def build_index(reports_dir, results_dir, output_html, notebooks_dir=None) -> Pa
         )
     h.append("</table>")
 
+    # our headline results, whatever the scenario (no paper columns)
+    h.append(
+        '<h2 id="results">Results</h2><p>Our tables: the headline values of each Dataset '
+        "(all of its variables are listed under Datasets).</p>"
+    )
+    heads = [(d, row) for d in datasets if d.complete for row in d.headlines]
+    if not heads:
+        h.append("<p>No result found.</p>")
+    else:
+        h.append(
+            "<table><tr><th>Dataset</th><th>quantity</th><th>case</th><th>value</th>"
+            "<th>units</th></tr>"
+        )
+        for d, (k, long_name, units, values) in heads:
+            for case, value in values.items():
+                h.append(
+                    f"<tr><td>{html.escape(d.name)}</td><td title='{html.escape(k)}'>"
+                    f"{html.escape(long_name or k)}</td><td>{html.escape(case)}</td>"
+                    f"<td>{_fmt(value)}</td><td>{html.escape(units)}</td></tr>"
+                )
+        h.append("</table>")
+
     # tables
     h.append('<h2 id="tables">Tables</h2>')
-    t_labels = _labels("table", tables, ds_comps)
+    t_labels = _labels("table", expected, tables, ds_comps)
     for lab in t_labels:
         h.append(f'<section id="{_anchor(lab)}"><h3>{html.escape(lab)}</h3>')
         if lab not in tables and lab not in ds_comps and lab not in figures:
@@ -611,7 +680,7 @@ def build_index(reports_dir, results_dir, output_html, notebooks_dir=None) -> Pa
 
     # figures
     h.append('<h2 id="figures">Figures</h2>')
-    f_labels = _labels("fig", figures, ds_comps)
+    f_labels = _labels("fig", expected, figures, ds_comps)
     for lab in f_labels:
         h.append(f'<section id="{_anchor(lab)}"><h3>{html.escape(lab)}</h3>')
         if lab not in figures:

@@ -1,10 +1,9 @@
-"""Batch runs of the study notebooks with papermill, and the HTML report.
+"""Batch runs of the study notebooks with papermill.
 
-Command line (used by the Makefile)::
+Command line (``python -m aocs_lib``, used by the Makefile)::
 
-    python -m aocs_lib.pipeline run notebooks/01_nominal.ipynb reports/01_nominal.ipynb \
-        --profile paper
-    python -m aocs_lib.pipeline index reports results reports/index.html
+    python -m aocs_lib run notebooks/01_nominal.ipynb reports/01_nominal.ipynb --profile paper
+    python -m aocs_lib index reports results reports/index.html
 
 ``run`` executes one notebook with ``profile``, ``results_dir`` and
 ``figures_dir`` injected into its ``parameters`` cell and writes a sidecar
@@ -15,14 +14,12 @@ renamed ``*.failed.ipynb`` so it is never mistaken for a finished report.
 
 from __future__ import annotations
 
-import argparse
 import datetime as _dt
 import json
-import sys
 import time
 from pathlib import Path
 
-__all__ = ["run_notebook", "main"]
+__all__ = ["run_notebook"]
 
 
 def _dirs_for(output: Path, profile: str):
@@ -77,35 +74,3 @@ def run_notebook(notebook, output, *, profile="paper", parameters=None, kernel="
     }
     sidecar.write_text(json.dumps(record, indent=1))
     return record
-
-
-def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m aocs_lib.pipeline")
-    sub = ap.add_subparsers(dest="cmd", required=True)
-    r = sub.add_parser("run", help="execute one notebook with papermill")
-    r.add_argument("notebook")
-    r.add_argument("output")
-    r.add_argument("--profile", default="paper", choices=("paper", "quick"))
-    r.add_argument("--kernel", default="python3")
-    i = sub.add_parser("index", help="build the HTML report")
-    i.add_argument("reports")
-    i.add_argument("results")
-    i.add_argument("output")
-    a = ap.parse_args(argv)
-    if a.cmd == "run":
-        try:
-            rec = run_notebook(a.notebook, a.output, profile=a.profile, kernel=a.kernel)
-        except RuntimeError as e:
-            print(f"pipeline: {e}", file=sys.stderr)
-            return 1
-        print(f"{a.notebook} -> {a.output} ({rec['wall_s']:.1f} s)")
-        return 0
-    from aocs_lib.report.index import build_index
-
-    build_index(a.reports, a.results, a.output)
-    print(f"report written to {a.output}")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

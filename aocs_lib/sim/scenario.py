@@ -1,11 +1,17 @@
-"""The simulation scenario: one frozen dataclass with every input of a P1 run.
+"""The simulation scenario: one frozen dataclass with every input of a run.
 
-``load_scenario("drobysheva2025")`` reads ``data/scenarios/drobysheva2025.toml``
-(P1 tables 1-2, SPEC §4.1).  Fields are SI or carry their unit in the name.
-``scenario.replace(**changes)`` returns a validated copy.
+``load_scenario("drobysheva2025")`` reads the shipped ``data/scenarios/drobysheva2025.toml``;
+``load_scenario("path/to/my_sat.toml")`` reads a user's file. Fields are SI or carry
+their unit in the name; ``scenario.replace(**changes)`` returns a validated copy. A
+TOML may hold named *variants* (``[variants.<name>]`` tables of overrides), loaded with
+``load_scenario(name, variant="<name>")``.
 
-Where P1 is silent the file states our choice: epoch 2024-01-01T00:00Z, u0 = 0,
-step 2 s (see ``docs/convergence.md``), gains and reference from the design file.
+A scenario with ``reference = "design"`` flies the reference motion and gains of a
+*design* (:func:`aocs_lib.studies.design.design`): a Dataset keyed by the scenario's
+:meth:`Scenario.design_key`. :func:`load_scenario` applies the design named by the
+TOML's ``design_file`` (or given as ``design=``) with :func:`apply_design`; until one is
+applied, simulating the scenario raises :class:`DesignMissingError` naming the command
+that makes it.
 """
 
 from __future__ import annotations
@@ -15,7 +21,6 @@ import hashlib
 import json
 import math
 import tomllib
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -24,7 +29,15 @@ import numpy as np
 from aocs_lib.io import data_path
 from aocs_lib.physics.orbit import MU_EARTH, R_EARTH
 
-__all__ = ["Scenario", "load_scenario"]
+__all__ = [
+    "DESIGN_INDEPENDENT",
+    "DesignMissingError",
+    "Scenario",
+    "apply_design",
+    "design_path",
+    "load_scenario",
+    "scenario_path",
+]
 
 _CHOICES = {
     "saturation": ("scale", "clip"),
@@ -34,7 +47,42 @@ _CHOICES = {
     "actuator": ("magnetorquer", "ideal", "none"),
     "measured_field": ("truth", "design"),
     "reference": ("design", "zero", "given"),
+    "design_gains": ("floquet", "tuned"),
 }
+
+#: fields that do not change a design (run length and numerics, the truth the
+#: spacecraft meets, noise, and the design's own outputs): a design made for one
+#: value of these fits every other
+DESIGN_INDEPENDENT = frozenset(
+    {
+        "name",
+        "variant",
+        "duration_orbits",
+        "step_s",
+        "settle_s",
+        "truth_field",
+        "igrf_degree",
+        "random_torque",
+        "random_torque_fraction",
+        "disturbance_hold_s",
+        "residual_dipole",
+        "residual_dipole_A_m2",
+        "noise",
+        "seed",
+        "measured_field",
+        "mass_kg",
+        "k_omega_N_m_s",
+        "k_d_N_m",
+        "reference",
+        "reference_coeffs_deg",
+        "design_file",
+        "uncertainty",
+    }
+)
+
+
+class DesignMissingError(RuntimeError):
+    """A scenario that flies a design (``reference = "design"``) has none applied."""
 
 
 def _tuple(x, n=None):
@@ -67,8 +115,23 @@ class Scenario:
     actuator, measured_field : "magnetorquer", "ideal" (torque = tracking law) or "none"
         (passive body); field the controller uses.
     k_omega_N_m_s, k_d_N_m : gains of the tracking law (P1 eq. 7).
-    reference, reference_coeffs_deg : P1 eq. (15) coefficients (a1..a4, b1..b4, g1..g4).
-    design_file : design Dataset (relative to ``data/``) used when reference="design".
+    reference, reference_coeffs_deg : "design" (from a design, see :func:`apply_design`),
+        "zero" (the orbital frame) or "given" (the coefficients a1..a4, b1..b4, g1..g4 of
+        the reference motion, P1 eq. 15) [deg].
+    design_file : design Dataset applied by :func:`load_scenario` when reference="design",
+        relative to the TOML's folder (or to the package's ``data/``).
+    reference_bound_deg : half-width of the coefficient box of the reference search
+        (eq. 16) [deg].
+    k_omega_bounds_N_m_s, k_d_bounds_N_m : (lo, hi) box of the gain search (eq. 17);
+        empty: scaled with the spacecraft (:attr:`gain_bounds`).
+    design_phi_orbits : length of the eq. (16) time grid [orbital periods].
+    design_gains : gain pair the design flies: "floquet" (smallest largest Floquet
+        multiplier, eq. 17) or "tuned" (best nominal psi among pairs with all
+        multipliers inside the unit circle).
+    variant : name of the TOML variant this scenario was loaded as ("" for none).
+    uncertainty : ((name, lo, hi), ...) bounds of uncertain parameters that differ from
+        the registry's (:data:`aocs_lib.parameters.PARAMETERS`); the TOML's
+        ``[uncertainty]`` table (``dJ11 = [-0.03, 0.03]``). See :attr:`space`.
     """
 
     name: str = "custom"
@@ -112,6 +175,15 @@ class Scenario:
     reference: str = "given"
     reference_coeffs_deg: tuple = field(default=(0.0,) * 12)
     design_file: str = ""
+    reference_bound_deg: float = 5.0
+    k_omega_bounds_N_m_s: tuple = ()
+    k_d_bounds_N_m: tuple = ()
+    design_phi_orbits: float = 1.0
+    design_gains: str = "floquet"
+    variant: str = ""
+    uncertainty: tuple = ()
+    #: where the scenario was read from (not part of its identity)
+    source: str = field(default="", compare=False, repr=False)
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
@@ -121,6 +193,16 @@ class Scenario:
             "reference_coeffs_deg",
             _checked_tuple("reference_coeffs_deg", self.reference_coeffs_deg, 12),
         )
+        set_("uncertainty", _checked_uncertainty(self.uncertainty))
+        for k in ("k_omega_bounds_N_m_s", "k_d_bounds_N_m"):
+            b = getattr(self, k)
+            if len(b) == 0:
+                set_(k, ())
+                continue
+            lo, hi = _checked_tuple(k, b, 2)
+            if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
+                raise ValueError(f"{k} = {list(b)}; expected finite 0 < lo < hi, or [] (scaled)")
+            set_(k, (lo, hi))
         J = np.asarray(self.inertia_kg_m2, dtype=float)
         if J.size == 3:
             J = np.diag(J.ravel())
@@ -143,6 +225,8 @@ class Scenario:
             "disturbance_hold_s",
             "k_omega_N_m_s",
             "k_d_N_m",
+            "reference_bound_deg",
+            "design_phi_orbits",
         )
         for k in positive:
             v = getattr(self, k)
@@ -207,10 +291,69 @@ class Scenario:
 
     @property
     def reference_coeffs(self) -> np.ndarray:
-        """Reference-motion coefficients (3, 4) [rad]: rows alpha, beta, gamma."""
+        """Reference-motion coefficients (3, 4) [rad]: rows alpha, beta, gamma.
+
+        Raises
+        ------
+        DesignMissingError
+            ``reference = "design"`` and no design applied yet.
+        """
         if self.reference == "zero":
             return np.zeros((3, 4))
+        if self.reference == "design":
+            where = self.source or f"{self.name}.toml"
+            raise DesignMissingError(
+                f"scenario {self.name!r} flies a design (reference = 'design') but none is "
+                f"applied (design key {self.design_key()}). Make one with "
+                f"`python -m aocs_lib design {where}` (writes results/{self.name}/design.nc), "
+                f"then load it with load_scenario({where!r}, design='results/{self.name}/"
+                "design.nc') or apply it with apply_design(scenario, dataset)."
+            )
         return np.radians(np.array(self.reference_coeffs_deg)).reshape(3, 4)
+
+    @property
+    def space(self):
+        """The box of the uncertain parameters: the registry's, with this scenario's
+        :attr:`uncertainty` bounds (a :class:`~aocs_lib.methods.sampling.ParameterSpace`)."""
+        from aocs_lib.methods.sampling import ParameterSpace
+
+        return ParameterSpace.default(**{n: (lo, hi) for n, lo, hi in self.uncertainty})
+
+    @property
+    def gain_bounds(self) -> dict[str, tuple[float, float]]:
+        """Box of the gain search (P1 eq. 17): ``{"k_omega": (lo, hi) [N m s],
+        "k_d": (lo, hi) [N m]}``.
+
+        Empty scenario fields scale with the spacecraft: with the mean principal
+        moment ``J = tr(J)/3`` and the orbital rate ``n``, the closed loop
+        ``J th'' + k_omega th' + 2 k_d th = 0`` has ``k_omega = 2 zeta w J`` and
+        ``k_d = w^2 J / 2``; the box spans ``k_omega`` in ``[0.3, 100] J n`` and ``k_d``
+        in ``[0.05, 500] J n^2`` (loop frequencies from below the orbital rate to
+        about 30 n, damping from light to heavy). For the 6U of P1 this is close to
+        P1's own box, which its scenario file states explicitly.
+        """
+        Jn = float(np.trace(self.inertia)) / 3.0 * self.orbital_rate
+        kw = self.k_omega_bounds_N_m_s or (0.3 * Jn, 100.0 * Jn)
+        kd = self.k_d_bounds_N_m or (0.05 * Jn * self.orbital_rate, 500.0 * Jn * self.orbital_rate)
+        return {"k_omega": tuple(kw), "k_d": tuple(kd)}
+
+    def describe(self) -> str:
+        """A few lines saying what this scenario flies (for notebooks and logs)."""
+        name = self.name + (f" [{self.variant}]" if self.variant else "")
+        if self.reference == "design":
+            ref = "a design, none applied yet"
+        elif self.reference == "zero":
+            ref = "the orbital frame (zero reference)"
+        else:
+            ref = f"reference coefficients [deg] {np.round(self.reference_coeffs_deg, 3).tolist()}"
+        return (
+            f"scenario {name}: {self.duration_orbits:g} orbits of {self.orbital_period_s:.0f} s, "
+            f"RK4 step {self.step_s:g} s, truth field {self.truth_field}, noise {self.noise!r} "
+            f"(seed {self.seed})\n"
+            f"  flies {ref}\n"
+            f"  gains k_omega = {self.k_omega_N_m_s:.3g} N m s, k_d = {self.k_d_N_m:.3g} N m; "
+            f"design key {self.design_key()}"
+        )
 
     def replace(self, **changes) -> Scenario:
         """Validated copy with ``changes`` applied; unknown names raise ``ValueError``."""
@@ -220,7 +363,10 @@ class Scenario:
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        """Every field that identifies the scenario (``source`` is not one)."""
+        out = dataclasses.asdict(self)
+        out.pop("source")
+        return out
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), sort_keys=True)
@@ -228,6 +374,29 @@ class Scenario:
     def digest(self) -> str:
         """Short SHA-256 of the scenario JSON (identifies stores and caches)."""
         return hashlib.sha256(self.to_json().encode()).hexdigest()[:16]
+
+    def design_key(self) -> str:
+        """Short SHA-256 of the fields a design depends on (all but
+        :data:`DESIGN_INDEPENDENT`): a design made for this key fits the scenario."""
+        d = {k: v for k, v in self.to_dict().items() if k not in DESIGN_INDEPENDENT}
+        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _checked_uncertainty(value) -> tuple:
+    from aocs_lib.parameters import PARAMETERS
+
+    items = value.items() if isinstance(value, dict) else [(v[0], v[1:]) for v in value]
+    out = []
+    for name, b in items:
+        if name not in PARAMETERS:
+            raise ValueError(
+                f"uncertainty: unknown parameter {name!r}; expected some of {list(PARAMETERS)}"
+            )
+        lo, hi = _checked_tuple(f"uncertainty.{name}", np.ravel(b), 2)
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+            raise ValueError(f"uncertainty.{name} = [{lo}, {hi}]; expected finite lo <= hi")
+        out.append((str(name), lo, hi))
+    return tuple(sorted(out, key=lambda x: list(PARAMETERS).index(x[0])))
 
 
 def _checked_tuple(name, value, n):
@@ -237,66 +406,179 @@ def _checked_tuple(name, value, n):
         raise ValueError(f"{name}: {e}") from None
 
 
-def load_scenario(name_or_path="drobysheva2025", **changes) -> Scenario:
-    """Read a scenario TOML (by name from ``data/scenarios/`` or by path).
+def load_scenario(name_or_path="drobysheva2025", *, variant=None, design=None, **changes):
+    """Read a scenario TOML: a shipped one by name, or any file by path.
 
-    Sections only group keys; every key must be a :class:`Scenario` field.
-    With ``reference = "design"`` the reference coefficients and gains come from
-    ``design_file`` (a Dataset written by :mod:`aocs_lib.design`) when it exists;
-    otherwise the TOML's own values are used and a warning says so.
+    Sections only group keys; every key must be a :class:`Scenario` field, except the
+    ``[variants.<name>]`` tables, each a set of overrides selected with ``variant``.
+    With ``reference = "design"`` the design named by ``design`` (a path or a Dataset)
+    or by the file's ``design_file`` is applied (:func:`apply_design`); with neither,
+    the scenario is returned without one and simulating it raises
+    :class:`DesignMissingError`.
 
     Parameters
     ----------
     name_or_path : str or Path
-    **changes : overrides applied after reading (validated).
+        A shipped scenario's name (``aocs_lib/data/scenarios/<name>.toml``) or a path.
+    variant : str, optional
+        Name of a ``[variants.<name>]`` table of the file.
+    design : path, Dataset or False, optional
+        Design to apply instead of the file's ``design_file``; ``False``: none (the
+        scenario to design, see :func:`aocs_lib.studies.design.design`).
+    **changes : overrides applied last (validated), after the design: what-ifs of a
+        designed scenario (another actuator, density, gains ...) keep its design.
+
+    Raises
+    ------
+    FileNotFoundError
+        No such scenario, or a ``design_file`` that does not exist.
+    ValueError
+        An unknown key (the file and key named), an unknown variant, a key given twice,
+        a design made for another scenario.
     """
+    p = scenario_path(name_or_path)
+    try:
+        raw = tomllib.loads(p.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{p}: not valid TOML ({exc})") from None
+    variants = raw.pop("variants", {})
+    uncertainty = raw.pop("uncertainty", None)
+    flat = _flatten(raw, p.name)
+    if uncertainty is not None:
+        flat["uncertainty"] = uncertainty
+    if variant is not None:
+        if variant not in variants:
+            raise ValueError(
+                f"{p.name}: no variant {variant!r}; the file has {sorted(variants)}"
+            )
+        flat.update(_flatten(variants[variant], f"{p.name} [variants.{variant}]"))
+        flat["variant"] = str(variant)
+    known = {f.name for f in dataclasses.fields(Scenario)} - {"source", "variant"}
+    unknown = set(flat) - known - {"variant"}
+    if unknown:
+        raise ValueError(f"{p.name}: unknown scenario key(s) {sorted(unknown)}")
+    for k in ("inertia_kg_m2", "size_m", "com_offset_m", "reference_coeffs_deg",
+              "k_omega_bounds_N_m_s", "k_d_bounds_N_m"):
+        if k in flat:
+            flat[k] = tuple(np.ravel(flat[k]).tolist())
+    bad = set(changes) - known
+    if bad:
+        raise ValueError(f"unknown scenario field(s) {sorted(bad)}")
+    source = str(name_or_path) if not Path(name_or_path).suffix else str(p.resolve())
+    scn = Scenario(**flat, source=source)
+    if scn.reference == "design" and design is not False:
+        if design is None:
+            design = design_path(scn)
+        if design is not None:  # the design belongs to the file's scenario ...
+            scn = apply_design(scn, design)
+    return scn.replace(**changes)  # ... and ``changes`` are what-ifs on top of it
+
+
+def scenario_path(name_or_path) -> Path:
+    """The TOML of a shipped scenario's name, or the given path (checked to exist)."""
     p = Path(name_or_path)
     if not p.suffix:
         p = data_path("scenarios", f"{name_or_path}.toml")
-    if not p.exists():
+        if not p.exists():
+            shipped = sorted(q.stem for q in data_path("scenarios").glob("*.toml"))
+            raise FileNotFoundError(
+                f"no shipped scenario {str(name_or_path)!r}; shipped: {shipped} "
+                "(or give the path of a .toml file)"
+            )
+    if not p.is_file():
         raise FileNotFoundError(f"scenario file {p} not found")
-    raw = tomllib.loads(p.read_text())
+    return p
+
+
+def _flatten(raw: dict, where: str) -> dict:
     flat: dict = {}
     for k, v in raw.items():
         items = v.items() if isinstance(v, dict) else [(k, v)]
         for kk, vv in items:
             if kk in flat:
-                raise ValueError(f"{p.name}: key {kk!r} given twice")
+                raise ValueError(f"{where}: key {kk!r} given twice")
             flat[kk] = vv
-    known = {f.name for f in dataclasses.fields(Scenario)}
-    unknown = set(flat) - known
-    if unknown:
-        raise ValueError(f"{p.name}: unknown scenario key(s) {sorted(unknown)}")
-    for k in ("inertia_kg_m2", "size_m", "com_offset_m", "reference_coeffs_deg"):
-        if k in flat:
-            flat[k] = tuple(np.ravel(flat[k]).tolist())
-    flat.update({k: v for k, v in changes.items() if k in known})
-    bad = set(changes) - known
-    if bad:
-        raise ValueError(f"unknown scenario field(s) {sorted(bad)}")
-    if flat.get("reference") == "design":
-        flat = _apply_design(flat, changes)
-    return Scenario(**flat)
+    return flat
 
 
-def _apply_design(flat: dict, changes: dict) -> dict:
-    path = data_path(flat.get("design_file", ""))
-    if not flat.get("design_file") or not path.is_file():
-        warnings.warn(
-            f"design file {path} not found; using the scenario's own reference "
-            "coefficients and gains",
-            stacklevel=3,
-        )
-        return flat
+def design_path(scenario: Scenario) -> Path | None:
+    """The scenario file's ``design_file``, resolved relative to the TOML's folder (else
+    to the package's ``data/``); None when the file names none.
+
+    Raises
+    ------
+    FileNotFoundError
+        ``design_file`` is named but exists in neither place.
+    """
+    if not scenario.design_file:
+        return None
+    toml = scenario_path(scenario.source) if scenario.source else None
+    for base in ([toml.parent] if toml else []) + [data_path()]:
+        q = (base / scenario.design_file).resolve()
+        if q.is_file():
+            return q
+    where = scenario.source or scenario.name
+    raise FileNotFoundError(
+        f"{where}: design_file {scenario.design_file!r} not found next to the file or in "
+        f"the package data; make it with `python -m aocs_lib design {where}` or remove the key"
+    )
+
+
+#: the design variables a scenario flies
+_DESIGN_VARS = ("reference_coeffs", "k_omega", "k_d")
+
+
+def apply_design(scenario: Scenario, design) -> Scenario:
+    """The scenario flying ``design``'s reference motion and gains.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    design : xarray.Dataset or path
+        A design (:func:`aocs_lib.studies.design.design`): ``reference_coeffs`` [deg],
+        ``k_omega`` [N m s], ``k_d`` [N m] and the attr ``design_key``.
+
+    Raises
+    ------
+    ValueError
+        The design was made for another scenario (its ``design_key`` differs; the
+        message names the fields of the scenario the design records that differ) or
+        lacks a variable.
+    """
     import xarray as xr
 
-    with xr.open_dataset(path, engine="h5netcdf") as ds:
-        if "reference_coeffs_deg" not in changes:
-            flat["reference_coeffs_deg"] = tuple(
-                float(x) for x in np.ravel(ds["reference_coeffs"].values)
-            )
-        if "k_omega_N_m_s" not in changes:
-            flat["k_omega_N_m_s"] = float(ds["k_omega"].values)
-        if "k_d_N_m" not in changes:
-            flat["k_d_N_m"] = float(ds["k_d"].values)
-    return flat
+    if not isinstance(design, xr.Dataset):
+        with xr.open_dataset(design, engine="h5netcdf") as ds:
+            return apply_design(scenario, ds.load())
+    missing = [v for v in _DESIGN_VARS if v not in design]
+    if missing:
+        raise ValueError(f"design lacks variable(s) {missing}; expected {list(_DESIGN_VARS)}")
+    key = design.attrs.get("design_key")
+    if key != scenario.design_key():
+        raise ValueError(
+            f"the design was made for another scenario (design key {key}, this scenario "
+            f"{scenario.design_key()}){_differences(scenario, design)}; make one for this "
+            "scenario with aocs_lib.studies.design.design()"
+        )
+    given = {
+        "reference": "given",
+        "reference_coeffs_deg": tuple(float(x) for x in np.ravel(design["reference_coeffs"])),
+        "k_omega_N_m_s": float(design["k_omega"]),
+        "k_d_N_m": float(design["k_d"]),
+    }
+    return scenario.replace(**given)
+
+
+def _differences(scenario: Scenario, design) -> str:
+    try:
+        made = json.loads(design.attrs["scenario"])
+    except (KeyError, ValueError):
+        return ""
+    now = json.loads(scenario.to_json())  # tuples as lists, as the design stored them
+    diff = sorted(
+        k for k in now if k not in DESIGN_INDEPENDENT and k in made and made[k] != now[k]
+    )
+    new = sorted(k for k in now if k not in DESIGN_INDEPENDENT and k not in made)
+    parts = [f"differing fields {diff}"] if diff else []
+    parts += [f"fields the design does not know {new}"] if new else []
+    return ": " + "; ".join(parts) if parts else ""

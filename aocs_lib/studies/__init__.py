@@ -1,8 +1,16 @@
 """The studies of the workbench, each a short sequence of calls returning a Dataset.
 
-- :mod:`~aocs_lib.studies.design` — reference motion (eq. 16 of P1) and gains (eq. 17);
-- :mod:`~aocs_lib.studies.nominal` — the unperturbed run, ideal vs magnetic torque;
-- :mod:`~aocs_lib.studies.corners` — every corner of the parameter box;
-- :mod:`~aocs_lib.studies.ensembles` — Hoeffding/DKW-sized ensembles and their statistics;
-- :mod:`~aocs_lib.studies.worst_case` — the worst point by particle swarm.
+Each module is named for its study and holds the function of that name (the public
+API, :mod:`aocs_lib`, exports the functions):
+
+- :func:`~aocs_lib.studies.design.design` — reference motion (P1 eq. 16) and
+  gains (eq. 17) for a scenario; :func:`aocs_lib.sim.scenario.apply_design` flies it;
+- :func:`~aocs_lib.studies.nominal.nominal_dataset` — the unperturbed run, ideal vs
+  magnetic torque;
+- :func:`~aocs_lib.studies.corners.corner_sweep` — every corner of the parameter box;
+- :func:`~aocs_lib.studies.ensembles.ensembles` — Hoeffding/DKW-sized ensembles and
+  their statistics;
+- :func:`~aocs_lib.studies.worst_case.worst_case` — the worst point by particle swarm.
+
+None of them knows a paper: :mod:`aocs_lib.papers` sets a paper's tables beside them.
 """

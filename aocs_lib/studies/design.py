@@ -33,23 +33,24 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from aocs_lib.io import data_path, open_netcdf, provenance, write_netcdf
+from aocs_lib.io import open_netcdf, provenance
 from aocs_lib.methods.pso import minimize
 from aocs_lib.parameters import INITIAL_STATE
 from aocs_lib.physics.rotations import angles_231, dcm_231, dcm_from_quat
 from aocs_lib.physics.torques import aerodynamic_torque, gravity_gradient_torque
-from aocs_lib.sim.scenario import Scenario
+from aocs_lib.profiles import profile as get_profile
+from aocs_lib.sim.scenario import Scenario, apply_design, design_path, load_scenario
 from aocs_lib.sim.simulate import build_track, simulate
 
 __all__ = [
     "COEFF_NAMES",
     "DIVERGED_PENALTY",
-    "GAIN_BOUNDS",
     "design",
     "floquet_multipliers",
     "gains",
     "gains_objective",
     "linearisation_scenario",
+    "load_designed",
     "reference_motion",
     "reference_objective",
     "reference_torque",
@@ -57,19 +58,10 @@ __all__ = [
     "nominal_scenario",
     "tuned_gains",
     "tuned_gains_objective",
-    "designed_scenario",
-    "open_design",
-    "open_netcdf",
-    "write_design",
-    "write_netcdf",
 ]
 
 #: P1 eq. (15) coefficient names, in the order of ``Scenario.reference_coeffs_deg``.
 COEFF_NAMES = tuple(f"{c}{k}" for c in "abg" for k in range(1, 5))
-#: P1 eq. (16) search box [deg].
-COEFF_BOUND_DEG = 5.0
-#: P1 eq. (17) search box: k_omega [N m s], k_d [N m].
-GAIN_BOUNDS = {"k_omega": (5e-5, 1e-2), "k_d": (1e-8, 5e-5)}
 #: Objective of a gain pair whose linearisation diverged or is not finite.
 DIVERGED_PENALTY = 1e3
 #: Largest max|lambda| kept in the graded penalty ``1 + max|lambda|`` of unstable pairs.
@@ -259,7 +251,8 @@ def reference_motion(
     Parameters
     ----------
     scenario : Scenario
-    n_particles, max_iter, seed, progress : PSO settings (P1: 24 particles, 150 iterations).
+        Its ``reference_bound_deg`` is the half-width of the coefficient box.
+    n_particles, max_iter, seed, progress : PSO settings.
     n_grid, n_orbits : time grid of the objective (see :func:`reference_objective`).
 
     Returns
@@ -268,7 +261,7 @@ def reference_motion(
         ``reference_coeffs`` (coeff) [deg], ``phi`` and ``phi_zero`` [N m] (designed and
         zero reference), ``ref_*`` PSO history, provenance attrs.
     """
-    bounds = [(-COEFF_BOUND_DEG, COEFF_BOUND_DEG)] * 12
+    bounds = [(-scenario.reference_bound_deg, scenario.reference_bound_deg)] * 12
     t0 = time.perf_counter()
     res = minimize(
         lambda x: reference_objective(x, scenario, n_grid, n_orbits),
@@ -512,9 +505,10 @@ def gains_objective(log_gains, scenario: Scenario, delta: float = 1e-4) -> np.nd
 GAIN_NAMES = ("log10_k_omega", "log10_k_d")
 
 
-def _log_gain_search(objective, n_particles, max_iter, seed, progress):
-    """PSO over (log10 k_omega, log10 k_d) in P1 eq. (17)'s box; returns (res, wall, kw, kd)."""
-    bounds = [tuple(np.log10(GAIN_BOUNDS[k])) for k in ("k_omega", "k_d")]
+def _log_gain_search(objective, gain_bounds, n_particles, max_iter, seed, progress):
+    """PSO over (log10 k_omega, log10 k_d) in the box ``gain_bounds`` (P1 eq. 17's search,
+    :attr:`aocs_lib.sim.scenario.Scenario.gain_bounds`); returns (res, wall, kw, kd)."""
+    bounds = [tuple(np.log10(gain_bounds[k])) for k in ("k_omega", "k_d")]
     t0 = time.perf_counter()
     res = minimize(
         objective,
@@ -561,7 +555,12 @@ def gains(
     """
     scn = linearisation_scenario(scenario)
     res, wall, kw, kd = _log_gain_search(
-        lambda x: gains_objective(x, scn, delta), n_particles, max_iter, seed, progress
+        lambda x: gains_objective(x, scn, delta),
+        scenario.gain_bounds,
+        n_particles,
+        max_iter,
+        seed,
+        progress,
     )
     fm = floquet_multipliers(scn, kw, kd, delta, linearise=False)
     ds = fm.drop_vars(["monodromy", "state", "state_in"])
@@ -637,7 +636,12 @@ def tuned_gains(
         ``k_omega_tuned``, ``k_d_tuned``, ``psi_tuned``, ``tuned_*`` PSO history, attrs.
     """
     res, wall, kw, kd = _log_gain_search(
-        lambda x: tuned_gains_objective(x, scenario, delta), n_particles, max_iter, seed, progress
+        lambda x: tuned_gains_objective(x, scenario, delta),
+        scenario.gain_bounds,
+        n_particles,
+        max_iter,
+        seed,
+        progress,
     )
     ds = xr.Dataset()
     ds["k_omega_tuned"] = ((), kw, {"units": "N m s", "long_name": "k_omega, best nominal psi"})
@@ -673,100 +677,47 @@ def nominal_psi(scenario: Scenario, k_omega: float, k_d: float) -> dict:
 
 
 # =========================================================================== both
-#: Where the design lives (``Scenario.design_file`` of the P1 scenario, netCDF-4).
-DESIGN_PATH = data_path("designs", "drobysheva2025.nc")
-
-
-def write_design(ds: xr.Dataset, path=None) -> Path:
-    """Write the design Dataset where :func:`aocs_lib.scenario.load_scenario` finds it."""
-    return write_netcdf(ds, DESIGN_PATH if path is None else path)
-
-
-def open_design(path=None) -> xr.Dataset:
-    """The design Dataset (loaded into memory)."""
-    path = DESIGN_PATH if path is None else Path(path)
-    if not Path(path).is_file():
-        raise FileNotFoundError(f"design file {path} not found; run aocs_lib.design.design()")
-    with open_netcdf(path) as ds:
-        return ds.load()
-
-
-def designed_scenario(name: str = "drobysheva2025", design_ds=None, **changes) -> Scenario:
-    """``load_scenario(name)`` with the design's reference coefficients and gains.
-
-    ``design_ds`` (default: the committed design file) supplies them; ``changes`` are
-    applied last, as in ``load_scenario``.
-    """
-    from aocs_lib.sim.scenario import load_scenario
-
-    ds = open_design() if design_ds is None else design_ds
-    given = {
-        "reference": "given",
-        "reference_coeffs_deg": tuple(float(v) for v in np.ravel(ds["reference_coeffs"].values)),
-        "k_omega_N_m_s": float(ds["k_omega"]),
-        "k_d_N_m": float(ds["k_d"]),
-    }
-    given.update(changes)
-    return load_scenario(name, **given)
-
-
+#: the gain pairs a design computes (``Scenario.design_gains`` picks the one it flies)
 GAIN_CHOICES = ("tuned", "floquet")
 
 
-def design(
-    scenario: Scenario,
-    *,
-    n_particles: int = 24,
-    ref_max_iter: int = 150,
-    gain_max_iter: int = 150,
-    seed: int = 0,
-    n_orbits: float | None = None,
-    gain_choice: str = "tuned",
-    progress: bool = False,
-    path=None,
-    write: bool = True,
-) -> xr.Dataset:
-    """Design the reference motion, then the gains on it, and write the design file.
+def design(scenario: Scenario, *, profile="paper", seed: int = 0, progress: bool = False):
+    """Design the reference motion, then the gains on it (P1 eqs. 16-17).
 
-    Steps: (1) :func:`reference_motion` (P1 eq. 16) on a grid over ``n_orbits``
-    (default: the whole run, because the tilted dipole turns with the Earth and the
-    field seen on orbit 1 is not the field of orbits 2-6; see ``docs/design.md``);
-    (2) :func:`gains` (P1 eq. 17, Floquet optimum); (3) :func:`tuned_gains`, the
-    admissible pair with the best nominal psi; (4) nominal psi of both pairs.
+    Steps: (1) :func:`reference_motion` (eq. 16) on a grid over
+    ``scenario.design_phi_orbits`` orbits in the box ``±reference_bound_deg``;
+    (2) :func:`gains` (eq. 17, Floquet optimum) and (3) :func:`tuned_gains` (the
+    admissible pair with the best nominal psi), both in ``scenario.gain_bounds``;
+    (4) nominal psi of both pairs. ``scenario.design_gains`` names the pair written as
+    ``k_omega``/``k_d``; both are stored.
 
     Parameters
     ----------
     scenario : Scenario
-        Spacecraft and orbit (its own reference and gains are ignored).
-    n_particles, ref_max_iter, gain_max_iter, seed, progress : PSO settings.
-    n_orbits : float, optional
-        Length of the eq. (16) grid [orbital periods]; default ``duration_orbits``.
-    gain_choice : {"tuned", "floquet"}
-        Pair written as ``k_omega``/``k_d`` (both pairs are stored either way).
-    path : path-like, optional
-        Output file (default ``data/designs/drobysheva2025.nc``).
-    write : bool
-        Write the file (``False`` only returns the Dataset).
+        Spacecraft, orbit and the design's settings (its own reference and gains are
+        ignored; it need not have a design).
+    profile : str or Profile
+        Swarm sizes (``profile.design``): ``"paper"`` or ``"quick"``.
+    seed : int
+        Seed of the first swarm (the gain searches use ``seed + 1`` and ``seed + 2``).
+    progress : bool
+        Progress bars of the swarms.
 
     Returns
     -------
     xarray.Dataset
-        ``reference_coeffs`` [deg], ``k_omega`` [N m s], ``k_d`` [N m] (the three
-        variables :func:`aocs_lib.scenario.load_scenario` reads), ``phi``, ``phi_zero``,
-        both gain pairs with multipliers and nominal psi, the searches' histories.
+        ``reference_coeffs`` [deg], ``k_omega`` [N m s], ``k_d`` [N m] (what
+        :func:`aocs_lib.sim.scenario.apply_design` reads), ``phi``, ``phi_zero``, both
+        gain pairs with multipliers and nominal psi, the searches' histories; attrs
+        ``design_key`` (:meth:`Scenario.design_key`, which the design fits) and
+        provenance. Write it with :func:`aocs_lib.io.write_netcdf`.
     """
-    if gain_choice not in GAIN_CHOICES:
-        raise ValueError(f"gain_choice = {gain_choice!r}; expected one of {GAIN_CHOICES}")
-    n_orbits = float(scenario.duration_orbits if n_orbits is None else n_orbits)
+    sizes = get_profile(profile).design
+    kw_pso = dict(n_particles=sizes.n_particles, seed=seed, progress=progress)
+    n_orbits = float(scenario.design_phi_orbits)
     n_grid = int(round(720 * n_orbits)) + 1
     ref = reference_motion(
-        scenario,
-        n_particles=n_particles,
-        max_iter=ref_max_iter,
-        seed=seed,
-        progress=progress,
-        n_grid=n_grid,
-        n_orbits=n_orbits,
+        scenario, max_iter=sizes.max_iter, n_grid=n_grid, n_orbits=n_orbits, **kw_pso
     )
     coeffs = ref["reference_coeffs"].values
     designed = scenario.replace(
@@ -778,21 +729,11 @@ def design(
             float(reference_objective(c[None], scenario, 721, 1.0)[0]),
             {"units": "N m", "long_name": f"P1 eq. (16) {name.replace('_', ' ')} only"},
         )
-    gn = gains(
-        designed,
-        n_particles=n_particles,
-        max_iter=gain_max_iter,
-        seed=seed + 1,
-        progress=progress,
-    )
+    kw_pso["seed"] = seed + 1
+    gn = gains(designed, max_iter=sizes.max_iter, **kw_pso)
     gn = gn.rename({"k_omega": "k_omega_floquet", "k_d": "k_d_floquet"})
-    tn = tuned_gains(
-        designed,
-        n_particles=n_particles,
-        max_iter=gain_max_iter,
-        seed=seed + 2,
-        progress=progress,
-    )
+    kw_pso["seed"] = seed + 2
+    tn = tuned_gains(designed, max_iter=sizes.max_iter, **kw_pso)
     ftn = floquet_multipliers(designed, float(tn["k_omega_tuned"]), float(tn["k_d_tuned"]))
     for v in ("multiplier_real", "multiplier_imag", "multiplier_abs", "multiplier_arg"):
         tn[f"tuned_{v}"] = ftn[v].assign_attrs(ftn[v].attrs)
@@ -810,7 +751,7 @@ def design(
             "case",
             list(cases),
             {
-                "long_name": "unperturbed: dipole truth, no noise (P1 fig. 4); "
+                "long_name": "unperturbed: dipole truth, no noise; "
                 "dipole / igrf: that truth field with all disturbances"
             },
         ),
@@ -820,20 +761,60 @@ def design(
         psi,
         {"units": "deg", "long_name": "nominal psi over the run, nominal spacecraft"},
     )
-    kw, kd = pairs[gain_choice]
-    ds["k_omega"] = ((), kw, {"units": "N m s", "long_name": f"rate gain k_omega ({gain_choice})"})
-    ds["k_d"] = ((), kd, {"units": "N m", "long_name": f"attitude gain k_d ({gain_choice})"})
+    choice = scenario.design_gains
+    kw, kd = pairs[choice]
+    ds["k_omega"] = ((), kw, {"units": "N m s", "long_name": f"rate gain k_omega ({choice})"})
+    ds["k_d"] = ((), kd, {"units": "N m", "long_name": f"attitude gain k_d ({choice})"})
     keep = {k: v for k, v in ref.attrs.items() if k.startswith("ref_")}
     keep.update({k: v for k, v in gn.attrs.items() if k.startswith("gain_")})
     keep.update({k: v for k, v in tn.attrs.items() if k.startswith("tuned_")})
     ds.attrs = provenance(
-        designed.replace(k_omega_N_m_s=kw, k_d_N_m=kd),
+        scenario,
         seed=seed,
-        title="reference motion (P1 eq. 16) and gains (P1 eq. 17) of the P1 scenario",
-        gain_choice=gain_choice,
-        P1_nominal_psi_deg=8.0,
+        title=f"reference motion (eq. 16) and gains (eq. 17) of scenario {scenario.name!r}",
+        design_key=scenario.design_key(),
+        gain_choice=choice,
+        profile=get_profile(profile).name,
         **keep,
     )
-    if write:
-        write_design(ds, path)
     return ds
+
+
+#: where a run keeps the design it made (``<results_dir>/design.nc``)
+DESIGN_NAME = "design.nc"
+
+
+def load_designed(source, *, variant=None, design=None, results_dir=None, **changes):
+    """A scenario with its design applied, and that design.
+
+    The design is, in this order: ``design`` (a path or Dataset), the
+    ``<results_dir>/design.nc`` a run made earlier, the scenario file's
+    ``design_file``. With none the scenario is returned undesigned (simulating it
+    raises :class:`~aocs_lib.sim.scenario.DesignMissingError`) and the design is None.
+
+    Parameters
+    ----------
+    source : str or Path
+        A shipped scenario's name or the path of a TOML (see
+        :func:`~aocs_lib.sim.scenario.load_scenario`).
+    variant : str, optional
+    design : path or Dataset, optional
+    results_dir : path, optional
+    **changes : what-ifs applied after the design (e.g. a profile's run length)
+
+    Returns
+    -------
+    scenario : Scenario
+    design : xarray.Dataset or None
+    """
+    base = load_scenario(source, variant=variant, design=False)
+    if design is None and results_dir is not None and (Path(results_dir) / DESIGN_NAME).is_file():
+        design = Path(results_dir) / DESIGN_NAME
+    if design is None and base.reference == "design":
+        design = design_path(base)
+    if design is None or base.reference != "design":
+        return base.replace(**changes), None
+    if not isinstance(design, xr.Dataset):
+        with open_netcdf(design) as ds:
+            design = ds.load()
+    return apply_design(base, design).replace(**changes), design

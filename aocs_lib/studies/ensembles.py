@@ -1,10 +1,25 @@
-"""Statistical ensembles sized by Hoeffding/DKW (P1 §7-8, table 4, figs. 6-7)."""
+"""Statistical ensembles sized by Hoeffding/DKW, and what is read from them.
+
+A short sequence of calls, each usable alone:
+
+1. :func:`run_cases` — one seeded ensemble per case (a case is a
+   :class:`~aocs_lib.methods.sampling.ParameterSpace`), streamed to zarr when a store
+   folder is given (:func:`aocs_lib.methods.ensemble.run`);
+2. :func:`summarize` — per case: box statistics, the histogram of ψ with its DKW
+   band, the worst member, the Wilks statement (a pure function of the members);
+3. :func:`time_statistics` — the ECSS ensemble / temporal / mixed interpretations
+   from members with stored time series;
+4. :func:`sensitivity` — Sobol' indices of ψ (runs its own design through the
+   simulator).
+
+:func:`ensembles` runs them in that order with the sizes of a profile.
+"""
 
 from __future__ import annotations
 
-import shutil
-import warnings
-from collections.abc import Sequence
+import hashlib
+import json
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -12,18 +27,24 @@ import pandas as pd
 import xarray as xr
 
 from aocs_lib.io import provenance
-from aocs_lib.methods import ensemble
-from aocs_lib.methods import statistics as analysis
+from aocs_lib.methods import ensemble, statistics
 from aocs_lib.methods.sampling import ParameterSpace, hoeffding_sample_size
+from aocs_lib.parameters import PARAMETERS
+from aocs_lib.profiles import EnsembleSizes
+from aocs_lib.profiles import profile as get_profile
 from aocs_lib.sim.scenario import Scenario
 from aocs_lib.sim.simulate import simulate
-from aocs_lib.studies.tables import (
-    CASES,
-    _ref_attrs,
-    _worst_table,
-    paper_reference,
-    paper_space,
-)
+from aocs_lib.studies.common import psi_or_nan
+
+__all__ = [
+    "ensembles",
+    "histogram_of",
+    "run_cases",
+    "sensitivity",
+    "store_path",
+    "summarize",
+    "time_statistics",
+]
 
 _STATS = {
     "mean": "mean",
@@ -38,191 +59,79 @@ _STATS = {
 }
 
 
-def ensembles(
+def store_path(store_dir, case: str, scenario: Scenario, space, n, seed, timeseries=None) -> Path:
+    """Zarr store of one ensemble: ``<store_dir>/ensemble_<case>-<run>.zarr``.
+
+    ``<run>`` is a digest of the run's identity (scenario, space, size, seed, time
+    series), so a changed scenario gets a new store instead of meeting (or deleting)
+    the old one, and an interrupted run finds its own store to resume.
+    """
+    ident = ensemble.store_identity(scenario, space, n, seed, "uniform", timeseries)
+    run = hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:10]
+    return Path(store_dir) / f"ensemble_{case}-{run}.zarr"
+
+
+def run_cases(
     scenario: Scenario,
+    cases: Mapping[str, ParameterSpace],
+    n: int,
+    seed: int,
     *,
-    n: int | None = None,
-    eps: float = 0.01,
-    p: float = 0.01,
-    seed: int = 2025,
-    drho_fixed: float = 1.25,
-    angle_bound_deg: float = 5.0,
     store_dir=None,
     chunk: int = 2048,
     client=None,
-    n_timeseries: int = 256,
-    timeseries_s: float = 60.0,
-    xi_deg: Sequence[float] = (5.0, 10.0, 20.0, 30.0, 40.0),
-    sobol_n: int = 256,
-    sobol_seed: int = 7,
-    bin_deg: float = 0.5,
-    wilks_confidence: float = 0.99,
-    replace_foreign_stores: bool = False,
+    timeseries: float | None = None,
     progress: bool = True,
-) -> tuple[xr.Dataset, dict[str, xr.Dataset]]:
-    """P1's two statistical ensembles and what is read from them (P1 §7-8, table 4, figs 6-7).
+) -> dict[str, xr.Dataset]:
+    """One ensemble of ``n`` members per case, all drawn with the same ``seed``.
 
-    Parameters
-    ----------
-    scenario : Scenario
-    n : int, optional
-        Members per ensemble; default ``hoeffding_sample_size(eps, p)`` (26 492 for
-        ``eps = p = 0.01``). ``eps`` and ``p`` are validated even when ``n`` is given.
-    eps, p : float
-        DKW accuracy of the empirical CDF and one minus its confidence, both in (0, 1).
-    seed : int
-        Sample seed of both ensembles (the same uniform numbers, so the two cases differ
-        only in δρ and its column). The time-series ensemble draws ``n_timeseries``
-        members with the same seed over the 7-parameter space, i.e. the first members of
-        the 7-parameter ensemble: its ψ must equal theirs (a built-in check).
-    drho_fixed : float
-        δρ of the six-parameter case (P1: 1.25, the upper bound).
-    angle_bound_deg : float
-        Half-range of the misalignment angles [deg].
-    store_dir : path, optional
-        Directory of the zarr stores ``ensembles_6.zarr`` and ``ensembles_7.zarr``
-        (resumed if present, see :func:`aocs_lib.ensemble.run`); ``None``: in memory.
-    chunk, client, progress
-        Passed to :func:`aocs_lib.ensemble.run`.
-    n_timeseries, timeseries_s
-        Size of the time-series ensemble (7 parameters) and its decimation [s], for the
-        ECSS interpretations; ``n_timeseries = 0`` skips it.
-    xi_deg : sequence of float
-        Requirements ξ [deg] for the ECSS interpretations.
-    sobol_n : int
-        Base size of the Sobol' design (power of two; ``sobol_n * (7 + 2)`` runs);
-        ``0`` skips the indices.
-    sobol_seed : int
-        Seed of the scrambled Sobol' sequence.
-    bin_deg : float
-        Histogram bin width [deg] (P1: 0.5).
-    wilks_confidence : float
-        Confidence of the Wilks statement.
-    replace_foreign_stores : bool
-        If a store in ``store_dir`` belongs to another run (e.g. the scenario changed
-        since), delete it with a warning and start afresh; default: refuse
-        (``ValueError``).
-
-    Returns
-    -------
-    summary : Dataset
-        Dimension ``case`` (``six_params``, ``seven_params``): ``n_members``,
-        ``n_diverged``, ``psi_<stat>`` box statistics [deg], ``n_outliers``; table 4
-        (``table4_*`` over ``case, table4_row``); histogram ``count``, ``probability``
-        (``_lo``/``_hi``: per-bin DKW band) and ``ecdf`` (``_lo``/``_hi``) over
-        ``case, bin`` with ``bin_lo``/``bin_hi`` [deg]; ``dkw_epsilon``;
-        ``wilks_quantile``. Over ``xi``: ``ecss_ensemble``, ``ecss_temporal_min``,
-        ``ecss_temporal_mean``, ``ecss_mixed``. Over ``parameter``:
-        ``sobol_first_order``, ``sobol_total_order`` (+ 95 % bootstrap bounds).
-    members : dict of Dataset
-        ``"six_params"``, ``"seven_params"`` (the member ensembles) and, unless skipped,
-        ``"timeseries"``.
-
-    Raises
-    ------
-    ValueError
-        ``eps`` or ``p`` outside (0, 1), ``n < 1``, a store of another run, a
-        ``sobol_n`` that is not a power of two.
+    With the same seed the cases use the same uniform numbers, so cases that differ
+    only in a fixed parameter differ only in that column. ``store_dir``: stream each
+    ensemble to :func:`store_path` (resumed when it exists; never deleted).
     """
-    n_hoeffding = hoeffding_sample_size(eps, p)
-    n = n_hoeffding if n is None else n
-    spaces = {
-        "six_params": paper_space(angle_bound_deg, drho=drho_fixed),
-        "seven_params": paper_space(angle_bound_deg),
-    }
-    stores = {"six_params": "ensembles_6.zarr", "seven_params": "ensembles_7.zarr"}
-    members = {}
-    for case, space in spaces.items():
-        store = None if store_dir is None else Path(store_dir) / stores[case]
-        kw = dict(store=store, chunk=chunk, client=client, progress=progress)
-        try:
-            members[case] = ensemble.run(scenario, space, n, seed, **kw)
-        except ValueError as exc:
-            if not (replace_foreign_stores and "belongs to another ensemble" in str(exc)):
-                raise
-            warnings.warn(f"replacing {store}: {exc}", stacklevel=2)
-            shutil.rmtree(store)
-            members[case] = ensemble.run(scenario, space, n, seed, **kw)
-    ref = paper_reference()
-    per_case = [_case_summary(members[c], scenario, c, ref, bin_deg, p) for c in CASES]
-    summary = xr.concat(per_case, dim="case", join="outer", combine_attrs="override")
-    summary["case"] = np.array(CASES, dtype=object)
-    summary["case"].attrs.update(units="1", long_name="P1 case (delta rho fixed / random)")
-    _fill_empty_bins(summary, bin_deg)
-    wilks = {c: analysis.wilks_statement(n, wilks_confidence, _psi_max(members[c])) for c in CASES}
-    summary["wilks_quantile"] = (
-        "case",
-        [wilks[c]["quantile"] for c in CASES],
-        {
-            "units": "1",
-            "long_name": f"quantile of psi bounded by the ensemble maximum with "
-            f"{wilks_confidence:.0%} confidence (first-order Wilks)",
-        },
-    )
-
-    attrs = provenance(
-        scenario,
-        study="statistical ensembles (P1 §7-8, table 4, figs 6-7)",
-        seed=int(seed),
-        noise=scenario.noise,
-        sampler="uniform",
-        n=int(n),
-        n_hoeffding=int(n_hoeffding),
-        eps=float(eps),
-        p=float(p),
-        drho_fixed=float(drho_fixed),
-        angle_bound_deg=float(angle_bound_deg),
-        bin_deg=float(bin_deg),
-        **{f"wilks_text_{c}": wilks[c]["text"] for c in CASES},
-        **_ref_attrs("P1_table4_six_params", ref["table4"]["six_params"]),
-        **_ref_attrs("P1_table4_seven_params", ref["table4"]["seven_params"]),
-        P1_hoeffding_n=int(ref["hoeffding"]["n"]),
-    )
-    med = {c: float(summary["psi_median"].sel(case=c)) for c in CASES}
-    attrs["median_six_minus_seven_deg"] = med["six_params"] - med["seven_params"]
-
-    if n_timeseries:
-        ts = ensemble.run(
+    out = {}
+    for case, space in cases.items():
+        store = None
+        if store_dir is not None:
+            store = store_path(store_dir, case, scenario, space, n, seed, timeseries)
+        out[case] = ensemble.run(
             scenario,
-            spaces["seven_params"],
-            n_timeseries,
+            space,
+            n,
             seed,
-            timeseries=timeseries_s,
+            store=store,
             chunk=chunk,
             client=client,
+            timeseries=timeseries,
             progress=progress,
-        ).load()
-        members["timeseries"] = ts
-        # simulate names the angle dimension "angle"; ecss_interpretations expects "axis"
-        angles = ts["angles"]
-        ecss = analysis.ecss_interpretations(angles, np.asarray(xi_deg, dtype=float))
-        for k in ("ensemble", "temporal_min", "temporal_mean", "mixed"):
-            summary[f"ecss_{k}"] = ecss[k]
-        summary["xi"].attrs.update(units="deg", long_name="attitude requirement xi")
-        check = np.array_equal(
-            ts["psi"].values, members["seven_params"]["psi"].values[: min(n_timeseries, n)]
         )
-        attrs.update(
-            n_timeseries=int(n_timeseries),
-            timeseries_s=float(timeseries_s),
-            timeseries_psi_matches_ensemble=int(check),
-        )
-    if sobol_n:
-        sob = analysis.sobol_indices(
-            lambda df: _psi_or_nan(simulate(scenario, df)),
-            spaces["seven_params"],
-            sobol_n,
-            sobol_seed,
-            confidence_level=0.95,
-        )
-        for k in sob.data_vars:
-            summary[f"sobol_{k}"] = sob[k]
-        summary["parameter"] = summary["parameter"].astype(object)
-        summary["parameter"].attrs.update(units="1", long_name="parameter name")
-        attrs.update(sobol_n=int(sobol_n), sobol_seed=int(sobol_seed))
-        attrs["sobol_n_evaluations"] = int(sob.attrs["n_evaluations"])
-    summary.attrs = attrs
-    return summary, members
+    return out
+
+
+def _case_summary(ds: xr.Dataset, J_nominal, bin_deg: float, p: float) -> xr.Dataset:
+    """One case's box statistics, histogram (dim ``bin``) and worst member."""
+    ds = ds[["psi", "status", *PARAMETERS]].load()
+    psi = psi_or_nan(ds)
+    try:
+        box = statistics.box_stats(psi)
+    except ValueError:  # every member diverged: no statistics, the counts say why
+        box = pd.Series({k: np.nan for k in _STATS} | {"n_outliers": 0})
+    out = statistics.worst_member(ds, J_nominal)
+    for k, what in _STATS.items():
+        out[f"psi_{k}"] = ((), float(box[k]), {"units": "deg", "long_name": f"{what} of psi"})
+    out["n_outliers"] = ((), int(box["n_outliers"]), {"units": "1", "long_name": "box outliers"})
+    hist = statistics.histogram_probabilities(psi, bin_deg=bin_deg, p=p)
+    hist = hist.swap_dims(bin="bin_lo").drop_vars("bin").rename(bin_lo="bin")
+    hist = hist.reset_coords("bin_hi", drop=True)
+    out["dkw_epsilon"] = (
+        (),
+        float(hist.attrs["epsilon"]),
+        {"units": "1", "long_name": f"DKW half-width of the CDF band ({1 - p:.0%} confidence)"},
+    )
+    hist.attrs = {}
+    out = xr.merge([out, hist], combine_attrs="override")
+    out["bin"].attrs.update(units="deg", long_name="lower bin edge of psi")
+    return out
 
 
 def _fill_empty_bins(summary: xr.Dataset, bin_deg: float) -> None:
@@ -248,47 +157,226 @@ def _fill_empty_bins(summary: xr.Dataset, bin_deg: float) -> None:
     summary["bin_hi"].attrs.update(units="deg", long_name="upper bin edge of psi")
 
 
-def _psi_max(ds) -> float:
-    psi = ds["psi"].values
-    ok = ds["status"].values == 0
-    return float(psi[ok].max()) if ok.any() else float("nan")
+def summarize(
+    members: Mapping[str, xr.Dataset],
+    J_nominal,
+    *,
+    bin_deg: float = 0.5,
+    p: float = 0.01,
+    wilks_confidence: float = 0.99,
+) -> xr.Dataset:
+    """What the members of each case say, over the dimension ``case``.
 
+    Parameters
+    ----------
+    members : mapping of case name to member Dataset (``psi``, ``status``, parameters)
+    J_nominal : (3, 3) nominal inertia [kg m^2] (for the worst member's J~)
+    bin_deg, p : histogram bin [deg] and one minus the DKW confidence
+    wilks_confidence : confidence of the Wilks statement
 
-def _psi_or_nan(ds) -> np.ndarray:
-    return np.where(ds["status"].values == 0, ds["psi"].values, np.nan)
-
-
-def _case_summary(ds, scenario, case, ref, bin_deg, p) -> xr.Dataset:
-    """One case's table 4 row, box statistics and histogram (dims table4_row, bin)."""
-    ds = ds[["psi", "status", *ParameterSpace.default().names]].load()
-    tab, _ = _worst_table(ds, scenario, "table4", ref["table4"][case], "P1 table 4 (worst member)")
-    psi = _psi_or_nan(ds)
-    try:
-        box = analysis.box_stats(psi)
-    except ValueError:  # every member diverged: no statistics, the counts say why
-        box = pd.Series({k: np.nan for k in _STATS} | {"n_outliers": 0})
-    out = tab
-    for k, what in _STATS.items():
-        out[f"psi_{k}"] = ((), float(box[k]), {"units": "deg", "long_name": f"{what} of psi"})
-    out["n_outliers"] = ((), int(box["n_outliers"]), {"units": "1", "long_name": "box outliers"})
-    out["n_members"] = ((), int(psi.size), {"units": "1", "long_name": "members"})
-    out["n_diverged"] = (
-        (),
-        int((~np.isfinite(psi)).sum()),
-        {"units": "1", "long_name": "members that diverged (kept, status = 1)"},
+    Returns
+    -------
+    Dataset
+        Over ``case``: ``n_members``, ``n_diverged``, ``psi_<stat>`` box statistics
+        [deg], ``n_outliers``, the ``worst_*`` variables of
+        :func:`aocs_lib.methods.statistics.worst_member`, ``dkw_epsilon``,
+        ``wilks_quantile``; over ``case, bin``: ``count``, ``probability``
+        (``_lo``/``_hi``: per-bin DKW band) and ``ecdf`` (``_lo``/``_hi``), with
+        ``bin_lo``/``bin_hi`` [deg]. Attrs ``wilks_text_<case>``.
+    """
+    cases = list(members)
+    per_case = [_case_summary(members[c], J_nominal, bin_deg, p) for c in cases]
+    summary = xr.concat(per_case, dim="case", join="outer", combine_attrs="override")
+    summary["case"] = np.array(cases, dtype=object)
+    summary["case"].attrs.update(units="1", long_name="ensemble case")
+    _fill_empty_bins(summary, bin_deg)
+    wilks = {}
+    for c in cases:
+        psi = psi_or_nan(members[c])
+        top = float(np.nanmax(psi)) if np.isfinite(psi).any() else float("nan")
+        wilks[c] = statistics.wilks_statement(int(psi.size), wilks_confidence, top)
+    summary["wilks_quantile"] = (
+        "case",
+        [wilks[c]["quantile"] for c in cases],
+        {
+            "units": "1",
+            "long_name": f"quantile of psi bounded by the ensemble maximum with "
+            f"{wilks_confidence:.0%} confidence (first-order Wilks)",
+        },
     )
-    hist = analysis.histogram_probabilities(psi, bin_deg=bin_deg, p=p)
-    hist = hist.swap_dims(bin="bin_lo").drop_vars("bin").rename(bin_lo="bin")
-    hist = hist.reset_coords("bin_hi", drop=True)
-    out["dkw_epsilon"] = (
-        (),
-        float(hist.attrs["epsilon"]),
-        {"units": "1", "long_name": f"DKW half-width of the CDF band ({1 - p:.0%} confidence)"},
+    summary.attrs = {f"wilks_text_{c}": wilks[c]["text"] for c in cases}
+    return summary
+
+
+def time_statistics(
+    scenario: Scenario,
+    space: ParameterSpace,
+    n: int,
+    seed: int,
+    timeseries_s: float,
+    xi_deg: Sequence[float],
+    *,
+    chunk: int = 2048,
+    client=None,
+    progress: bool = True,
+) -> tuple[xr.Dataset, xr.Dataset]:
+    """ECSS interpretations (ensemble, temporal, mixed) from ``n`` members with time series.
+
+    The members are the first ``n`` of the ensemble over ``space`` with ``seed``
+    (the same draws), so their ψ equals those members' ψ.
+
+    Returns
+    -------
+    ecss : Dataset over ``xi`` [deg]: ``ecss_ensemble``, ``ecss_temporal_min``,
+        ``ecss_temporal_mean``, ``ecss_mixed``
+    members : the time-series members (``angles`` over member, time, angle)
+    """
+    ts = ensemble.run(
+        scenario,
+        space,
+        n,
+        seed,
+        timeseries=timeseries_s,
+        chunk=chunk,
+        client=client,
+        progress=progress,
+    ).load()
+    ecss = statistics.ecss_interpretations(ts["angles"], np.asarray(xi_deg, dtype=float))
+    out = xr.Dataset(
+        {f"ecss_{k}": ecss[k] for k in ("ensemble", "temporal_min", "temporal_mean", "mixed")}
     )
-    hist.attrs = {}
-    out = xr.merge([out, hist], combine_attrs="override")
-    out["bin"].attrs.update(units="deg", long_name="lower bin edge of psi")
+    out["xi"].attrs.update(units="deg", long_name="attitude requirement xi")
+    out.attrs = {"n_timeseries": int(n), "timeseries_s": float(timeseries_s)}
+    return out, ts
+
+
+def sensitivity(scenario: Scenario, space: ParameterSpace, n: int, seed: int) -> xr.Dataset:
+    """Sobol' first-order and total indices of ψ over ``space`` (Saltelli design of
+    ``n * (d + 2)`` runs, 95 % bootstrap bounds); ``sobol_*`` over ``parameter``."""
+    sob = statistics.sobol_indices(
+        lambda df: psi_or_nan(simulate(scenario, df)), space, n, seed, confidence_level=0.95
+    )
+    out = xr.Dataset({f"sobol_{k}": sob[k] for k in sob.data_vars})
+    out["parameter"] = out["parameter"].astype(object)
+    out["parameter"].attrs.update(units="1", long_name="parameter name")
+    out.attrs = {
+        "sobol_n": int(n),
+        "sobol_seed": int(seed),
+        "sobol_n_evaluations": int(sob.attrs["n_evaluations"]),
+    }
     return out
+
+
+def ensembles(
+    scenario: Scenario,
+    cases: Mapping[str, ParameterSpace] | None = None,
+    *,
+    profile="paper",
+    sizes: EnsembleSizes | None = None,
+    seed: int = 2025,
+    eps: float = 0.01,
+    p: float = 0.01,
+    store_dir=None,
+    client=None,
+    xi_deg: Sequence[float] = (5.0, 10.0, 20.0, 30.0, 40.0),
+    bin_deg: float = 0.5,
+    wilks_confidence: float = 0.99,
+    sobol_seed: int = 7,
+    progress: bool = True,
+) -> tuple[xr.Dataset, dict[str, xr.Dataset]]:
+    """Seeded ensembles of each case and their statistics (P1 §7-8).
+
+    Runs :func:`run_cases`, :func:`summarize`, then — over the last case's space —
+    :func:`time_statistics` and :func:`sensitivity`, with the sizes of ``profile``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    cases : mapping of name to ParameterSpace, optional
+        Default ``{"all": ParameterSpace.default()}``.
+    profile : str or Profile
+        Sizes (``profile.ensemble``); ``sizes`` overrides them.
+    seed : int
+        Sample seed of every case and of the time-series members.
+    eps, p : float
+        DKW accuracy of the empirical CDF and one minus its confidence, both in (0, 1);
+        with ``sizes.n = None`` they give the Hoeffding/DKW size (26 492 for 0.01, 0.01).
+    store_dir : path, optional
+        Folder of the zarr stores (:func:`store_path`); ``None``: in memory.
+    client : dask.distributed.Client, optional
+    xi_deg, bin_deg, wilks_confidence, sobol_seed, progress
+        Requirements for the ECSS interpretations [deg], histogram bin [deg], Wilks
+        confidence, Sobol' seed, progress bars.
+
+    Returns
+    -------
+    summary : Dataset (see :func:`summarize`) plus ``ecss_*`` over ``xi`` and
+        ``sobol_*`` over ``parameter``; attrs provenance and the sizes.
+    members : dict of the member Datasets by case, plus ``"timeseries"``.
+
+    Raises
+    ------
+    ValueError
+        ``eps`` or ``p`` outside (0, 1), ``n < 1``, a store of another run, a Sobol'
+        size that is not a power of two.
+    """
+    sizes = get_profile(profile).ensemble if sizes is None else sizes
+    cases = {"all": ParameterSpace.default()} if cases is None else dict(cases)
+    n_hoeffding = hoeffding_sample_size(eps, p)
+    n = n_hoeffding if sizes.n is None else sizes.n
+    members = run_cases(
+        scenario,
+        cases,
+        n,
+        seed,
+        store_dir=store_dir,
+        chunk=sizes.chunk,
+        client=client,
+        progress=progress,
+    )
+    summary = summarize(
+        members, scenario.inertia, bin_deg=bin_deg, p=p, wilks_confidence=wilks_confidence
+    )
+    last = list(cases)[-1]
+    attrs = provenance(
+        scenario,
+        study="statistical ensembles",
+        seed=int(seed),
+        noise=scenario.noise,
+        sampler="uniform",
+        n=int(n),
+        n_hoeffding=int(n_hoeffding),
+        eps=float(eps),
+        p=float(p),
+        bin_deg=float(bin_deg),
+        cases=",".join(cases),
+        **{f"space_{c}": ensemble.space_json(s) for c, s in cases.items()},
+        **summary.attrs,
+    )
+    if sizes.n_timeseries:
+        ecss, ts = time_statistics(
+            scenario,
+            cases[last],
+            sizes.n_timeseries,
+            seed,
+            sizes.timeseries_s,
+            xi_deg,
+            chunk=sizes.chunk,
+            client=client,
+            progress=progress,
+        )
+        members["timeseries"] = ts
+        summary = xr.merge([summary, ecss], combine_attrs="override")
+        check = np.array_equal(
+            ts["psi"].values, members[last]["psi"].values[: min(sizes.n_timeseries, n)]
+        )
+        attrs.update(ecss.attrs, timeseries_case=last, timeseries_psi_matches_ensemble=int(check))
+    if sizes.sobol_n:
+        sob = sensitivity(scenario, cases[last], sizes.sobol_n, sobol_seed)
+        summary = xr.merge([summary, sob], combine_attrs="override")
+        attrs.update(sob.attrs, sobol_case=last)
+    summary.attrs = attrs
+    return summary, members
 
 
 def histogram_of(summary: xr.Dataset, case: str) -> xr.Dataset:
@@ -297,5 +385,3 @@ def histogram_of(summary: xr.Dataset, case: str) -> xr.Dataset:
         ["count", "probability", "probability_lo", "probability_hi", "ecdf", "ecdf_lo", "ecdf_hi"]
     ]
     return h.dropna("bin", subset=["ecdf"])
-
-

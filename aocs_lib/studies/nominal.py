@@ -112,8 +112,6 @@ def nominal_dataset(
     ds.attrs = provenance(
         scenario,
         title="P1 nominal case: reference motion, relative motion, ideal vs magnetic torque",
-        P1_nominal_psi_deg=8.0,
-        P1_nominal_note="P1 fig. 4: about 8 deg in the unperturbed case",
         phi_grid="whole run, 720 points per orbit",
         timeseries_s=float(timeseries_s),
         **extra,

@@ -1,0 +1,184 @@
+"""Command line of the workbench: ``python -m aocs_lib <command>``.
+
+``study SCENARIO``
+    Your own mission end to end: design (reference by P1 eq. 16, gains by eq. 17) ->
+    nominal -> corners -> ensembles -> worst case, by running the study notebooks
+    through papermill with ``scenario`` set, into ``results/<name>/`` and
+    ``reports/<name>/`` (``/quick`` under both at profile quick), and the HTML index
+    ``reports/<name>/index.html``.
+``design SCENARIO``
+    Only the design, written to ``results/<name>/design.nc`` (where ``study`` and the
+    notebooks find it).
+``run NOTEBOOK OUTPUT``
+    One notebook through papermill (what ``make`` does per notebook).
+``index REPORTS RESULTS OUTPUT``
+    The HTML index of a batch run.
+
+SCENARIO is a shipped scenario's name (``drobysheva2025``, ``cubesat3u``) or the path of
+a TOML file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from aocs_lib.profiles import NAMES as PROFILE_NAMES
+
+#: the notebooks of the P1-style workflow, in order
+STUDY_NOTEBOOKS = ("01_nominal", "02_boundary_sweep", "03_ensembles", "04_pso_worst_case")
+
+
+def _run_name(scn) -> str:
+    return scn.name + (f"-{scn.variant}" if scn.variant else "")
+
+
+def _dirs(scn, profile: str, results: str, reports: str) -> tuple[Path, Path]:
+    sub = ("quick",) if profile == "quick" else ()
+    name = _run_name(scn)
+    return Path(results, name, *sub), Path(reports, name, *sub)
+
+
+def _scenario_arg(value: str) -> str:
+    """A scenario argument as the notebooks get it: a name, or an absolute path."""
+    return str(Path(value).resolve()) if Path(value).suffix else value
+
+
+def cmd_design(a) -> int:
+    import aocs_lib as aw
+    from aocs_lib.io import write_netcdf
+
+    scn = aw.load_scenario(a.scenario, variant=a.variant, design=False)
+    results_dir, _ = _dirs(scn, a.profile, a.results, a.reports)
+    out = Path(a.out) if a.out else results_dir / "design.nc"
+    t0 = time.perf_counter()
+    ds = aw.design(scn, profile=a.profile, seed=a.seed, progress=not a.quiet)
+    write_netcdf(ds, out)
+    print(
+        f"design of {_run_name(scn)} (key {scn.design_key()}, {a.profile} profile) in "
+        f"{time.perf_counter() - t0:.0f} s -> {out}: k_omega = {float(ds.k_omega):.3e} N m s, "
+        f"k_d = {float(ds.k_d):.3e} N m, max |lambda| = {float(ds.max_abs_multiplier):.3f}"
+    )
+    return 0
+
+
+def cmd_study(a) -> int:
+    import aocs_lib as aw
+    from aocs_lib import papers
+    from aocs_lib.report.index import NOTEBOOKS_DIR, build_index
+    from aocs_lib.report.runner import run_notebook
+
+    scn = aw.load_scenario(a.scenario, variant=a.variant, design=False)
+    results_dir, reports_dir = _dirs(scn, a.profile, a.results, a.reports)
+    nb_dir = Path(a.notebooks) if a.notebooks else NOTEBOOKS_DIR
+    notebooks = [nb_dir / f"{n}.ipynb" for n in STUDY_NOTEBOOKS]
+    missing = [str(p) for p in notebooks if not p.is_file()]
+    if missing:
+        print(
+            f"study: the study notebooks are not there ({missing[0]} ...); run from a checkout "
+            "of the repository or give --notebooks DIR",
+            file=sys.stderr,
+        )
+        return 2
+    paper = papers.of(scn)
+    params = {"scenario": _scenario_arg(a.scenario), "variant": a.variant}
+    t0 = time.perf_counter()
+    for nb in notebooks:
+        try:
+            rec = run_notebook(
+                nb,
+                reports_dir / nb.name,
+                profile=a.profile,
+                parameters=params,
+                results_dir=str(results_dir),
+                figures_dir=str(reports_dir / "figures"),
+                cwd=a.cwd,
+            )
+        except RuntimeError as e:
+            print(f"study: {e}", file=sys.stderr)
+            return 1
+        print(f"{nb.name} -> {reports_dir / nb.name} ({rec['wall_s']:.1f} s)", flush=True)
+    expected = (paper.TABLES + paper.FIGURES) if paper else ()
+    out = build_index(
+        reports_dir,
+        results_dir,
+        reports_dir / "index.html",
+        notebooks_dir=notebooks,
+        expected=expected,
+        title=f"{_run_name(scn)}: aocs-workbench study ({a.profile} profile)",
+    )
+    print(f"report written to {out} ({time.perf_counter() - t0:.0f} s in all)")
+    return 0
+
+
+def cmd_run(a) -> int:
+    from aocs_lib.report.runner import run_notebook
+
+    params = dict(a.param or [])
+    try:
+        rec = run_notebook(a.notebook, a.output, profile=a.profile, kernel=a.kernel,
+                           parameters=params)
+    except RuntimeError as e:
+        print(f"run: {e}", file=sys.stderr)
+        return 1
+    print(f"{a.notebook} -> {a.output} ({rec['wall_s']:.1f} s)")
+    return 0
+
+
+def cmd_index(a) -> int:
+    from aocs_lib.report.index import build_index
+
+    kw = {"expected": ()} if a.no_paper else {}
+    build_index(a.reports, a.results, a.output, **kw)
+    print(f"report written to {a.output}")
+    return 0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m aocs_lib", description=__doc__.split("\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+
+    def scenario_args(p):
+        p.add_argument("scenario", help="shipped scenario name or path of a .toml")
+        p.add_argument("--variant", default=None, help="a [variants.<name>] of the file")
+        p.add_argument("--profile", default="quick", choices=PROFILE_NAMES)
+        p.add_argument("--results", default="results", help="results root (default results/)")
+        p.add_argument("--reports", default="reports", help="reports root (default reports/)")
+
+    s = sub.add_parser("study", help="design -> nominal -> corners -> ensembles -> worst case")
+    scenario_args(s)
+    s.add_argument("--notebooks", default=None, help="folder of the study notebooks")
+    s.add_argument("--cwd", default=None, help="working folder of the notebook kernels")
+    s.set_defaults(func=cmd_study)
+
+    d = sub.add_parser("design", help="reference motion and gains of a scenario")
+    scenario_args(d)
+    d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--out", default=None, help="output file (default results/<name>/design.nc)")
+    d.add_argument("--quiet", action="store_true", help="no progress bars")
+    d.set_defaults(func=cmd_design)
+
+    r = sub.add_parser("run", help="execute one notebook with papermill")
+    r.add_argument("notebook")
+    r.add_argument("output")
+    r.add_argument("--profile", default="paper", choices=PROFILE_NAMES)
+    r.add_argument("--kernel", default="python3")
+    r.add_argument("-p", "--param", nargs=2, action="append", metavar=("NAME", "VALUE"),
+                   help="a parameter of the notebook (string value), repeatable")
+    r.set_defaults(func=cmd_run)
+
+    i = sub.add_parser("index", help="build the HTML report")
+    i.add_argument("reports")
+    i.add_argument("results")
+    i.add_argument("output")
+    i.add_argument("--no-paper", action="store_true", help="expect no paper table or figure")
+    i.set_defaults(func=cmd_index)
+
+    a = ap.parse_args(argv)
+    return a.func(a)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,60 @@
+"""Small pieces every study shares: the space as attrs, the ψ of converged members,
+and stacking the Datasets of several cases."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+import xarray as xr
+
+from aocs_lib.methods import ensemble
+from aocs_lib.methods.sampling import ParameterSpace
+
+__all__ = ["combine_cases", "psi_or_nan", "space_attrs"]
+
+
+def space_attrs(space: ParameterSpace) -> dict:
+    """The parameter space as provenance attrs (JSON, free names, dimension)."""
+    return {
+        "space": ensemble.space_json(space),
+        "free_parameters": ",".join(space.free_names),
+        "n_free": space.dim,
+    }
+
+
+def psi_or_nan(ds: xr.Dataset) -> np.ndarray:
+    """ψ [deg] of each member, NaN where it diverged (``status != 0``)."""
+    return np.where(ds["status"].values == 0, ds["psi"].values, np.nan)
+
+
+def combine_cases(datasets: Mapping[str, xr.Dataset], dim: str = "case") -> xr.Dataset:
+    """Stack study Datasets of several cases along ``dim`` (outer join, NaN padded).
+
+    Attrs that agree are kept; the rest are kept per case as ``<case>:<attr>``;
+    ``created`` is always set at the top (the latest of the cases).
+    """
+    labels = list(datasets)
+    dss = list(datasets.values())
+    out = xr.concat(
+        dss,
+        dim=dim,
+        join="outer",
+        combine_attrs="override",
+        coords="minimal",
+        compat="override",
+        data_vars="all",
+    )
+    out[dim] = np.array(labels, dtype=object)
+    out[dim].attrs.update(units="1", long_name="study case")
+    common = dict(dss[0].attrs)
+    for ds in dss[1:]:
+        common = {k: v for k, v in common.items() if k in ds.attrs and ds.attrs[k] == v}
+    attrs = dict(common)
+    for label, ds in zip(labels, dss, strict=True):
+        attrs.update({f"{label}:{k}": v for k, v in ds.attrs.items() if k not in common})
+    created = [str(ds.attrs["created"]) for ds in dss if "created" in ds.attrs]
+    if created:  # cases finished in different seconds: the whole Dataset is as new as the last
+        attrs["created"] = max(created)
+    out.attrs = attrs
+    return out

@@ -1,0 +1,145 @@
+"""The papers as instances of the workbench: P1's box, cases, profile and tables beside
+ours; the library itself carries no paper value."""
+
+import re
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+import aocs_lib
+from aocs_lib import papers
+from aocs_lib.io import write_netcdf
+from aocs_lib.papers import p1, p2
+from aocs_lib.profiles import EnsembleSizes, WorstCaseSizes
+from aocs_lib.studies.common import combine_cases
+from aocs_lib.studies.corners import corner_sweep
+from aocs_lib.studies.ensembles import ensembles
+from aocs_lib.studies.worst_case import worst_case
+
+LIB = Path(aocs_lib.__file__).parent
+
+
+@pytest.fixture(scope="module")
+def corners(tiny):
+    return p1.add_tables(corner_sweep(tiny, p1.space()), "corners")
+
+
+def test_p1_box_is_its_table_2_and_the_cases_fix_drho_at_its_upper_bound():
+    t2 = p1.reference()["table2"]
+    s = p1.space()
+    assert s.bounds_of("dJ22") == tuple(t2["dJ_ii"]) and s.bounds_of("drho") == tuple(t2["drho"])
+    assert s.bounds_of("dphi3_deg") == tuple(t2["dphi_deg"])
+    six, seven = p1.cases().values()
+    assert six.fixed_values == {"drho": 1.25} and seven.dim == 7
+    assert p1.case_of(six) == "six_params" and p1.case_of(seven) == "seven_params"
+    small = p1.space(p1.TABLE3_ANGLE_BOUND_DEG)
+    assert small.bounds_of("dphi1_deg") == (-0.0873, 0.0873)
+    with pytest.raises(ValueError, match="angle_bound_deg"):
+        p1.space(0.0)
+
+
+def test_p1_profile_uses_table_5_swarms_at_full_size_only():
+    t5 = p1.reference()["table5"]
+    full = p1.profile("paper").worst_case
+    assert full.particles(6) == t5["six_params"]["n_particles"] == 24
+    assert full.particles(7) == t5["seven_params"]["n_particles"] == 35
+    assert full.max_iter == 150
+    assert p1.profile("quick") == aocs_lib.profile("quick")
+    assert aocs_lib.profile("paper").worst_case.particles(7) == 24  # the library's own rule
+
+
+def test_table3_sets_the_worst_corner_beside_p1(corners):
+    tab = papers.table_frame(corners, "table3").set_index("quantity")
+    i = int(corners["worst_corner"])
+    assert tab.loc["psi_deg", "ours"] == pytest.approx(float(corners["psi"].max()))
+    assert tab.loc["psi_deg", "paper"] == 41.26
+    assert tab.loc["psi_deg", "abs_diff"] == pytest.approx(tab.loc["psi_deg", "ours"] - 41.26)
+    for name in ("dJ11", "dphi2_deg", "drho"):
+        assert tab.loc[name, "ours"] == float(corners[name][i])
+    assert "J_pert[3,3]" in tab.index and tab.loc["member", "ours"] == i
+    assert corners["table3_ours"].attrs["paper_label"] == "P1 table 3"
+
+
+def test_table3_with_p1s_double_radian_angles_has_p1s_small_off_diagonals(tiny):
+    ds = p1.add_tables(corner_sweep(tiny, p1.space(p1.TABLE3_ANGLE_BOUND_DEG)), "corners")
+    tab = papers.table_frame(ds, "table3").set_index("quantity")
+    assert abs(tab.loc["J_pert[1,3]", "ours"]) < 2e-4
+
+
+def test_table4_per_case_beside_p1(tiny):
+    summary, members = ensembles(
+        tiny, p1.cases(), sizes=EnsembleSizes(24, 0, 60.0, 0), seed=3, progress=False
+    )
+    summary = summary.merge(p1.table4(summary))
+    for case in p1.CASES:
+        tab = papers.table_frame(summary.sel(case=case), "table4").set_index("quantity")
+        assert tab.loc["psi_deg", "ours"] == pytest.approx(members[case]["psi"].values.max())
+        assert tab.loc["n_members", "paper"] == 26492
+    assert float(summary["table4_paper"].sel(case="six_params", table4_row="psi_deg")) == 45.70
+    assert float(summary["table4_paper"].sel(case="seven_params", table4_row="psi_deg")) == 43.54
+
+
+def test_tables_5_and_6_of_a_swarm_and_their_labels_survive_netcdf(corners, tiny, tmp_path):
+    runs = {}
+    for case, space in p1.cases().items():
+        r = worst_case(
+            tiny, space, sizes=WorstCaseSizes({6: 5, 7: 3}, 2, 1), seed=1, progress=False
+        )
+        runs[case] = p1.add_tables(r, "worst_case", case)
+    t5 = papers.table_frame(runs["six_params"], "table5").set_index("quantity")
+    assert t5.loc["evaluations", "paper"] == 3144 and t5.loc["n_particles", "ours"] == 5
+    t6 = papers.table_frame(runs["seven_params"], "table6").set_index("quantity")
+    assert t6.loc["psi_deg", "ours"] == pytest.approx(float(runs["seven_params"]["psi_worst"]))
+    assert t6.loc["psi_deg", "paper"] == 49.18 and "member" not in t6.index
+    both = papers.label_tables(combine_cases(runs), "P1")  # the labels of the whole
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for name, ds in (("corners.nc", corners), ("worst_case.nc", both)):
+            with xr.open_dataset(write_netcdf(ds, tmp_path / name)) as back:
+                for var in back.data_vars.values():
+                    assert "units" in var.attrs and "long_name" in var.attrs, var.name
+                key = "table3_ours" if name == "corners.nc" else "table6_ours"
+                assert back[key].attrs["paper_label"].startswith("P1 table")
+                np.testing.assert_array_equal(
+                    back[key].attrs["paper_value"], np.ravel(back[key[:-5] + "_paper"].values)
+                )
+
+
+def test_papers_of_a_scenario():
+    assert papers.of(aocs_lib.load_scenario("drobysheva2025")) is p1
+    assert papers.of(aocs_lib.load_scenario("cubesat3u")) is None
+    assert p2.TABLES == ("P2 table 1", "P2 table 3", "P2 table 4")
+    with pytest.raises(ValueError, match="unknown paper"):
+        papers.printed_values("P3")
+
+
+#: numbers P1 or P2 print that must not appear in library code outside papers/
+PAPER_NUMBERS = (
+    "41.26",
+    "45.70",
+    "43.54",
+    "49.13",
+    "49.18",
+    "26492",
+    "3144",
+    "4900",
+    "0.298",
+    "0.0873",
+)
+
+
+def test_no_paper_number_in_the_library_outside_papers():
+    offenders = []
+    for path in LIB.rglob("*.py"):
+        if "papers" in path.parts:
+            continue
+        code = path.read_text()
+        for num in PAPER_NUMBERS:
+            # docstrings may cite (e.g. "26 492" written with a space is prose); code may not
+            for m in re.finditer(rf"(?<![\d.]){re.escape(num)}(?![\d])", code):
+                line = code[: m.start()].count("\n") + 1
+                offenders.append(f"{path.relative_to(LIB)}:{line}: {num}")
+    assert not offenders, offenders
