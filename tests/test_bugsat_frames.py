@@ -14,8 +14,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from aocs_lib.io import data_path
+from aocs_lib.telemetry.decoders import DECODERS, Decoder, Field, decoder
 from aocs_lib.telemetry.frames import (
-    SCALINGS,
     decode_frame,
     decode_receptions,
     read_frames,
@@ -63,7 +63,9 @@ def test_generator_frame_decodes_to_the_integers_put_in_and_scales_per_ksy():
     np.testing.assert_allclose(ds.fine_gyro.values[0, 1], 3225000 * 256 / 6300 / 65536)
     np.testing.assert_allclose(ds.mag_body.values[0], np.array([-400, 600, 100]) * 0.5)
     np.testing.assert_allclose(ds.temperature_imu.values[0], -36 * 0.14 + 25)
-    assert SCALINGS["sun_vector"] == 1 / 16384
+    assert DECODERS["bugsat1"].scalings["sun_body"] == (1 / 16384, 0.0)
+    assert ds.attrs["decoder"] == "satnogsdecoders.decoder.Bugsat1"
+    assert ds.attrs["norad"] == 40014 == DECODERS["bugsat1"].norad
     for name in ("sun_body", "gyro", "mag_body", "rtc_s"):
         assert ds[name].attrs["units"] and ds[name].attrs["long_name"]
 
@@ -181,3 +183,34 @@ def test_unreadable_export_rows_are_counted():
 def test_json_object_without_results_is_a_clear_error():
     with pytest.raises(ValueError, match="results"):
         read_frames({"count": 3})
+
+
+def test_unknown_satellite_is_an_error_listing_the_registered_ones():
+    with pytest.raises(ValueError, match=r"'bugsat2'.*\['bugsat1'\]"):
+        read_frames(_mixed_records(), satellite="bugsat2")
+    with pytest.raises(ValueError, match="expected one of"):
+        decoder("BugSat-1")
+
+
+def test_a_decoder_without_a_sun_vector_is_refused_when_declared():
+    clock = Field("rtc_s", ("rtc_s",), "s", "clock", integer=True)
+    with pytest.raises(ValueError, match="no field 'sun_body'"):
+        Decoder("X", 1, "Bugsat1", fields=(clock,))
+
+
+def test_a_decoder_entry_with_other_scalings_reads_the_same_frames_differently():
+    # the registry is data: a variant entry rescales without new code
+    bug = DECODERS["bugsat1"]
+    fields = tuple(
+        Field(f.name, f.raw, f.units, f.long_name, 2 * f.scale, f.offset, f.integer)
+        if f.name == "gyro"
+        else f
+        for f in bug.fields
+    )
+    variant = Decoder(
+        bug.satellite, bug.norad, bug.satnogs_class, fields, bug.time_field, bug.beacon_key
+    )
+    a = read_frames(_mixed_records())
+    b = read_frames(_mixed_records(), satellite=variant)
+    np.testing.assert_array_equal(b.gyro.values, 2 * a.gyro.values)
+    np.testing.assert_array_equal(b.sun_body.values, a.sun_body.values)

@@ -1,4 +1,4 @@
-"""BugSat-1 frames as SatNOGS distributes them -> telemetry Dataset.
+"""SatNOGS frames -> telemetry Dataset, for any satellite of the decoder registry.
 
 Two input shapes (SPEC §6 step 1):
 
@@ -7,20 +7,21 @@ Two input shapes (SPEC §6 step 1):
   each record has ``frame`` (hex, any case), ``timestamp`` (ISO-8601 UTC,
   ``Z``, optional fraction), and optionally ``observer``, ``observation_id``,
   ``app_source``.  A file may also hold a list of such pages (what
-  :mod:`aocs_lib.bugsat.fetch` writes).
+  :mod:`aocs_lib.telemetry.fetch` writes).
 * The SatNOGS DB CSV export: ``|``-delimited, no header,
   ``YYYY-mm-dd HH:MM:SS|FRAME[|observation_id|observer]``, newest first.
 
-Frames are decoded with ``satnogsdecoders.decoder.Bugsat1``.  Its
-``get_fields`` returns raw integers; the scalings written in the decoder's
-``.ksy`` are applied here (:data:`SCALINGS`).  Text messages (info field
-starting with ``:``) and broken frames are counted per reason, never fatal.
+Frames are decoded with the satellite's ``satnogsdecoders.decoder`` class
+(:data:`aocs_lib.telemetry.decoders.DECODERS`; BugSat-1: ``Bugsat1``).  Its
+``get_fields`` returns raw integers; the scalings of the decoder's ``.ksy``,
+declared in the registry, are applied here.  Text messages and broken frames are
+counted per reason, never fatal.
 
-The measurement time is the on-board clock ``rtc_s`` (UNIX seconds); the
-reception time of the first station that received the beacon is kept beside
-it.  Several stations receiving one beacon give duplicates: same bytes, or
-the same ``(rtc_s, uptime_s)`` pair (a station that flipped a bit in a field);
-the first reception is kept.
+The measurement time is the on-board clock (BugSat-1: ``rtc_s``, UNIX seconds);
+the reception time of the first station that received the beacon is kept beside
+it.  Several stations receiving one beacon give duplicates: same bytes, or the
+same beacon key (BugSat-1: ``(rtc_s, uptime_s)``; a station that flipped a bit
+in another field); the first reception is kept.
 """
 
 from __future__ import annotations
@@ -36,9 +37,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import xarray as xr
 
+from aocs_lib.telemetry.decoders import decoder as _registered
+
 __all__ = [
     "Reception",
-    "SCALINGS",
+    "SUN_NORM_TOLERANCE",
     "read_api_json",
     "read_csv_export",
     "read_receptions",
@@ -46,15 +49,6 @@ __all__ = [
     "decode_receptions",
     "read_frames",
 ]
-
-#: raw integer -> physical value, from the decoder's bugsat1.ksy ``doc`` strings
-SCALINGS = {
-    "sun_vector": 1.0 / 16384.0,  # [-] unit-vector components
-    "gyro_dps": 0.0125,  # [deg/s]
-    "fine_gyro_dps": (256.0 / 6300.0) / 65536.0,  # [deg/s]
-    "magnetometer_mg": 0.5,  # [mG]
-    "temperature_imu_c": (0.14, 25.0),  # [degC] = raw * 0.14 + 25
-}
 
 #: a decoded sun vector whose norm is off 1 by more than this is "no Sun"
 #: (the sensor reports zeros in eclipse)
@@ -206,14 +200,14 @@ def read_receptions(source, counter=None):
 # decoding
 
 
-def _decoder():
-    from satnogsdecoders import decoder
+def decode_frame(frame: bytes, satellite="bugsat1"):
+    """Decode one frame with the satellite's SatNOGS decoder.
 
-    return decoder
-
-
-def decode_frame(frame: bytes):
-    """Decode one frame.
+    Parameters
+    ----------
+    frame : bytes
+    satellite : str or Decoder
+        A key of :data:`aocs_lib.telemetry.decoders.DECODERS`.
 
     Returns
     -------
@@ -223,9 +217,10 @@ def decode_frame(frame: bytes):
     """
     import kaitaistruct
 
-    dec = _decoder()
+    spec = _registered(satellite)
+    dec, cls = spec.satnogs()
     try:
-        struct = dec.Bugsat1.from_bytes(bytes(frame))
+        struct = cls.from_bytes(bytes(frame))
         fields = dec.get_fields(struct, empty=False)
     except EOFError:
         return "broken:truncated", None
@@ -237,9 +232,9 @@ def decode_frame(frame: bytes):
         return "broken:bad_text", None
     except Exception as exc:  # noqa: BLE001 - a corrupted frame must never stop a study
         return f"broken:{type(exc).__name__}", None
-    if "message" in fields:
-        return "message", {"message": fields["message"]}
-    if "rtc_s" not in fields or "sun_vector_x" not in fields:
+    if spec.message_field in fields:
+        return "message", {"message": fields[spec.message_field]}
+    if any(k not in fields for k in spec.raw_fields):
         return "broken:not_telemetry", None
     return "telemetry", fields
 
@@ -267,7 +262,7 @@ class DecodeReport:
         }
 
 
-def decode_receptions(receptions, read_errors=None):
+def decode_receptions(receptions, read_errors=None, satellite="bugsat1"):
     """Decode, drop duplicate receptions, scale; one row per beacon.
 
     Parameters
@@ -275,11 +270,14 @@ def decode_receptions(receptions, read_errors=None):
     receptions : iterable of Reception
     read_errors : Counter, optional
         Unreadable records met while reading the export; counted as broken.
+    satellite : str or Decoder
+        A key of :data:`aocs_lib.telemetry.decoders.DECODERS`.
 
     Returns
     -------
-    rows : list of dict (sorted by rtc_s), report : DecodeReport
+    rows : list of dict (sorted by the on-board time), report : DecodeReport
     """
+    spec = _registered(satellite)
     report = DecodeReport()
     for reason, n in (read_errors or {}).items():
         report.broken += n
@@ -296,7 +294,7 @@ def decode_receptions(receptions, read_errors=None):
             if seen_bytes[rec.frame] is not None:
                 rows[seen_bytes[rec.frame]]["n_receptions"] += 1
             continue
-        kind, f = decode_frame(rec.frame)
+        kind, f = decode_frame(rec.frame, spec)
         if kind == "message":
             report.message += 1
             report.messages.append((rec.received.isoformat(), f["message"]))
@@ -306,7 +304,7 @@ def decode_receptions(receptions, read_errors=None):
             report.broken += 1
             report.reasons[kind.split(":", 1)[1]] += 1
             continue
-        key = (f["rtc_s"], f["uptime_s"])
+        key = tuple(f[k] for k in spec.beacon_key)
         if key in seen_key:
             report.duplicate += 1
             rows[seen_key[key]]["n_receptions"] += 1
@@ -314,77 +312,57 @@ def decode_receptions(receptions, read_errors=None):
             continue
         report.decoded += 1
         seen_key[key] = seen_bytes[rec.frame] = len(rows)
-        rows.append(_scaled_row(f, rec))
-    rows.sort(key=lambda r: r["rtc_s"])
+        rows.append(_scaled_row(f, rec, spec))
+    rows.sort(key=lambda r: r[spec.time_field])
     return rows, report
 
 
-def _scaled_row(f, rec):
-    s = SCALINGS
-    t_a, t_b = s["temperature_imu_c"]
-    return {
-        "rtc_s": int(f["rtc_s"]),
-        "uptime_s": int(f["uptime_s"]),
-        "reception_time": rec.received,
-        "observer": rec.observer,
-        "observation_id": rec.observation_id,
-        "n_receptions": 1,
-        "sun": [f[f"sun_vector_{a}"] * s["sun_vector"] for a in "xyz"],
-        "gyro": [f[f"gyro_{a}_dps"] * s["gyro_dps"] for a in "xyz"],
-        "fine_gyro": [f[f"fine_gyro_{a}_dps"] * s["fine_gyro_dps"] for a in "xyz"],
-        "mag": [f[f"magnetometer_{a}_mg"] * s["magnetometer_mg"] for a in "xyz"],
-        "temperature_imu": f["temperature_imu_c"] * t_a + t_b,
-        "mode": int(f["mode"]),
-    }
+def _scaled_row(f, rec, spec):
+    row = {v.name: v.value(f) for v in spec.fields}
+    row.update(
+        reception_time=rec.received,
+        observer=rec.observer,
+        observation_id=rec.observation_id,
+        n_receptions=1,
+    )
+    return row
 
 
 def _utc64(t):
     return np.datetime64(t.astimezone(_dt.timezone.utc).replace(tzinfo=None), "ns")
 
 
-def telemetry_dataset(rows, report, source="", data_source="unknown"):
-    """Rows of :func:`decode_receptions` -> Dataset (dim ``time`` = on-board time)."""
+def telemetry_dataset(rows, report, source="", data_source="unknown", satellite="bugsat1"):
+    """Rows of :func:`decode_receptions` -> Dataset (dim ``time`` = on-board time).
+
+    One variable per field of the satellite's :class:`~aocs_lib.telemetry.decoders.Decoder`,
+    plus ``sun_valid`` (a Sun vector of about unit norm: the sensor reports zeros
+    in eclipse) and the reception bookkeeping.
+    """
+    spec = _registered(satellite)
     n = len(rows)
     time = np.array(
-        [np.datetime64(r["rtc_s"], "s").astype("datetime64[ns]") for r in rows],
+        [np.datetime64(r[spec.time_field], "s").astype("datetime64[ns]") for r in rows],
         dtype="datetime64[ns]",
     )
-
-    def arr(key):
-        return np.array([r[key] for r in rows], dtype=float).reshape(n, -1)
-
-    sun = arr("sun").reshape(n, 3)
-    norm = np.linalg.norm(sun, axis=1)
-    ds = xr.Dataset(
+    variables = {}
+    for fld in spec.fields:
+        attrs = _a(fld.units, fld.long_name)
+        if fld.integer:
+            variables[fld.name] = ("time", np.array([r[fld.name] for r in rows], np.int64), attrs)
+        elif len(fld.raw) == 1:
+            variables[fld.name] = ("time", np.array([r[fld.name] for r in rows], float), attrs)
+        else:
+            values = np.array([r[fld.name] for r in rows], dtype=float).reshape(n, len(fld.raw))
+            variables[fld.name] = (("time", "axis"), values, attrs)
+    norm = np.linalg.norm(variables["sun_body"][1], axis=1)
+    variables["sun_valid"] = (
+        "time",
+        np.abs(norm - 1.0) < SUN_NORM_TOLERANCE,
+        _a("1", f"sun vector present (|S| within {SUN_NORM_TOLERANCE} of 1)"),
+    )
+    variables.update(
         {
-            "sun_body": (("time", "axis"), sun, _a("1", "sun vector in body axes (raw/16384)")),
-            "sun_valid": (
-                "time",
-                np.abs(norm - 1.0) < SUN_NORM_TOLERANCE,
-                _a("1", f"sun vector present (|S| within {SUN_NORM_TOLERANCE} of 1)"),
-            ),
-            "gyro": (("time", "axis"), arr("gyro").reshape(n, 3), _a("deg/s", "gyro rate")),
-            "fine_gyro": (
-                ("time", "axis"),
-                arr("fine_gyro").reshape(n, 3),
-                _a("deg/s", "fine gyro rate"),
-            ),
-            "mag_body": (
-                ("time", "axis"),
-                arr("mag").reshape(n, 3),
-                _a("mG", "magnetometer, body axes"),
-            ),
-            "temperature_imu": ("time", arr("temperature_imu")[:, 0], _a("degC", "IMU temp")),
-            "rtc_s": (
-                "time",
-                np.array([r["rtc_s"] for r in rows], dtype=np.int64),
-                _a("s", "on-board clock, UNIX seconds"),
-            ),
-            "uptime_s": (
-                "time",
-                np.array([r["uptime_s"] for r in rows], dtype=np.int64),
-                _a("s", "uptime"),
-            ),
             "reception_time": (
                 "time",
                 np.array([_utc64(r["reception_time"]) for r in rows], dtype="datetime64[ns]"),
@@ -405,18 +383,23 @@ def telemetry_dataset(rows, report, source="", data_source="unknown"):
                 np.array([r["observation_id"] for r in rows], dtype=np.int64),
                 _a("1", "SatNOGS observation id (-1 unknown)"),
             ),
-        },
+        }
+    )
+    ds = xr.Dataset(
+        variables,
         coords={
-            "time": ("time", time, {"long_name": "on-board time rtc_s (UTC)"}),
+            "time": ("time", time, {"long_name": f"on-board time {spec.time_field} (UTC)"}),
             "axis": ["x", "y", "z"],
         },
     )
     ds.attrs.update(
         {
-            "title": "BugSat-1 beacon telemetry",
+            "title": f"{spec.satellite} beacon telemetry",
             "source": str(source),
             "data_source": data_source,
-            "decoder": "satnogsdecoders.decoder.Bugsat1",
+            "satellite": spec.satellite,
+            "norad": int(spec.norad),
+            "decoder": f"satnogsdecoders.decoder.{spec.satnogs_class}",
             "frame_counts": json.dumps(report.as_dict()),
         }
     )
@@ -430,7 +413,7 @@ def _a(units, long_name):
     return {"units": units, "long_name": long_name}
 
 
-def read_frames(source, data_source=None):
+def read_frames(source, satellite="bugsat1", *, data_source=None):
     """Read a SatNOGS export (JSON or CSV, path or text or parsed) -> telemetry Dataset.
 
     The Dataset's ``frame_counts`` attr (JSON) and ``n_decoded``, ``n_duplicate``,
@@ -440,9 +423,17 @@ def read_frames(source, data_source=None):
     Parameters
     ----------
     source : path (or list of paths), text, or already-parsed JSON
+    satellite : str or Decoder
+        A key of :data:`aocs_lib.telemetry.decoders.DECODERS` (``"bugsat1"``).
     data_source : str, optional
         ``"synthetic"`` or ``"real"``, stored in the attrs.
+
+    Raises
+    ------
+    ValueError
+        For a satellite without a registered decoder (the message lists them).
     """
+    spec = _registered(satellite)
     sources = (
         list(source)
         if isinstance(source, (list, tuple))
@@ -454,10 +445,10 @@ def read_frames(source, data_source=None):
     receptions = []
     for src in sources:
         receptions += read_receptions(src, counter)
-    rows, report = decode_receptions(receptions, counter)
+    rows, report = decode_receptions(receptions, counter, spec)
     name = ";".join(
         str(s) for s in sources if isinstance(s, (str, os.PathLike)) and os.path.exists(s)
     )
     if data_source is None:
         data_source = "synthetic" if "synthetic" in name.lower() else "real" if name else "unknown"
-    return telemetry_dataset(rows, report, source=name, data_source=data_source)
+    return telemetry_dataset(rows, report, source=name, data_source=data_source, satellite=spec)
