@@ -14,11 +14,14 @@ import xarray as xr
 from scipy.optimize import least_squares
 
 from aocs_lib.io import data_path
+from aocs_lib.papers import p2
 from aocs_lib.physics.rotations import dcm_232
 from aocs_lib.telemetry import fit as F
 from aocs_lib.telemetry import reconstruct
-from aocs_lib.telemetry.reconstruct import CHI2_2_999, compare_with_truth
-from aocs_lib.telemetry.synthetic import P2_INTERVALS, _perturb_direction
+from aocs_lib.telemetry.fit import CHI2_2_999
+from aocs_lib.telemetry.synthetic import _perturb_direction, compare_with_truth
+
+P2_INTERVALS = p2.INTERVALS
 
 FRAMES = str(data_path("bugsat1", "bugsat1_synthetic_frames.json"))
 TLES = str(data_path("bugsat1", "bugsat1_synthetic_tle.txt"))
@@ -105,7 +108,7 @@ def test_euler_fit_recovers_truth_on_interval_2():
 
 @pytest.mark.slow
 def test_euler_recovers_all_five_intervals_and_joint_mu():
-    ds = reconstruct(FRAMES, TLES, model="euler", profile="paper", seed=0, joint=True)
+    ds = reconstruct(FRAMES, TLES, p2.intervals(), model="euler", profile="paper", joint=True)
     rows = compare_with_truth(ds, xr.open_dataset(TRUTH))
     for r in rows:
         assert np.all(np.abs(r["omega_z"]) < 3) and np.all(np.abs(r["omega_err"]) < 0.05), r
@@ -123,6 +126,8 @@ def test_reconstruct_takes_read_objects_and_datetime_intervals():
     start = dt.datetime(2022, 5, 15, 8, 41, tzinfo=dt.timezone.utc)
     ds = reconstruct(read_frames(FRAMES), read_tles(TLES), [(start, 6420)], profile="quick")
     assert ds.sizes["interval"] == 1 and int(ds.n_vectors[0]) == 117
-    assert "p2_omega" not in ds  # P2 reference values only for P2's own intervals
+    assert "p2_omega" not in ds  # the library attaches no paper's values
     with pytest.raises(ValueError, match="no time zone"):
         reconstruct(FRAMES, TLES, [(dt.datetime(2022, 5, 15), 6420)])
+    with pytest.raises(ValueError, match=r"intervals = None; give \[\(start_utc, duration_s\)"):
+        reconstruct(FRAMES, TLES, None)

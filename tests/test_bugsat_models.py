@@ -21,9 +21,9 @@ from aocs_lib.telemetry.models import (
     euler_motion,
     euler_sun,
     inertia_from_ratios,
+    p2_reachable,
     reference_euler_motion,
 )
-from aocs_lib.telemetry.synthetic import p2_reachable
 
 RNG = np.random.default_rng(7)
 A0 = dcm_232(0.3, 1.0, 0.5)

@@ -6,9 +6,10 @@ import numpy as np
 import xarray as xr
 
 from aocs_lib.io import data_path
+from aocs_lib.papers import p2
 from aocs_lib.telemetry.frames import read_frames
 from aocs_lib.telemetry.intervals import parse_intervals
-from aocs_lib.telemetry.synthetic import P2_INTERVALS, TRUTH_DEFAULTS
+from aocs_lib.telemetry.synthetic import TRUTH_DEFAULTS, write_dataset
 
 
 def test_truth_file_documents_mu_rates_and_is_labelled_synthetic():
@@ -25,7 +26,7 @@ def test_truth_file_documents_mu_rates_and_is_labelled_synthetic():
 def test_each_interval_has_p2_counts_eclipse_gaps_and_starts_near_its_start():
     ds = read_frames(str(data_path("bugsat1", "bugsat1_synthetic_frames.json")))
     t = ds.time.values
-    for (start, dur), (_, _, n) in zip(parse_intervals(None), P2_INTERVALS, strict=True):
+    for (start, dur), (_, _, n) in zip(parse_intervals(p2.intervals()), p2.INTERVALS, strict=True):
         lo = np.datetime64(start.replace(tzinfo=None), "ns")
         m = (t >= lo) & (t <= lo + np.timedelta64(int(dur), "s"))
         assert int(ds.sun_valid.values[m].sum()) == n
@@ -33,3 +34,20 @@ def test_each_interval_has_p2_counts_eclipse_gaps_and_starts_near_its_start():
     # the sunlit vectors are unit vectors to the 1/16384 quantisation
     norms = np.linalg.norm(ds.sun_body.values[ds.sun_valid.values], axis=1)
     assert np.abs(norms - 1).max() < 3e-4
+
+
+def test_regenerating_the_shipped_set_gives_the_same_files(tmp_path):
+    # the generator is the documentation of the synthetic set: it must still make it
+    write_dataset(tmp_path)
+    shipped = data_path("bugsat1")
+    for name in (
+        "bugsat1_synthetic_frames.json",
+        "bugsat1_synthetic_frames.csv",
+        "bugsat1_synthetic_tle.txt",
+    ):
+        assert (tmp_path / name).read_bytes() == (shipped / name).read_bytes(), name
+    with (
+        xr.open_dataset(tmp_path / "bugsat1_synthetic_truth.nc") as new,
+        xr.open_dataset(shipped / "bugsat1_synthetic_truth.nc") as old,
+    ):
+        xr.testing.assert_identical(new, old)

@@ -1,4 +1,9 @@
-"""Tables and figures of the BugSat-1 study (P2 tables 1, 3, 4; figures 4-11), ours beside P2's."""
+"""Figures and tables of a telemetry reconstruction (:func:`aocs_lib.telemetry.reconstruct`).
+
+Each figure shows one thing of the Dataset, titled for what it shows; which paper
+figure it reproduces is the paper module's business (``aocs_lib.papers.p2.FIGURES``,
+P2 figs. 4-11), as are P2's table layouts (``aocs_lib.papers.p2.table1`` ...).
+"""
 
 from __future__ import annotations
 
@@ -6,18 +11,13 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from aocs_lib.telemetry.reconstruct import p2_reference
-
 __all__ = [
     "frame_counts",
-    "table1",
-    "table3",
-    "table4",
     "truth_table",
-    "fig4_gyro",
-    "fig_sun_fit",
-    "fig10_sphere",
-    "fig11_hodographs",
+    "gyro_rates",
+    "sun_fit",
+    "momentum_sphere",
+    "hodographs",
     "combine_models",
 ]
 
@@ -32,82 +32,12 @@ def frame_counts(telemetry):
     return pd.Series(row, name="frames")
 
 
-def table1(ds):
-    """P2 table 1: start, length, number of vectors - ours beside P2's."""
-    ref = p2_reference()["table1"] if "p2_n_vectors" in ds else None
-    df = pd.DataFrame(
-        {
-            "start (UTC)": pd.to_datetime(ds.start.values),
-            "duration [s]": ds.duration_s.values,
-            "vectors (ours)": ds.n_vectors.values,
-        },
-        index=pd.Index(ds.interval.values, name="interval"),
-    )
-    if ref:
-        df["duration [s] (P2)"] = [r["duration_s"] for r in ref]
-        df["vectors (P2)"] = [r["n_vectors"] for r in ref]
-    return df
-
-
 def _fmt_vec(v, nd=3):
     return "[" + " ".join(f"{x:.{nd}f}" for x in v) + "]"
 
 
-def table3(ds):
-    """P2 table 3 for one model: |omega|, omega, delta omega, psi, alpha, sigma_J, delta_S."""
-    rows = []
-    for i in range(ds.sizes["interval"]):
-        r = {
-            "|omega| [deg/s]": f"{ds.omega_norm.values[i]:.3f}",
-            "omega(t0) [deg/s]": _fmt_vec(ds.omega.values[i]),
-            "d omega x1e-3 [deg/s]": _fmt_vec(ds.omega_sigma.values[i] * 1e3, 1),
-            "psi [deg]": f"{ds.psi.values[i]:.0f}",
-            "d psi": f"{ds.psi_sigma.values[i]:.1f}",
-            "alpha [deg]": f"{ds.alpha.values[i]:.0f}",
-            "d alpha": f"{ds.alpha_sigma.values[i]:.1f}",
-            "sigma_J": f"{ds.sigma_J.values[i]:.3f}",
-            "delta_S [deg]": f"{ds.delta_S.values[i]:.2f}",
-            "P2 form ok": bool(ds.alpha_range_ok.values[i]),
-        }
-        if "mu" in ds:
-            r["mu (fit)"] = f"{ds.mu.values[i]:.3f} +- {ds.mu_sigma.values[i]:.3f}"
-        if "p2_omega" in ds:
-            r["P2 omega(t0)"] = _fmt_vec(ds.p2_omega.values[i])
-            r["P2 psi/alpha"] = f"{ds.p2_psi.values[i]:.0f} / {ds.p2_alpha.values[i]:.0f}"
-            r["P2 sigma_J / delta_S"] = (
-                f"{ds.p2_sigma_J.values[i]:.2f} / {ds.p2_delta_S.values[i]:.1f}"
-            )
-        rows.append(r)
-    return pd.DataFrame(rows, index=pd.Index(ds.interval.values, name="interval"))
-
-
-def table4(ds):
-    """P2 table 4: alpha_k, precession rate, epsilon, mu mean and sigma - ours beside P2's."""
-    df = pd.DataFrame(
-        {
-            "alpha_k [deg]": ds.alpha_k.values.round(2),
-            "precession rate [deg/s]": ds.precession_rate.values.round(3),
-            "epsilon [deg]": ds.epsilon.values.round(1),
-            "mu, P2 formula (mean)": ds.mu_p2_formula.values.round(3),
-            "mu, P2 formula (sigma)": ds.mu_p2_formula_sigma.values.round(3),
-            "mu = (w_n/w_y)ctg(alpha_k) - 1": ds.mu_precession.values.round(3),
-        },
-        index=pd.Index(ds.interval.values, name="interval"),
-    )
-    if "mu" in ds:
-        df["mu (Euler fit)"] = ds.mu.values.round(3)
-        df["mu sigma (Euler fit)"] = ds.mu_sigma.values.round(3)
-    if "p2_alpha_k" in ds:
-        df["P2 alpha_k"] = ds.p2_alpha_k.values
-        df["P2 rate"] = ds.p2_precession_rate.values
-        df["P2 epsilon"] = ds.p2_epsilon.values
-        df["P2 mu"] = ds.p2_mu_mean.values
-        df["P2 sigma_mu"] = ds.p2_mu_sigma.values
-    return df
-
-
 def truth_table(rows):
-    """:func:`pipeline.compare_with_truth` rows as a DataFrame."""
+    """:func:`aocs_lib.telemetry.synthetic.compare_with_truth` rows as a DataFrame."""
     out = []
     for r in rows:
         d = {
@@ -129,8 +59,16 @@ def truth_table(rows):
     return pd.DataFrame(out).set_index("interval")
 
 
-def fig4_gyro(telemetry, start, duration_s, ax=None):
-    """P2 fig. 4: gyro rates over an interval."""
+def gyro_rates(telemetry, start, duration_s, ax=None, title="body rate telemetry"):
+    """Gyro rates over an interval (P2 fig. 4 for P2's interval 1).
+
+    Raises
+    ------
+    ValueError
+        For telemetry without a gyro (a table gives none).
+    """
+    if "gyro" not in telemetry:
+        raise ValueError("telemetry has no 'gyro' variable (frames of a satellite with a gyro)")
     import matplotlib.pyplot as plt
 
     ax = ax or plt.subplots(figsize=(8, 3))[1]
@@ -144,12 +82,13 @@ def fig4_gyro(telemetry, start, duration_s, ax=None):
     ax.set_xlabel("time since interval start [s]")
     ax.set_ylabel("gyro [deg/s]")
     ax.legend(ncol=3)
-    ax.set_title("Fig. 4: body rate telemetry, interval 1")
+    ax.set_title(title)
     return ax.figure
 
 
-def fig_sun_fit(ds, i, ds_other=None, label="", other_label=""):
-    """P2 figs. 5-9: measured and modelled Sun components against vector number (gaps cut)."""
+def sun_fit(ds, i, ds_other=None, label="", other_label="", title=None):
+    """Measured and modelled Sun components of interval ``i`` (0-based) against vector
+    number, gaps cut (P2 figs. 5-9)."""
     import matplotlib.pyplot as plt
 
     n = int(ds.n_vectors.values[i])
@@ -164,12 +103,13 @@ def fig_sun_fit(ds, i, ds_other=None, label="", other_label=""):
         ax.set_ylabel(f"S_{a}")
     axes[0].legend(ncol=3, fontsize=8)
     axes[-1].set_xlabel("vector number (gaps between passes cut)")
-    fig.suptitle(f"Fig. {5 + i}: interval {i + 1}, Sun vector in body axes")
+    fig.suptitle(title or f"interval {i + 1}: Sun vector in body axes")
     return fig
 
 
-def fig10_sphere(ds):
-    """P2 fig. 10: K (thin) and the Sun (thick) per interval on the unit sphere, inertial axes."""
+def momentum_sphere(ds, title="angular momentum K (thin) and Sun (thick), GCRS"):
+    """K (thin) and the Sun (thick) per interval on the unit sphere, inertial axes
+    (P2 fig. 10)."""
     import matplotlib.pyplot as plt
 
     fig = plt.figure(figsize=(6, 6))
@@ -184,12 +124,12 @@ def fig10_sphere(ds):
         ax.quiver(0, 0, 0, *S, color=c, lw=3, arrow_length_ratio=0.08)
         ax.text(*(1.1 * K), f"K{i + 1}", color=c)
     ax.set_box_aspect((1, 1, 1))
-    ax.set_title("Fig. 10: angular momentum K (thin) and Sun (thick), GCRS")
+    ax.set_title(title)
     return fig
 
 
-def fig11_hodographs(ds):
-    """P2 fig. 11: hodograph of body Y (spiral) and the Sun (smooth) in O2, per interval."""
+def hodographs(ds, title="body Y axis (blue) and Sun (orange) in O2"):
+    """Hodograph of body Y (spiral) and the Sun (smooth) in O2, per interval (P2 fig. 11)."""
     import matplotlib.pyplot as plt
 
     n = ds.sizes["interval"]
@@ -206,7 +146,7 @@ def fig11_hodographs(ds):
         ax.set_zlabel("Zo")
         ax.set(xlim=(-1, 1), ylim=(-1, 1), zlim=(-1, 1))
         ax.set_box_aspect((1, 1, 1))
-    fig.suptitle("Fig. 11: body Y axis (blue) and Sun (orange) in O2")
+    fig.suptitle(title)
     return fig
 
 
@@ -232,6 +172,9 @@ def combine_models(ds_const, ds_euler):
     attrs["created"] = ds_euler.attrs.get("created", "")
     attrs["git_revision"] = ds_euler.attrs.get("git_revision", "unknown")
     attrs["models"] = "constant_omega, euler"
-    attrs["title"] = "BugSat-1 rotation reconstruction (constant-omega and Euler models)"
+    attrs["title"] = (
+        f"{ds_euler.attrs.get('satellite', '')} rotation reconstruction "
+        "(constant-omega and Euler models)"
+    ).strip()
     both.attrs = attrs
     return both

@@ -2,10 +2,12 @@
 
 Usage (what ``make fetch-bugsat1`` runs)::
 
-    SATNOGS_DB_TOKEN=... python -m aocs_lib.bugsat.fetch --out data/bugsat1/raw
+    SATNOGS_DB_TOKEN=... python -m aocs_lib.telemetry.fetch --out data/bugsat1/raw
 
-For every interval (default: P2 table 1, each widened by ``--margin-s``) it
-requests ``GET {base}/api/telemetry/?satellite=40014&start=...&end=...`` with
+For every interval (``--start``/``--end``, or by default P2 table 1 from
+:mod:`aocs_lib.papers.p2`, each widened by ``--margin-s``) it requests
+``GET {base}/api/telemetry/?satellite=<NORAD>&start=...&end=...`` (the NORAD number
+of ``--satellite`` in :data:`aocs_lib.telemetry.decoders.DECODERS`) with
 ``Authorization: Token $SATNOGS_DB_TOKEN``, follows the ``next`` links of the
 cursor-paginated pages (a bare-list answer from an older server is one page;
 an RFC 5988 ``Link: <...>; rel="next"`` header is followed too), waits
@@ -13,13 +15,13 @@ an RFC 5988 ``Link: <...>; rel="next"`` header is followed too), waits
 ``Retry-After``.  Plain ``requests`` is used: the generated SatNOGS API client
 drops the ``timestamp`` field.  Each interval is saved as one page object
 ``{"next": null, "previous": null, "results": [...]}`` in
-``frames_<start>_<end>.json``, which :func:`aocs_lib.bugsat.frames.read_frames`
+``frames_<start>_<end>.json``, which :func:`aocs_lib.telemetry.frames.read_frames`
 reads.
 
-TLEs: ``{base}/api/tle/?norad_cat_id=40014`` gives the current set only; a
+TLEs: ``{base}/api/tle/?norad_cat_id=<NORAD>`` gives the current set only; a
 2022 history has to come from Space-Track (``gp_history``, account needed) and
 can be passed with ``--tle-history FILE``: it is validated line by line and
-copied to ``raw/tle_40014.txt``.
+copied to ``raw/tle_<NORAD>.txt`` (``tle_40014.txt`` for BugSat-1).
 """
 
 from __future__ import annotations
@@ -33,10 +35,12 @@ import sys
 import time
 from pathlib import Path
 
+from aocs_lib.telemetry.decoders import DECODERS, decoder
+
 __all__ = ["FetchError", "fetch_telemetry", "fetch_tle", "main"]
 
 DEFAULT_BASE = "https://db.satnogs.org"
-NORAD = 40014
+NORAD = DECODERS["bugsat1"].norad
 
 
 class FetchError(RuntimeError):
@@ -155,14 +159,24 @@ def _intervals(args):
         s = _dt.datetime.fromisoformat(args.start.replace("Z", "+00:00"))
         e = _dt.datetime.fromisoformat(args.end.replace("Z", "+00:00"))
         return [(s, e)]
+    from aocs_lib.papers import p2  # the default: the intervals P2 studied
+
     pad = _dt.timedelta(seconds=args.margin_s)
-    return [(s - pad, s + _dt.timedelta(seconds=d) + pad) for s, d in parse_intervals(None)]
+    return [
+        (s - pad, s + _dt.timedelta(seconds=d) + pad) for s, d in parse_intervals(p2.intervals())
+    ]
 
 
 def main(argv=None):
     """Command line: see the module docstring; returns the exit status."""
     p = argparse.ArgumentParser(
-        prog="python -m aocs_lib.bugsat.fetch", description=__doc__.split("\n")[0]
+        prog="python -m aocs_lib.telemetry.fetch", description=__doc__.split("\n")[0]
+    )
+    p.add_argument(
+        "--satellite",
+        default="bugsat1",
+        choices=sorted(DECODERS),
+        help="registered satellite (its NORAD number is requested)",
     )
     p.add_argument("--out", default="data/bugsat1/raw", help="output folder")
     p.add_argument("--base-url", default=os.environ.get("SATNOGS_DB_URL", DEFAULT_BASE))
@@ -175,6 +189,7 @@ def main(argv=None):
     p.add_argument("--tle-history", help="a validated multi-TLE file to copy (e.g. Space-Track)")
     p.add_argument("--no-tle", action="store_true", help="skip the TLE download")
     args = p.parse_args(argv)
+    norad = decoder(args.satellite).norad
     token = os.environ.get("SATNOGS_DB_TOKEN", "")
     out = Path(args.out)
     try:
@@ -190,6 +205,7 @@ def main(argv=None):
                 e,
                 token=token,
                 base_url=args.base_url,
+                norad=norad,
                 timeout=args.timeout,
                 min_interval_s=args.min_interval_s,
                 max_pages=args.max_pages,
@@ -202,17 +218,20 @@ def main(argv=None):
             from aocs_lib.telemetry.tle import read_tles
 
             tles = read_tles(args.tle_history)
-            text = "".join(f"{t.name or 'BUGSAT-1'}\n{t.line1}\n{t.line2}\n" for t in tles)
-            (out / "tle_40014.txt").write_text(text)
-            print(f"tle_40014.txt: {len(tles)} validated TLEs from {args.tle_history}")
+            name = decoder(args.satellite).satellite.upper()
+            text = "".join(f"{t.name or name}\n{t.line1}\n{t.line2}\n" for t in tles)
+            (out / f"tle_{norad}.txt").write_text(text)
+            print(f"tle_{norad}.txt: {len(tles)} validated TLEs from {args.tle_history}")
         elif not args.no_tle:
-            name, l1, l2 = fetch_tle(token=token, base_url=args.base_url, timeout=args.timeout)
+            name, l1, l2 = fetch_tle(
+                token=token, base_url=args.base_url, norad=norad, timeout=args.timeout
+            )
             from aocs_lib.telemetry.tle import validate_tle_lines
 
             validate_tle_lines(l1, l2, where="SatNOGS DB /api/tle/")
-            (out / "tle_40014_current.txt").write_text(f"{name}\n{l1}\n{l2}\n")
+            (out / f"tle_{norad}_current.txt").write_text(f"{name}\n{l1}\n{l2}\n")
             print(
-                "tle_40014_current.txt: current TLE only; for 2022 intervals pass a history "
+                f"tle_{norad}_current.txt: current TLE only; for past intervals pass a history "
                 "with --tle-history (Space-Track gp_history)"
             )
     except FetchError as exc:

@@ -19,6 +19,22 @@ Uncertainty
   The residual of two unit vectors has only two degrees of freedom (the radial
   component is second order), so ``s^2 = J / (2N - p)``; with P2's ``3N - 5``
   the errors would come out ``sqrt(3/2)`` too small (a Monte Carlo test pins this).
+
+One interval
+------------
+:func:`fit_interval` fits one model to one interval and returns an
+:class:`IntervalFit`: the constant-omega model in the **Sun gauge** first (every
+observable attitude representable; the reference for the checks below and the
+start of the Euler fit), then
+
+* ``model="constant_omega"``: P2's fit itself, ``b = (omega, psi, alpha)`` with
+  ``phi(t0) = 0`` inside P2 table 2's bounds.  If its J exceeds the Sun-gauge J
+  by more than the chi-square(2) 99.9 % point (:data:`CHI2_2_999`, in units of
+  ``s^2``), no ``phi = 0`` solution with alpha in [0, 90 deg] represents the
+  data: ``alpha_range_ok`` is False and the P2-form numbers are not a fit;
+* ``model="euler"``: the torque-free Euler model with inertia ratios, DE inside
+  :func:`euler_bounds` around the Sun-gauge solution, then polished; its
+  ``S_B(t0)`` is encoded in P2's form by :func:`p2_form_angles`.
 """
 
 from __future__ import annotations
@@ -29,26 +45,46 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import differential_evolution, least_squares
 
+from aocs_lib.profiles import NAMES as PROFILE_NAMES
+from aocs_lib.profiles import Profile, ReconstructSizes, profile
 from aocs_lib.telemetry.models import (
     attitude_p2,
     attitude_sun_gauge,
+    constant_omega_attitude,
     constant_omega_sun,
+    euler_attitude,
     euler_sun,
     inertia_from_ratios,
+    p2_reachable,
     sun_frame,
 )
 
 __all__ = [
+    "CHI2_2_999",
+    "MODELS",
     "Problem",
     "FitResult",
+    "IntervalFit",
     "problem",
     "residuals",
     "fit",
+    "fit_interval",
+    "euler_bounds",
     "gauss_newton_covariance",
     "sigma_J",
     "delta_S",
+    "sun_body_t0",
+    "p2_form_angles",
+    "attitude_series",
+    "reconstruct_sizes",
     "P2_BOUNDS",
 ]
+
+#: chi-square with 2 degrees of freedom, 99.9 % point
+CHI2_2_999 = 13.8155
+
+#: the rotation models :func:`fit_interval` fits
+MODELS = ("constant_omega", "euler")
 
 #: P2 table 2 (deg/s, deg)
 P2_BOUNDS = {
@@ -97,7 +133,7 @@ class Problem:
 
 
 def problem(kind, data, bounds=None, step_s=10.0):
-    """Build a :class:`Problem` from an interval's data (see ``pipeline.IntervalData``).
+    """Build a :class:`Problem` from an interval's data (``intervals.IntervalData``).
 
     Default bounds: P2 table 2 for ``p2``; for ``free`` the same rates with
     beta in [0, 180], lam in [0, 360]; ``euler`` needs explicit bounds.
@@ -109,7 +145,7 @@ def problem(kind, data, bounds=None, step_s=10.0):
     }[kind]
     if bounds is None:
         if kind == "euler":
-            raise ValueError("the euler problem needs bounds (see pipeline.euler_bounds)")
+            raise ValueError("the euler problem needs bounds (see fit.euler_bounds)")
         b = dict(P2_BOUNDS, beta=(0.0, 180.0), lam=(0.0, 360.0))
         bounds = tuple(b[k] for k in names)
     bounds = tuple(tuple(map(float, b)) for b in bounds)
@@ -355,3 +391,219 @@ def rms_angle_deg(prob, x):
     S = predict(prob, x)[0]
     c = np.clip(np.sum(S * prob.sun_meas, axis=1) / np.linalg.norm(S, axis=1), -1, 1)
     return float(np.degrees(np.sqrt(np.mean(np.arccos(c) ** 2))))
+
+
+# --------------------------------------------------------------------------------------
+# one interval
+
+
+def reconstruct_sizes(sizes):
+    """The DE sizes and Monte Carlo draws of a reconstruction.
+
+    Parameters
+    ----------
+    sizes : str, Profile or ReconstructSizes
+        A profile name (:data:`aocs_lib.profiles.NAMES`), whose ``.reconstruct`` is
+        taken, or the sizes themselves.
+
+    Raises
+    ------
+    ValueError
+        For an unknown profile name (naming the allowed ones) or another type.
+    """
+    if isinstance(sizes, ReconstructSizes):
+        return sizes
+    if isinstance(sizes, (str, Profile)):
+        return profile(sizes).reconstruct
+    raise ValueError(
+        f"profile = {sizes!r}; expected one of {PROFILE_NAMES} or an "
+        "aocs_lib.profiles.ReconstructSizes"
+    )
+
+
+def euler_bounds(x_free, omega_halfwidth=0.6):
+    """Euler-fit bounds around a Sun-gauge constant-omega solution ``x_free``.
+
+    Rates: +-``omega_halfwidth`` deg/s transverse (nutation), +-0.1 deg/s about Y;
+    beta +-15 deg, lam +-30 deg; mu in [0.02, 0.8]; kappa = Iz/Ix in [0.8, 1.25].
+    """
+    x = np.asarray(x_free, float)
+    return [
+        (x[0] - omega_halfwidth, x[0] + omega_halfwidth),
+        (x[1] - 0.1, x[1] + 0.1),
+        (x[2] - omega_halfwidth, x[2] + omega_halfwidth),
+        (max(0.0, x[3] - 15.0), min(180.0, x[3] + 15.0)),
+        (x[4] - 30.0, x[4] + 30.0),
+        (0.02, 0.8),
+        (0.8, 1.25),
+    ]
+
+
+def sun_body_t0(prob, x):
+    """Modelled Sun direction in body axes at t0, (3,), for parameters ``x`` (observable)."""
+    return predict(prob, x, t=np.zeros(1), sun_I=prob.sun_I[:1])[0, 0]
+
+
+def attitude_series(prob, x, t):
+    """``A_BI`` (N, 3, 3) of a fitted model at times ``t`` [s] since t0."""
+    X = np.atleast_2d(x)
+    A0 = initial_attitude(prob, X)
+    if prob.kind == "euler":
+        A, _ = euler_attitude(
+            np.radians(X[:, :3]), inertia_from_ratios(X[:, 5], X[:, 6]), A0, t, prob.step_s
+        )
+        return A[0]
+    return constant_omega_attitude(np.radians(X[:, :3]), A0, t)[0]
+
+
+def p2_form_angles(prob, x, cov, n_mc=200, seed=0):
+    """P2's ``phi(t0) = 0`` encoding ``(psi, alpha)`` of a fit's ``S_B(t0)``.
+
+    Of the (up to) two solutions of :func:`~aocs_lib.telemetry.models.p2_reachable`
+    the one with alpha in [0, 90 deg] is taken, else the one nearest 45 deg; the
+    sigmas are the spread over ``n_mc`` draws of the parameters from N(x, cov).
+
+    Returns
+    -------
+    ok : bool
+        A solution with alpha in [0, 90 deg] exists.
+    psi, alpha, psi_sigma, alpha_sigma : float [deg]
+        NaN where no solution exists (or fewer than two draws have one).
+    """
+    rng = np.random.default_rng(seed)
+    sun_O2 = prob.A_O2I0 @ prob.sun_I[0]
+
+    def enc(xx):
+        ok, sols = p2_reachable(sun_O2, sun_body_t0(prob, xx))
+        if not sols:
+            return False, np.nan, np.nan
+        inside = [s for s in sols if 0 <= s[1] <= np.pi / 2]
+        psi, alpha = (inside or sorted(sols, key=lambda s: abs(s[1] - np.pi / 4)))[0]
+        return ok, np.degrees(psi), np.degrees(alpha)
+
+    ok, psi, alpha = enc(x)
+    draws = rng.multivariate_normal(x, cov, size=n_mc, method="eigh") if n_mc else []
+    vals = np.array([enc(d)[1:] for d in draws]) if len(draws) else np.empty((0, 2))
+    dpsi = np.degrees(np.angle(np.exp(1j * np.radians(vals[:, 0] - psi)))) if len(vals) else []
+    finite = np.isfinite(vals[:, 1]) if len(vals) else np.zeros(0, bool)
+    s_psi = float(np.std(np.asarray(dpsi)[finite])) if finite.sum() > 1 else np.nan
+    s_alpha = float(np.std(vals[finite, 1])) if finite.sum() > 1 else np.nan
+    return bool(ok), psi, alpha, s_psi, s_alpha
+
+
+@dataclass(frozen=True)
+class IntervalFit:
+    """One interval fitted with one model: what :func:`fit_interval` returns.
+
+    Attributes
+    ----------
+    data : IntervalData
+        The interval's Sun vectors with the orbit and Sun at their times.
+    model : {"constant_omega", "euler"}
+    problem : Problem
+        The model fitted: kind ``"p2"`` (P2's phi(t0) = 0 angles) for
+        ``constant_omega``, ``"euler"`` for ``euler``.
+    result : FitResult
+        Its optimum ``result.x`` (omega [deg/s], angles [deg], mu, kappa [1]),
+        Gauss-Newton covariance, J, sigma_J, delta_S [deg], DE statistics.
+    sun_gauge : FitResult
+        The constant-omega fit in the Sun gauge (kind ``"free"``: every observable
+        attitude); reference of ``delta_J_sigma2``, start of the Euler fit.
+    psi_deg, alpha_deg : float
+        P2's 2-3-2 angles psi(t0), alpha(t0) with phi(t0) = 0 [deg]: fitted
+        (constant_omega) or the encoding of the fitted S_B(t0) (euler).
+    psi_sigma_deg, alpha_sigma_deg : float
+        Their 1-sigma [deg]: Gauss-Newton (constant_omega), Monte Carlo (euler).
+    alpha_range_ok : bool
+        A phi(t0) = 0 solution with alpha in [0, 90 deg] represents the data.
+    delta_J_sigma2 : float
+        ``(J_P2 - J_sun_gauge) / s^2``, ``s^2 = J_sun_gauge / (2N - 5)``; above
+        :data:`CHI2_2_999` no P2-form solution fits (NaN for euler).
+    """
+
+    data: object
+    model: str
+    problem: Problem
+    result: FitResult
+    sun_gauge: FitResult
+    psi_deg: float
+    alpha_deg: float
+    psi_sigma_deg: float
+    alpha_sigma_deg: float
+    alpha_range_ok: bool
+    delta_J_sigma2: float
+
+    @property
+    def sun_model(self):
+        """Modelled Sun vectors in body axes at the measurement times, (N, 3)."""
+        return predict(self.problem, self.result.x)[0]
+
+    @property
+    def sun_body_t0(self):
+        """Fitted Sun direction in body axes at t0, (3,)."""
+        return sun_body_t0(self.problem, self.result.x)
+
+    @property
+    def rms_angle_deg(self):
+        """RMS angle between measured and modelled Sun vectors [deg]."""
+        return rms_angle_deg(self.problem, self.result.x)
+
+
+def _gyro_at_t0(data, max_dt_s=60.0):
+    """Fine-gyro rate [deg/s] of the beacon nearest t0, if within ``max_dt_s``."""
+    tel = data.telemetry
+    if "fine_gyro" not in tel or tel.sizes["time"] == 0:
+        return None
+    dt = np.abs(
+        (tel["time"].values - np.datetime64(data.t0.replace(tzinfo=None), "ns"))
+        / np.timedelta64(1, "s")
+    )
+    i = int(np.argmin(dt))
+    g = tel["fine_gyro"].values[i]
+    if dt[i] > max_dt_s or not np.all(np.isfinite(g)) or np.linalg.norm(g) > 10:
+        return None
+    return g
+
+
+def fit_interval(data, model="constant_omega", *, seed=0, sizes="paper"):
+    """Fit one rotation model to one interval's Sun vectors (SPEC §6 steps 4-6).
+
+    Parameters
+    ----------
+    data : IntervalData
+        From :func:`aocs_lib.telemetry.intervals.interval_data`.
+    model : {"constant_omega", "euler"}
+        P2's constant body rate, or the torque-free Euler model with inertia
+        ratios ``mu = (Iy - Iz)/Ix`` and ``kappa = Iz/Ix``.
+    seed : int
+        Seed of every DE run and Monte Carlo draw.
+    sizes : str, Profile or ReconstructSizes
+        DE sizes per model and Monte Carlo draws (:func:`reconstruct_sizes`).
+
+    Returns
+    -------
+    IntervalFit
+    """
+    if model not in MODELS:
+        raise ValueError(f"model {model!r} unknown; expected one of {MODELS}")
+    sizes = reconstruct_sizes(sizes)
+    free = fit(problem("free", data), seed=seed, **sizes.constant.as_dict())
+    if model == "constant_omega":
+        prob = problem("p2", data)
+        res = fit(prob, seed=seed, **sizes.constant.as_dict())
+        s2 = free.J / (2 * data.n - 5)
+        delta_J = (res.J - free.J) / s2
+        ok = bool(delta_J < CHI2_2_999)
+        angles = (float(res.x[3]), float(res.x[4]), float(res.sigma[3]), float(res.sigma[4]))
+    else:
+        prob = problem("euler", data, bounds=euler_bounds(free.x))
+        x0 = np.r_[free.x, 0.3, 1.0]
+        extra = [x0]
+        g = _gyro_at_t0(data)
+        if g is not None:  # P2 §2: rate ranges "from the gyro telemetry"; here only a start
+            extra.append(np.r_[g, free.x[3:], 0.3, 1.0])
+        res = fit(prob, seed=seed, x0=x0, extra_starts=extra, **sizes.euler.as_dict())
+        ok, *angles = p2_form_angles(prob, res.x, res.cov, sizes.n_mc, seed)
+        delta_J = np.nan
+    psi, alpha, s_psi, s_alpha = angles
+    return IntervalFit(data, model, prob, res, free, psi, alpha, s_psi, s_alpha, ok, delta_J)

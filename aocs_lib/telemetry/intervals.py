@@ -8,10 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from aocs_lib.telemetry.geometry import Geometry, geometry
-from aocs_lib.telemetry.synthetic import P2_INTERVALS
 from aocs_lib.telemetry.tle import TLE, select_tle
 
-__all__ = ["IntervalData", "interval_data", "parse_intervals"]
+__all__ = ["IntervalData", "dense_geometry", "interval_data", "parse_intervals"]
 
 UTC = _dt.timezone.utc
 
@@ -26,10 +25,23 @@ def _as_utc(t):
     return t.astimezone(UTC)
 
 
-def parse_intervals(intervals=None):
-    """``[(start_utc, duration_s), ...]`` -> list of (datetime, float); None -> P2 table 1."""
-    if intervals is None:
-        intervals = [(s, d) for s, d, _ in P2_INTERVALS]
+def parse_intervals(intervals):
+    """``[(start_utc, duration_s), ...]`` -> list of (datetime, float).
+
+    Starts are ISO strings with a zone (``"2022-01-10T18:00:00Z"``), tz-aware
+    datetimes or datetime64 (UTC); items may carry more fields after the two
+    (a table's vector count), which are ignored.
+
+    Raises
+    ------
+    ValueError
+        For no intervals, a start without a time zone, or a duration <= 0.
+    """
+    if intervals is None or len(intervals) == 0:
+        raise ValueError(
+            f"intervals = {intervals!r}; give [(start_utc, duration_s), ...], "
+            "e.g. [('2022-01-10T18:00:00Z', 6000)]"
+        )
     out = []
     for item in intervals:
         start, duration = item[0], item[1]
@@ -77,7 +89,9 @@ def interval_data(telemetry, tles, start, duration_s, index=0, tle_mode="latest"
 
     Parameters
     ----------
-    telemetry : xarray.Dataset from :func:`aocs_lib.bugsat.frames.read_frames`
+    telemetry : xarray.Dataset
+        From :func:`aocs_lib.telemetry.frames.read_frames` or
+        :func:`aocs_lib.telemetry.table.read_table`: ``time``, ``sun_body``, ``sun_valid``.
     tles : sequence of TLE
     start : datetime or ISO string (UTC); duration_s : float
     tle_mode : "latest" (at or before the start) or "nearest"
@@ -109,3 +123,16 @@ def interval_data(telemetry, tles, start, duration_s, index=0, tle_mode="latest"
     return IntervalData(
         index, start, float(duration_s), t0, t, s / norm[:, None], norm, geo, tle, sel
     )
+
+
+def dense_geometry(data, n=600):
+    """Orbit, Sun and O2 on ``n`` regular times from t0 to the interval's last vector.
+
+    Parameters
+    ----------
+    data : IntervalData
+    n : int
+        Number of samples (the figures' and the precession cone's grid).
+    """
+    t = np.linspace(0.0, float(data.t[-1]), n)
+    return geometry(data.tle.lines, data.t0, t)

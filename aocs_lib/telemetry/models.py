@@ -59,6 +59,7 @@ __all__ = [
     "euler_sun",
     "euler_attitude",
     "reference_euler_motion",
+    "p2_reachable",
 ]
 
 
@@ -382,3 +383,33 @@ def reference_euler_motion(omega0, inertia, A0, t, rtol=1e-11, atol=1e-13):
     q = sol.y[:4].T
     q = q / np.linalg.norm(q, axis=1, keepdims=True)
     return dcm_from_quat(q), sol.y[4:].T
+
+
+def p2_reachable(sun_O2, sun_B, alpha_max=np.pi / 2):
+    """Is body Sun vector ``sun_B`` reachable as ``R3(alpha) R2(psi) sun_O2``?
+
+    P2 fixes ``phi(t0) = 0``; then the body Z axis stays in the Xo-Zo plane and
+    ``S_Bz = sin(psi) S_x + cos(psi) S_z`` limits ``|S_Bz| <= sqrt(Sx^2 + Sz^2)``;
+    ``alpha`` then follows from the x-y components.
+
+    Returns
+    -------
+    ok : bool
+        A solution with alpha in [0, alpha_max] exists.
+    solutions : list of (psi, alpha) [rad], alpha in (-pi, pi]
+    """
+    sx, sy, sz = sun_O2
+    rho = np.hypot(sx, sz)
+    bz = sun_B[2]
+    if rho < 1e-12 or abs(bz) > rho:
+        return False, []
+    base = np.arctan2(sx, sz)  # sin(psi) sx + cos(psi) sz = rho cos(psi - base)
+    d = np.arccos(np.clip(bz / rho, -1, 1))
+    sols = []
+    for psi in (base + d, base - d):
+        ux = np.cos(psi) * sx - np.sin(psi) * sz  # (R2(psi) S)_x
+        # R3(alpha) (ux, sy) = (bx, by): alpha = angle from (ux, sy) to (bx, by), clockwise
+        alpha = np.arctan2(ux * sun_B[1] - sy * sun_B[0], ux * sun_B[0] + sy * sun_B[1])
+        sols.append((float(np.mod(psi, 2 * np.pi)), float(-alpha)))
+    ok = any(0.0 <= a <= alpha_max for _, a in sols)
+    return ok, sols

@@ -27,15 +27,25 @@ Two consequences the tables make visible:
   the Euler model is what estimates it.
 * Under the torque-free Euler model K is the angular momentum exactly,
   ``alpha_k`` the mean nutation angle and mu a fitted parameter.
+
+:func:`precession` does it for one :class:`~aocs_lib.telemetry.fit.IntervalFit`
+and returns a :class:`Precession`.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
+from aocs_lib.telemetry.geometry import Geometry
+from aocs_lib.telemetry.intervals import dense_geometry
 from aocs_lib.telemetry.models import constant_omega_attitude, euler_motion, inertia_from_ratios
 
 __all__ = [
+    "Estimate",
+    "Precession",
+    "precession",
     "cone_fit",
     "windowed_cone",
     "mu_p2_formula",
@@ -113,16 +123,106 @@ def _angle(a, b):
     return np.arccos(np.clip(np.sum(a * b, axis=-1), -1, 1))
 
 
+@dataclass(frozen=True)
+class Estimate:
+    """A quantity derived from fitted parameters, with its Monte Carlo spread.
+
+    Attributes
+    ----------
+    value : float
+        At the fitted parameters.
+    mean, sigma : float
+        Mean and standard deviation (ddof 1) over draws of the parameters from
+        N(x, cov) (P2: "assuming a normal distribution"); ``mean = value`` and
+        ``sigma`` NaN without draws.
+    """
+
+    value: float
+    mean: float
+    sigma: float
+
+
+@dataclass(frozen=True)
+class Precession:
+    """P2 table 4 for one interval: the precession cone of body Y and the inertia ratio.
+
+    Attributes
+    ----------
+    K_inertial : (3,) array
+        Cone axis = angular-momentum direction, GCRS (unit).
+    alpha_k_deg : Estimate
+        Cone half-angle used for mu [deg] (inertial cone; Euler: mean nutation).
+    alpha_k_inertial_deg : Estimate
+        Half-angle of Y's cone in inertial axes [deg].
+    precession_rate_deg_s : Estimate
+        Rate of Y about K [deg/s].
+    epsilon_deg : Estimate
+        Angle between K and the Sun [deg].
+    mu_p2_formula : Estimate
+        P2's printed ``1 - (omega_n/omega_y) ctg(alpha_k)`` [1].
+    mu_precession : Estimate
+        ``(omega_n/omega_y) ctg(alpha_k) - 1 = (Iy - Iz)/Ix`` for regular precession [1].
+    y_O2, y_I : (M, 3) arrays
+        Body Y axis on ``dense.t`` in O2 (hodograph, P2 fig. 11) and in GCRS.
+    dense : Geometry
+        The grid over the interval (epoch t0) the cone was taken on.
+    alpha_k_O2_windows_deg, mu_p2_formula_O2_windows : Estimate or None
+        Constant-omega model only: from cones of Y in O2 over windows of two spin
+        periods (a diagnostic, see the module docstring).
+    mu_fit : Estimate or None
+        Euler model only: the fitted mu.
+    """
+
+    K_inertial: np.ndarray
+    alpha_k_deg: Estimate
+    alpha_k_inertial_deg: Estimate
+    precession_rate_deg_s: Estimate
+    epsilon_deg: Estimate
+    mu_p2_formula: Estimate
+    mu_precession: Estimate
+    y_O2: np.ndarray
+    y_I: np.ndarray
+    dense: Geometry
+    alpha_k_O2_windows_deg: Estimate | None = None
+    mu_p2_formula_O2_windows: Estimate | None = None
+    mu_fit: Estimate | None = None
+
+
 def _summary(values):
-    """(value at the estimate, MC mean, MC sigma) of a 1-D sample whose row 0 is the estimate."""
+    """:class:`Estimate` of a 1-D sample whose row 0 is the estimate and the rest MC draws."""
     v = np.asarray(values, float)
     if len(v) == 1:
-        return float(v[0]), float(v[0]), float("nan")
-    return float(v[0]), float(np.mean(v[1:])), float(np.std(v[1:], ddof=1))
+        return Estimate(float(v[0]), float(v[0]), float("nan"))
+    return Estimate(float(v[0]), float(np.mean(v[1:])), float(np.std(v[1:], ddof=1)))
+
+
+def precession(fit, *, n_mc=200, seed=0, n_samples=600):
+    """Precession analysis (P2 table 4) of one fitted interval.
+
+    Parameters
+    ----------
+    fit : IntervalFit
+        From :func:`aocs_lib.telemetry.fit.fit_interval`.
+    n_mc : int
+        Monte Carlo draws from N(x, cov) for the means and sigmas.
+    seed : int
+        Seed of the draws.
+    n_samples : int
+        Points of the regular grid over the interval the cone is taken on.
+
+    Returns
+    -------
+    Precession
+    """
+    dense = dense_geometry(fit.data, n_samples)
+    x, cov = fit.result.x, fit.result.cov
+    if fit.model == "euler":
+        return precession_euler(fit.problem, x, cov, dense, n_mc, seed)
+    return precession_constant_omega(fit.problem, x, cov, dense, n_mc, seed)
 
 
 def precession_constant_omega(prob, x, cov, dense, n_mc=200, seed=0):
-    """Table 4 for a constant-omega fit (P2's procedure: the Y cone in O2).
+    """Table 4 for a constant-omega fit: the inertial cone of Y (see the module docstring).
 
     Parameters
     ----------
@@ -157,23 +257,27 @@ def precession_constant_omega(prob, x, cov, dense, n_mc=200, seed=0):
     alpha_o2 = np.array(alpha_o2)
     alpha_i = np.array(alpha_i)
     eps = _angle(k_i, dense.sun_I[0][None])
-    return {
-        "K_inertial": k_i[0],
-        "alpha_k": _summary(np.degrees(alpha_i)),
-        "alpha_k_inertial": _summary(np.degrees(alpha_i)),
-        "alpha_k_O2_windows": _summary(np.degrees(alpha_o2)),
-        "precession_rate": _summary(np.degrees(np.abs(rate_o2))),
-        "epsilon": _summary(np.degrees(eps)),
-        "mu_p2_formula": _summary(mu_p2_formula(wn, wy, alpha_i)),
-        "mu_precession": _summary(mu_precession(wn, wy, alpha_i)),
-        "mu_p2_formula_O2_windows": _summary(mu_p2_formula(wn, wy, alpha_o2)),
-        "y_O2": y_O2[0],
-        "y_I": y_I[0],
-    }
+    return Precession(
+        K_inertial=k_i[0],
+        alpha_k_deg=_summary(np.degrees(alpha_i)),
+        alpha_k_inertial_deg=_summary(np.degrees(alpha_i)),
+        precession_rate_deg_s=_summary(np.degrees(np.abs(rate_o2))),
+        epsilon_deg=_summary(np.degrees(eps)),
+        mu_p2_formula=_summary(mu_p2_formula(wn, wy, alpha_i)),
+        mu_precession=_summary(mu_precession(wn, wy, alpha_i)),
+        y_O2=y_O2[0],
+        y_I=y_I[0],
+        dense=dense,
+        alpha_k_O2_windows_deg=_summary(np.degrees(alpha_o2)),
+        mu_p2_formula_O2_windows=_summary(mu_p2_formula(wn, wy, alpha_o2)),
+    )
 
 
 def precession_euler(prob, x, cov, dense, n_mc=200, seed=0):
-    """Table 4 for a torque-free Euler fit: K = angular momentum, mu fitted."""
+    """Table 4 for a torque-free Euler fit: K = angular momentum, mu fitted.
+
+    Parameters as :func:`precession_constant_omega` (``prob`` of kind "euler").
+    """
     from aocs_lib.telemetry.fit import initial_attitude
     from aocs_lib.telemetry.models import euler_attitude
 
@@ -194,15 +298,16 @@ def precession_euler(prob, x, cov, dense, n_mc=200, seed=0):
     eps = _angle(h_I, dense.sun_I[0][None])
     A, _ = euler_attitude(omega0[:1], inertia[:1], A0[:1], dense.t, prob.step_s)
     y_I = A[0, :, 1, :]
-    return {
-        "K_inertial": h_I[0],
-        "alpha_k": _summary(np.degrees(alpha_k)),
-        "alpha_k_inertial": _summary(np.degrees(alpha_k)),
-        "precession_rate": _summary(np.degrees(rate)),
-        "epsilon": _summary(np.degrees(eps)),
-        "mu_p2_formula": _summary(mu_p2_formula(wn, wy, alpha_k)),
-        "mu_precession": _summary(mu_precession(wn, wy, alpha_k)),
-        "mu_fit": _summary(X[:, 5]),
-        "y_O2": np.einsum("mij,mj->mi", dense.A_O2I, y_I),
-        "y_I": y_I,
-    }
+    return Precession(
+        K_inertial=h_I[0],
+        alpha_k_deg=_summary(np.degrees(alpha_k)),
+        alpha_k_inertial_deg=_summary(np.degrees(alpha_k)),
+        precession_rate_deg_s=_summary(np.degrees(rate)),
+        epsilon_deg=_summary(np.degrees(eps)),
+        mu_p2_formula=_summary(mu_p2_formula(wn, wy, alpha_k)),
+        mu_precession=_summary(mu_precession(wn, wy, alpha_k)),
+        y_O2=np.einsum("mij,mj->mi", dense.A_O2I, y_I),
+        y_I=y_I,
+        dense=dense,
+        mu_fit=_summary(X[:, 5]),
+    )

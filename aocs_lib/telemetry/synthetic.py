@@ -43,33 +43,26 @@ import numpy as np
 import xarray as xr
 
 from aocs_lib.io import write_netcdf
+from aocs_lib.papers import p2
 from aocs_lib.physics.environment import eci_to_ecef, igrf_field_eci, sun_position_eci
 from aocs_lib.physics.rotations import R2, R3, quat_from_dcm
 from aocs_lib.telemetry.geometry import geometry, utc_datetimes
-from aocs_lib.telemetry.models import attitude_p2, reference_euler_motion
+from aocs_lib.telemetry.models import attitude_p2, p2_reachable, reference_euler_motion
 from aocs_lib.telemetry.tle import format_tle
 
 __all__ = [
-    "P2_INTERVALS",
     "TRUTH_DEFAULTS",
     "ax25_ui_frame",
     "beacon_info",
     "message_frame",
     "generate",
     "write_dataset",
-    "p2_reachable",
+    "compare_with_truth",
+    "truth_as_table",
+    "truth_state_at",
 ]
 
 UTC = _dt.timezone.utc
-
-#: P2 table 1: (start UTC, duration [s], number of sun vectors)
-P2_INTERVALS = (
-    ("2022-01-10T18:13:00Z", 6370, 113),
-    ("2022-02-05T07:45:00Z", 6550, 119),
-    ("2022-03-27T02:20:00Z", 6180, 89),
-    ("2022-04-24T08:47:00Z", 6480, 137),
-    ("2022-05-15T08:41:00Z", 6420, 117),
-)
 
 TRUTH_DEFAULTS = {
     "inertia": (1.0, 1.33, 1.03),
@@ -156,36 +149,6 @@ def message_frame(text: str, src="LU7AA", dest="CQ") -> bytes:
 
 # --------------------------------------------------------------------------------------
 # truth
-
-
-def p2_reachable(sun_O2, sun_B, alpha_max=np.pi / 2):
-    """Is body Sun vector ``sun_B`` reachable as ``R3(alpha) R2(psi) sun_O2``?
-
-    P2 fixes ``phi(t0) = 0``; then the body Z axis stays in the Xo-Zo plane and
-    ``S_Bz = sin(psi) S_x + cos(psi) S_z`` limits ``|S_Bz| <= sqrt(Sx^2 + Sz^2)``;
-    ``alpha`` then follows from the x-y components.
-
-    Returns
-    -------
-    ok : bool
-        A solution with alpha in [0, alpha_max] exists.
-    solutions : list of (psi, alpha) [rad], alpha in (-pi, pi]
-    """
-    sx, sy, sz = sun_O2
-    rho = np.hypot(sx, sz)
-    bz = sun_B[2]
-    if rho < 1e-12 or abs(bz) > rho:
-        return False, []
-    base = np.arctan2(sx, sz)  # sin(psi) sx + cos(psi) sz = rho cos(psi - base)
-    d = np.arccos(np.clip(bz / rho, -1, 1))
-    sols = []
-    for psi in (base + d, base - d):
-        ux = np.cos(psi) * sx - np.sin(psi) * sz  # (R2(psi) S)_x
-        # R3(alpha) (ux, sy) = (bx, by): alpha = angle from (ux, sy) to (bx, by), clockwise
-        alpha = np.arctan2(ux * sun_B[1] - sy * sun_B[0], ux * sun_B[0] + sy * sun_B[1])
-        sols.append((float(np.mod(psi, 2 * np.pi)), float(-alpha)))
-    ok = any(0.0 <= a <= alpha_max for _, a in sols)
-    return ok, sols
 
 
 @dataclass(frozen=True)
@@ -296,7 +259,7 @@ def _passes(duration, rng, n_pass):
     return list(zip(starts, starts + lengths, strict=True))
 
 
-def generate(seed=20220110, config=None, intervals=P2_INTERVALS):
+def generate(seed=20220110, config=None, intervals=p2.INTERVALS):
     """Generate receptions (with truth) for the P2 intervals.
 
     Returns
@@ -552,6 +515,104 @@ def truth_state_at(truth, k, when):
     tt = np.concatenate([[0.0], t]) if t.min() > 0 else t
     A, w = reference_euler_motion(omega0, truth["inertia"].values[k], A0, np.maximum(tt, 0.0))
     return (A[1:], w[1:]) if t.min() > 0 else (A, w)
+
+
+def truth_as_table(truth):
+    """The truth's sunlit beacons as a telemetry table (:mod:`aocs_lib.telemetry.table`).
+
+    Columns ``time_utc`` (ISO-8601 Z, the beacon's on-board time), ``sun_x/y/z`` (the
+    Sun in body axes with sensor noise, before the frames' 1/16384 quantisation) and
+    ``mag_x/y/z`` [nT] (IGRF-14 in body axes, without the magnetometer's noise).
+    Beacons in eclipse are left out: the sensor sees no Sun there.
+
+    Parameters
+    ----------
+    truth : Dataset ``data/bugsat1/bugsat1_synthetic_truth.nc``
+
+    Returns
+    -------
+    pandas.DataFrame
+    """
+    import pandas as pd
+
+    lit = ~truth["beacon_eclipse"].values
+    t = truth["beacon_rtc_s"].values[lit]
+    sun = truth["beacon_sun_body"].values[lit]
+    mag_nT = truth["beacon_mag_body"].values[lit] * 100.0  # 1 mG = 100 nT
+    return pd.DataFrame(
+        {
+            "time_utc": [_iso(float(x)) for x in t],
+            **{f"sun_{a}": sun[:, j] for j, a in enumerate("xyz")},
+            **{f"mag_{a}": mag_nT[:, j] for j, a in enumerate("xyz")},
+        }
+    )
+
+
+def compare_with_truth(result, truth):
+    """Errors of a reconstruction against the synthetic truth, per interval.
+
+    Observables only where the Sun-only fit cannot see more: the Sun in body
+    axes at t0 and the angle epsilon between K (angular momentum) and the Sun;
+    the body rate at t0 (for the constant-omega model also against the true
+    interval-mean rate); mu; the full attitude at t0 once the magnetometer has
+    fixed the rotation about the Sun line.
+
+    Parameters
+    ----------
+    result : Dataset from :func:`aocs_lib.telemetry.reconstruct` on the synthetic set
+        (frames, or the truth written as a table)
+    truth : Dataset ``data/bugsat1/bugsat1_synthetic_truth.nc``
+
+    Returns
+    -------
+    list of dict, one per interval of ``result``
+    """
+    from aocs_lib.telemetry.attitude import angle_between_dcms
+
+    rows = []
+    for i in range(result.sizes["interval"]):
+        # the truth interval is the one whose start matches (results number from 1)
+        dt_start = np.abs(
+            (truth["start"].values - result["start"].values[i]) / np.timedelta64(1, "s")
+        )
+        k = int(np.argmin(dt_start))
+        if dt_start[k] > 1.0:
+            raise ValueError(
+                f"result interval starting {result['start'].values[i]} is not in the truth file"
+            )
+        t0 = result["t0"].values[i].astype("datetime64[us]").astype(_dt.datetime)
+        t0 = t0.replace(tzinfo=_dt.timezone.utc)
+        A, w = truth_state_at(truth, int(k), [t0])
+        sun_I = result["sun_inertial_t0"].values[i]
+        sb_true = A[0] @ sun_I
+        inertia = truth["inertia"].values[k]
+        h_I = A[0].T @ (inertia * w[0])
+        eps_true = np.degrees(np.arccos(np.clip(h_I @ sun_I / np.linalg.norm(h_I), -1, 1)))
+        # true interval-mean body rate (what the constant-omega model can return)
+        sel = truth["beacon_interval"].values == k
+        w_mean = truth["beacon_omega"].values[sel].mean(axis=0)
+        sb_fit = result["sun_body_t0"].values[i]
+        row = {
+            "interval": int(k + 1),
+            "omega_true": np.degrees(w[0]),
+            "omega_err": result["omega"].values[i] - np.degrees(w[0]),
+            "omega_z": (result["omega"].values[i] - np.degrees(w[0]))
+            / result["omega_sigma"].values[i],
+            "omega_mean_true": w_mean,
+            "omega_err_vs_mean": result["omega"].values[i] - w_mean,
+            "sun_body_err_deg": float(np.degrees(np.arccos(np.clip(sb_fit @ sb_true, -1, 1)))),
+            "epsilon_true": float(eps_true),
+            "epsilon_err": float(result["epsilon"].values[i] - eps_true),
+            "mu_true": float(truth["mu"].values[k]),
+            "p2_reachable_true": bool(truth["p2_reachable"].values[k]),
+        }
+        if "mu" in result:
+            row["mu_err"] = float(result["mu"].values[i] - truth["mu"].values[k])
+        A_full = result["A_BI_t0_full"].values[i]
+        if np.all(np.isfinite(A_full)):
+            row["attitude_err_full_deg"] = float(np.degrees(angle_between_dcms(A_full, A[0])))
+        rows.append(row)
+    return rows
 
 
 def write_dataset(directory=None, seed=20220110):
