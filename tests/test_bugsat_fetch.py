@@ -179,3 +179,9 @@ def test_unreachable_host_fails_with_a_clear_message(monkeypatch, capsys, tmp_pa
         == 2
     )
     assert "cannot reach" in capsys.readouterr().err
+
+
+def test_the_satellite_is_one_of_the_registered_decoders(capsys):
+    with pytest.raises(SystemExit):
+        main(["--satellite", "bugsat2"])
+    assert "invalid choice: 'bugsat2'" in capsys.readouterr().err

@@ -6,10 +6,10 @@ uncertainty -> precession -> magnetometer.  The one call a user needs is
 
     from aocs_lib.telemetry import fit_interval, interval_data, precession, reconstruct
 
-    ds = reconstruct(frames_or_table, tles, [("2022-02-05T07:45:00Z", 6550)], model="euler")
+    ds = reconstruct(frames_or_table, tles, [("2022-02-05T07:40:00Z", 6800)], model="euler")
 
     data = interval_data(read_telemetry(frames_or_table), read_tles(tles),
-                         "2022-02-05T07:45:00Z", 6550)
+                         "2022-02-05T07:40:00Z", 6800)
     fit = fit_interval(data, model="euler", sizes="quick")
     table4_row = precession(fit, n_mc=50)
 

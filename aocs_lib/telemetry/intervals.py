@@ -21,7 +21,7 @@ def _as_utc(t):
     if isinstance(t, np.datetime64):
         t = t.astype("datetime64[us]").astype(_dt.datetime).replace(tzinfo=UTC)
     if t.tzinfo is None:
-        raise ValueError(f"time {t!r} has no time zone; give UTC, e.g. '2022-01-10T18:13:00Z'")
+        raise ValueError(f"time {t!r} has no time zone; give UTC, e.g. '2022-01-10T18:00:00Z'")
     return t.astimezone(UTC)
 
 

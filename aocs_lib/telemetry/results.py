@@ -46,7 +46,7 @@ __all__ = [
     "results_dataset",
 ]
 
-AXES = ["x", "y", "z"]
+AXES = ("axis", ["x", "y", "z"], {"units": "1", "long_name": "axis"})
 
 
 @dataclass(frozen=True)
@@ -109,7 +109,14 @@ def _utc64(t):
 
 
 def _index(n):
-    return {"interval": np.arange(1, n + 1)}
+    return {"interval": ("interval", np.arange(1, n + 1), {"units": "1", "long_name": "interval"})}
+
+
+def _parameters(names):
+    return {
+        "parameter": ("parameter", names, {"units": "1", "long_name": "parameter"}),
+        "parameter_2": ("parameter_2", names, {"units": "1", "long_name": "parameter 2"}),
+    }
 
 
 def _pad(arrays, width, fill=np.nan):
@@ -219,7 +226,7 @@ def fit_variables(fits):
                 _a("mixed", "Gauss-Newton covariance of params"),
             ),
         },
-        coords={**_index(len(fits)), "axis": AXES, "parameter": names, "parameter_2": names},
+        coords={**_index(len(fits)), "axis": AXES, **_parameters(names)},
     )
     if fits[0].model == "euler":
         ds["mu"] = ("interval", [r.x[5] for r in R], _a("1", "inertia ratio (Iy-Iz)/Ix, Euler fit"))
@@ -510,9 +517,6 @@ def results_dataset(results, *, model, telemetry, seed, sizes, joint=None):
     if joint is not None:
         parts.append(joint_variables(joint))
     ds = xr.merge(parts, join="exact", combine_attrs="drop_conflicts")
-    for name in ("interval", "axis", "parameter", "parameter_2"):
-        ds[name].attrs.setdefault("units", "1")
-        ds[name].attrs.setdefault("long_name", name.replace("_", " "))
     scenario = json.dumps(
         {
             "model": model,

@@ -128,7 +128,7 @@ def _times(df):
         i = int(np.flatnonzero(bad)[0])
         raise ValueError(
             f"telemetry table column 'time_utc' row {df.index[i]!r}: cannot read "
-            f"{raw.iloc[i]!r} as a UTC time (ISO-8601, e.g. '2022-01-10T18:13:00Z')"
+            f"{raw.iloc[i]!r} as a UTC time (ISO-8601, e.g. '2022-01-10T18:00:00Z')"
         )
     t64 = t.dt.tz_convert(None).to_numpy().astype("datetime64[ns]")
     _, first, counts = np.unique(t64, return_index=True, return_counts=True)

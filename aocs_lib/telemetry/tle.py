@@ -147,7 +147,7 @@ def _as_utc(t):
     if isinstance(t, str):
         t = _dt.datetime.fromisoformat(t.strip().replace("Z", "+00:00"))
     if t.tzinfo is None:
-        raise ValueError(f"time {t!r} has no time zone; give UTC, e.g. '2022-01-10T18:13:00Z'")
+        raise ValueError(f"time {t!r} has no time zone; give UTC, e.g. '2022-01-10T18:00:00Z'")
     return t.astimezone(_dt.timezone.utc)
 
 
