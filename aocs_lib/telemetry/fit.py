@@ -491,7 +491,7 @@ def p2_form_angles(prob, x, cov, n_mc=200, seed=0):
     return bool(ok), psi, alpha, s_psi, s_alpha
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class IntervalFit:
     """One interval fitted with one model: what :func:`fit_interval` returns.
 
@@ -532,6 +532,17 @@ class IntervalFit:
     alpha_sigma_deg: float
     alpha_range_ok: bool
     delta_J_sigma2: float
+
+    def __repr__(self):
+        r = self.result
+        extra = f", mu={r.x[5]:.4f}+-{r.sigma[5]:.4f}" if self.model == "euler" else ""
+        return (
+            f"IntervalFit(model={self.model!r}, interval={self.data.index + 1}, "
+            f"t0={self.data.t0.isoformat()}, n={self.data.n}, "
+            f"omega={np.round(r.x[:3], 4).tolist()} deg/s, delta_S={r.delta_S:.3f} deg, "
+            f"psi={self.psi_deg:.1f} deg, alpha={self.alpha_deg:.1f} deg, "
+            f"alpha_range_ok={self.alpha_range_ok}{extra})"
+        )
 
     @property
     def sun_model(self):

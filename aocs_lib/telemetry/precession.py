@@ -142,7 +142,7 @@ class Estimate:
     sigma: float
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class Precession:
     """P2 table 4 for one interval: the precession cone of body Y and the inertia ratio.
 
@@ -186,6 +186,17 @@ class Precession:
     alpha_k_O2_windows_deg: Estimate | None = None
     mu_p2_formula_O2_windows: Estimate | None = None
     mu_fit: Estimate | None = None
+
+    def __repr__(self):
+        def est(e, nd):
+            return f"{e.value:.{nd}f}+-{e.sigma:.{nd}f}"
+
+        return (
+            f"Precession(alpha_k={est(self.alpha_k_deg, 2)} deg, "
+            f"rate={est(self.precession_rate_deg_s, 3)} deg/s, "
+            f"epsilon={est(self.epsilon_deg, 1)} deg, "
+            f"mu_precession={self.mu_precession.mean:.3f}+-{self.mu_precession.sigma:.3f})"
+        )
 
 
 def _summary(values):
