@@ -100,7 +100,7 @@ def cmd_study(a) -> int:
             print(f"study: {e}", file=sys.stderr)
             return 1
         print(f"{nb.name} -> {reports_dir / nb.name} ({rec['wall_s']:.1f} s)", flush=True)
-    expected = (paper.TABLES + paper.FIGURES) if paper else ()
+    expected = (*paper.TABLES, *paper.FIGURES) if paper else ()
     out = build_index(
         reports_dir,
         results_dir,

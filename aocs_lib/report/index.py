@@ -48,7 +48,7 @@ __all__ = [
 
 #: every table and figure of the two papers that the workbench reproduces (the papers'
 #: modules say which)
-EXPECTED = p1.TABLES + p1.FIGURES + p2.TABLES + p2.FIGURES
+EXPECTED = (*p1.TABLES, *p1.FIGURES, *p2.TABLES, *p2.FIGURES)
 
 #: the Dataset each study notebook writes (as in tests/test_notebooks.py)
 PRODUCTS = {
