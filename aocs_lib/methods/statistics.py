@@ -84,7 +84,7 @@ def worst_member_table(ds: xr.Dataset, J_nominal) -> pd.Series:
     ds : Dataset
         Ensemble or corner sweep with ``psi`` [deg], ``status`` and the seven parameters.
     J_nominal : (3,) or (3, 3) array
-        Nominal inertia [kg m²] (P1 table 1: diag(0.14, 0.125, 0.09)).
+        Nominal inertia [kg m²] of the scenario.
 
     Returns
     -------

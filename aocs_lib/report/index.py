@@ -585,8 +585,14 @@ def build_index(
     h.append(
         f"<p>Built {now} from <code>{html.escape(str(reports_dir))}</code> and "
         f"<code>{html.escape(str(results_dir))}</code>; profile: "
-        f"{html.escape(', '.join(profiles) or 'unknown')}. P1: Drobysheva &amp; Tkachev "
-        "(2025); P2: Belokonov &amp; Lomaka (2023). Labels are the papers' own.</p>"
+        f"{html.escape(', '.join(profiles) or 'unknown')}. "
+        + (
+            "P1: Drobysheva &amp; Tkachev (2025); P2: Belokonov &amp; Lomaka (2023). "
+            "Labels are the papers' own.</p>"
+            if expected
+            else "A scenario of its own: no paper to compare with, so no paper columns; "
+            "the Results section lists our tables.</p>"
+        )
     )
     if complete:
         h.append(
@@ -665,6 +671,8 @@ def build_index(
 
     # tables
     h.append('<h2 id="tables">Tables</h2>')
+    if not expected and not tables and not ds_comps:
+        h.append("<p>No paper table: this study has no paper (our tables are under Results).</p>")
     t_labels = _labels("table", expected, tables, ds_comps)
     for lab in t_labels:
         h.append(f'<section id="{_anchor(lab)}"><h3>{html.escape(lab)}</h3>')
@@ -680,6 +688,8 @@ def build_index(
 
     # figures
     h.append('<h2 id="figures">Figures</h2>')
+    if not expected and not figures:
+        h.append("<p>No paper figure: this study's figures are under Other figures.</p>")
     f_labels = _labels("fig", expected, figures, ds_comps)
     for lab in f_labels:
         h.append(f'<section id="{_anchor(lab)}"><h3>{html.escape(lab)}</h3>')

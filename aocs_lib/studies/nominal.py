@@ -13,7 +13,7 @@ from aocs_lib.studies.design import nominal_scenario, reference_objective
 
 NOMINAL_CASES = {
     "unperturbed": "design field = truth (tilted dipole), no random torque or residual dipole "
-    "(P1 fig. 4: only the magnetic implementation error)",
+    "(only the magnetic implementation error)",
     "dipole": "tilted-dipole truth, all disturbances",
     "igrf": "IGRF truth, all disturbances (the scenario as loaded)",
 }
@@ -74,19 +74,19 @@ def nominal_dataset(
     ds["reference_angles"] = (
         ("u_time", "angle"),
         np.degrees(ang),
-        {"units": "deg", "long_name": "2-3-1 angles of R relative to O1 (P1 eq. 15, fig. 3)"},
+        {"units": "deg", "long_name": "2-3-1 angles of R relative to O1 (P1 eq. 15)"},
     )
     ds["angles"] = sim["angles"].assign_attrs(
-        units="deg", long_name="2-3-1 angles of B relative to R (P1 fig. 4)"
+        units="deg", long_name="2-3-1 angles of B relative to R"
     )
     ds["torque_ideal"] = sim["torque_ideal"].assign_attrs(
-        units="N m", long_name="wanted control torque, body axes (P1 fig. 5)"
+        units="N m", long_name="wanted control torque, body axes"
     )
     ds["torque_magnetic"] = sim["torque_magnetic"].assign_attrs(
-        units="N m", long_name="torque produced by the magnetorquers, body axes (P1 fig. 5)"
+        units="N m", long_name="torque produced by the magnetorquers, body axes"
     )
     ds["torque_difference"] = (ds["torque_ideal"] - ds["torque_magnetic"]).assign_attrs(
-        units="N m", long_name="ideal minus magnetic torque (the part along B, P1 fig. 5)"
+        units="N m", long_name="ideal minus magnetic torque (the part along B)"
     )
     ds["psi"] = sim["psi"].assign_attrs(units="deg", long_name="worst relative angle psi")
     ds["status"] = sim["status"].assign_attrs(units="1", long_name="0 ok, 1 diverged")

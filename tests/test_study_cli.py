@@ -1,0 +1,56 @@
+"""Your own mission end to end: ``python -m aocs_lib study`` on the shipped 3U example at
+profile quick runs design -> nominal -> corners -> ensembles -> worst case and writes a
+report without paper columns."""
+
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import xarray as xr
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.mark.timeout(600)
+def test_study_of_the_3u_example_at_quick_profile(tmp_path):
+    t0 = time.perf_counter()
+    out = subprocess.run(
+        [sys.executable, "-m", "aocs_lib", "study", "cubesat3u", "--profile", "quick"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
+    wall = time.perf_counter() - t0
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert wall < 180, f"own-mission quick study took {wall:.0f} s (budget 180 s)"
+    res, rep = (
+        tmp_path / "results" / "cubesat3u" / "quick",
+        tmp_path / "reports" / "cubesat3u" / "quick",
+    )
+    for name in ("design.nc", "nominal.nc", "corners.nc", "ensembles.nc", "worst_case.nc"):
+        assert (res / name).is_file(), name
+    with xr.open_dataset(res / "design.nc", engine="h5netcdf") as d:
+        from aocs_lib import load_scenario
+
+        assert d.attrs["design_key"] == load_scenario("cubesat3u").design_key()
+        lo, hi = load_scenario("cubesat3u").gain_bounds["k_omega"]
+        assert lo < float(d.k_omega) < hi  # the scaled box, not P1's
+    page = (rep / "index.html").read_text()
+    assert "Complete" in page and "cubesat3u" in page
+    assert "no paper columns" in page and not re.search(r"P[12] (table|fig\.) \d", page)
+    assert "worst psi found" in page and "psi of the unperturbed spacecraft" in page
+    for img in re.findall(r'src="([^"]+\.png)"', page):
+        assert (rep / img).is_file(), img
+
+
+def test_study_refuses_an_unknown_scenario(tmp_path):
+    out = subprocess.run(
+        [sys.executable, "-m", "aocs_lib", "study", "no_such_sat", "--profile", "quick"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
+    assert out.returncode != 0 and "no shipped scenario 'no_such_sat'" in out.stderr
