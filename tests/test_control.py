@@ -60,3 +60,43 @@ def test_tracking_law_gives_the_linear_error_dynamics():
         np.testing.assert_allclose(
             J @ (w_rel2 - w_rel) / dt, -kw * w_rel - kd * S, rtol=1e-3, atol=1e-10
         )
+
+
+# --------------------------------------------------------------------------- kernel twins
+def test_tracking_law_twin_matches_numpy():
+    from aocs_lib.physics.control import tracking_errors_jit, tracking_torque_jit
+
+    rng = np.random.default_rng(11)
+    J = np.array([[0.14, 0.001, -0.002], [0.001, 0.125, 0.0005], [-0.002, 0.0005, 0.09]])
+    for _ in range(20):
+        D = dcm_231(*rng.uniform(-0.5, 0.5, 3))
+        w_T, w_T_dot = rng.normal(size=3) * 1e-3, rng.normal(size=3) * 1e-6
+        w = D @ w_T + rng.normal(size=3) * 1e-3
+        Mg, Ma = rng.normal(size=(2, 3)) * 1e-8
+        kw, kd = 1e-3, 1e-5
+        M_ref, w_rel_ref = tracking_torque(w, D, w_T, w_T_dot, J, kw, kd, Mg, Ma)
+        w_rel, Dw, Dw_dot, S_d = tracking_errors_jit(tuple(D.ravel()), tuple(w), tuple(w_T),
+                                                     tuple(w_T_dot))
+        np.testing.assert_allclose(w_rel, w_rel_ref, rtol=1e-13, atol=1e-20)
+        M = tracking_torque_jit(tuple(w), w_rel, Dw, Dw_dot, S_d, tuple(J.ravel()), kw, kd,
+                                tuple(Mg), tuple(Ma))
+        np.testing.assert_allclose(M, M_ref, rtol=1e-10, atol=1e-20)
+
+
+def test_allocation_and_saturation_twins_match_numpy():
+    from aocs_lib.physics.control import (
+        allocate_dipole,
+        allocate_dipole_jit,
+        saturate_dipole,
+        saturate_dipole_jit,
+    )
+
+    rng = np.random.default_rng(12)
+    for _ in range(50):
+        B, M = rng.normal(size=3) * 3e-5, rng.normal(size=3) * 1e-5
+        m = np.array(allocate_dipole_jit(tuple(M), tuple(B)))
+        np.testing.assert_allclose(m, allocate_dipole(M, B, np.inf), rtol=1e-13)
+        for mode in ("scale", "clip"):
+            np.testing.assert_allclose(saturate_dipole_jit(tuple(m), 0.3, mode == "clip"),
+                                       saturate_dipole(m, 0.3, mode), rtol=1e-15)
+    assert saturate_dipole_jit((0.0, 0.0, 0.0), 1.0, False) == (0.0, 0.0, 0.0)

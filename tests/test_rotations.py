@@ -125,3 +125,29 @@ def test_unit_normalises_along_the_last_axis():
 
     v = np.array([[3.0, 4.0, 0.0], [0.0, 0.0, -2.0]])
     np.testing.assert_allclose(unit(v), [[0.6, 0.8, 0.0], [0.0, 0.0, -1.0]])
+
+
+# --------------------------------------------------------------------------- kernel twins
+def test_jit_twins_are_the_numpy_rotations():
+    """The kernel's scalar twins compute the NumPy formulas: the DCM element for element,
+    the angles to the last bit of libm's asin/atan2 (numpy has its own)."""
+    from aocs_lib.physics.rotations import angles_231_jit, dcm_from_quat_jit
+
+    rng = np.random.default_rng(5)
+    for q in quat_normalize(rng.normal(size=(50, 4))):
+        A = dcm_from_quat(q)
+        np.testing.assert_array_equal(np.array(dcm_from_quat_jit(tuple(q))), A.ravel())
+        np.testing.assert_allclose(
+            angles_231_jit(tuple(A.ravel())), angles_231(A), rtol=0, atol=1e-15
+        )
+
+
+def test_quaternion_rate_twin_is_half_q_times_omega():
+    """q' = 1/2 q (x) (0, w) (SPEC §3), against the Hamilton product."""
+    from aocs_lib.physics.rotations import quat_rate_jit
+
+    rng = np.random.default_rng(6)
+    qs, ws = quat_normalize(rng.normal(size=(50, 4))), rng.normal(size=(50, 3))
+    for q, w in zip(qs, ws, strict=True):
+        want = 0.5 * quat_multiply(q, np.concatenate([[0.0], w]))
+        np.testing.assert_allclose(quat_rate_jit(tuple(q), tuple(w)), want, rtol=0, atol=1e-15)

@@ -96,3 +96,50 @@ def test_noise_realisation_is_seeded_per_realisation_and_bounded():
     # uniform on (-f, f): mean ~0 and variance f^2/3 within 4 sigma of the estimate
     assert abs(u1.mean()) < 4 * 0.1 / np.sqrt(3 * u1.size)
     np.testing.assert_allclose(u1.var(), 0.1**2 / 3, rtol=0.1)
+
+
+# --------------------------------------------------------------------------- kernel twins
+def test_gravity_gradient_twin_matches_numpy():
+    from aocs_lib.physics.torques import (
+        gravity_gradient_coefficient_jit,
+        gravity_gradient_torque_jit,
+    )
+
+    rng = np.random.default_rng(8)
+    Jt = J + 0.01 * np.array([[0, 1, -2], [1, 0, 0.5], [-2, 0.5, 0]])
+    for r in rng.normal(size=(20, 3)) * RAD / np.sqrt(3):
+        for mu in (MU_EARTH, 1.1 * MU_EARTH):
+            c = gravity_gradient_coefficient_jit(float(r @ r), mu)
+            got = gravity_gradient_torque_jit(c, tuple(r), tuple(Jt.ravel()))
+            np.testing.assert_allclose(got, gravity_gradient_torque(r, Jt, mu), rtol=1e-12,
+                                       atol=1e-25)
+
+
+def test_aerodynamic_face_twin_summed_over_faces_matches_numpy():
+    from aocs_lib.physics.torques import aerodynamic_face_force_torque_jit, relative_flow_jit
+
+    f = BoxGeometry((0.1, 0.2, 0.3), (0.01, -0.02, 0.005)).faces()
+    rng = np.random.default_rng(9)
+    for v in rng.normal(size=(20, 3)) * 7600.0:
+        F_ref, M_ref = aerodynamic_force_torque(v, 4.3e-13, f.normals, f.areas_m2, f.centres_m,
+                                                0.1, 0.1)
+        e, V2 = relative_flow_jit(tuple(v))
+        F, M = np.zeros(3), np.zeros(3)
+        for n, a, c in zip(f.normals, f.areas_m2, f.centres_m, strict=True):
+            Ff, Mf = aerodynamic_face_force_torque_jit(e, V2, 4.3e-13, tuple(n), a, tuple(c),
+                                                       0.1, 0.1)
+            F += Ff
+            M += Mf
+        np.testing.assert_allclose(F, F_ref, rtol=1e-12, atol=1e-24)
+        np.testing.assert_allclose(M, M_ref, rtol=1e-12, atol=1e-24)
+
+
+def test_magnetic_and_random_torque_twins():
+    from aocs_lib.physics.torques import magnetic_torque_jit, random_torque_jit
+
+    rng = np.random.default_rng(10)
+    m, B, u, Mg = rng.normal(size=(4, 3))
+    np.testing.assert_array_equal(magnetic_torque_jit(tuple(m), tuple(B)), magnetic_torque(m, B))
+    np.testing.assert_allclose(random_torque_jit(tuple(u), tuple(Mg), 1.0),
+                               u * np.linalg.norm(Mg), rtol=1e-15)
+    np.testing.assert_array_equal(random_torque_jit(tuple(u), tuple(Mg), 0.0), 0.0)

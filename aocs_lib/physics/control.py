@@ -1,22 +1,29 @@
 """Reference motion, the Lyapunov tracking law and magnetorquer allocation (P1 §§2-3).
 
-Plain NumPy, vectorised over leading axes; the compiled kernel in
-:mod:`aocs_lib.simulate` implements the same formulas and is tested against these.
+Plain NumPy, vectorised over leading axes. The tracking law and the allocation have
+their scalar, compiled twins beside them (``*_jit``, see :mod:`aocs_lib.physics._jit`),
+which the batched kernel (:mod:`aocs_lib.sim.kernel`) composes; the tests check each
+twin against the NumPy function.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from aocs_lib.physics._jit import cross, dot, mat_vec, scalar_jit
 from aocs_lib.physics.rotations import R1, R3, dcm_231, skew
 
 __all__ = [
     "allocate_dipole",
+    "allocate_dipole_jit",
     "reference_angles",
     "reference_frame",
     "saturate_dipole",
+    "saturate_dipole_jit",
     "tracking_error_vector",
+    "tracking_errors_jit",
     "tracking_torque",
+    "tracking_torque_jit",
 ]
 
 _E1, _E2, _E3 = np.eye(3)
@@ -145,6 +152,46 @@ def tracking_torque(omega, D, w_T, w_T_dot, J, k_omega, k_d, M_grav, M_aero):
     return M, w_rel
 
 
+@scalar_jit
+def tracking_errors_jit(D, omega, w_T, w_T_dot):
+    """The tracked frame's motion seen from the body, for :func:`tracking_torque_jit`.
+
+    Parameters
+    ----------
+    D : 9-tuple
+        ``A_BT``, row-major.
+    omega, w_T, w_T_dot : 3-tuples
+        Body rate [rad/s]; the tracked frame's rate and its derivative in T axes.
+
+    Returns
+    -------
+    w_rel, D w_T, D w_T', S_d : 3-tuples
+        As in :func:`tracking_torque` and :func:`tracking_error_vector`.
+    """
+    Dw = mat_vec(D, w_T)
+    w_rel = (omega[0] - Dw[0], omega[1] - Dw[1], omega[2] - Dw[2])
+    S_d = (D[5] - D[7], D[6] - D[2], D[1] - D[3])
+    return w_rel, Dw, mat_vec(D, w_T_dot), S_d
+
+
+@scalar_jit
+def tracking_torque_jit(omega, w_rel, Dw, Dw_dot, S_d, J, k_omega, k_d, M_grav, M_aero):
+    """Twin of :func:`tracking_torque` on the outputs of :func:`tracking_errors_jit`.
+
+    ``M = -k_w w_rel - k_d S_d + w x J w - J (w_rel x D w_T - D w_T') - M_grav - M_aero``
+    (the two ``J`` terms of the NumPy form in one product). ``J`` is the nominal
+    inertia as a row-major 9-tuple [kg m^2]; vectors are 3-tuples.
+    """
+    gyro = cross(omega, mat_vec(J, omega))
+    c = cross(w_rel, Dw)
+    Jx = mat_vec(J, (c[0] - Dw_dot[0], c[1] - Dw_dot[1], c[2] - Dw_dot[2]))
+    return (
+        -k_omega * w_rel[0] - k_d * S_d[0] + gyro[0] - Jx[0] - M_grav[0] - M_aero[0],
+        -k_omega * w_rel[1] - k_d * S_d[1] + gyro[1] - Jx[1] - M_grav[1] - M_aero[1],
+        -k_omega * w_rel[2] - k_d * S_d[2] + gyro[2] - Jx[2] - M_grav[2] - M_aero[2],
+    )
+
+
 def saturate_dipole(m, m_max, mode="scale"):
     """Limit a dipole to ``|m_i| <= m_max``.
 
@@ -171,3 +218,25 @@ def allocate_dipole(M_ctrl, B_body, m_max, mode="scale"):
     B = np.asarray(B_body, dtype=float)
     m = np.cross(B, M_ctrl) / np.sum(B * B, axis=-1, keepdims=True)
     return saturate_dipole(m, m_max, mode)
+
+
+@scalar_jit
+def allocate_dipole_jit(M_ctrl, B_body):
+    """Twin of :func:`allocate_dipole` before saturation: ``m = B x M / |B|^2`` (3-tuples)."""
+    ibb = 1.0 / dot(B_body, B_body)
+    m = cross(B_body, M_ctrl)
+    return (m[0] * ibb, m[1] * ibb, m[2] * ibb)
+
+
+@scalar_jit
+def saturate_dipole_jit(m, m_max, clip):
+    """Twin of :func:`saturate_dipole`: ``clip`` True clips each axis, False scales."""
+    if clip:
+        return (
+            min(max(m[0], -m_max), m_max),
+            min(max(m[1], -m_max), m_max),
+            min(max(m[2], -m_max), m_max),
+        )
+    peak = max(abs(m[0]), max(abs(m[1]), abs(m[2])))
+    sc = min(1.0, m_max / peak) if peak > 0.0 else 1.0
+    return (m[0] * sc, m[1] * sc, m[2] * sc)

@@ -12,11 +12,16 @@ Conventions (SPEC §3)
   standard passive formula (the orthonormal matrix that P2 prints with a sign typo).
 
 Every function is vectorised over leading axes; angles are in radians.
+The ``*_jit`` functions are the kernel's scalar twins (see :mod:`aocs_lib.physics._jit`).
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from aocs_lib.physics._jit import scalar_jit
 
 __all__ = [
     "skew",
@@ -33,6 +38,9 @@ __all__ = [
     "quat_normalize",
     "orthonormality_error",
     "unit",
+    "angles_231_jit",
+    "dcm_from_quat_jit",
+    "quat_rate_jit",
 ]
 
 
@@ -281,3 +289,53 @@ def orthonormality_error(A):
     """``max |A A^T - E|`` over the matrix, shape (...)."""
     A = np.asarray(A, dtype=float)
     return np.max(np.abs(A @ np.swapaxes(A, -1, -2) - np.eye(3)), axis=(-2, -1))
+
+
+# --------------------------------------------------------------------------- kernel twins
+@scalar_jit
+def dcm_from_quat_jit(q):
+    """Scalar twin of :func:`dcm_from_quat`: ``A(q)`` as a row-major 9-tuple.
+
+    Parameters
+    ----------
+    q : 4-tuple
+        Scalar-first unit quaternion.
+    """
+    q0, q1, q2, q3 = q
+    return (
+        q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3,
+        2.0 * (q1 * q2 + q0 * q3),
+        2.0 * (q1 * q3 - q0 * q2),
+        2.0 * (q1 * q2 - q0 * q3),
+        q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3,
+        2.0 * (q2 * q3 + q0 * q1),
+        2.0 * (q1 * q3 + q0 * q2),
+        2.0 * (q2 * q3 - q0 * q1),
+        q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3,
+    )
+
+
+@scalar_jit
+def angles_231_jit(D):
+    """Scalar twin of :func:`angles_231` for a row-major 9-tuple ``D``: ``(alpha, beta, gamma)``."""
+    beta = math.asin(min(1.0, max(-1.0, D[1])))
+    alpha = math.atan2(-D[2], D[0])
+    gamma = math.atan2(-D[7], D[4])
+    return alpha, beta, gamma
+
+
+@scalar_jit
+def quat_rate_jit(q, w):
+    """Quaternion kinematics ``q' = 1/2 q (x) (0, w)`` (SPEC §3) for 4-tuple ``q``, 3-tuple ``w``.
+
+    ``w`` is the body rate in body axes [rad/s]; equal to
+    ``0.5 * quat_multiply(q, (0, w))``.
+    """
+    q0, q1, q2, q3 = q
+    w0, w1, w2 = w
+    return (
+        -0.5 * (q1 * w0 + q2 * w1 + q3 * w2),
+        0.5 * (q0 * w0 + q2 * w2 - q3 * w1),
+        0.5 * (q0 * w1 + q3 * w0 - q1 * w2),
+        0.5 * (q0 * w2 + q1 * w1 - q2 * w0),
+    )

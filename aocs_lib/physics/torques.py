@@ -1,21 +1,32 @@
 """External torques on the spacecraft, body axes, plain NumPy (the reference physics).
 
-The compiled kernel in :mod:`aocs_lib.simulate` re-implements these formulas
-in scalar form; ``tests/test_simulate.py`` checks it against this module.
+Each model has its scalar, compiled twin beside it (``*_jit``, see
+:mod:`aocs_lib.physics._jit`), which the batched kernel (:mod:`aocs_lib.sim.kernel`)
+composes; ``tests/test_torques.py`` checks every twin against its NumPy model and
+``tests/test_simulate.py`` the whole right-hand side.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from aocs_lib.physics._jit import cross, dot, mat_vec, scalar_jit
 from aocs_lib.physics.orbit import MU_EARTH
 
 __all__ = [
+    "aerodynamic_face_force_torque_jit",
     "aerodynamic_force_torque",
     "aerodynamic_torque",
+    "gravity_gradient_coefficient_jit",
     "gravity_gradient_torque",
+    "gravity_gradient_torque_jit",
     "magnetic_torque",
+    "magnetic_torque_jit",
     "noise_realisation",
+    "random_torque_jit",
+    "relative_flow_jit",
 ]
 
 
@@ -28,6 +39,8 @@ def gravity_gradient_torque(r_body, J, mu=MU_EARTH):
         Position of the spacecraft in body axes [m].
     J : (..., 3, 3) array
         Inertia tensor [kg m^2].
+    mu : float
+        Gravitational parameter [m^3/s^2] (default: the Earth's, ``MU_EARTH``).
 
     Returns
     -------
@@ -42,6 +55,30 @@ def gravity_gradient_torque(r_body, J, mu=MU_EARTH):
     rn = np.linalg.norm(r, axis=-1, keepdims=True)
     Jr = np.einsum("...ij,...j->...i", J, r)
     return 3.0 * mu / rn**5 * np.cross(r, Jr)
+
+
+@scalar_jit
+def gravity_gradient_coefficient_jit(r2, mu):
+    """``3 mu / r^5`` from ``r^2`` [m^2] and ``mu`` [m^3/s^2]: the factor of
+    :func:`gravity_gradient_torque`, the same for every member at one time."""
+    return 3.0 * mu / (r2 * r2 * math.sqrt(r2))
+
+
+@scalar_jit
+def gravity_gradient_torque_jit(c, r_body, J):
+    """Twin of :func:`gravity_gradient_torque`: ``c (r x J r)`` with ``c = 3 mu / r^5``.
+
+    Parameters
+    ----------
+    c : float
+        :func:`gravity_gradient_coefficient_jit` [s^-2 m^-2]; 0 switches the torque off.
+    r_body : 3-tuple
+        Position in body axes [m].
+    J : 9-tuple
+        Inertia tensor, row-major [kg m^2].
+    """
+    x = cross(r_body, mat_vec(J, r_body))
+    return (c * x[0], c * x[1], c * x[2])
 
 
 def aerodynamic_force_torque(v_rel_body, rho, normals, areas, centres, eps, v_ratio):
@@ -89,6 +126,45 @@ def aerodynamic_force_torque(v_rel_body, rho, normals, areas, centres, eps, v_ra
     return Ff.sum(axis=-2), np.cross(centres, Ff).sum(axis=-2)
 
 
+@scalar_jit
+def relative_flow_jit(v_rel_body):
+    """Unit velocity ``e`` (3-tuple) and ``V^2`` [m^2/s^2] of the spacecraft relative to
+    the atmosphere (body axes), the inputs of :func:`aerodynamic_face_force_torque_jit`."""
+    V2 = dot(v_rel_body, v_rel_body)
+    iV = 1.0 / math.sqrt(V2)
+    return (v_rel_body[0] * iV, v_rel_body[1] * iV, v_rel_body[2] * iV), V2
+
+
+@scalar_jit
+def aerodynamic_face_force_torque_jit(e, V2, rho, normal, area, centre, eps, v_ratio):
+    """Twin of :func:`aerodynamic_force_torque` for one face: ``(F, M)`` as 3-tuples.
+
+    ``F = -rho V^2 sigma max(e.n, 0) [(1-eps) e + (2 eps (e.n) + (1-eps) v/V) n]``,
+    ``M = r_c x F`` (P1 eqs. 18-19, physical signs); a face facing away from the flow
+    gets zero (branch-free). The torque of the body is the sum over its faces.
+
+    Parameters
+    ----------
+    e : 3-tuple; V2 : float
+        From :func:`relative_flow_jit` [1], [m^2/s^2].
+    rho : float
+        Density [kg/m^3].
+    normal, centre : 3-tuples; area : float
+        Outward normal [1], centre relative to the CoM [m], area [m^2].
+    eps, v_ratio : float
+        Specular fraction, re-emission speed ratio [1].
+    """
+    en = max(dot(e, normal), 0.0)
+    cf = -rho * V2 * area * en
+    cn = 2.0 * eps * en + (1.0 - eps) * v_ratio
+    F = (
+        cf * ((1.0 - eps) * e[0] + cn * normal[0]),
+        cf * ((1.0 - eps) * e[1] + cn * normal[1]),
+        cf * ((1.0 - eps) * e[2] + cn * normal[2]),
+    )
+    return F, cross(centre, F)
+
+
 def aerodynamic_torque(v_rel_body, rho, normals, areas, centres, eps, v_ratio):
     """Aerodynamic torque [N m]; see :func:`aerodynamic_force_torque`."""
     return aerodynamic_force_torque(v_rel_body, rho, normals, areas, centres, eps, v_ratio)[1]
@@ -97,6 +173,24 @@ def aerodynamic_torque(v_rel_body, rho, normals, areas, centres, eps, v_ratio):
 def magnetic_torque(m, B_body):
     """Torque of a magnetic dipole ``m`` [A m^2] in a field ``B`` [T]: ``M = m x B`` [N m]."""
     return np.cross(m, B_body)
+
+
+@scalar_jit
+def magnetic_torque_jit(m, B_body):
+    """Twin of :func:`magnetic_torque` for 3-tuples: ``m x B`` [N m]."""
+    return cross(m, B_body)
+
+
+@scalar_jit
+def random_torque_jit(u, M_grav, on):
+    """Random disturbance torque ``M_dist = u |M_grav|`` (SPEC §4.1) for 3-tuples.
+
+    ``u`` holds the held factors of :func:`noise_realisation` for the current hold
+    interval, ``M_grav`` the truth gravity-gradient torque [N m]; ``on`` is 1.0 or 0.0
+    (the scenario switch as a factor, so the kernel does not branch).
+    """
+    g = on * math.sqrt(dot(M_grav, M_grav))
+    return (u[0] * g, u[1] * g, u[2] * g)
 
 
 def noise_realisation(seed, realisation, n_hold, fraction, residual_A_m2):
