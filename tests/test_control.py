@@ -100,3 +100,33 @@ def test_allocation_and_saturation_twins_match_numpy():
             np.testing.assert_allclose(saturate_dipole_jit(tuple(m), 0.3, mode == "clip"),
                                        saturate_dipole(m, 0.3, mode), rtol=1e-15)
     assert saturate_dipole_jit((0.0, 0.0, 0.0), 1.0, False) == (0.0, 0.0, 0.0)
+
+
+def _frame_inputs(n=1201):
+    t = np.linspace(0, 6000, n)
+    w_o = np.stack([1e-6 * np.sin(W * t), W + 1e-5 * np.sin(W * t), 2e-6 * np.cos(W * t)], 1)
+    w_o_dot = np.stack([1e-6 * W * np.cos(W * t), 1e-5 * W * np.cos(W * t),
+                        -2e-6 * W * np.sin(W * t)], 1)
+    return W * t, W, w_o, w_o_dot
+
+
+def test_reference_frame_of_a_batch_is_bit_identical_to_one_set_at_a_time():
+    rng = np.random.default_rng(13)
+    coeffs = np.radians(rng.uniform(-5, 5, (6, 3, 4)))
+    batch = reference_frame(coeffs, *_frame_inputs())
+    for p in range(coeffs.shape[0]):
+        for b, one in zip(batch, reference_frame(coeffs[p], *_frame_inputs()), strict=True):
+            np.testing.assert_array_equal(b[p], one)
+
+
+def test_reference_frame_batch_agrees_with_the_designs_closed_form():
+    """design's closed-form 2-3-1 rates: C identical, rates to rounding (not bit for bit)."""
+    from aocs_lib.studies.design import _reference_frame_batch
+
+    rng = np.random.default_rng(14)
+    coeffs = np.radians(rng.uniform(-5, 5, (6, 3, 4)))
+    ours = reference_frame(coeffs, *_frame_inputs())
+    theirs = _reference_frame_batch(coeffs, *_frame_inputs())
+    np.testing.assert_array_equal(ours[0], theirs[0])
+    for a, b in zip(ours[1:], theirs[1:], strict=True):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-14 * np.abs(b).max())

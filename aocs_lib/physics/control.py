@@ -68,16 +68,17 @@ def reference_frame(coeffs, u, u_dot, omega_o, omega_o_dot):
 
     Parameters
     ----------
-    coeffs : (3, 4) array [rad]
+    coeffs : (3, 4) or (P, 3, 4) array [rad]
+        One coefficient set, or a batch of ``P`` sets (e.g. a particle swarm).
     u : (n,) array [rad]; u_dot : float [rad/s]
     omega_o, omega_o_dot : (n, 3) arrays
         Angular velocity of O1 in O1 axes and its component derivative.
 
     Returns
     -------
-    C : (n, 3, 3)
+    C : (n, 3, 3) or (P, n, 3, 3)
         ``A_RO1``.
-    w_R, w_R_dot : (n, 3)
+    w_R, w_R_dot : (n, 3) or (P, n, 3)
         Absolute angular velocity of R in R axes [rad/s] and its derivative [rad/s^2].
     """
     ang, dang, ddang = reference_angles(coeffs, u, u_dot)
@@ -85,15 +86,15 @@ def reference_frame(coeffs, u, u_dot, omega_o, omega_o_dot):
     da, db, dg = dang[..., 0], dang[..., 1], dang[..., 2]
     C = dcm_231(a, b, g)
     R1g, R3b = R1(g), R3(b)
-    e_a = np.einsum("nij,nj->ni", R1g @ R3b, np.broadcast_to(_E2, a.shape + (3,)))
-    e_b = np.einsum("nij,j->ni", R1g, _E3)
+    e_a = np.einsum("...ij,...j->...i", R1g @ R3b, np.broadcast_to(_E2, a.shape + (3,)))
+    e_b = np.einsum("...ij,j->...i", R1g, _E3)
     e_g = np.broadcast_to(_E1, a.shape + (3,))
     w_rel = e_a * da[..., None] + e_b * db[..., None] + e_g * dg[..., None]
     # time derivatives of the axis columns: d/dt R1(g) = -g' [e1]x R1(g), same for R3
     S1, S3 = skew(_E1), skew(_E3)
     de_a = (
         -dg[..., None] * (e_a @ S1.T)
-        - np.einsum("nij,jk,nkl,l->ni", R1g, S3, R3b, _E2) * db[..., None]
+        - np.einsum("...ij,jk,...kl,l->...i", R1g, S3, R3b, _E2) * db[..., None]
     )
     de_b = -dg[..., None] * (e_b @ S1.T)
     w_rel_dot = (
@@ -103,9 +104,9 @@ def reference_frame(coeffs, u, u_dot, omega_o, omega_o_dot):
         + de_a * da[..., None]
         + de_b * db[..., None]
     )
-    Cw = np.einsum("nij,nj->ni", C, omega_o)
+    Cw = np.einsum("...ij,...j->...i", C, omega_o)
     w_R = Cw + w_rel
-    w_R_dot = -np.cross(w_rel, Cw) + np.einsum("nij,nj->ni", C, omega_o_dot) + w_rel_dot
+    w_R_dot = -np.cross(w_rel, Cw) + np.einsum("...ij,...j->...i", C, omega_o_dot) + w_rel_dot
     return C, w_R, w_R_dot
 
 
