@@ -9,7 +9,6 @@ import pytest
 from aocs_lib.physics.rotations import dcm_from_quat, quat_normalize
 from aocs_lib.sim import kernel
 from aocs_lib.sim.simulate import (
-    _flags,
     _packed,
     _params_frame,
     build_track,
@@ -53,15 +52,15 @@ def test_kernel_rhs_matches_numpy_reference(short, variant):
     track = build_track(scn)
     mi = member_inputs(scn, _params_frame(PERTURBED), track)
     rng = np.random.default_rng(7)
-    shared, const = _packed(scn.to_json())
-    P = kernel.pack_members(mi.J, mi.J_inv, mi.drho, mi.k_omega, mi.k_d)
+    shared, model = _packed(scn.to_json())
+    P = kernel.pack_members(J=mi.J, J_inv=mi.J_inv, drho=mi.drho, k_omega=mi.k_omega, k_d=mi.k_d)
     L = 3
     for k in (0, 17, 101):
         Q = np.stack([quat_normalize(mi.q0[m] + rng.normal(size=4) * 0.05) for m in range(L)], 1)
         W = np.stack([mi.w0[m] + rng.normal(size=3) * 2e-3 for m in range(L)], 1)
         UD = np.ascontiguousarray(mi.dist_u[mi.noise_index, 5].T)
         MR = np.ascontiguousarray(mi.m_res[mi.noise_index].T)
-        DQ, DW, TQ = kernel.rhs_lanes(shared, k, const, _flags(scn), P, UD, MR, Q, W)
+        DQ, DW, TQ = kernel.rhs_lanes(shared, k, model, P, UD, MR, Q, W)
         for m in range(L):
             rdq, rdw, Mc, Mu, w_rel = rhs_reference(
                 scn, track, mi, m, k, Q[:, m], W[:, m], u_dist=UD[:, m]

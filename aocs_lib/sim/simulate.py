@@ -2,23 +2,25 @@
 
 Structure (SPEC §4.4)
 ---------------------
-1. :func:`build_track` computes, once per scenario and on the RK4 half-step
-   grid ``t_k = k h/2``, everything that is the same for every member: orbit,
-   velocity relative to the atmosphere, truth and design fields (inertial),
-   the reference frame ``A_RI`` with ``w_R`` and ``w_R'``, and the density.
-2. :func:`aocs_lib.kernel.integrate` (numba, parallel, cached) integrates the
+1. :func:`~aocs_lib.sim.track.build_track` computes, once per scenario and on the RK4
+   half-step grid ``t_k = k h/2``, everything that is the same for every member: orbit,
+   velocity relative to the atmosphere, truth and design fields (inertial), the
+   reference frame ``A_RI`` with ``w_R`` and ``w_R'``, and the density.
+2. :func:`aocs_lib.sim.kernel.integrate` (numba, parallel, cached) integrates the
    truth dynamics ``J~ w' = -w x J~w + M_grav(J~) + M_aero(drho rho) + M_ctrl-actual
    + M_res + M_dist`` and the kinematics ``q' = 1/2 q (x) (0, w)`` (``A_BI = A(q)``,
    ``A' = -[w]x A``) with fixed-step RK4, renormalising ``q`` after every step.
 3. :func:`simulate` wraps it: parameters in (DataFrame or Dataset), Dataset out.
 
-:func:`rhs_reference` is the same right-hand side in plain NumPy for one member;
-the tests check the kernel against it.
+:func:`rhs_reference` is the same right-hand side in plain NumPy for one member,
+composed of the NumPy models whose scalar twins the kernel composes; the tests check
+the kernel against it.
 """
 
 from __future__ import annotations
 
 import functools
+import json
 import math
 from dataclasses import dataclass
 
@@ -35,28 +37,13 @@ from aocs_lib.parameters import (
     MISALIGNMENTS,
     PARAMETERS,
 )
-from aocs_lib.physics.control import reference_frame
-from aocs_lib.physics.environment import (
-    EARTH_ROTATION_RATE,
-    dipole_coefficients,
-    dipole_field_eci,
-    eci_to_ecef,
-    exponential_density,
-    igrf_field_eci,
-)
-from aocs_lib.physics.orbit import (
-    MU_EARTH,
-    R_EARTH,
-    circular_orbit_state,
-    frame_o1,
-    kepler_j2_state,
-    omega_o1,
-)
+from aocs_lib.physics.orbit import MU_EARTH
 from aocs_lib.physics.rotations import dcm_231, quat_from_dcm
-from aocs_lib.physics.spacecraft import BoxGeometry, perturbed_inertia
+from aocs_lib.physics.spacecraft import perturbed_inertia
 from aocs_lib.physics.torques import noise_realisation
 from aocs_lib.sim import kernel
 from aocs_lib.sim.scenario import Scenario
+from aocs_lib.sim.track import Track, _scenario_key, build_track
 
 __all__ = [
     "Track",
@@ -68,103 +55,6 @@ __all__ = [
 
 #: columns a member may have: the registry's inputs and its noise realisation
 _INPUT_COLUMNS = frozenset(INPUTS) | {"noise_member"}
-
-
-@dataclass(frozen=True, eq=False)
-class Track:
-    """Per-scenario data on the half-step grid ``t[k] = k h / 2`` (k = 0..2N).
-
-    All vectors are in inertial axes (I) unless named otherwise.
-    """
-
-    t: np.ndarray  # (K,) [s]
-    r: np.ndarray  # (K, 3) position [m]
-    v: np.ndarray  # (K, 3) inertial velocity [m/s]
-    v_rel: np.ndarray  # (K, 3) velocity relative to the atmosphere [m/s]
-    B_truth: np.ndarray  # (K, 3) field acting on the spacecraft [T]
-    B_design: np.ndarray  # (K, 3) tilted dipole [T]
-    A_O1I: np.ndarray  # (K, 3, 3)
-    A_RO1: np.ndarray  # (K, 3, 3)
-    A_RI: np.ndarray  # (K, 3, 3)
-    w_R: np.ndarray  # (K, 3) reference angular velocity, R axes [rad/s]
-    w_R_dot: np.ndarray  # (K, 3) [rad/s^2]
-    w_O: np.ndarray  # (K, 3) O1 angular velocity, O1 axes [rad/s]
-    rho: np.ndarray  # (K,) nominal density [kg/m^3]
-    faces_n: np.ndarray  # (6, 3)
-    faces_area: np.ndarray  # (6,)
-    faces_rc: np.ndarray  # (6, 3)
-
-
-def _scenario_key(scn: Scenario):
-    return scn.to_json()
-
-
-@functools.lru_cache(maxsize=8)
-def _build_track_cached(key: str) -> Track:
-    import json
-
-    return _build_track(Scenario(**json.loads(key)))
-
-
-def build_track(scn: Scenario) -> Track:
-    """Everything shared by all members, computed once per scenario (cached)."""
-    return _build_track_cached(_scenario_key(scn))
-
-
-def _build_track(scn: Scenario) -> Track:
-    h = scn.step_s
-    t = 0.5 * h * np.arange(2 * scn.n_steps + 1)
-    inc, raan, u0 = np.radians([scn.inclination_deg, scn.raan_deg, scn.u0_deg])
-    r0, v0 = circular_orbit_state([0.0], scn.radius_m, inc, raan, u0)
-    if scn.j2 and scn.eps_j2_m5_s2 > 0:
-        r, v, a = kepler_j2_state(t, r0[0], v0[0], scn.eps_j2_m5_s2)
-    else:
-        r, v = circular_orbit_state(t, scn.radius_m, inc, raan, u0)
-        a = -MU_EARTH * r / np.linalg.norm(r, axis=-1, keepdims=True) ** 3
-    A_O1I = frame_o1(r, v)
-    w_O = omega_o1(r, v, a)
-    w_O_dot = np.gradient(w_O, t, axis=0, edge_order=2)
-    n = scn.orbital_rate
-    A_RO1, w_R, w_R_dot = reference_frame(scn.reference_coeffs, n * t, n, w_O, w_O_dot)
-    A_RI = A_RO1 @ A_O1I
-    A_EI = eci_to_ecef(scn.epoch, t)
-    coeffs = dipole_coefficients(scn.epoch)
-    B_design = dipole_field_eci(r, A_EI, coeffs)
-    if scn.truth_field == "igrf":
-        B_truth = igrf_field_eci(r, A_EI, scn.epoch, max_degree=int(scn.igrf_degree))
-    else:
-        B_truth = B_design
-    if scn.corotating_atmosphere:
-        v_rel = v - np.cross([0.0, 0.0, EARTH_ROTATION_RATE], r)
-    else:
-        v_rel = v.copy()
-    if scn.density_model == "constant":
-        rho = np.full(t.shape, scn.density_kg_m3)
-    else:
-        alt = np.linalg.norm(r, axis=-1) - R_EARTH
-        rho = exponential_density(
-            alt, scn.density_kg_m3, 1e3 * scn.altitude_km, 1e3 * scn.scale_height_km
-        )
-    faces = BoxGeometry(scn.size_m, scn.com_offset_m).faces()
-    c = lambda x: np.ascontiguousarray(x, dtype=np.float64)  # noqa: E731
-    return Track(
-        t=c(t),
-        r=c(r),
-        v=c(v),
-        v_rel=c(v_rel),
-        B_truth=c(B_truth),
-        B_design=c(B_design),
-        A_O1I=c(A_O1I),
-        A_RO1=c(A_RO1),
-        A_RI=c(A_RI),
-        w_R=c(w_R),
-        w_R_dot=c(w_R_dot),
-        w_O=c(w_O),
-        rho=c(rho),
-        faces_n=c(faces.normals),
-        faces_area=c(faces.areas_m2),
-        faces_rc=c(faces.centres_m),
-    )
 
 
 # --------------------------------------------------------------------------- members
@@ -294,61 +184,71 @@ def _flags(scn: Scenario) -> int:
 
 @functools.lru_cache(maxsize=8)
 def _packed(key: str):
-    """Kernel-layout shared and constant arrays of a scenario (cached with the track)."""
-    import json
-
+    """Kernel-layout shared array and model constants of a scenario (cached with the track)."""
     scn = Scenario(**json.loads(key))
     track = build_track(scn)
-    const = kernel.pack_const(
-        scn.inertia,
-        scn.specular_fraction,
-        scn.reemission_speed_ratio,
-        scn.dipole_limit_A_m2,
-        track.faces_n,
-        track.faces_area,
-        track.faces_rc,
+    K = track.t.shape[0]
+    shared = kernel.pack_shared(
+        r=track.r,
+        v_rel=track.v_rel,
+        B_truth=track.B_truth,
+        B_measured=track.B_truth if scn.measured_field == "truth" else track.B_design,
+        A_RI=track.A_RI.reshape(K, 9),
+        w_R=track.w_R,
+        w_R_dot=track.w_R_dot,
+        rho=track.rho,
     )
-    return kernel.pack_shared(track, scn.measured_field), const
+    model = kernel.Model(
+        flags=int(_flags(scn)),
+        mu=float(MU_EARTH),
+        J=np.ascontiguousarray(scn.inertia.ravel(), dtype=float),
+        eps=float(scn.specular_fraction),
+        v_ratio=float(scn.reemission_speed_ratio),
+        m_max=float(scn.dipole_limit_A_m2),
+        faces=kernel.pack_faces(
+            normal=track.faces_n, area=track.faces_area, centre=track.faces_rc
+        ),
+    )
+    return shared, model
 
 
 def _run_kernel(scn: Scenario, track: Track, mi: MemberInputs, decimate_s=None):
+    """Pack the members, run :func:`kernel.integrate`, return its outputs for M members."""
     M = mi.J.shape[0]
     h = scn.step_s
     dec, n_out = 1, 0
     if decimate_s is not None:
         dec = max(1, int(round(decimate_s / h)))
         n_out = scn.n_steps // dec + 1
-    shared, const = _packed(_scenario_key(scn))
+    shared, model = _packed(_scenario_key(scn))
     idx = kernel.pad_members(M)  # the tail block repeats the last member
-    P = kernel.pack_members(mi.J[idx], mi.J_inv[idx], mi.drho[idx], mi.k_omega[idx], mi.k_d[idx])
     Mp = idx.size
-    out_max = np.zeros((Mp, 3))
-    out_status = np.zeros(Mp, dtype=np.int8)
-    out_q = np.zeros((Mp, 4))
-    out_w = np.zeros((Mp, 3))
-    out_ts = np.full((Mp, n_out, 12), np.nan)
-    kernel.integrate(
-        h,
-        scn.n_steps,
-        int(math.ceil(scn.settle_s / h - 1e-9)),
-        dec,
-        int(round(scn.disturbance_hold_s / h)),
-        shared,
-        const,
-        _flags(scn),
-        P,
-        np.ascontiguousarray(mi.q0[idx]),
-        np.ascontiguousarray(mi.w0[idx]),
-        np.ascontiguousarray(mi.noise_index[idx]),
-        mi.dist_u,
-        mi.m_res,
-        out_max,
-        out_status,
-        out_q,
-        out_w,
-        out_ts,
+    stepping = kernel.Stepping(
+        h=float(h),
+        n_steps=int(scn.n_steps),
+        settle_step=int(math.ceil(scn.settle_s / h - 1e-9)),
+        decimate=int(dec),
+        hold=int(round(scn.disturbance_hold_s / h)),
     )
-    return out_max[:M], out_status[:M], out_q[:M], out_w[:M], out_ts[:M], dec
+    members = kernel.Members(
+        params=kernel.pack_members(
+            J=mi.J[idx], J_inv=mi.J_inv[idx], drho=mi.drho[idx], k_omega=mi.k_omega[idx],
+            k_d=mi.k_d[idx],
+        ),
+        q0=np.ascontiguousarray(mi.q0[idx], dtype=float),
+        w0=np.ascontiguousarray(mi.w0[idx], dtype=float),
+        noise_index=np.ascontiguousarray(mi.noise_index[idx], dtype=np.int64),
+    )
+    noise = kernel.Noise(u_dist=mi.dist_u, m_res=mi.m_res)
+    out = kernel.Outputs(
+        max_angles=np.zeros((Mp, 3)),
+        status=np.zeros(Mp, dtype=np.int8),
+        q=np.zeros((Mp, 4)),
+        omega=np.zeros((Mp, 3)),
+        series=np.full((Mp, n_out, kernel.N_SERIES), np.nan),
+    )
+    kernel.integrate(stepping, model, shared, members, noise, out)
+    return kernel.Outputs(*(a[:M] for a in out)), dec
 
 
 def simulate(
@@ -385,9 +285,9 @@ def simulate(
     p = _params_frame(params)
     track = build_track(scn)
     mi = member_inputs(scn, p, track, seed)
-    out_max, status, q, w, ts, dec = _run_kernel(scn, track, mi, timeseries)
+    out, dec = _run_kernel(scn, track, mi, timeseries)
     M = len(p)
-    deg = np.degrees(out_max)
+    deg = np.degrees(out.max_angles)
     seed_used = scn.seed if seed is None else int(seed)
     ds = xr.Dataset(coords={"member": np.arange(M)})
     for k, par in PARAMETERS.items():
@@ -407,21 +307,24 @@ def simulate(
     )
     ds["status"] = (
         "member",
-        status,
+        out.status,
         {"units": "1", "long_name": "0 ok, 1 diverged (non-finite or |omega| > 1 rad/s)"},
     )
     if return_final:
         ds["q_final"] = (
             ("member", "quat"),
-            q,
+            out.q,
             {"units": "1", "long_name": "final q_BI (scalar first)"},
         )
         ds["omega_final"] = (
             ("member", "axis"),
-            w,
+            out.omega,
             {"units": "rad/s", "long_name": "final body rate"},
         )
     if timeseries is not None:
+        ts = out.series
+        col = {name: slice(off, off + size) for (name, size), off in
+               zip(kernel.SERIES_FIELDS, kernel.SER, strict=True)}
         t_out = scn.step_s * dec * np.arange(ts.shape[1])
         ds = ds.assign_coords(
             time=("time", t_out, {"units": "s", "long_name": "time since epoch"}),
@@ -430,22 +333,22 @@ def simulate(
         )
         ds["angles"] = (
             ("member", "time", "angle"),
-            np.degrees(ts[:, :, 0:3]),
+            np.degrees(ts[:, :, col["angles"]]),
             {"units": "deg", "long_name": "2-3-1 angles of B relative to R"},
         )
         ds["torque_ideal"] = (
             ("member", "time", "axis"),
-            ts[:, :, 3:6],
+            ts[:, :, col["M_ctrl"]],
             {"units": "N m", "long_name": "wanted control torque (tracking law)"},
         )
         ds["torque_magnetic"] = (
             ("member", "time", "axis"),
-            ts[:, :, 6:9],
+            ts[:, :, col["M_act"]],
             {"units": "N m", "long_name": "control torque produced by the actuator"},
         )
         ds["omega_rel"] = (
             ("member", "time", "axis"),
-            ts[:, :, 9:12],
+            ts[:, :, col["w_rel"]],
             {"units": "rad/s", "long_name": "body rate relative to R"},
         )
     ds.attrs.update(provenance(scn, seed=seed_used, noise=scn.noise, step_s=scn.step_s))
