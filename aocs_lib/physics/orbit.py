@@ -41,12 +41,12 @@ R_EARTH = 6378137.0  # [m], WGS-84 equatorial radius
 J2_EARTH = 1.08262668e-3
 
 
-def orbital_rate(radius_m):
-    """Circular orbital angular rate ``sqrt(mu / r^3)`` [rad/s]."""
-    return np.sqrt(MU_EARTH / np.asarray(radius_m, dtype=float) ** 3)
+def orbital_rate(radius_m, mu=MU_EARTH):
+    """Circular orbital angular rate ``sqrt(mu / r^3)`` [rad/s] (``mu`` [m^3/s^2])."""
+    return np.sqrt(mu / np.asarray(radius_m, dtype=float) ** 3)
 
 
-def circular_orbit_state(t, radius_m, inclination, raan, u0=0.0):
+def circular_orbit_state(t, radius_m, inclination, raan, u0=0.0, mu=MU_EARTH):
     """Position and velocity on a circular Kepler orbit.
 
     Parameters
@@ -58,6 +58,8 @@ def circular_orbit_state(t, radius_m, inclination, raan, u0=0.0):
     inclination, raan, u0 : float
         Inclination, right ascension of the ascending node, argument of latitude
         at ``t = 0`` [rad].
+    mu : float
+        Gravitational parameter [m^3/s^2] (default: the Earth's).
 
     Returns
     -------
@@ -65,7 +67,7 @@ def circular_orbit_state(t, radius_m, inclination, raan, u0=0.0):
         Inertial position [m] and velocity [m/s].
     """
     t = np.atleast_1d(np.asarray(t, dtype=float))
-    n = orbital_rate(radius_m)
+    n = orbital_rate(radius_m, mu)
     u = u0 + n * t
     # perifocal-like in-plane basis: node line and its in-plane normal
     cO, sO, ci, si = np.cos(raan), np.sin(raan), np.cos(inclination), np.sin(inclination)
@@ -104,7 +106,7 @@ def j2_acceleration(r, eps_j2):
     )
 
 
-def kepler_j2_state(t, r0, v0, eps_j2, rtol=1e-12, atol=1e-6):
+def kepler_j2_state(t, r0, v0, eps_j2, rtol=1e-12, atol=1e-6, mu=MU_EARTH):
     """Integrate the two-body + J2 problem once on the grid ``t``.
 
     Parameters
@@ -115,6 +117,8 @@ def kepler_j2_state(t, r0, v0, eps_j2, rtol=1e-12, atol=1e-6):
         Initial inertial state [m], [m/s].
     eps_j2 : float
         ``3/2 J2 mu R^2`` [m^5/s^2]; 0 gives the Kepler orbit.
+    mu : float
+        Gravitational parameter of the central term [m^3/s^2] (default: the Earth's).
 
     Returns
     -------
@@ -125,7 +129,7 @@ def kepler_j2_state(t, r0, v0, eps_j2, rtol=1e-12, atol=1e-6):
 
     def rhs(_, y):
         r = y[:3]
-        acc = -MU_EARTH * r / np.linalg.norm(r) ** 3 + j2_acceleration(r, eps_j2)
+        acc = -mu * r / np.linalg.norm(r) ** 3 + j2_acceleration(r, eps_j2)
         return np.concatenate([y[3:], acc])
 
     sol = solve_ivp(
@@ -140,7 +144,7 @@ def kepler_j2_state(t, r0, v0, eps_j2, rtol=1e-12, atol=1e-6):
     if not sol.success:  # pragma: no cover - DOP853 on a smooth problem
         raise RuntimeError(f"orbit integration failed: {sol.message}")
     r, v = sol.y[:3].T, sol.y[3:].T
-    a = -MU_EARTH * r / np.linalg.norm(r, axis=-1, keepdims=True) ** 3 + j2_acceleration(r, eps_j2)
+    a = -mu * r / np.linalg.norm(r, axis=-1, keepdims=True) ** 3 + j2_acceleration(r, eps_j2)
     return r, v, a
 
 

@@ -53,6 +53,9 @@ class Scenario:
     name, epoch : scenario label; UTC epoch (ISO string), ``t = 0``.
     altitude_km, inclination_deg, raan_deg, u0_deg : circular orbit elements.
     j2, eps_j2_m5_s2 : J2 in the truth orbit, ``eps = 3/2 J2 mu R^2``.
+    mu_m3_s2, earth_radius_m : gravitational parameter and equatorial radius of the Earth
+        (default WGS-84), used by the orbit, the gravity gradient (truth and the
+        controller's model) and the altitude; ``eps_j2_m5_s2`` is given on its own.
     duration_orbits, step_s, settle_s : run length [orbital periods], RK4 step [s],
         start of the psi window [s].
     inertia_kg_m2 : principal (nominal) inertia, 3 values or a 3x3 tensor (row-major 9).
@@ -79,6 +82,8 @@ class Scenario:
     u0_deg: float = 0.0
     j2: bool = True
     eps_j2_m5_s2: float = 2.63326922072e25
+    mu_m3_s2: float = MU_EARTH
+    earth_radius_m: float = R_EARTH
     duration_orbits: float = 6.0
     step_s: float = 2.0
     settle_s: float = 0.0
@@ -143,6 +148,8 @@ class Scenario:
             "disturbance_hold_s",
             "k_omega_N_m_s",
             "k_d_N_m",
+            "mu_m3_s2",
+            "earth_radius_m",
         )
         for k in positive:
             v = getattr(self, k)
@@ -179,13 +186,13 @@ class Scenario:
     # ------------------------------------------------------------------ derived
     @property
     def radius_m(self) -> float:
-        """Orbit radius [m] (WGS-84 equatorial radius + altitude)."""
-        return R_EARTH + 1e3 * self.altitude_km
+        """Orbit radius [m] (``earth_radius_m`` + altitude)."""
+        return self.earth_radius_m + 1e3 * self.altitude_km
 
     @property
     def orbital_rate(self) -> float:
         """Circular orbital rate ``sqrt(mu/r^3)`` [rad/s]."""
-        return math.sqrt(MU_EARTH / self.radius_m**3)
+        return math.sqrt(self.mu_m3_s2 / self.radius_m**3)
 
     @property
     def orbital_period_s(self) -> float:

@@ -37,7 +37,6 @@ from aocs_lib.parameters import (
     MISALIGNMENTS,
     PARAMETERS,
 )
-from aocs_lib.physics.orbit import MU_EARTH
 from aocs_lib.physics.rotations import dcm_231, quat_from_dcm
 from aocs_lib.physics.spacecraft import perturbed_inertia
 from aocs_lib.physics.torques import noise_realisation
@@ -200,7 +199,7 @@ def _packed(key: str):
     )
     model = kernel.Model(
         flags=int(_flags(scn)),
-        mu=float(MU_EARTH),
+        mu=float(scn.mu_m3_s2),
         J=np.ascontiguousarray(scn.inertia.ravel(), dtype=float),
         eps=float(scn.specular_fraction),
         v_ratio=float(scn.reemission_speed_ratio),
@@ -371,8 +370,9 @@ def rhs_reference(scn: Scenario, track: Track, mi: MemberInputs, m: int, k: int,
     Bm_b = A @ (track.B_truth[k] if scn.measured_field == "truth" else track.B_design[k])
     D = A @ track.A_RI[k].T
     zero = np.zeros(3)
-    Mg_t = gravity_gradient_torque(r_b, mi.J[m]) if scn.gravity_gradient else zero
-    Mg_n = gravity_gradient_torque(r_b, scn.inertia) if scn.gravity_gradient else zero
+    mu = scn.mu_m3_s2
+    Mg_t = gravity_gradient_torque(r_b, mi.J[m], mu) if scn.gravity_gradient else zero
+    Mg_n = gravity_gradient_torque(r_b, scn.inertia, mu) if scn.gravity_gradient else zero
     Ma = (
         aerodynamic_torque(
             A @ track.v_rel[k],

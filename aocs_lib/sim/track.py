@@ -1,9 +1,10 @@
 """The per-scenario track: everything shared by all members, on the half-step grid.
 
 :func:`build_track` computes, once per scenario (cached by its JSON) and on the RK4
-half-step grid ``t_k = k h/2``: the orbit (Kepler + J2 or a Kepler circle), the
-velocity relative to the atmosphere, the truth and design fields (inertial), the
-reference frame ``A_RI`` with ``w_R`` and ``w_R'``, and the density (SPEC §4.4).
+half-step grid ``t_k = k h/2``: the orbit (Kepler + J2 or a Kepler circle, with the
+scenario's ``mu_m3_s2``), the velocity relative to the atmosphere, the truth and
+design fields (inertial), the reference frame ``A_RI`` with ``w_R`` and ``w_R'``, and
+the density (SPEC §4.4).
 """
 
 from __future__ import annotations
@@ -23,14 +24,7 @@ from aocs_lib.physics.environment import (
     exponential_density,
     igrf_field_eci,
 )
-from aocs_lib.physics.orbit import (
-    MU_EARTH,
-    R_EARTH,
-    circular_orbit_state,
-    frame_o1,
-    kepler_j2_state,
-    omega_o1,
-)
+from aocs_lib.physics.orbit import circular_orbit_state, frame_o1, kepler_j2_state, omega_o1
 from aocs_lib.physics.spacecraft import BoxGeometry
 from aocs_lib.sim.scenario import Scenario
 
@@ -80,12 +74,13 @@ def _build_track(scn: Scenario) -> Track:
     h = scn.step_s
     t = 0.5 * h * np.arange(2 * scn.n_steps + 1)
     inc, raan, u0 = np.radians([scn.inclination_deg, scn.raan_deg, scn.u0_deg])
-    r0, v0 = circular_orbit_state([0.0], scn.radius_m, inc, raan, u0)
+    mu = scn.mu_m3_s2
+    r0, v0 = circular_orbit_state([0.0], scn.radius_m, inc, raan, u0, mu=mu)
     if scn.j2 and scn.eps_j2_m5_s2 > 0:
-        r, v, a = kepler_j2_state(t, r0[0], v0[0], scn.eps_j2_m5_s2)
+        r, v, a = kepler_j2_state(t, r0[0], v0[0], scn.eps_j2_m5_s2, mu=mu)
     else:
-        r, v = circular_orbit_state(t, scn.radius_m, inc, raan, u0)
-        a = -MU_EARTH * r / np.linalg.norm(r, axis=-1, keepdims=True) ** 3
+        r, v = circular_orbit_state(t, scn.radius_m, inc, raan, u0, mu=mu)
+        a = -mu * r / np.linalg.norm(r, axis=-1, keepdims=True) ** 3
     A_O1I = frame_o1(r, v)
     w_O = omega_o1(r, v, a)
     w_O_dot = np.gradient(w_O, t, axis=0, edge_order=2)
@@ -106,7 +101,7 @@ def _build_track(scn: Scenario) -> Track:
     if scn.density_model == "constant":
         rho = np.full(t.shape, scn.density_kg_m3)
     else:
-        alt = np.linalg.norm(r, axis=-1) - R_EARTH
+        alt = np.linalg.norm(r, axis=-1) - scn.earth_radius_m
         rho = exponential_density(
             alt, scn.density_kg_m3, 1e3 * scn.altitude_km, 1e3 * scn.scale_height_km
         )
