@@ -29,6 +29,7 @@ from types import MappingProxyType
 
 __all__ = [
     "CONTROL",
+    "INERTIAL_STATE",
     "INERTIA_ERRORS",
     "INITIAL_STATE",
     "INPUTS",
@@ -58,7 +59,8 @@ class Parameter:
     bounds : (lo, hi) or None
         Default uncertainty box, for the uncertain parameters.
     group : str
-        ``"inertia"``, ``"misalignment"``, ``"environment"``, ``"control"`` or ``"initial"``.
+        ``"inertia"``, ``"misalignment"``, ``"environment"``, ``"control"``, ``"initial"``
+        or ``"initial_inertial"``.
     """
 
     name: str
@@ -119,8 +121,30 @@ INITIAL_STATE = _registry(
               "initial"),
 )
 
+#: optional per-member initial state in inertial terms, the form other engines use:
+#: the attitude quaternion q_BI (scalar first; ``v_body = A(q) v_inertial``, inertial =
+#: GCRS ~ J2000, SPEC §3) and the absolute body rate in body axes. A member gives all
+#: seven or none, and then none of INITIAL_STATE; the quaternion must be a unit one
+#: (it is used as given, not normalised). Missing (NaN): the relative form applies.
+INERTIAL_STATE = _registry(
+    Parameter("init_q0", "1", "initial q_BI (body <- inertial), scalar part", "q₀", float("nan"),
+              None, "initial_inertial"),
+    Parameter("init_q1", "1", "initial q_BI (body <- inertial), vector part, axis 1", "q₁",
+              float("nan"), None, "initial_inertial"),
+    Parameter("init_q2", "1", "initial q_BI (body <- inertial), vector part, axis 2", "q₂",
+              float("nan"), None, "initial_inertial"),
+    Parameter("init_q3", "1", "initial q_BI (body <- inertial), vector part, axis 3", "q₃",
+              float("nan"), None, "initial_inertial"),
+    Parameter("init_omega_x", "rad/s", "initial absolute body rate, body axis 1", "ω₁",
+              float("nan"), None, "initial_inertial"),
+    Parameter("init_omega_y", "rad/s", "initial absolute body rate, body axis 2", "ω₂",
+              float("nan"), None, "initial_inertial"),
+    Parameter("init_omega_z", "rad/s", "initial absolute body rate, body axis 3", "ω₃",
+              float("nan"), None, "initial_inertial"),
+)
+
 #: every per-member input by name
-INPUTS = MappingProxyType({**PARAMETERS, **CONTROL, **INITIAL_STATE})
+INPUTS = MappingProxyType({**PARAMETERS, **CONTROL, **INITIAL_STATE, **INERTIAL_STATE})
 
 #: the uncertain parameters by role, in canonical order
 INERTIA_ERRORS = tuple(n for n, p in PARAMETERS.items() if p.group == "inertia")

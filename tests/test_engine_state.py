@@ -1,14 +1,74 @@
-"""State in the terms other engines use (issue 10, item 6): mu and R_E as scenario
-fields."""
+"""State in the terms other engines use (issue 10, item 6): an inertial initial state,
+mu and R_E as scenario fields."""
 
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 
+from aocs_lib.parameters import INERTIAL_STATE
 from aocs_lib.physics.environment import exponential_density
 from aocs_lib.physics.orbit import MU_EARTH, R_EARTH
-from aocs_lib.sim.simulate import build_track, simulate
+from aocs_lib.sim.simulate import _params_frame, build_track, member_inputs, simulate
+
+RELATIVE = pd.DataFrame(
+    {
+        "dJ11": [0.0, 0.03, -0.02],
+        "dphi2_deg": [0.0, 2.0, -4.0],
+        "init_alpha_deg": [3.0, 0.0, -1.5],
+        "init_gamma_deg": [0.0, 2.0, 0.5],
+        "init_wy": [0.0, 1e-3, -5e-4],
+    }
+)
+Q_COLS, W_COLS = list(INERTIAL_STATE)[:4], list(INERTIAL_STATE)[4:]
+
+
+@pytest.fixture(scope="module")
+def short(paper):
+    return paper.replace(duration_orbits=0.1)
+
+
+def _as_inertial(scn, rel: pd.DataFrame) -> pd.DataFrame:
+    """The same members with their initial state in inertial terms (what member_inputs makes)."""
+    mi = member_inputs(scn, _params_frame(rel), build_track(scn))
+    out = rel.drop(columns=[c for c in rel if c.startswith("init_")])
+    for j, c in enumerate(Q_COLS):
+        out[c] = mi.q0[:, j]
+    for j, c in enumerate(W_COLS):
+        out[c] = mi.w0[:, j]
+    return out
+
+
+def test_inertial_initial_state_reproduces_the_relative_one_bit_for_bit(short):
+    rel = simulate(short, RELATIVE, return_final=True)
+    inr = simulate(short, _as_inertial(short, RELATIVE), return_final=True)
+    for k in ("psi", "psi_alpha", "psi_beta", "psi_gamma", "q_final", "omega_final"):
+        np.testing.assert_array_equal(inr[k].values, rel[k].values, err_msg=k)
+
+
+def test_one_batch_may_mix_forms_across_members_but_not_within_one(short):
+    inr = _as_inertial(short, RELATIVE)
+    both = pd.concat([RELATIVE.iloc[[0]], inr.iloc[[1, 2]]], ignore_index=True)  # NaN-filled
+    whole = simulate(short, both)
+    np.testing.assert_array_equal(whole.psi.values, simulate(short, RELATIVE).psi.values)
+    mixed = inr.assign(init_wy=[np.nan, 1e-3, np.nan])
+    with pytest.raises(ValueError, match=r"member\(s\) \[1\] give the initial state both"):
+        simulate(short, mixed)
+
+
+def test_partial_or_non_unit_inertial_state_is_refused_naming_the_member(short):
+    inr = _as_inertial(short, RELATIVE)
+    with pytest.raises(ValueError, match=r"member\(s\) \[0, 1, 2\] give only part.*init_omega_z"):
+        simulate(short, inr.drop(columns="init_omega_z"))
+    bad = inr.copy()
+    bad.loc[2, Q_COLS] *= 1.001
+    with pytest.raises(ValueError, match=r"member\(s\) \[2\].*unit quaternion.*1.001"):
+        simulate(short, bad)
+    bad = inr.copy()
+    bad.loc[1, "init_omega_x"] = np.inf
+    with pytest.raises(ValueError, match=r"member\(s\) \[1\]"):
+        simulate(short, bad)
 
 
 def test_mu_and_earth_radius_default_to_wgs84_and_are_validated(paper):

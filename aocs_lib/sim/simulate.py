@@ -32,6 +32,7 @@ from aocs_lib.io import provenance
 from aocs_lib.parameters import (
     CONTROL,
     INERTIA_ERRORS,
+    INERTIAL_STATE,
     INITIAL_STATE,
     INPUTS,
     MISALIGNMENTS,
@@ -54,6 +55,8 @@ __all__ = [
 
 #: columns a member may have: the registry's inputs and its noise realisation
 _INPUT_COLUMNS = frozenset(INPUTS) | {"noise_member"}
+#: a given quaternion must have |q| = 1 within this (it is used as given, not normalised)
+UNIT_QUATERNION_TOL = 1e-9
 
 
 # --------------------------------------------------------------------------- members
@@ -106,8 +109,78 @@ class MemberInputs:
     m_res: np.ndarray  # (R, 3)
 
 
+def _given(params: pd.DataFrame, names) -> np.ndarray:
+    """(M, len(names)) bool: the column exists and the member's value is not NaN."""
+    M = len(params)
+    return np.stack(
+        [params[k].notna().to_numpy() if k in params else np.zeros(M, bool) for k in names],
+        axis=1,
+    )
+
+
+def _initial_state(params: pd.DataFrame, track: Track):
+    """Initial ``q_BI`` (M, 4) and absolute body rate (M, 3) [rad/s] of every member.
+
+    A member gives its initial state relative to R (:data:`INITIAL_STATE`: 2-3-1 angles
+    of B relative to R [deg] and the rate relative to R [rad/s], zero when not given),
+    or in inertial terms (:data:`INERTIAL_STATE`: all of ``init_q0..init_q3`` and
+    ``init_omega_x..init_omega_z``), never both; NaN means "not given".
+    """
+    rel, inr = list(INITIAL_STATE), list(INERTIAL_STATE)
+    rel_given, inr_given = _given(params, rel), _given(params, inr)
+    inertial = inr_given.any(axis=1)
+    members = lambda mask: np.flatnonzero(mask).tolist()  # noqa: E731
+    partial = inertial & ~inr_given.all(axis=1)
+    if partial.any():
+        m = members(partial)
+        missing = [k for j, k in enumerate(inr) if not inr_given[m[0], j]]
+        raise ValueError(
+            f"member(s) {m} give only part of the inertial initial state (member {m[0]} "
+            f"lacks {missing}); give all of {inr} or none"
+        )
+    mixed = inertial & rel_given.any(axis=1)
+    if mixed.any():
+        m = members(mixed)
+        both = [k for j, k in enumerate(rel) if rel_given[m[0], j]]
+        raise ValueError(
+            f"member(s) {m} give the initial state both relative to R ({both}) and in "
+            f"inertial terms ({inr[:4]}, {inr[4:]}); give one form per member"
+        )
+    # relative form: B = D0 R with D0 the 2-3-1 matrix of the angles, w = D0 w_R + w_rel
+    angles, rates = rel[:3], rel[3:]
+    M = len(params)
+    init = np.zeros((M, 3))
+    for i, k in enumerate(angles):
+        if k in params:
+            init[:, i] = np.radians(np.where(rel_given[:, i], params[k].to_numpy(float), 0.0))
+    D0 = dcm_231(init[:, 0], init[:, 1], init[:, 2])
+    A0 = D0 @ track.A_RI[0]
+    q0 = quat_from_dcm(A0)
+    w0 = np.einsum("mij,j->mi", D0, track.w_R[0])
+    for i, k in enumerate(rates):
+        if k in params:
+            w0[:, i] += np.where(rel_given[:, 3 + i], params[k].to_numpy(float), 0.0)
+    if inertial.any():
+        q = params[inr[:4]].to_numpy(float)[inertial]
+        w = params[inr[4:]].to_numpy(float)[inertial]
+        norm = np.linalg.norm(q, axis=1)
+        bad = ~(np.abs(norm - 1.0) <= UNIT_QUATERNION_TOL) | ~np.isfinite(w).all(axis=1)
+        if bad.any():
+            m = np.flatnonzero(inertial)[bad].tolist()
+            raise ValueError(
+                f"member(s) {m}: {inr[:4]} must be a unit quaternion (|q| = 1 within "
+                f"{UNIT_QUATERNION_TOL:g}; member {m[0]} has |q| = {norm[bad][0]!r}) and "
+                f"{inr[4:]} finite; the state is used as given, not normalised"
+            )
+        q0[inertial] = q
+        w0[inertial] = w
+    return q0, w0
+
+
 def member_inputs(scn: Scenario, params: pd.DataFrame, track: Track, seed=None) -> MemberInputs:
     """Per-member arrays: truth inertia, gains, initial state, noise realisations.
+
+    The initial state comes relative to R or in inertial terms (:func:`_initial_state`).
 
     Noise (SPEC §4.4): realisation ``j`` is drawn from ``SeedSequence([seed, j])``;
     by default every member uses realisation 0 (common random numbers), with
@@ -122,18 +195,7 @@ def member_inputs(scn: Scenario, params: pd.DataFrame, track: Track, seed=None) 
     Jt = np.ascontiguousarray(Jt)
     kw = params["k_omega"].to_numpy(float) if "k_omega" in params else np.full(M, scn.k_omega_N_m_s)
     kd = params["k_d"].to_numpy(float) if "k_d" in params else np.full(M, scn.k_d_N_m)
-    init = np.zeros((M, 3))
-    angles, rates = list(INITIAL_STATE)[:3], list(INITIAL_STATE)[3:]
-    for i, k in enumerate(angles):
-        if k in params:
-            init[:, i] = np.radians(params[k].to_numpy(float))
-    D0 = dcm_231(init[:, 0], init[:, 1], init[:, 2])
-    A0 = D0 @ track.A_RI[0]
-    q0 = quat_from_dcm(A0)
-    w0 = np.einsum("mij,j->mi", D0, track.w_R[0])
-    for i, k in enumerate(rates):
-        if k in params:
-            w0[:, i] += params[k].to_numpy(float)
+    q0, w0 = _initial_state(params, track)
     hold = int(round(scn.disturbance_hold_s / scn.step_s))
     n_hold = -(-scn.n_steps // hold)
     if scn.noise == "common":
@@ -260,10 +322,16 @@ def simulate(
     scenario : Scenario
     params : DataFrame, Dataset or dict, optional
         One row per member with columns of :data:`aocs_lib.parameters.PARAMETERS`
-        (missing columns take nominal values), optionally ``k_omega``, ``k_d`` (per-member gains),
-        ``init_alpha_deg`` .. ``init_gamma_deg``, ``init_wx`` .. ``init_wz`` (initial
-        deviation from the reference [deg], [rad/s]) and ``noise_member``.
-        ``None`` runs the nominal spacecraft once.
+        (missing columns take nominal values), optionally ``k_omega``, ``k_d`` (per-member
+        gains), the initial state and ``noise_member``. ``None`` runs the nominal
+        spacecraft once. The initial state is either relative to the reference frame R
+        (:data:`~aocs_lib.parameters.INITIAL_STATE`: ``init_alpha_deg`` ..
+        ``init_gamma_deg`` [deg], 2-3-1 angles of B relative to R, and ``init_wx`` ..
+        ``init_wz`` [rad/s], body rate relative to R; zero when not given), or inertial
+        (:data:`~aocs_lib.parameters.INERTIAL_STATE`: ``init_q0`` .. ``init_q3``, the
+        unit quaternion ``q_BI`` body <- inertial (GCRS), scalar first, and
+        ``init_omega_x`` .. ``init_omega_z`` [rad/s], the absolute body rate in body
+        axes: all seven). A member may not mix the two forms; NaN means "not given".
     timeseries : float, optional
         Store time series decimated to this interval [s]: 2-3-1 angles of B
         relative to R, relative rates, the ideal (wanted) and the produced torque.
