@@ -1,5 +1,6 @@
 """State in the terms other engines use (issue 10, item 6): an inertial initial state,
-mu and R_E as scenario fields."""
+the inertial quaternion and absolute rate as time series, UTC times, mu and R_E as
+scenario fields."""
 
 import math
 
@@ -10,7 +11,14 @@ import pytest
 from aocs_lib.parameters import INERTIAL_STATE
 from aocs_lib.physics.environment import exponential_density
 from aocs_lib.physics.orbit import MU_EARTH, R_EARTH
-from aocs_lib.sim.simulate import _params_frame, build_track, member_inputs, simulate
+from aocs_lib.physics.rotations import angles_231, dcm_from_quat
+from aocs_lib.sim.simulate import (
+    DEFAULT_TIMESERIES,
+    _params_frame,
+    build_track,
+    member_inputs,
+    simulate,
+)
 
 RELATIVE = pd.DataFrame(
     {
@@ -69,6 +77,47 @@ def test_partial_or_non_unit_inertial_state_is_refused_naming_the_member(short):
     bad.loc[1, "init_omega_x"] = np.inf
     with pytest.raises(ValueError, match=r"member\(s\) \[1\]"):
         simulate(short, bad)
+
+
+def test_quaternion_and_absolute_rate_series_are_the_state(short):
+    """At every recorded step: angles = angles_231(A(q) A_RI^T), omega_rel = omega - D w_R
+    (SPEC §3-4), and the first sample is the given inertial state."""
+    inr = _as_inertial(short, RELATIVE)
+    ds = simulate(short, inr, timeseries=60.0, timeseries_vars="all")
+    q, w = ds.quaternion.values, ds.omega.values
+    assert ds.quaternion.dims == ("member", "time", "quat")
+    assert list(ds.quat.values) == ["q0", "q1", "q2", "q3"]
+    np.testing.assert_array_equal(q[:, 0], inr[Q_COLS].to_numpy())
+    np.testing.assert_array_equal(w[:, 0], inr[W_COLS].to_numpy())
+    np.testing.assert_allclose(np.linalg.norm(q, axis=-1), 1.0, rtol=0, atol=1e-14)
+    track = build_track(short)
+    k = np.rint(2 * ds.time.values / short.step_s).astype(int)  # half-step index
+    D = dcm_from_quat(q) @ np.swapaxes(track.A_RI[k], -1, -2)
+    np.testing.assert_allclose(
+        np.degrees(np.stack(angles_231(D), axis=-1)), ds.angles.values, rtol=0, atol=1e-12
+    )
+    w_rel = w - np.einsum("mtij,tj->mti", D, track.w_R[k])
+    np.testing.assert_allclose(w_rel, ds.omega_rel.values, rtol=0, atol=1e-17)
+
+
+def test_default_series_are_todays_and_unknown_ones_are_refused(short):
+    ds = simulate(short, None, timeseries=60.0)
+    assert [v for v in ds.data_vars if "time" in ds[v].dims] == list(DEFAULT_TIMESERIES)
+    one = simulate(short, None, timeseries=60.0, timeseries_vars=("omega",))
+    assert [v for v in one.data_vars if "time" in one[v].dims] == ["omega"]
+    with pytest.raises(ValueError, match="unknown time series"):
+        simulate(short, None, timeseries=60.0, timeseries_vars=("q",))
+
+
+def test_time_axis_has_seconds_since_epoch_and_utc(short):
+    ds = simulate(short, None, timeseries=60.0)
+    assert ds.time.attrs["units"] == "s"
+    assert ds.utc.dims == ("time",) and ds.utc.dtype == "datetime64[ns]"
+    assert ds.utc.values[0] == np.datetime64("2024-01-01T00:00:00")
+    seconds = (ds.utc.values - ds.utc.values[0]) / np.timedelta64(1, "s")
+    np.testing.assert_array_equal(seconds, ds.time.values)
+    later = simulate(short.replace(epoch="2024-03-05T06:07:08Z"), None, timeseries=60.0)
+    assert later.utc.values[1] == np.datetime64("2024-03-05T06:08:08")
 
 
 def test_mu_and_earth_radius_default_to_wgs84_and_are_validated(paper):

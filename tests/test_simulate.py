@@ -177,7 +177,7 @@ def test_bad_parameters_are_refused(short):
 def test_dataset_schema_has_units_long_names_and_provenance(short):
     ds = simulate(short, PERTURBED, timeseries=60.0, return_final=True)
     for name, var in ds.variables.items():
-        if name in ("member", "axis", "angle", "quat"):
+        if name in ("member", "axis", "angle", "quat", "utc"):  # labels; utc: datetime64
             continue
         assert "units" in var.attrs and "long_name" in var.attrs, name
     assert ds.psi.attrs["units"] == "deg"

@@ -162,6 +162,8 @@ SERIES_FIELDS = (
     ("M_ctrl", 3),
     ("M_act", 3),
     ("w_rel", 3),
+    ("q", 4),  # q_BI, scalar first
+    ("omega", 3),  # absolute body rate, body axes [rad/s]
 )
 SER, N_SERIES = _offsets("Series", SERIES_FIELDS)
 
@@ -498,6 +500,9 @@ def integrate(stepping, model, shared, members, noise, out):
                         out_ts[m, j, SER.M_ctrl + c] = buf[(RC.M_ctrl + c) * L + l]
                         out_ts[m, j, SER.M_act + c] = buf[(RC.M_act + c) * L + l]
                         out_ts[m, j, SER.w_rel + c] = buf[(RC.w_rel + c) * L + l]
+                        out_ts[m, j, SER.omega + c] = buf[(ROW.x + ST.omega + c) * L + l]
+                    for c in range(4):
+                        out_ts[m, j, SER.q + c] = buf[(ROW.x + ST.q + c) * L + l]
                 w0, w1, w2 = _lanes3(buf, ROW.x + ST.omega, l)
                 if not (
                     abs(w0) < DIVERGED_RATE

@@ -46,6 +46,8 @@ from aocs_lib.sim.scenario import Scenario
 from aocs_lib.sim.track import Track, _scenario_key, build_track
 
 __all__ = [
+    "DEFAULT_TIMESERIES",
+    "TIMESERIES_VARIABLES",
     "Track",
     "build_track",
     "member_inputs",
@@ -57,6 +59,39 @@ __all__ = [
 _INPUT_COLUMNS = frozenset(INPUTS) | {"noise_member"}
 #: a given quaternion must have |q| = 1 within this (it is used as given, not normalised)
 UNIT_QUATERNION_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class _Series:
+    """One time-series variable of :func:`simulate`: kernel column, axis, attrs."""
+
+    column: str  # field of kernel.SERIES_FIELDS
+    axis: str  # name of its last dimension
+    units: str
+    long_name: str
+    degrees: bool = False  # stored in degrees, computed in radians
+
+
+#: every time series :func:`simulate` can return, by Dataset variable name
+TIMESERIES_VARIABLES = {
+    "angles": _Series("angles", "angle", "deg", "2-3-1 angles of B relative to R", True),
+    "torque_ideal": _Series("M_ctrl", "axis", "N m", "wanted control torque (tracking law)"),
+    "torque_magnetic": _Series(
+        "M_act", "axis", "N m", "control torque produced by the actuator"
+    ),
+    "omega_rel": _Series("w_rel", "axis", "rad/s", "body rate relative to R"),
+    "quaternion": _Series(
+        "q", "quat", "1", "attitude quaternion q_BI, body <- inertial (GCRS), scalar first"
+    ),
+    "omega": _Series("omega", "axis", "rad/s", "absolute body rate, body axes"),
+}
+#: what ``timeseries=`` returns unless ``timeseries_vars`` says otherwise
+DEFAULT_TIMESERIES = ("angles", "torque_ideal", "torque_magnetic", "omega_rel")
+_AXIS_LABELS = {
+    "axis": ["1", "2", "3"],
+    "angle": ["alpha", "beta", "gamma"],
+    "quat": ["q0", "q1", "q2", "q3"],
+}
 
 
 # --------------------------------------------------------------------------- members
@@ -312,8 +347,38 @@ def _run_kernel(scn: Scenario, track: Track, mi: MemberInputs, decimate_s=None):
     return kernel.Outputs(*(a[:M] for a in out)), dec
 
 
+def _timeseries_names(timeseries_vars):
+    if timeseries_vars is None:
+        return DEFAULT_TIMESERIES
+    names = tuple(TIMESERIES_VARIABLES) if timeseries_vars == "all" else tuple(timeseries_vars)
+    unknown = [n for n in names if n not in TIMESERIES_VARIABLES]
+    if unknown:
+        raise ValueError(
+            f"unknown time series {unknown}; expected some of {list(TIMESERIES_VARIABLES)} "
+            "or 'all'"
+        )
+    return names
+
+
+def _time_coords(scn: Scenario, t: np.ndarray) -> dict:
+    """``time`` [s since epoch] and ``utc`` (datetime64[ns]) coordinates for times ``t``."""
+    epoch = pd.Timestamp(scn.epoch).tz_convert("UTC").tz_localize(None).to_datetime64()
+    utc = epoch.astype("datetime64[ns]") + np.round(t * 1e9).astype("timedelta64[ns]")
+    return {
+        "time": ("time", t, {"units": "s", "long_name": "time since epoch"}),
+        # no units attr: a datetime64's unit is its dtype (and CF encoding writes its own)
+        "utc": ("time", utc, {"long_name": f"UTC (epoch {scn.epoch} + time)"}),
+    }
+
+
 def simulate(
-    scenario: Scenario, params=None, *, timeseries=None, seed=None, return_final=False
+    scenario: Scenario,
+    params=None,
+    *,
+    timeseries=None,
+    timeseries_vars=None,
+    seed=None,
+    return_final=False,
 ) -> xr.Dataset:
     """Integrate every member (row of ``params``) over the scenario.
 
@@ -333,8 +398,15 @@ def simulate(
         ``init_omega_x`` .. ``init_omega_z`` [rad/s], the absolute body rate in body
         axes: all seven). A member may not mix the two forms; NaN means "not given".
     timeseries : float, optional
-        Store time series decimated to this interval [s]: 2-3-1 angles of B
-        relative to R, relative rates, the ideal (wanted) and the produced torque.
+        Store time series decimated to this interval [s] (dimension ``time`` with
+        coordinates ``time`` [s since epoch] and ``utc``).
+    timeseries_vars : sequence of str or "all", optional
+        Which time series (names of :data:`TIMESERIES_VARIABLES`); default
+        :data:`DEFAULT_TIMESERIES`: ``angles`` (2-3-1 angles of B relative to R),
+        ``torque_ideal``, ``torque_magnetic``, ``omega_rel``. Add ``quaternion``
+        (``q_BI``, body <- inertial, scalar first) and ``omega`` (absolute body rate,
+        body axes [rad/s]) for the state in the terms other engines use, e.g.
+        ``timeseries_vars=DEFAULT_TIMESERIES + ("quaternion", "omega")`` or ``"all"``.
     seed : int, optional
         Noise seed (default ``scenario.seed``).
     return_final : bool
@@ -349,6 +421,7 @@ def simulate(
         angles then cover the run until divergence).
     """
     scn = scenario
+    names = _timeseries_names(timeseries_vars) if timeseries is not None else ()
     p = _params_frame(params)
     track = build_track(scn)
     mi = member_inputs(scn, p, track, seed)
@@ -390,34 +463,19 @@ def simulate(
         )
     if timeseries is not None:
         ts = out.series
-        col = {name: slice(off, off + size) for (name, size), off in
-               zip(kernel.SERIES_FIELDS, kernel.SER, strict=True)}
         t_out = scn.step_s * dec * np.arange(ts.shape[1])
-        ds = ds.assign_coords(
-            time=("time", t_out, {"units": "s", "long_name": "time since epoch"}),
-            axis=("axis", ["1", "2", "3"]),
-            angle=("angle", ["alpha", "beta", "gamma"]),
-        )
-        ds["angles"] = (
-            ("member", "time", "angle"),
-            np.degrees(ts[:, :, col["angles"]]),
-            {"units": "deg", "long_name": "2-3-1 angles of B relative to R"},
-        )
-        ds["torque_ideal"] = (
-            ("member", "time", "axis"),
-            ts[:, :, col["M_ctrl"]],
-            {"units": "N m", "long_name": "wanted control torque (tracking law)"},
-        )
-        ds["torque_magnetic"] = (
-            ("member", "time", "axis"),
-            ts[:, :, col["M_act"]],
-            {"units": "N m", "long_name": "control torque produced by the actuator"},
-        )
-        ds["omega_rel"] = (
-            ("member", "time", "axis"),
-            ts[:, :, col["w_rel"]],
-            {"units": "rad/s", "long_name": "body rate relative to R"},
-        )
+        ds = ds.assign_coords(_time_coords(scn, t_out))
+        for name in names:
+            var = TIMESERIES_VARIABLES[name]
+            cols = kernel.SER._asdict()[var.column]
+            width = dict(kernel.SERIES_FIELDS)[var.column]
+            values = ts[:, :, cols : cols + width]
+            ds[name] = (
+                ("member", "time", var.axis),
+                np.degrees(values) if var.degrees else values,
+                {"units": var.units, "long_name": var.long_name},
+            )
+    ds = ds.assign_coords({d: (d, lab) for d, lab in _AXIS_LABELS.items() if d in ds.dims})
     ds.attrs.update(provenance(scn, seed=seed_used, noise=scn.noise, step_s=scn.step_s))
     return ds
 
