@@ -6,6 +6,10 @@ throughput for 1, 64, 1024 and 26 492 members (IGRF truth, all perturbations,
 the scipy ``solve_ivp`` reference (benchmarks/baseline_scipy.py) for a few members
 with psi agreement and the speed ratio; optionally the dask LocalCluster path.
 Writes ``reports/bench.json`` and prints a table.  Not a unit test.
+
+On a shared machine compare kernels by the minimum of several repeats after a
+warm-up, e.g. ``python benchmarks/bench.py --members 1024 --repeat 5 --kernel-only``
+once per checkout, in the same session.
 """
 
 from __future__ import annotations
@@ -54,8 +58,8 @@ def _timed(scn, params, repeat=1):
 def compile_time():
     code = (
         "import time, warnings; warnings.simplefilter('ignore');"
-        "from aocs_lib.scenario import load_scenario; from aocs_lib.simulate import simulate,"
-        " build_track;"
+        "from aocs_lib.sim.scenario import load_scenario;"
+        " from aocs_lib.sim.simulate import simulate, build_track;"
         "s = load_scenario('drobysheva2025', duration_orbits=0.05); build_track(s);"
         "t0 = time.perf_counter(); simulate(s, None); t1 = time.perf_counter();"
         "simulate(s, None); t2 = time.perf_counter(); print(t1 - t0 - (t2 - t1))"
@@ -75,6 +79,11 @@ def main(argv=None):
     ap.add_argument("--members", type=int, nargs="*", default=[1, 64, 1024, 26492])
     ap.add_argument("--scipy-members", type=int, default=2)
     ap.add_argument("--no-dask", action="store_true")
+    ap.add_argument("--repeat", type=int, default=None,
+                    help="runs per member count, the minimum is kept (default 3 up to 64 "
+                         "members, else 1)")
+    ap.add_argument("--kernel-only", action="store_true",
+                    help="only the member counts: no compile, threads, duration, scipy, dask")
     a = ap.parse_args(argv)
 
     scn = load_scenario("drobysheva2025")
@@ -90,20 +99,26 @@ def main(argv=None):
     t0 = time.perf_counter()
     build_track(scn)
     res["track_build_s"] = round(time.perf_counter() - t0, 3)
-    cold, warm = compile_time()
-    res["jit"] = {"compile_s": round(cold, 2), "cache_load_s": round(warm, 2)}
+    if not a.kernel_only:
+        cold, warm = compile_time()
+        res["jit"] = {"compile_s": round(cold, 2), "cache_load_s": round(warm, 2)}
     simulate(scn.replace(duration_orbits=0.05), None)
+    simulate(scn, space.sample(64, seed=1))  # warm-up: page in the track and the threads
 
     rows = []
     for n in a.members:
         p = space.sample(n, seed=1)
-        wall, ds = _timed(scn, p, repeat=3 if n <= 64 else 1)
-        rows.append({"members": n, "wall_s": round(wall, 3),
+        repeat = a.repeat or (3 if n <= 64 else 1)
+        wall, ds = _timed(scn, p, repeat=repeat)
+        rows.append({"members": n, "wall_s": round(wall, 3), "repeat": repeat,
                      "member_steps_per_s": n * scn.n_steps / wall,
                      "psi_median_deg": float(ds.psi.median()), "diverged": int(ds.status.sum())})
         rate = n * scn.n_steps / wall / 1e6
         print(f"{n:6d} members  {wall:8.2f} s  {rate:6.2f} M member-steps/s")
     res["members"] = rows
+    if a.kernel_only:
+        _write(a.out, res)
+        return
 
     threads = []
     p = space.sample(1024, seed=2)
@@ -171,8 +186,12 @@ def main(argv=None):
                                                             remote.psi.values))}
             print(f"dask LocalCluster(2): {t_dask:.1f} s vs threaded {t_threads:.1f} s")
 
-    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.out).write_text(json.dumps(res, indent=1))
+    _write(a.out, res)
+
+
+def _write(out, res):
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    Path(out).write_text(json.dumps(res, indent=1))
     print(json.dumps(res, indent=1))
 
 
