@@ -406,7 +406,7 @@ def _stage(buf, der, c):
         buf[ROW.x_stage * LANES + i] = buf[ROW.x * LANES + i] + c * buf[der * LANES + i]
 
 
-@_kernel_jit(inline="always")
+@_kernel_jit()  # a call, as before: inlined into the time loop it measured slower
 def _rk4_update(buf, h6):
     L = LANES
     for i in range(N_STATE * L):
