@@ -60,3 +60,73 @@ def test_tracking_law_gives_the_linear_error_dynamics():
         np.testing.assert_allclose(
             J @ (w_rel2 - w_rel) / dt, -kw * w_rel - kd * S, rtol=1e-3, atol=1e-10
         )
+
+
+# --------------------------------------------------------------------------- kernel twins
+def test_tracking_law_twin_matches_numpy():
+    from aocs_lib.physics.control import tracking_errors_jit, tracking_torque_jit
+
+    rng = np.random.default_rng(11)
+    J = np.array([[0.14, 0.001, -0.002], [0.001, 0.125, 0.0005], [-0.002, 0.0005, 0.09]])
+    for _ in range(20):
+        D = dcm_231(*rng.uniform(-0.5, 0.5, 3))
+        w_T, w_T_dot = rng.normal(size=3) * 1e-3, rng.normal(size=3) * 1e-6
+        w = D @ w_T + rng.normal(size=3) * 1e-3
+        Mg, Ma = rng.normal(size=(2, 3)) * 1e-8
+        kw, kd = 1e-3, 1e-5
+        M_ref, w_rel_ref = tracking_torque(w, D, w_T, w_T_dot, J, kw, kd, Mg, Ma)
+        w_rel, Dw, Dw_dot, S_d = tracking_errors_jit(tuple(D.ravel()), tuple(w), tuple(w_T),
+                                                     tuple(w_T_dot))
+        np.testing.assert_allclose(w_rel, w_rel_ref, rtol=1e-13, atol=1e-20)
+        M = tracking_torque_jit(tuple(w), w_rel, Dw, Dw_dot, S_d, tuple(J.ravel()), kw, kd,
+                                tuple(Mg), tuple(Ma))
+        np.testing.assert_allclose(M, M_ref, rtol=1e-10, atol=1e-20)
+
+
+def test_allocation_and_saturation_twins_match_numpy():
+    from aocs_lib.physics.control import (
+        allocate_dipole,
+        allocate_dipole_jit,
+        saturate_dipole,
+        saturate_dipole_jit,
+    )
+
+    rng = np.random.default_rng(12)
+    for _ in range(50):
+        B, M = rng.normal(size=3) * 3e-5, rng.normal(size=3) * 1e-5
+        m = np.array(allocate_dipole_jit(tuple(M), tuple(B)))
+        np.testing.assert_allclose(m, allocate_dipole(M, B, np.inf), rtol=1e-13)
+        for mode in ("scale", "clip"):
+            np.testing.assert_allclose(saturate_dipole_jit(tuple(m), 0.3, mode == "clip"),
+                                       saturate_dipole(m, 0.3, mode), rtol=1e-15)
+    assert saturate_dipole_jit((0.0, 0.0, 0.0), 1.0, False) == (0.0, 0.0, 0.0)
+
+
+def _frame_inputs(n=1201):
+    t = np.linspace(0, 6000, n)
+    w_o = np.stack([1e-6 * np.sin(W * t), W + 1e-5 * np.sin(W * t), 2e-6 * np.cos(W * t)], 1)
+    w_o_dot = np.stack([1e-6 * W * np.cos(W * t), 1e-5 * W * np.cos(W * t),
+                        -2e-6 * W * np.sin(W * t)], 1)
+    return W * t, W, w_o, w_o_dot
+
+
+def test_reference_frame_of_a_batch_is_bit_identical_to_one_set_at_a_time():
+    rng = np.random.default_rng(13)
+    coeffs = np.radians(rng.uniform(-5, 5, (6, 3, 4)))
+    batch = reference_frame(coeffs, *_frame_inputs())
+    for p in range(coeffs.shape[0]):
+        for b, one in zip(batch, reference_frame(coeffs[p], *_frame_inputs()), strict=True):
+            np.testing.assert_array_equal(b[p], one)
+
+
+def test_reference_frame_batch_agrees_with_the_designs_closed_form():
+    """design's closed-form 2-3-1 rates: C identical, rates to rounding (not bit for bit)."""
+    from aocs_lib.studies.design import _reference_frame_batch
+
+    rng = np.random.default_rng(14)
+    coeffs = np.radians(rng.uniform(-5, 5, (6, 3, 4)))
+    ours = reference_frame(coeffs, *_frame_inputs())
+    theirs = _reference_frame_batch(coeffs, *_frame_inputs())
+    np.testing.assert_array_equal(ours[0], theirs[0])
+    for a, b in zip(ours[1:], theirs[1:], strict=True):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-14 * np.abs(b).max())

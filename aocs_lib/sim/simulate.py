@@ -2,23 +2,25 @@
 
 Structure (SPEC §4.4)
 ---------------------
-1. :func:`build_track` computes, once per scenario and on the RK4 half-step
-   grid ``t_k = k h/2``, everything that is the same for every member: orbit,
-   velocity relative to the atmosphere, truth and design fields (inertial),
-   the reference frame ``A_RI`` with ``w_R`` and ``w_R'``, and the density.
-2. :func:`aocs_lib.kernel.integrate` (numba, parallel, cached) integrates the
+1. :func:`~aocs_lib.sim.track.build_track` computes, once per scenario and on the RK4
+   half-step grid ``t_k = k h/2``, everything that is the same for every member: orbit,
+   velocity relative to the atmosphere, truth and design fields (inertial), the
+   reference frame ``A_RI`` with ``w_R`` and ``w_R'``, and the density.
+2. :func:`aocs_lib.sim.kernel.integrate` (numba, parallel, cached) integrates the
    truth dynamics ``J~ w' = -w x J~w + M_grav(J~) + M_aero(drho rho) + M_ctrl-actual
    + M_res + M_dist`` and the kinematics ``q' = 1/2 q (x) (0, w)`` (``A_BI = A(q)``,
    ``A' = -[w]x A``) with fixed-step RK4, renormalising ``q`` after every step.
 3. :func:`simulate` wraps it: parameters in (DataFrame or Dataset), Dataset out.
 
-:func:`rhs_reference` is the same right-hand side in plain NumPy for one member;
-the tests check the kernel against it.
+:func:`rhs_reference` is the same right-hand side in plain NumPy for one member,
+composed of the NumPy models whose scalar twins the kernel composes; the tests check
+the kernel against it.
 """
 
 from __future__ import annotations
 
 import functools
+import json
 import math
 from dataclasses import dataclass
 
@@ -30,35 +32,22 @@ from aocs_lib.io import provenance
 from aocs_lib.parameters import (
     CONTROL,
     INERTIA_ERRORS,
+    INERTIAL_STATE,
     INITIAL_STATE,
     INPUTS,
     MISALIGNMENTS,
     PARAMETERS,
 )
-from aocs_lib.physics.control import reference_frame
-from aocs_lib.physics.environment import (
-    EARTH_ROTATION_RATE,
-    dipole_coefficients,
-    dipole_field_eci,
-    eci_to_ecef,
-    exponential_density,
-    igrf_field_eci,
-)
-from aocs_lib.physics.orbit import (
-    MU_EARTH,
-    R_EARTH,
-    circular_orbit_state,
-    frame_o1,
-    kepler_j2_state,
-    omega_o1,
-)
 from aocs_lib.physics.rotations import dcm_231, quat_from_dcm
-from aocs_lib.physics.spacecraft import BoxGeometry, perturbed_inertia
+from aocs_lib.physics.spacecraft import perturbed_inertia
 from aocs_lib.physics.torques import noise_realisation
 from aocs_lib.sim import kernel
 from aocs_lib.sim.scenario import Scenario
+from aocs_lib.sim.track import Track, _scenario_key, build_track
 
 __all__ = [
+    "DEFAULT_TIMESERIES",
+    "TIMESERIES_VARIABLES",
     "Track",
     "build_track",
     "member_inputs",
@@ -68,103 +57,41 @@ __all__ = [
 
 #: columns a member may have: the registry's inputs and its noise realisation
 _INPUT_COLUMNS = frozenset(INPUTS) | {"noise_member"}
+#: a given quaternion must have |q| = 1 within this (it is used as given, not normalised)
+UNIT_QUATERNION_TOL = 1e-9
 
 
-@dataclass(frozen=True, eq=False)
-class Track:
-    """Per-scenario data on the half-step grid ``t[k] = k h / 2`` (k = 0..2N).
+@dataclass(frozen=True)
+class _Series:
+    """One time-series variable of :func:`simulate`: kernel column, axis, attrs."""
 
-    All vectors are in inertial axes (I) unless named otherwise.
-    """
-
-    t: np.ndarray  # (K,) [s]
-    r: np.ndarray  # (K, 3) position [m]
-    v: np.ndarray  # (K, 3) inertial velocity [m/s]
-    v_rel: np.ndarray  # (K, 3) velocity relative to the atmosphere [m/s]
-    B_truth: np.ndarray  # (K, 3) field acting on the spacecraft [T]
-    B_design: np.ndarray  # (K, 3) tilted dipole [T]
-    A_O1I: np.ndarray  # (K, 3, 3)
-    A_RO1: np.ndarray  # (K, 3, 3)
-    A_RI: np.ndarray  # (K, 3, 3)
-    w_R: np.ndarray  # (K, 3) reference angular velocity, R axes [rad/s]
-    w_R_dot: np.ndarray  # (K, 3) [rad/s^2]
-    w_O: np.ndarray  # (K, 3) O1 angular velocity, O1 axes [rad/s]
-    rho: np.ndarray  # (K,) nominal density [kg/m^3]
-    faces_n: np.ndarray  # (6, 3)
-    faces_area: np.ndarray  # (6,)
-    faces_rc: np.ndarray  # (6, 3)
+    column: str  # field of kernel.SERIES_FIELDS
+    axis: str  # name of its last dimension
+    units: str
+    long_name: str
+    degrees: bool = False  # stored in degrees, computed in radians
 
 
-def _scenario_key(scn: Scenario):
-    return scn.to_json()
-
-
-@functools.lru_cache(maxsize=8)
-def _build_track_cached(key: str) -> Track:
-    import json
-
-    return _build_track(Scenario(**json.loads(key)))
-
-
-def build_track(scn: Scenario) -> Track:
-    """Everything shared by all members, computed once per scenario (cached)."""
-    return _build_track_cached(_scenario_key(scn))
-
-
-def _build_track(scn: Scenario) -> Track:
-    h = scn.step_s
-    t = 0.5 * h * np.arange(2 * scn.n_steps + 1)
-    inc, raan, u0 = np.radians([scn.inclination_deg, scn.raan_deg, scn.u0_deg])
-    r0, v0 = circular_orbit_state([0.0], scn.radius_m, inc, raan, u0)
-    if scn.j2 and scn.eps_j2_m5_s2 > 0:
-        r, v, a = kepler_j2_state(t, r0[0], v0[0], scn.eps_j2_m5_s2)
-    else:
-        r, v = circular_orbit_state(t, scn.radius_m, inc, raan, u0)
-        a = -MU_EARTH * r / np.linalg.norm(r, axis=-1, keepdims=True) ** 3
-    A_O1I = frame_o1(r, v)
-    w_O = omega_o1(r, v, a)
-    w_O_dot = np.gradient(w_O, t, axis=0, edge_order=2)
-    n = scn.orbital_rate
-    A_RO1, w_R, w_R_dot = reference_frame(scn.reference_coeffs, n * t, n, w_O, w_O_dot)
-    A_RI = A_RO1 @ A_O1I
-    A_EI = eci_to_ecef(scn.epoch, t)
-    coeffs = dipole_coefficients(scn.epoch)
-    B_design = dipole_field_eci(r, A_EI, coeffs)
-    if scn.truth_field == "igrf":
-        B_truth = igrf_field_eci(r, A_EI, scn.epoch, max_degree=int(scn.igrf_degree))
-    else:
-        B_truth = B_design
-    if scn.corotating_atmosphere:
-        v_rel = v - np.cross([0.0, 0.0, EARTH_ROTATION_RATE], r)
-    else:
-        v_rel = v.copy()
-    if scn.density_model == "constant":
-        rho = np.full(t.shape, scn.density_kg_m3)
-    else:
-        alt = np.linalg.norm(r, axis=-1) - R_EARTH
-        rho = exponential_density(
-            alt, scn.density_kg_m3, 1e3 * scn.altitude_km, 1e3 * scn.scale_height_km
-        )
-    faces = BoxGeometry(scn.size_m, scn.com_offset_m).faces()
-    c = lambda x: np.ascontiguousarray(x, dtype=np.float64)  # noqa: E731
-    return Track(
-        t=c(t),
-        r=c(r),
-        v=c(v),
-        v_rel=c(v_rel),
-        B_truth=c(B_truth),
-        B_design=c(B_design),
-        A_O1I=c(A_O1I),
-        A_RO1=c(A_RO1),
-        A_RI=c(A_RI),
-        w_R=c(w_R),
-        w_R_dot=c(w_R_dot),
-        w_O=c(w_O),
-        rho=c(rho),
-        faces_n=c(faces.normals),
-        faces_area=c(faces.areas_m2),
-        faces_rc=c(faces.centres_m),
-    )
+#: every time series :func:`simulate` can return, by Dataset variable name
+TIMESERIES_VARIABLES = {
+    "angles": _Series("angles", "angle", "deg", "2-3-1 angles of B relative to R", True),
+    "torque_ideal": _Series("M_ctrl", "axis", "N m", "wanted control torque (tracking law)"),
+    "torque_magnetic": _Series(
+        "M_act", "axis", "N m", "control torque produced by the actuator"
+    ),
+    "omega_rel": _Series("w_rel", "axis", "rad/s", "body rate relative to R"),
+    "quaternion": _Series(
+        "q", "quat", "1", "attitude quaternion q_BI, body <- inertial (GCRS), scalar first"
+    ),
+    "omega": _Series("omega", "axis", "rad/s", "absolute body rate, body axes"),
+}
+#: what ``timeseries=`` returns unless ``timeseries_vars`` says otherwise
+DEFAULT_TIMESERIES = ("angles", "torque_ideal", "torque_magnetic", "omega_rel")
+_AXIS_LABELS = {
+    "axis": ["1", "2", "3"],
+    "angle": ["alpha", "beta", "gamma"],
+    "quat": ["q0", "q1", "q2", "q3"],
+}
 
 
 # --------------------------------------------------------------------------- members
@@ -217,8 +144,78 @@ class MemberInputs:
     m_res: np.ndarray  # (R, 3)
 
 
+def _given(params: pd.DataFrame, names) -> np.ndarray:
+    """(M, len(names)) bool: the column exists and the member's value is not NaN."""
+    M = len(params)
+    return np.stack(
+        [params[k].notna().to_numpy() if k in params else np.zeros(M, bool) for k in names],
+        axis=1,
+    )
+
+
+def _initial_state(params: pd.DataFrame, track: Track):
+    """Initial ``q_BI`` (M, 4) and absolute body rate (M, 3) [rad/s] of every member.
+
+    A member gives its initial state relative to R (:data:`INITIAL_STATE`: 2-3-1 angles
+    of B relative to R [deg] and the rate relative to R [rad/s], zero when not given),
+    or in inertial terms (:data:`INERTIAL_STATE`: all of ``init_q0..init_q3`` and
+    ``init_omega_x..init_omega_z``), never both; NaN means "not given".
+    """
+    rel, inr = list(INITIAL_STATE), list(INERTIAL_STATE)
+    rel_given, inr_given = _given(params, rel), _given(params, inr)
+    inertial = inr_given.any(axis=1)
+    members = lambda mask: np.flatnonzero(mask).tolist()  # noqa: E731
+    partial = inertial & ~inr_given.all(axis=1)
+    if partial.any():
+        m = members(partial)
+        missing = [k for j, k in enumerate(inr) if not inr_given[m[0], j]]
+        raise ValueError(
+            f"member(s) {m} give only part of the inertial initial state (member {m[0]} "
+            f"lacks {missing}); give all of {inr} or none"
+        )
+    mixed = inertial & rel_given.any(axis=1)
+    if mixed.any():
+        m = members(mixed)
+        both = [k for j, k in enumerate(rel) if rel_given[m[0], j]]
+        raise ValueError(
+            f"member(s) {m} give the initial state both relative to R ({both}) and in "
+            f"inertial terms ({inr[:4]}, {inr[4:]}); give one form per member"
+        )
+    # relative form: B = D0 R with D0 the 2-3-1 matrix of the angles, w = D0 w_R + w_rel
+    angles, rates = rel[:3], rel[3:]
+    M = len(params)
+    init = np.zeros((M, 3))
+    for i, k in enumerate(angles):
+        if k in params:
+            init[:, i] = np.radians(np.where(rel_given[:, i], params[k].to_numpy(float), 0.0))
+    D0 = dcm_231(init[:, 0], init[:, 1], init[:, 2])
+    A0 = D0 @ track.A_RI[0]
+    q0 = quat_from_dcm(A0)
+    w0 = np.einsum("mij,j->mi", D0, track.w_R[0])
+    for i, k in enumerate(rates):
+        if k in params:
+            w0[:, i] += np.where(rel_given[:, 3 + i], params[k].to_numpy(float), 0.0)
+    if inertial.any():
+        q = params[inr[:4]].to_numpy(float)[inertial]
+        w = params[inr[4:]].to_numpy(float)[inertial]
+        norm = np.linalg.norm(q, axis=1)
+        bad = ~(np.abs(norm - 1.0) <= UNIT_QUATERNION_TOL) | ~np.isfinite(w).all(axis=1)
+        if bad.any():
+            m = np.flatnonzero(inertial)[bad].tolist()
+            raise ValueError(
+                f"member(s) {m}: {inr[:4]} must be a unit quaternion (|q| = 1 within "
+                f"{UNIT_QUATERNION_TOL:g}; member {m[0]} has |q| = {norm[bad][0]!r}) and "
+                f"{inr[4:]} finite; the state is used as given, not normalised"
+            )
+        q0[inertial] = q
+        w0[inertial] = w
+    return q0, w0
+
+
 def member_inputs(scn: Scenario, params: pd.DataFrame, track: Track, seed=None) -> MemberInputs:
     """Per-member arrays: truth inertia, gains, initial state, noise realisations.
+
+    The initial state comes relative to R or in inertial terms (:func:`_initial_state`).
 
     Noise (SPEC §4.4): realisation ``j`` is drawn from ``SeedSequence([seed, j])``;
     by default every member uses realisation 0 (common random numbers), with
@@ -233,18 +230,7 @@ def member_inputs(scn: Scenario, params: pd.DataFrame, track: Track, seed=None) 
     Jt = np.ascontiguousarray(Jt)
     kw = params["k_omega"].to_numpy(float) if "k_omega" in params else np.full(M, scn.k_omega_N_m_s)
     kd = params["k_d"].to_numpy(float) if "k_d" in params else np.full(M, scn.k_d_N_m)
-    init = np.zeros((M, 3))
-    angles, rates = list(INITIAL_STATE)[:3], list(INITIAL_STATE)[3:]
-    for i, k in enumerate(angles):
-        if k in params:
-            init[:, i] = np.radians(params[k].to_numpy(float))
-    D0 = dcm_231(init[:, 0], init[:, 1], init[:, 2])
-    A0 = D0 @ track.A_RI[0]
-    q0 = quat_from_dcm(A0)
-    w0 = np.einsum("mij,j->mi", D0, track.w_R[0])
-    for i, k in enumerate(rates):
-        if k in params:
-            w0[:, i] += params[k].to_numpy(float)
+    q0, w0 = _initial_state(params, track)
     hold = int(round(scn.disturbance_hold_s / scn.step_s))
     n_hold = -(-scn.n_steps // hold)
     if scn.noise == "common":
@@ -294,65 +280,105 @@ def _flags(scn: Scenario) -> int:
 
 @functools.lru_cache(maxsize=8)
 def _packed(key: str):
-    """Kernel-layout shared and constant arrays of a scenario (cached with the track)."""
-    import json
-
+    """Kernel-layout shared array and model constants of a scenario (cached with the track)."""
     scn = Scenario(**json.loads(key))
     track = build_track(scn)
-    const = kernel.pack_const(
-        scn.inertia,
-        scn.specular_fraction,
-        scn.reemission_speed_ratio,
-        scn.dipole_limit_A_m2,
-        track.faces_n,
-        track.faces_area,
-        track.faces_rc,
+    K = track.t.shape[0]
+    shared = kernel.pack_shared(
+        r=track.r,
+        v_rel=track.v_rel,
+        B_truth=track.B_truth,
+        B_measured=track.B_truth if scn.measured_field == "truth" else track.B_design,
+        A_RI=track.A_RI.reshape(K, 9),
+        w_R=track.w_R,
+        w_R_dot=track.w_R_dot,
+        rho=track.rho,
     )
-    return kernel.pack_shared(track, scn.measured_field), const
+    model = kernel.Model(
+        flags=int(_flags(scn)),
+        mu=float(scn.mu_m3_s2),
+        J=np.ascontiguousarray(scn.inertia.ravel(), dtype=float),
+        eps=float(scn.specular_fraction),
+        v_ratio=float(scn.reemission_speed_ratio),
+        m_max=float(scn.dipole_limit_A_m2),
+        faces=kernel.pack_faces(
+            normal=track.faces_n, area=track.faces_area, centre=track.faces_rc
+        ),
+    )
+    return shared, model
 
 
 def _run_kernel(scn: Scenario, track: Track, mi: MemberInputs, decimate_s=None):
+    """Pack the members, run :func:`kernel.integrate`, return its outputs for M members."""
     M = mi.J.shape[0]
     h = scn.step_s
     dec, n_out = 1, 0
     if decimate_s is not None:
         dec = max(1, int(round(decimate_s / h)))
         n_out = scn.n_steps // dec + 1
-    shared, const = _packed(_scenario_key(scn))
+    shared, model = _packed(_scenario_key(scn))
     idx = kernel.pad_members(M)  # the tail block repeats the last member
-    P = kernel.pack_members(mi.J[idx], mi.J_inv[idx], mi.drho[idx], mi.k_omega[idx], mi.k_d[idx])
     Mp = idx.size
-    out_max = np.zeros((Mp, 3))
-    out_status = np.zeros(Mp, dtype=np.int8)
-    out_q = np.zeros((Mp, 4))
-    out_w = np.zeros((Mp, 3))
-    out_ts = np.full((Mp, n_out, 12), np.nan)
-    kernel.integrate(
-        h,
-        scn.n_steps,
-        int(math.ceil(scn.settle_s / h - 1e-9)),
-        dec,
-        int(round(scn.disturbance_hold_s / h)),
-        shared,
-        const,
-        _flags(scn),
-        P,
-        np.ascontiguousarray(mi.q0[idx]),
-        np.ascontiguousarray(mi.w0[idx]),
-        np.ascontiguousarray(mi.noise_index[idx]),
-        mi.dist_u,
-        mi.m_res,
-        out_max,
-        out_status,
-        out_q,
-        out_w,
-        out_ts,
+    stepping = kernel.Stepping(
+        h=float(h),
+        n_steps=int(scn.n_steps),
+        settle_step=int(math.ceil(scn.settle_s / h - 1e-9)),
+        decimate=int(dec),
+        hold=int(round(scn.disturbance_hold_s / h)),
     )
-    return out_max[:M], out_status[:M], out_q[:M], out_w[:M], out_ts[:M], dec
+    members = kernel.Members(
+        params=kernel.pack_members(
+            J=mi.J[idx], J_inv=mi.J_inv[idx], drho=mi.drho[idx], k_omega=mi.k_omega[idx],
+            k_d=mi.k_d[idx],
+        ),
+        q0=np.ascontiguousarray(mi.q0[idx], dtype=float),
+        w0=np.ascontiguousarray(mi.w0[idx], dtype=float),
+        noise_index=np.ascontiguousarray(mi.noise_index[idx], dtype=np.int64),
+    )
+    noise = kernel.Noise(u_dist=mi.dist_u, m_res=mi.m_res)
+    out = kernel.Outputs(
+        max_angles=np.zeros((Mp, 3)),
+        status=np.zeros(Mp, dtype=np.int8),
+        q=np.zeros((Mp, 4)),
+        omega=np.zeros((Mp, 3)),
+        series=np.full((Mp, n_out, kernel.N_SERIES), np.nan),
+    )
+    kernel.integrate(stepping, model, shared, members, noise, out)
+    return kernel.Outputs(*(a[:M] for a in out)), dec
+
+
+def _timeseries_names(timeseries_vars):
+    if timeseries_vars is None:
+        return DEFAULT_TIMESERIES
+    names = tuple(TIMESERIES_VARIABLES) if timeseries_vars == "all" else tuple(timeseries_vars)
+    unknown = [n for n in names if n not in TIMESERIES_VARIABLES]
+    if unknown:
+        raise ValueError(
+            f"unknown time series {unknown}; expected some of {list(TIMESERIES_VARIABLES)} "
+            "or 'all'"
+        )
+    return names
+
+
+def _time_coords(scn: Scenario, t: np.ndarray) -> dict:
+    """``time`` [s since epoch] and ``utc`` (datetime64[ns]) coordinates for times ``t``."""
+    epoch = pd.Timestamp(scn.epoch).tz_convert("UTC").tz_localize(None).to_datetime64()
+    utc = epoch.astype("datetime64[ns]") + np.round(t * 1e9).astype("timedelta64[ns]")
+    return {
+        "time": ("time", t, {"units": "s", "long_name": "time since epoch"}),
+        # no units attr: a datetime64's unit is its dtype (and CF encoding writes its own)
+        "utc": ("time", utc, {"long_name": f"UTC (epoch {scn.epoch} + time)"}),
+    }
 
 
 def simulate(
-    scenario: Scenario, params=None, *, timeseries=None, seed=None, return_final=False
+    scenario: Scenario,
+    params=None,
+    *,
+    timeseries=None,
+    timeseries_vars=None,
+    seed=None,
+    return_final=False,
 ) -> xr.Dataset:
     """Integrate every member (row of ``params``) over the scenario.
 
@@ -361,13 +387,26 @@ def simulate(
     scenario : Scenario
     params : DataFrame, Dataset or dict, optional
         One row per member with columns of :data:`aocs_lib.parameters.PARAMETERS`
-        (missing columns take nominal values), optionally ``k_omega``, ``k_d`` (per-member gains),
-        ``init_alpha_deg`` .. ``init_gamma_deg``, ``init_wx`` .. ``init_wz`` (initial
-        deviation from the reference [deg], [rad/s]) and ``noise_member``.
-        ``None`` runs the nominal spacecraft once.
+        (missing columns take nominal values), optionally ``k_omega``, ``k_d`` (per-member
+        gains), the initial state and ``noise_member``. ``None`` runs the nominal
+        spacecraft once. The initial state is either relative to the reference frame R
+        (:data:`~aocs_lib.parameters.INITIAL_STATE`: ``init_alpha_deg`` ..
+        ``init_gamma_deg`` [deg], 2-3-1 angles of B relative to R, and ``init_wx`` ..
+        ``init_wz`` [rad/s], body rate relative to R; zero when not given), or inertial
+        (:data:`~aocs_lib.parameters.INERTIAL_STATE`: ``init_q0`` .. ``init_q3``, the
+        unit quaternion ``q_BI`` body <- inertial (GCRS), scalar first, and
+        ``init_omega_x`` .. ``init_omega_z`` [rad/s], the absolute body rate in body
+        axes: all seven). A member may not mix the two forms; NaN means "not given".
     timeseries : float, optional
-        Store time series decimated to this interval [s]: 2-3-1 angles of B
-        relative to R, relative rates, the ideal (wanted) and the produced torque.
+        Store time series decimated to this interval [s] (dimension ``time`` with
+        coordinates ``time`` [s since epoch] and ``utc``).
+    timeseries_vars : sequence of str or "all", optional
+        Which time series (names of :data:`TIMESERIES_VARIABLES`); default
+        :data:`DEFAULT_TIMESERIES`: ``angles`` (2-3-1 angles of B relative to R),
+        ``torque_ideal``, ``torque_magnetic``, ``omega_rel``. Add ``quaternion``
+        (``q_BI``, body <- inertial, scalar first) and ``omega`` (absolute body rate,
+        body axes [rad/s]) for the state in the terms other engines use, e.g.
+        ``timeseries_vars=DEFAULT_TIMESERIES + ("quaternion", "omega")`` or ``"all"``.
     seed : int, optional
         Noise seed (default ``scenario.seed``).
     return_final : bool
@@ -382,12 +421,13 @@ def simulate(
         angles then cover the run until divergence).
     """
     scn = scenario
+    names = _timeseries_names(timeseries_vars) if timeseries is not None else ()
     p = _params_frame(params)
     track = build_track(scn)
     mi = member_inputs(scn, p, track, seed)
-    out_max, status, q, w, ts, dec = _run_kernel(scn, track, mi, timeseries)
+    out, dec = _run_kernel(scn, track, mi, timeseries)
     M = len(p)
-    deg = np.degrees(out_max)
+    deg = np.degrees(out.max_angles)
     seed_used = scn.seed if seed is None else int(seed)
     ds = xr.Dataset(coords={"member": np.arange(M)})
     for k, par in PARAMETERS.items():
@@ -407,47 +447,35 @@ def simulate(
     )
     ds["status"] = (
         "member",
-        status,
+        out.status,
         {"units": "1", "long_name": "0 ok, 1 diverged (non-finite or |omega| > 1 rad/s)"},
     )
     if return_final:
         ds["q_final"] = (
             ("member", "quat"),
-            q,
+            out.q,
             {"units": "1", "long_name": "final q_BI (scalar first)"},
         )
         ds["omega_final"] = (
             ("member", "axis"),
-            w,
+            out.omega,
             {"units": "rad/s", "long_name": "final body rate"},
         )
     if timeseries is not None:
+        ts = out.series
         t_out = scn.step_s * dec * np.arange(ts.shape[1])
-        ds = ds.assign_coords(
-            time=("time", t_out, {"units": "s", "long_name": "time since epoch"}),
-            axis=("axis", ["1", "2", "3"]),
-            angle=("angle", ["alpha", "beta", "gamma"]),
-        )
-        ds["angles"] = (
-            ("member", "time", "angle"),
-            np.degrees(ts[:, :, 0:3]),
-            {"units": "deg", "long_name": "2-3-1 angles of B relative to R"},
-        )
-        ds["torque_ideal"] = (
-            ("member", "time", "axis"),
-            ts[:, :, 3:6],
-            {"units": "N m", "long_name": "wanted control torque (tracking law)"},
-        )
-        ds["torque_magnetic"] = (
-            ("member", "time", "axis"),
-            ts[:, :, 6:9],
-            {"units": "N m", "long_name": "control torque produced by the actuator"},
-        )
-        ds["omega_rel"] = (
-            ("member", "time", "axis"),
-            ts[:, :, 9:12],
-            {"units": "rad/s", "long_name": "body rate relative to R"},
-        )
+        ds = ds.assign_coords(_time_coords(scn, t_out))
+        for name in names:
+            var = TIMESERIES_VARIABLES[name]
+            cols = kernel.SER._asdict()[var.column]
+            width = dict(kernel.SERIES_FIELDS)[var.column]
+            values = ts[:, :, cols : cols + width]
+            ds[name] = (
+                ("member", "time", var.axis),
+                np.degrees(values) if var.degrees else values,
+                {"units": var.units, "long_name": var.long_name},
+            )
+    ds = ds.assign_coords({d: (d, lab) for d, lab in _AXIS_LABELS.items() if d in ds.dims})
     ds.attrs.update(provenance(scn, seed=seed_used, noise=scn.noise, step_s=scn.step_s))
     return ds
 
@@ -468,8 +496,9 @@ def rhs_reference(scn: Scenario, track: Track, mi: MemberInputs, m: int, k: int,
     Bm_b = A @ (track.B_truth[k] if scn.measured_field == "truth" else track.B_design[k])
     D = A @ track.A_RI[k].T
     zero = np.zeros(3)
-    Mg_t = gravity_gradient_torque(r_b, mi.J[m]) if scn.gravity_gradient else zero
-    Mg_n = gravity_gradient_torque(r_b, scn.inertia) if scn.gravity_gradient else zero
+    mu = scn.mu_m3_s2
+    Mg_t = gravity_gradient_torque(r_b, mi.J[m], mu) if scn.gravity_gradient else zero
+    Mg_n = gravity_gradient_torque(r_b, scn.inertia, mu) if scn.gravity_gradient else zero
     Ma = (
         aerodynamic_torque(
             A @ track.v_rel[k],
