@@ -60,3 +60,31 @@ def test_scenario_is_hashable_and_digest_stable(paper):
     assert paper.digest() == paper.replace().digest()
     assert paper.digest() != paper.replace(seed=1).digest()
     assert Scenario(**json.loads(paper.to_json())) == paper
+
+
+def test_a_scenario_file_must_state_its_spacecraft_orbit_and_air(tmp_path):
+    from aocs_lib.sim.scenario import REQUIRED
+
+    assert REQUIRED == {
+        "altitude_km",
+        "inclination_deg",
+        "raan_deg",
+        "inertia_kg_m2",
+        "size_m",
+        "com_offset_m",
+        "dipole_limit_A_m2",
+        "density_kg_m3",
+    }
+    f = tmp_path / "mine.toml"
+    f.write_text('name = "mine"\naltitude_km = 500.0\n')
+    with pytest.raises(ValueError, match=r"mine.toml: missing key\(s\) \['com_offset_m', "):
+        load_scenario(f)
+
+
+def test_settle_orbits_and_the_printed_aerodynamic_sign(paper):
+    s = paper.replace(settle_orbits=1.0, duration_orbits=1.5)
+    assert s.settle_time_s == pytest.approx(s.orbital_period_s)
+    with pytest.raises(ValueError, match="not before the end of the run"):
+        paper.replace(settle_orbits=2.5, duration_orbits=2.0)
+    with pytest.raises(ValueError, match="aero_torque_sign"):
+        paper.replace(aero_torque_sign=0)

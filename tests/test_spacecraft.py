@@ -1,19 +1,20 @@
-"""Tests of aocs_lib.spacecraft against P1 tables 4 and 6 and rigid-body facts."""
-
+"""Tests of aocs_lib.physics.spacecraft against P1 tables 4 and 6 and rigid-body facts."""
 
 import numpy as np
 import pytest
 
 from aocs_lib.papers import p1
 from aocs_lib.physics.spacecraft import (
-    P1_INERTIA_KG_M2,
     BoxGeometry,
     perturbed_inertia,
     validate_inertia,
 )
 
 REF = p1.reference()
+P1_INERTIA_KG_M2 = REF["table1"]["inertia_kg_m2"]
 J = np.diag(P1_INERTIA_KG_M2)
+#: P1 table 1's 6U: 10 x 20 x 30 cm, CoM 1 cm off along x2
+BOX_6U = dict(size_m=(0.1, 0.2, 0.3), com_offset_m=tuple(REF["table1"]["com_offset_m"]))
 
 
 def test_perturbed_inertia_matches_p1_table6_six_parameters():
@@ -108,11 +109,11 @@ def test_validate_inertia_rejects_unphysical_tensor():
 
 
 def test_box_faces_p1_6u_geometry():
-    f = BoxGeometry().faces()
+    f = BoxGeometry(**BOX_6U).faces()
     assert f.normals.shape == (6, 3) and f.areas_m2.shape == (6,) and f.centres_m.shape == (6, 3)
     # 0.1 x 0.2 x 0.3 m: x1 faces 0.2*0.3, x2 faces 0.1*0.3, x3 faces 0.1*0.2 m²
     np.testing.assert_allclose(f.areas_m2, [0.06, 0.06, 0.03, 0.03, 0.02, 0.02], rtol=1e-14)
-    assert BoxGeometry().surface_area_m2 == pytest.approx(0.22, rel=1e-14)
+    assert BoxGeometry(**BOX_6U).surface_area_m2 == pytest.approx(0.22, rel=1e-14)
     np.testing.assert_allclose(np.linalg.norm(f.normals, axis=1), 1.0)
     # CoM shifted 0.01 m along +x2: the +x2 face is 0.09 m away, the -x2 face 0.11 m
     np.testing.assert_allclose(f.centres_m[2], [0, 0.09, 0], atol=1e-15)
@@ -135,6 +136,6 @@ def test_box_faces_closed_surface_identities():
 
 def test_box_geometry_rejects_com_outside_box():
     with pytest.raises(ValueError, match="inside the box"):
-        BoxGeometry(com_offset_m=(0.0, 0.11, 0.0))
+        BoxGeometry(size_m=(0.1, 0.2, 0.3), com_offset_m=(0.0, 0.11, 0.0))
     with pytest.raises(ValueError, match="positive"):
-        BoxGeometry(size_m=(0.1, 0.0, 0.3))
+        BoxGeometry(size_m=(0.1, 0.0, 0.3), com_offset_m=(0.0, 0.0, 0.0))

@@ -58,7 +58,7 @@ def test_aerodynamic_force_is_drag_of_the_front_face():
 
 
 def test_aerodynamic_torque_of_p1_com_offset_order_of_magnitude():
-    f = BoxGeometry().faces()
+    f = BoxGeometry((0.1, 0.2, 0.3), (0.0, 0.01, 0.0)).faces()  # P1 table 1's 6U
     M = aerodynamic_torque([7600.0, 0, 0], 4.3e-13, f.normals, f.areas_m2, f.centres_m, 0.1, 0.1)
     # 0.01 m lever on the 0.06 m^2 front face: ~1.6e-8 N m about x3
     assert 1e-8 < abs(M[2]) < 3e-8

@@ -25,6 +25,7 @@ from aocs_lib.physics.rotations import unit as _unit
 __all__ = [
     "MU_EARTH",
     "R_EARTH",
+    "EPS_J2_EARTH",
     "J2_EARTH",
     "circular_orbit_state",
     "kepler_j2_state",
@@ -38,7 +39,9 @@ __all__ = [
 
 MU_EARTH = 3.986004418e14  # [m^3/s^2], EGM96 / WGS-84
 R_EARTH = 6378137.0  # [m], WGS-84 equatorial radius
-J2_EARTH = 1.08262668e-3
+J2_EARTH = 1.08262668e-3  # [1], EGM96 second zonal harmonic
+#: the J2 parameter of the equations of motion, ``3/2 J2 mu R^2`` [m^5/s^2]
+EPS_J2_EARTH = 1.5 * J2_EARTH * MU_EARTH * R_EARTH**2
 
 
 def orbital_rate(radius_m, mu=MU_EARTH):

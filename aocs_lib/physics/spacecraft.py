@@ -15,22 +15,11 @@ import numpy as np
 from aocs_lib.physics.rotations import dcm_231
 
 __all__ = [
-    "P1_COM_OFFSET_M",
-    "P1_INERTIA_KG_M2",
-    "P1_SIZE_M",
     "BoxFaces",
     "BoxGeometry",
     "perturbed_inertia",
     "validate_inertia",
 ]
-
-#: Principal moments of inertia of the P1 cubesat [kg m²] (P1 table 1).
-P1_INERTIA_KG_M2 = (0.14, 0.125, 0.09)
-#: Box edge lengths along body x1, x2, x3 [m] (P1 table 1, 6U).
-P1_SIZE_M = (0.1, 0.2, 0.3)
-#: Centre-of-mass offset from the geometric centre, body axes [m] (P1 table 1).
-P1_COM_OFFSET_M = (0.0, 0.01, 0.0)
-
 
 def perturbed_inertia(J, dJ_diag, dphi_deg):
     """Inertia tensor with erroneous principal moments and misaligned principal axes.
@@ -141,10 +130,10 @@ class BoxGeometry:
     Parameters
     ----------
     size_m : (3,) tuple of float
-        Edge lengths along body x1, x2, x3 [m]; default the 6U box of P1 table 1.
+        Edge lengths along body x1, x2, x3 [m].
     com_offset_m : (3,) tuple of float
-        Centre of mass relative to the geometric centre, body axes [m]; default P1
-        table 1. Must lie inside the box.
+        Centre of mass relative to the geometric centre, body axes [m]; must lie inside
+        the box.
 
     Notes
     -----
@@ -152,8 +141,8 @@ class BoxGeometry:
     outward normal, area and centre relative to the centre of mass.
     """
 
-    size_m: tuple[float, float, float] = P1_SIZE_M
-    com_offset_m: tuple[float, float, float] = P1_COM_OFFSET_M
+    size_m: tuple[float, float, float]
+    com_offset_m: tuple[float, float, float]
 
     def __post_init__(self):
         size = tuple(float(x) for x in self.size_m)

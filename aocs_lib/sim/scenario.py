@@ -27,11 +27,12 @@ from pathlib import Path
 import numpy as np
 
 from aocs_lib.io import data_path
-from aocs_lib.physics.orbit import MU_EARTH, R_EARTH
+from aocs_lib.physics.orbit import EPS_J2_EARTH, MU_EARTH, R_EARTH
 
 __all__ = [
     "DESIGN_INDEPENDENT",
     "DesignMissingError",
+    "REQUIRED",
     "Scenario",
     "apply_design",
     "design_path",
@@ -60,6 +61,7 @@ DESIGN_INDEPENDENT = frozenset(
         "duration_orbits",
         "step_s",
         "settle_s",
+        "settle_orbits",
         "truth_field",
         "igrf_degree",
         "random_torque",
@@ -92,7 +94,7 @@ def _tuple(x, n=None):
     return t
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Scenario:
     """All inputs of a P1 simulation (SPEC §4.1).
 
@@ -104,15 +106,20 @@ class Scenario:
     mu_m3_s2, earth_radius_m : gravitational parameter and equatorial radius of the Earth
         (default WGS-84), used by the orbit, the gravity gradient (truth and the
         controller's model) and the altitude; ``eps_j2_m5_s2`` is given on its own.
-    duration_orbits, step_s, settle_s : run length [orbital periods], RK4 step [s],
-        start of the psi window [s].
+    duration_orbits, step_s : run length [orbital periods], RK4 step [s].
+    settle_s, settle_orbits : start of the psi window [s] and [orbital periods]; they
+        add (:attr:`settle_time_s`). ψ is the worst angle after it (the steady state).
     inertia_kg_m2 : principal (nominal) inertia, 3 values or a 3x3 tensor (row-major 9).
     size_m, com_offset_m, mass_kg : box geometry, CoM offset from the geometric centre.
     dipole_limit_A_m2, saturation : magnetorquer limit per axis and saturation mode.
     density_kg_m3, density_model, scale_height_km : atmosphere.
     specular_fraction, reemission_speed_ratio, corotating_atmosphere : P1 eq. (18).
     truth_field, igrf_degree : geomagnetic field acting on the spacecraft.
-    gravity_gradient, aerodynamic, random_torque, residual_dipole : torque switches.
+    gravity_gradient, aerodynamic, random_torque, residual_dipole : torque switches
+        (the random torque and the residual dipole are off unless a scenario switches
+        them on and gives their sizes).
+    aero_torque_sign : +1 the physical aerodynamic torque; -1 its opposite, as P1
+        eqs. (18)-(19) print it (for measuring what that sign would do).
     random_torque_fraction, disturbance_hold_s, residual_dipole_A_m2 : their sizes.
     noise, seed : common random numbers ("common") or a realisation per member.
     actuator, measured_field : "magnetorquer", "ideal" (torque = tracking law) or "none"
@@ -137,26 +144,29 @@ class Scenario:
         ``[uncertainty]`` table (``dJ11 = [-0.03, 0.03]``). See :attr:`space`.
     """
 
+    # the spacecraft, its orbit and its air: no default, every scenario says them
+    altitude_km: float
+    inclination_deg: float
+    raan_deg: float
+    inertia_kg_m2: tuple
+    size_m: tuple
+    com_offset_m: tuple
+    dipole_limit_A_m2: float
+    density_kg_m3: float
+    # everything else has the workbench's default
     name: str = "custom"
     epoch: str = "2024-01-01T00:00:00Z"
-    altitude_km: float = 545.7635
-    inclination_deg: float = 97.7125
-    raan_deg: float = 141.5575
     u0_deg: float = 0.0
     j2: bool = True
-    eps_j2_m5_s2: float = 2.63326922072e25
+    eps_j2_m5_s2: float = EPS_J2_EARTH
     mu_m3_s2: float = MU_EARTH
     earth_radius_m: float = R_EARTH
-    duration_orbits: float = 6.0
+    duration_orbits: float = 1.0
     step_s: float = 2.0
     settle_s: float = 0.0
-    inertia_kg_m2: tuple = (0.14, 0.125, 0.09)
-    size_m: tuple = (0.10, 0.20, 0.30)
-    com_offset_m: tuple = (0.0, 0.01, 0.0)
+    settle_orbits: float = 0.0
     mass_kg: float = 8.0
-    dipole_limit_A_m2: float = 1.0
     saturation: str = "scale"
-    density_kg_m3: float = 4.3e-13
     density_model: str = "constant"
     scale_height_km: float = 65.0
     specular_fraction: float = 0.1
@@ -166,11 +176,12 @@ class Scenario:
     igrf_degree: int = 13
     gravity_gradient: bool = True
     aerodynamic: bool = True
-    random_torque: bool = True
-    random_torque_fraction: float = 0.1
+    random_torque: bool = False
+    random_torque_fraction: float = 0.0
     disturbance_hold_s: float = 10.0
-    residual_dipole: bool = True
-    residual_dipole_A_m2: float = 2e-5
+    residual_dipole: bool = False
+    residual_dipole_A_m2: float = 0.0
+    aero_torque_sign: int = 1
     noise: str = "common"
     seed: int = 20250406
     actuator: str = "magnetorquer"
@@ -259,11 +270,15 @@ class Scenario:
                 f"step_s = {self.step_s} does not divide disturbance_hold_s = "
                 f"{self.disturbance_hold_s}; the random torque must switch on step boundaries"
             )
-        if self.settle_s >= self.duration_s:
+        if not (math.isfinite(self.settle_orbits) and self.settle_orbits >= 0):
+            raise ValueError(f"settle_orbits = {self.settle_orbits}; expected a finite value >= 0")
+        if self.settle_time_s >= self.duration_s:
             raise ValueError(
-                f"settle_s = {self.settle_s} is not before the end of the run "
-                f"({self.duration_s:.1f} s)"
+                f"settle_s + settle_orbits = {self.settle_time_s:.1f} s is not before the end "
+                f"of the run ({self.duration_s:.1f} s)"
             )
+        if self.aero_torque_sign not in (1, -1):
+            raise ValueError(f"aero_torque_sign = {self.aero_torque_sign!r}; expected 1 or -1")
         if not 1 <= int(self.igrf_degree) <= 13:
             raise ValueError(f"igrf_degree = {self.igrf_degree}; expected 1..13")
 
@@ -290,6 +305,11 @@ class Scenario:
     @property
     def duration_s(self) -> float:
         return self.n_steps * self.step_s
+
+    @property
+    def settle_time_s(self) -> float:
+        """Start of the ψ window [s]: ``settle_s + settle_orbits`` orbital periods."""
+        return self.settle_s + self.settle_orbits * self.orbital_period_s
 
     @property
     def inertia(self) -> np.ndarray:
@@ -389,6 +409,14 @@ class Scenario:
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
+#: the fields every scenario states (they have no default)
+REQUIRED = frozenset(
+    f.name
+    for f in dataclasses.fields(Scenario)
+    if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+)
+
+
 def _checked_uncertainty(value) -> tuple:
     from aocs_lib.parameters import PARAMETERS
 
@@ -472,6 +500,12 @@ def load_scenario(name_or_path="drobysheva2025", *, variant=None, design=None, *
     if bad:
         raise ValueError(f"unknown scenario field(s) {sorted(bad)}")
     source = str(name_or_path) if not Path(name_or_path).suffix else str(p.resolve())
+    missing = sorted(REQUIRED - set(flat))
+    if missing:
+        raise ValueError(
+            f"{p.name}: missing key(s) {missing}: a scenario states its spacecraft, orbit "
+            "and air (see docs/scenarios.md)"
+        )
     scn = Scenario(**flat, source=source)
     if scn.reference == "design" and design is not False:
         if design is None:

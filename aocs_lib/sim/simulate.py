@@ -322,7 +322,7 @@ def _run_kernel(scn: Scenario, track: Track, mi: MemberInputs, decimate_s=None):
     stepping = kernel.Stepping(
         h=float(h),
         n_steps=int(scn.n_steps),
-        settle_step=int(math.ceil(scn.settle_s / h - 1e-9)),
+        settle_step=int(math.ceil(scn.settle_time_s / h - 1e-9)),
         decimate=int(dec),
         hold=int(round(scn.disturbance_hold_s / h)),
     )

@@ -123,5 +123,6 @@ def _build_track(scn: Scenario) -> Track:
         rho=c(rho),
         faces_n=c(faces.normals),
         faces_area=c(faces.areas_m2),
-        faces_rc=c(faces.centres_m),
+        # -1: the opposite torque (P1's printed sign), by mirroring each face's moment arm
+        faces_rc=c(scn.aero_torque_sign * faces.centres_m),
     )

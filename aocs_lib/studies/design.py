@@ -51,6 +51,7 @@ __all__ = [
     "gains_objective",
     "linearisation_scenario",
     "load_designed",
+    "rekey",
     "reference_motion",
     "reference_objective",
     "reference_torque",
@@ -818,3 +819,46 @@ def load_designed(source, *, variant=None, design=None, results_dir=None, **chan
         with open_netcdf(design) as ds:
             design = ds.load()
     return apply_design(base, design).replace(**changes), design
+
+
+def rekey(design_ds: xr.Dataset, scenario: Scenario) -> xr.Dataset:
+    """The design re-keyed for ``scenario`` after the scenario gained fields.
+
+    Allowed only when nothing the design depends on changed: every design-relevant
+    field the design recorded (attr ``scenario``) has the same value in ``scenario``,
+    and every field it does not know takes its default (the behaviour the design was
+    made with). Values are untouched; attrs ``design_key``, ``scenario`` and
+    ``scenario_digest`` are renewed. For a maintainer adding a field to
+    :class:`~aocs_lib.sim.scenario.Scenario`.
+
+    Raises
+    ------
+    ValueError
+        Naming the fields that differ or the new fields away from their defaults.
+    """
+    import dataclasses
+    import json
+
+    from aocs_lib.sim.scenario import DESIGN_INDEPENDENT
+
+    made = json.loads(design_ds.attrs["scenario"])
+    now = json.loads(scenario.to_json())
+    defaults = {f.name: f.default for f in dataclasses.fields(scenario)}
+    relevant = [k for k in now if k not in DESIGN_INDEPENDENT]
+    differ = [k for k in relevant if k in made and made[k] != now[k]]
+    moved = [
+        k
+        for k in relevant
+        if k not in made and json.loads(json.dumps(defaults.get(k))) != now[k]
+    ]
+    if differ or moved:
+        raise ValueError(
+            f"cannot re-key: fields that differ {differ}, new fields off their defaults {moved}"
+        )
+    out = design_ds.copy()
+    out.attrs.update(
+        design_key=scenario.design_key(),
+        scenario=scenario.to_json(),
+        scenario_digest=scenario.digest(),
+    )
+    return out
