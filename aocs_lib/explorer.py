@@ -18,7 +18,6 @@ from __future__ import annotations
 import io
 import math
 import time
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -38,13 +37,11 @@ GAIN_DECADES = 2.0
 
 
 def explorer_scenario(scenario: Scenario | str | None = None, orbits: float = 1.0) -> Scenario:
-    """The scenario the explorer runs: ``scenario`` (default P1) cut to ``orbits`` orbits."""
+    """The scenario the explorer runs: ``scenario`` (default P1's) cut to ``orbits``
+    orbits, ψ over the whole of them (no settle window)."""
     if scenario is None or isinstance(scenario, str):
-        with warnings.catch_warnings():
-            # without a design file the TOML's own reference is used; fine for exploring
-            warnings.simplefilter("ignore", UserWarning)
-            scenario = load_scenario(scenario or "drobysheva2025")
-    return scenario.replace(duration_orbits=float(orbits), settle_s=0.0)
+        scenario = load_scenario(scenario or "drobysheva2025")
+    return scenario.replace(duration_orbits=float(orbits), settle_s=0.0, settle_orbits=0.0)
 
 
 def _timeseries_step(scn: Scenario) -> float:

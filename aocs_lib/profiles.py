@@ -111,10 +111,17 @@ class Profile:
     reconstruct: ReconstructSizes
     comparable: bool = field(default=True)
 
-    def scenario_changes(self, nominal: bool = False) -> dict:
-        """``load_scenario`` keywords this profile imposes (the run length)."""
+    def scenario_changes(self, scenario=None, nominal: bool = False) -> dict:
+        """The changes this profile makes to ``scenario``: the run length.
+
+        A shortened run keeps the scenario's settle window and evaluates ψ over
+        ``duration_orbits`` after it (``nominal``: ``nominal_duration_orbits``).
+        """
         d = self.nominal_duration_orbits if nominal else self.duration_orbits
-        return {} if d is None else {"duration_orbits": float(d)}
+        if d is None:
+            return {}
+        settle = 0.0 if scenario is None else scenario.settle_time_s / scenario.orbital_period_s
+        return {"duration_orbits": float(d) + settle}
 
 
 PROFILES = MappingProxyType(

@@ -1,25 +1,29 @@
-"""Scenarios shared by the test modules (built once per session)."""
+"""Scenarios shared by the test modules (built once per session).
 
-import warnings
+Most physics and plumbing tests were written against P1's scenario with our
+improvements, the variant ``beyond_p1`` (IGRF truth, ψ over the whole run), which can
+be shortened freely; ``p1_methods`` is the scenario as loaded (P1 by P1's methods, ψ
+after the first orbit).
+"""
 
 import pytest
 
 from aocs_lib.sim.scenario import load_scenario
 
 
-def _load(**changes):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # load_scenario warns if the design file is absent
-        return load_scenario("drobysheva2025", **changes)
-
-
 @pytest.fixture(scope="session")
 def paper():
-    """The P1 paper scenario as shipped (designed reference and gains)."""
-    return _load()
+    """P1's 6U, variant beyond_p1 (designed reference and gains, IGRF truth)."""
+    return load_scenario("drobysheva2025", variant="beyond_p1")
 
 
 @pytest.fixture(scope="session")
 def tiny():
-    """The paper scenario over 0.05 orbit (ensemble and study plumbing)."""
-    return _load(duration_orbits=0.05)
+    """The same over 0.05 orbit (ensemble and study plumbing)."""
+    return load_scenario("drobysheva2025", variant="beyond_p1", duration_orbits=0.05)
+
+
+@pytest.fixture(scope="session")
+def p1_methods():
+    """P1's scenario as loaded: P1 by P1's own methods."""
+    return load_scenario("drobysheva2025")

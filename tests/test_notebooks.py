@@ -26,17 +26,22 @@ PRODUCTS = {
 }
 
 
-#: results that must stay bit-identical to main 999be83 at profile quick
+#: results that must stay bit-identical to main 999be83 at profile quick: that main's
+#: scenario is today's variant beyond_p1, whose Datasets are <study>-beyond_p1.nc
 REGRESSION = {
-    "nominal.nc": ("psi",),
-    "corners.nc": ("psi", "psi_nominal", "main_effect"),
-    "ensembles.nc": ("psi_max", "psi_median", "table4_ours", "ecss_mixed", "sobol_total_order"),
-    "worst_case.nc": ("psi_worst", "x_worst", "restart_psi_worst"),
-    "bugsat1.nc": ("omega", "psi", "alpha", "sigma_J", "delta_S", "mu", "mu_sigma", "alpha_k"),
+    "nominal-beyond_p1.nc": ("nominal.nc", ("psi",)),
+    "corners-beyond_p1.nc": ("corners.nc", ("psi", "psi_nominal", "main_effect")),
+    "ensembles-beyond_p1.nc": (
+        "ensembles.nc",
+        ("psi_max", "psi_median", "table4_ours", "ecss_mixed", "sobol_total_order"),
+    ),
+    "worst_case-beyond_p1.nc": ("pso.nc", ("psi_worst", "x_worst", "restart_psi_worst")),
+    "bugsat1.nc": (
+        "bugsat1.nc",
+        ("omega", "psi", "alpha", "sigma_J", "delta_S", "mu", "mu_sigma", "alpha_k"),
+    ),
 }
 _STORED = json.loads((ROOT / "tests" / "data" / "regression_notebooks_quick.json").read_text())
-#: files renamed since main 999be83
-_STORED_NAME = {"worst_case.nc": "pso.nc"}
 
 
 def _sha(values) -> str:
@@ -77,11 +82,16 @@ def test_notebook_runs_at_quick_profile(nb, tmp_path):
             assert "git_revision" in ds.attrs and "created" in ds.attrs
             for var in ds.data_vars.values():
                 assert "units" in var.attrs and "long_name" in var.attrs, var.name
-            for var in REGRESSION.get(name, ()):
-                want = _STORED[f"{_STORED_NAME.get(name, name)}:{var}"]
-                assert list(ds[var].dims) == want["dims"], f"{name}:{var} dims changed"
+    for now, (then, variables) in REGRESSION.items():
+        path = tmp_path / "res" / now
+        if not path.exists():
+            continue
+        with xr.open_dataset(path, engine="h5netcdf") as ds:
+            for var in variables:
+                want = _STORED[f"{then}:{var}"]
+                assert list(ds[var].dims) == want["dims"], f"{now}:{var} dims changed"
                 assert _sha(ds[var].values) == want["sha256"], (
-                    f"{name}:{var} differs from main 999be83 at profile quick"
+                    f"{now}:{var} differs from main 999be83's {then} at profile quick"
                 )
 
 

@@ -27,7 +27,8 @@ def _scenario(**changes):
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return load_scenario("drobysheva2025", **changes)
+        # main 999be83's scenario is today's variant beyond_p1 (IGRF truth, tuned gains, ...)
+        return load_scenario("drobysheva2025", variant="beyond_p1", **changes)
 
 
 def _members():

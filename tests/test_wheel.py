@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parent.parent
 SCRIPT = """
 import aocs_lib as aw, pathlib, sys
 assert 'site-packages' in aw.__file__, aw.__file__
-scn = aw.load_scenario("drobysheva2025", duration_orbits=0.05)
+scn = aw.load_scenario("drobysheva2025", duration_orbits=0.05, settle_orbits=0.0)
 ds = aw.simulate(scn, aw.ParameterSpace.default().sample(3, seed=1))
 assert ds.psi.shape == (3,) and (ds.status.values == 0).all()
 from aocs_lib.io import data_path

@@ -34,6 +34,8 @@ __all__ = [
     "SCENARIO",
     "TABLE3_ANGLE_BOUND_DEG",
     "TABLES",
+    "VARIANTS",
+    "VARIANT_LABELS",
     "add_tables",
     "cases",
     "corner_cases",
@@ -54,6 +56,11 @@ SCENARIO = "drobysheva2025"
 
 #: P1's two cases, in its order: δρ fixed at its upper bound (6 free), all 7 free
 CASES = ("six_params", "seven_params")
+
+#: the two computations shown side by side: P1 by P1's own methods (the scenario as
+#: loaded) and our improvements (its variant ``beyond_p1``)
+VARIANTS = {"p1_methods": None, "beyond_p1": "beyond_p1"}
+VARIANT_LABELS = {"p1_methods": "ours, P1 methods", "beyond_p1": "ours, beyond P1"}
 
 #: the misalignment P1's table 3 J~ implies: its ±5° converted to radians twice
 #: (5·π/180 = 0.0873, then read as degrees)
@@ -107,9 +114,13 @@ def case_of(space_: ParameterSpace) -> str:
     return "six_params" if "drho" in space_.fixed_values else "seven_params"
 
 
-def profile(name) -> Profile:
+def profile(name, variant: str | None = None) -> Profile:
     """The library's profile with P1's swarm sizes at full size (table 5: particles per
-    number of free parameters and the iteration cap)."""
+    number of free parameters and the iteration cap).
+
+    P1's methods (``variant=None``) search with one swarm, as P1 did; ``beyond_p1`` keeps
+    the library's independent restarts (one swarm can stop on a local maximum).
+    """
     base = library_profile(name)
     if base.name != "paper":
         return base
@@ -119,6 +130,7 @@ def profile(name) -> Profile:
         base.worst_case,
         n_particles=MappingProxyType({dims[c]: int(t5[c]["n_particles"]) for c in CASES}),
         max_iter=int(t5["seven_params"]["max_iter"]),
+        restarts=1 if variant is None else base.worst_case.restarts,
     )
     return dataclasses.replace(base, worst_case=wc)
 

@@ -50,6 +50,7 @@ __all__ = [
     "gains",
     "gains_objective",
     "linearisation_scenario",
+    "design_name",
     "load_designed",
     "rekey",
     "reference_motion",
@@ -781,15 +782,26 @@ def design(scenario: Scenario, *, profile="paper", seed: int = 0, progress: bool
     return ds
 
 
-#: where a run keeps the design it made (``<results_dir>/design.nc``)
-DESIGN_NAME = "design.nc"
+def design_name(variant: str | None = None) -> str:
+    """Where a run keeps the design it made: ``<results_dir>/design.nc``, or
+    ``design-<variant>.nc`` for a variant of the scenario file."""
+    return f"design-{variant}.nc" if variant else "design.nc"
 
 
-def load_designed(source, *, variant=None, design=None, results_dir=None, **changes):
+def load_designed(
+    source,
+    *,
+    variant=None,
+    design=None,
+    results_dir=None,
+    profile=None,
+    nominal=False,
+    **changes,
+):
     """A scenario with its design applied, and that design.
 
     The design is, in this order: ``design`` (a path or Dataset), the
-    ``<results_dir>/design.nc`` a run made earlier, the scenario file's
+    ``<results_dir>/design[-<variant>].nc`` a run made earlier, the scenario file's
     ``design_file``. With none the scenario is returned undesigned (simulating it
     raises :class:`~aocs_lib.sim.scenario.DesignMissingError`) and the design is None.
 
@@ -801,7 +813,10 @@ def load_designed(source, *, variant=None, design=None, results_dir=None, **chan
     variant : str, optional
     design : path or Dataset, optional
     results_dir : path, optional
-    **changes : what-ifs applied after the design (e.g. a profile's run length)
+    profile : str or Profile, optional
+        Its run length is applied (:meth:`aocs_lib.profiles.Profile.scenario_changes`;
+        ``nominal``: the nominal run's).
+    **changes : what-ifs applied after the design
 
     Returns
     -------
@@ -809,8 +824,11 @@ def load_designed(source, *, variant=None, design=None, results_dir=None, **chan
     design : xarray.Dataset or None
     """
     base = load_scenario(source, variant=variant, design=False)
-    if design is None and results_dir is not None and (Path(results_dir) / DESIGN_NAME).is_file():
-        design = Path(results_dir) / DESIGN_NAME
+    if profile is not None:
+        changes = {**get_profile(profile).scenario_changes(base, nominal=nominal), **changes}
+    local = None if results_dir is None else Path(results_dir) / design_name(variant)
+    if design is None and local is not None and local.is_file():
+        design = local
     if design is None and base.reference == "design":
         design = design_path(base)
     if design is None or base.reference != "design":
@@ -847,9 +865,7 @@ def rekey(design_ds: xr.Dataset, scenario: Scenario) -> xr.Dataset:
     relevant = [k for k in now if k not in DESIGN_INDEPENDENT]
     differ = [k for k in relevant if k in made and made[k] != now[k]]
     moved = [
-        k
-        for k in relevant
-        if k not in made and json.loads(json.dumps(defaults.get(k))) != now[k]
+        k for k in relevant if k not in made and json.loads(json.dumps(defaults.get(k))) != now[k]
     ]
     if differ or moved:
         raise ValueError(
