@@ -11,7 +11,7 @@ import numpy as np
 import xarray as xr
 from matplotlib.figure import Figure
 
-__all__ = ["corner_effects", "pso_convergence"]
+__all__ = ["corner_effects", "pso_convergence", "spread_strips"]
 
 
 def corner_effects(ds: xr.Dataset) -> Figure:
@@ -88,4 +88,40 @@ def pso_convergence(results: Mapping[str, xr.Dataset]) -> Figure:
         ax.legend(fontsize="small")
     ax_b.set_label("best")
     ax_s.set_label("spread")
+    return fig
+
+
+def spread_strips(values, marks=None, x_label="ψ [deg]") -> Figure:
+    """One row per quantity: the value of every variant as a dot, coloured by what was
+    varied, with reference marks (e.g. a paper's value) on each row.
+
+    Parameters
+    ----------
+    values : DataFrame
+        Tidy: columns ``quantity``, ``value``, ``group`` (what was varied) and ``kept``
+        (bool: counted in the range; others are drawn hollow).
+    marks : mapping of label to mapping of quantity to value, optional
+        Markers per row (``{"P1": {...}, "ours, as loaded": {...}}``).
+    """
+    import seaborn as sns
+
+    quantities = list(dict.fromkeys(values["quantity"]))
+    fig = Figure(figsize=(9, 0.55 * len(quantities) + 1.6), layout="constrained")
+    ax = fig.subplots()
+    kept = values[values["kept"]]
+    sns.stripplot(data=kept, x="value", y="quantity", hue="group", order=quantities,
+                  jitter=0.15, size=5, ax=ax, alpha=0.85)
+    dropped = values[~values["kept"]]
+    if len(dropped):
+        rows = [quantities.index(q) for q in dropped["quantity"]]
+        ax.scatter(dropped["value"], rows, facecolors="none", edgecolors="0.4", s=25,
+                   label="outside P1's criteria (not counted)")
+    for (label, by_q), marker in zip((marks or {}).items(), ("*", "D", "s"), strict=False):
+        xs = [by_q.get(q, np.nan) for q in quantities]
+        ax.scatter(xs, range(len(quantities)), marker=marker, s=110 if marker == "*" else 45,
+                   color="black" if marker == "*" else "tab:red", zorder=5, label=label)
+    ax.set(xlabel=x_label, ylabel="")
+    ax.legend(fontsize="small", loc="lower right", ncols=2)
+    ax.grid(axis="x", alpha=0.3)
+    ax.set_label("spread")
     return fig

@@ -683,7 +683,14 @@ def nominal_psi(scenario: Scenario, k_omega: float, k_d: float) -> dict:
 GAIN_CHOICES = ("tuned", "floquet")
 
 
-def design(scenario: Scenario, *, profile="paper", seed: int = 0, progress: bool = False):
+def design(
+    scenario: Scenario,
+    *,
+    profile="paper",
+    seed: int = 0,
+    progress: bool = False,
+    gain_sets=GAIN_CHOICES,
+):
     """Design the reference motion, then the gains on it (P1 eqs. 16-17).
 
     Steps: (1) :func:`reference_motion` (eq. 16) on a grid over
@@ -704,6 +711,8 @@ def design(scenario: Scenario, *, profile="paper", seed: int = 0, progress: bool
         Seed of the first swarm (the gain searches use ``seed + 1`` and ``seed + 2``).
     progress : bool
         Progress bars of the swarms.
+    gain_sets : sequence of {"tuned", "floquet"}
+        The gain searches to run (default both); must include ``design_gains``.
 
     Returns
     -------
@@ -714,6 +723,11 @@ def design(scenario: Scenario, *, profile="paper", seed: int = 0, progress: bool
         ``design_key`` (:meth:`Scenario.design_key`, which the design fits) and
         provenance. Write it with :func:`aocs_lib.io.write_netcdf`.
     """
+    gain_sets = tuple(g for g in GAIN_CHOICES if g in gain_sets)
+    if scenario.design_gains not in gain_sets:
+        raise ValueError(
+            f"gain_sets = {gain_sets} lacks the pair the scenario flies ({scenario.design_gains!r})"
+        )
     sizes = get_profile(profile).design
     kw_pso = dict(n_particles=sizes.n_particles, seed=seed, progress=progress)
     n_orbits = float(scenario.design_phi_orbits)
@@ -731,24 +745,29 @@ def design(scenario: Scenario, *, profile="paper", seed: int = 0, progress: bool
             float(reference_objective(c[None], scenario, 721, 1.0)[0]),
             {"units": "N m", "long_name": f"P1 eq. (16) {name.replace('_', ' ')} only"},
         )
-    kw_pso["seed"] = seed + 1
-    gn = gains(designed, max_iter=sizes.max_iter, **kw_pso)
-    gn = gn.rename({"k_omega": "k_omega_floquet", "k_d": "k_d_floquet"})
-    kw_pso["seed"] = seed + 2
-    tn = tuned_gains(designed, max_iter=sizes.max_iter, **kw_pso)
-    ftn = floquet_multipliers(designed, float(tn["k_omega_tuned"]), float(tn["k_d_tuned"]))
-    for v in ("multiplier_real", "multiplier_imag", "multiplier_abs", "multiplier_arg"):
-        tn[f"tuned_{v}"] = ftn[v].assign_attrs(ftn[v].attrs)
-    tn["tuned_max_abs_multiplier"] = ftn["max_abs_multiplier"]
-    pairs = {
-        "floquet": (float(gn["k_omega_floquet"]), float(gn["k_d_floquet"])),
-        "tuned": (float(tn["k_omega_tuned"]), float(tn["k_d_tuned"])),
-    }
+    parts, prefixes, pairs = [ref], ["ref_"], {}
+    if "floquet" in gain_sets:
+        kw_pso["seed"] = seed + 1
+        gn = gains(designed, max_iter=sizes.max_iter, **kw_pso)
+        gn = gn.rename({"k_omega": "k_omega_floquet", "k_d": "k_d_floquet"})
+        pairs["floquet"] = (float(gn["k_omega_floquet"]), float(gn["k_d_floquet"]))
+        parts.append(gn)
+        prefixes.append("gain_")
+    if "tuned" in gain_sets:
+        kw_pso["seed"] = seed + 2
+        tn = tuned_gains(designed, max_iter=sizes.max_iter, **kw_pso)
+        ftn = floquet_multipliers(designed, float(tn["k_omega_tuned"]), float(tn["k_d_tuned"]))
+        for v in ("multiplier_real", "multiplier_imag", "multiplier_abs", "multiplier_arg"):
+            tn[f"tuned_{v}"] = ftn[v].assign_attrs(ftn[v].attrs)
+        tn["tuned_max_abs_multiplier"] = ftn["max_abs_multiplier"]
+        pairs["tuned"] = (float(tn["k_omega_tuned"]), float(tn["k_d_tuned"]))
+        parts.append(tn)
+        prefixes.append("tuned_")
     cases = ("unperturbed", "dipole", "igrf")
-    psi = np.array([[nominal_psi(designed, *pairs[g])[c] for c in cases] for g in GAIN_CHOICES])
-    ds = xr.merge([ref, gn, tn], combine_attrs="override")  # keeps variable attrs
+    psi = np.array([[nominal_psi(designed, *pairs[g])[c] for c in cases] for g in gain_sets])
+    ds = xr.merge(parts, combine_attrs="override")  # keeps variable attrs
     ds = ds.assign_coords(
-        gain_set=("gain_set", list(GAIN_CHOICES), {"long_name": "gain pair"}),
+        gain_set=("gain_set", list(gain_sets), {"long_name": "gain pair"}),
         case=(
             "case",
             list(cases),
@@ -767,9 +786,9 @@ def design(scenario: Scenario, *, profile="paper", seed: int = 0, progress: bool
     kw, kd = pairs[choice]
     ds["k_omega"] = ((), kw, {"units": "N m s", "long_name": f"rate gain k_omega ({choice})"})
     ds["k_d"] = ((), kd, {"units": "N m", "long_name": f"attitude gain k_d ({choice})"})
-    keep = {k: v for k, v in ref.attrs.items() if k.startswith("ref_")}
-    keep.update({k: v for k, v in gn.attrs.items() if k.startswith("gain_")})
-    keep.update({k: v for k, v in tn.attrs.items() if k.startswith("tuned_")})
+    keep = {}
+    for part, prefix in zip(parts, prefixes, strict=True):
+        keep.update({k: v for k, v in part.attrs.items() if k.startswith(prefix)})
     ds.attrs = provenance(
         scenario,
         seed=seed,
