@@ -65,7 +65,8 @@ def headlines(
         ``psi_nominal`` [deg] (the unperturbed case: design field = truth, no random
         torque or residual dipole); over ``corner_box``: ``corner_worst_psi`` [deg] and
         the worst corner's parameters ``corner_worst_<name>``; over ``case``:
-        ``ensemble_max_psi``, ``ensemble_median_psi`` [deg], ``worst_case_psi`` [deg],
+        ``ensemble_max_psi``, ``ensemble_median_psi`` [deg], the ensemble's worst member's
+        parameters ``ensemble_worst_<name>``, ``worst_case_psi`` [deg],
         ``worst_case_evaluations``, the worst case's parameters ``worst_case_<name>``,
         ``n_lost`` (members whose status is not 0, over the ensemble); ``wall_s``.
     """
@@ -110,6 +111,15 @@ def headlines(
         summary["psi_median"].values,
         {"units": "deg", "long_name": "ensemble median of psi"},
     )
+    for n in names:
+        out[f"ensemble_worst_{n}"] = (
+            "case",
+            summary[f"worst_{n}"].values,
+            {
+                "units": summary[f"worst_{n}"].attrs["units"],
+                "long_name": f"{n} of the ensemble's worst member",
+            },
+        )
     out["n_lost"] = (
         "case",
         summary["n_diverged"].values.astype(np.int64),
