@@ -178,8 +178,12 @@ def test_build_index_reports_tables_figures_provenance_failures_and_missing(fake
         assert s in page
     # the Dataset's own reference value is compared
     assert "+6.25 %" in page
-    # a table carried as Dataset variables, rows named by their coordinate
-    assert "table1_ours [altitude_km]" in page and "-0.14 %" in page
+    # P1 tables 1 and 2 laid out as P1 prints them, from the scenario files (P1's rows,
+    # P1's value beside ours); they replace the Dataset's flattened copy of table 1
+    t1 = page.split('id="p1-table-1"')[1].split("</section>")[0]
+    assert "altitude [km]" in t1 and "545.7635" in t1 and "ours, beyond P1" in t1
+    assert "table1_ours [altitude_km]" not in page
+    assert "IGRF" in page.split('id="p1-table-2"')[1].split("</section>")[0]
     # failed notebook named with its cell, its table not reported
     assert "02_boundary_sweep" in page and "failed" in page
     assert "cell 3: ZeroDivisionError" in page
@@ -193,7 +197,7 @@ def test_build_index_reports_tables_figures_provenance_failures_and_missing(fake
     missing = page.split('id="missing"')[1]
     for lab in EXPECTED:
         # P1 fig. 4 has a Dataset value but no picture: still missing
-        expect = lab not in ("P1 table 1", "P1 table 3", "P1 fig. 7")
+        expect = lab not in ("P1 table 1", "P1 table 2", "P1 table 3", "P1 fig. 7")
         assert (f'data-missing="{lab}"' in missing) == expect, lab
 
 
@@ -237,4 +241,5 @@ def test_dataset_of_a_failed_notebook_is_partial_and_its_values_not_reported(fak
     page = build_index(rep, res, rep / "index.html", notebooks_dir=nbs).read_text()
     assert "nominal.nc: written by 01_nominal, which is failed" in page
     assert "table1_ours [altitude_km]" not in page
-    assert 'data-missing="P1 table 1"' in page
+    # table 1 is the scenario, read from the scenario file: no notebook can spoil it
+    assert 'data-missing="P1 table 1"' not in page

@@ -20,6 +20,7 @@ from __future__ import annotations
 import functools
 import json
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -28,13 +29,44 @@ import xarray as xr
 from aocs_lib.io import data_path
 
 __all__ = [
+    "LaidTable",
     "compare_with_paper",
     "label_tables",
     "of",
     "printed_values",
+    "report_tables",
     "table_frame",
     "table_variables",
 ]
+
+
+@dataclass(frozen=True)
+class LaidTable:
+    """A paper's table as the paper prints it (its rows and columns), ours beside it.
+
+    ``frame``: rows as printed (row labels carry their unit), columns ``P1``/``P2`` (the
+    printed value), ours per run, the signed difference in the row's unit, the spread
+    over the paper's open inputs and a verdict; several cases side by side as a column
+    MultiIndex. ``note``: what a reader should know beside the table.
+    """
+
+    label: str
+    caption: str
+    frame: pd.DataFrame
+    note: str = ""
+    sources: tuple = ()  # result files it is read from (none: from the scenario files)
+
+
+def report_tables(results_dir) -> list[LaidTable]:
+    """Every paper table the results in ``results_dir`` allow, laid out as printed."""
+    from aocs_lib.papers import p1_report
+
+    out = list(p1_report.report_tables(results_dir))
+    from aocs_lib.papers import p2
+
+    if hasattr(p2, "report_tables"):
+        out += list(p2.report_tables(results_dir))
+    return out
 
 
 @functools.lru_cache(maxsize=1)

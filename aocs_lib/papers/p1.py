@@ -67,7 +67,7 @@ VARIANT_LABELS = {"p1_methods": "ours, P1 methods", "beyond_p1": "ours, beyond P
 TABLE3_ANGLE_BOUND_DEG = 0.0873
 
 #: the report's expected P1 items
-TABLES = tuple(f"P1 table {i}" for i in (1, 3, 4, 5, 6))
+TABLES = tuple(f"P1 table {i}" for i in (1, 2, 3, 4, 5, 6))
 FIGURES = tuple(f"P1 fig. {i}" for i in (3, 4, 5, 6, 7))
 
 _TABLE_UNITS = "per row: psi_deg, dphi*_deg in deg; J_pert[i,j] in kg m^2; others 1"

@@ -109,17 +109,39 @@ def spread_strips(values, marks=None, x_label="ψ [deg]") -> Figure:
     fig = Figure(figsize=(9, 0.55 * len(quantities) + 1.6), layout="constrained")
     ax = fig.subplots()
     kept = values[values["kept"]]
-    sns.stripplot(data=kept, x="value", y="quantity", hue="group", order=quantities,
-                  jitter=0.15, size=5, ax=ax, alpha=0.85)
+    sns.stripplot(
+        data=kept,
+        x="value",
+        y="quantity",
+        hue="group",
+        order=quantities,
+        jitter=0.15,
+        size=5,
+        ax=ax,
+        alpha=0.85,
+    )
     dropped = values[~values["kept"]]
     if len(dropped):
         rows = [quantities.index(q) for q in dropped["quantity"]]
-        ax.scatter(dropped["value"], rows, facecolors="none", edgecolors="0.4", s=25,
-                   label="outside P1's criteria (not counted)")
+        ax.scatter(
+            dropped["value"],
+            rows,
+            facecolors="none",
+            edgecolors="0.4",
+            s=25,
+            label="outside P1's criteria (not counted)",
+        )
     for (label, by_q), marker in zip((marks or {}).items(), ("*", "D", "s"), strict=False):
         xs = [by_q.get(q, np.nan) for q in quantities]
-        ax.scatter(xs, range(len(quantities)), marker=marker, s=110 if marker == "*" else 45,
-                   color="black" if marker == "*" else "tab:red", zorder=5, label=label)
+        ax.scatter(
+            xs,
+            range(len(quantities)),
+            marker=marker,
+            s=110 if marker == "*" else 45,
+            color="black" if marker == "*" else "tab:red",
+            zorder=5,
+            label=label,
+        )
     ax.set(xlabel=x_label, ylabel="")
     ax.legend(fontsize="small", loc="lower right", ncols=2)
     ax.grid(axis="x", alpha=0.3)

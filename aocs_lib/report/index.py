@@ -154,6 +154,13 @@ def _fmt(x) -> str:
     return html.escape(str(x))
 
 
+def _fmt4(x) -> str:
+    """Four significant digits for a reader's table (the papers print three to five)."""
+    if isinstance(x, float | np.floating) and not isinstance(x, bool):
+        return "" if math.isnan(x) else f"{x:.4g}"
+    return _fmt(x)
+
+
 def _pct(x) -> str:
     try:
         x = float(x)
@@ -455,7 +462,8 @@ th{background:#f2f2f2} td:first-child,th:first-child{text-align:left}
 .status-ok{color:#185c18}
 figure{margin:1em 0} figcaption{margin:.3em 0} .note{font-size:85%;color:#555}
 img{max-width:100%;border:1px solid #eee} .missing li{color:#8a1010}
-nav a{margin-right:1em}
+nav a{margin-right:1em} td.outside{color:#8a1010} td.inside{color:#185c18}
+figure.paper-table th{text-align:left}
 """
 
 
@@ -470,6 +478,73 @@ def _anchor(label: str) -> str:
 
 def _rel(path: Path, base: Path) -> str:
     return Path(os.path.relpath(path, base)).as_posix()
+
+
+def _merge_spread(frame: pd.DataFrame) -> pd.DataFrame:
+    """``spread lo`` / ``spread hi`` (per case) as one ``spread`` column "lo … hi"."""
+    out = frame.copy()
+    multi = isinstance(out.columns, pd.MultiIndex)
+    groups = list(dict.fromkeys(c[0] for c in out.columns)) if multi else [None]
+    for g in groups:
+        lo, hi = ((g, "spread lo"), (g, "spread hi")) if multi else ("spread lo", "spread hi")
+        if lo not in out.columns:
+            continue
+        text = [
+            ""
+            if not (np.isfinite(a) and np.isfinite(b))
+            else f"{_fmt4(float(a))} … {_fmt4(float(b))}"
+            for a, b in zip(out[lo], out[hi], strict=True)
+        ]
+        pos = list(out.columns).index(lo)
+        out = out.drop(columns=[lo, hi])
+        out.insert(
+            pos, (g, "spread over open inputs") if multi else "spread over open inputs", text
+        )
+    return out
+
+
+def laid_table_html(table) -> str:
+    """A paper's table as the paper prints it (:class:`aocs_lib.papers.LaidTable`): its rows,
+    its columns (cases side by side), ours beside the paper's, the signed difference in the
+    row's unit, the spread over the paper's open inputs and a verdict."""
+    frame = _merge_spread(table.frame)
+    multi = isinstance(frame.columns, pd.MultiIndex)
+    out = [
+        f'<figure class="paper-table" data-paper-label="{html.escape(table.label)}">'
+        f"<figcaption><b>{html.escape(table.label)}</b> — {html.escape(table.caption)}"
+        "</figcaption><table>"
+    ]
+    if multi:
+        groups = list(dict.fromkeys(c[0] for c in frame.columns))
+        out.append(
+            "<tr><th></th>"
+            + "".join(
+                f'<th colspan="{sum(c[0] == g for c in frame.columns)}">{html.escape(str(g))}</th>'
+                for g in groups
+            )
+            + "</tr>"
+        )
+        heads = [c[1] for c in frame.columns]
+    else:
+        heads = list(frame.columns)
+    out.append(
+        "<tr><th></th>" + "".join(f"<th>{html.escape(str(h))}</th>" for h in heads) + "</tr>"
+    )
+    for idx, row in frame.iterrows():
+        cells = []
+        for v in row.values:
+            cls = ""
+            if isinstance(v, str) and v.startswith("outside"):
+                cls = ' class="outside"'
+            elif isinstance(v, str) and v == "inside":
+                cls = ' class="inside"'
+            cells.append(f"<td{cls}>{_fmt4(v)}</td>")
+        out.append(f"<tr><th>{html.escape(str(idx))}</th>{''.join(cells)}</tr>")
+    out.append("</table>")
+    if table.note:
+        out.append(f'<p class="note">{html.escape(table.note)}</p>')
+    out.append("</figure>")
+    return "".join(out)
 
 
 def _comparison_html(label, rows) -> str:
@@ -550,6 +625,15 @@ def build_index(
         if d is not None and run.status != "ok" and d.complete:
             d.complete, d.detail = False, f"written by {run.name}, which is {run.status}"
 
+    laid = {}
+    if expected:
+        from aocs_lib.papers import report_tables
+
+        partial_names = {d.name for d in datasets if not d.complete}
+        # a table read from a partial Dataset (its notebook failed) is missing, not shown
+        laid = {
+            t.label: t for t in report_tables(results_dir) if not partial_names & set(t.sources)
+        }
     tables: dict[str, list[tuple[str, str]]] = {}
     for run in runs:
         for label, frag in run.tables:
@@ -568,7 +652,7 @@ def build_index(
         (figures.setdefault(lab, []) if lab else other).append(png)
 
     # a figure needs its picture; a table may come as HTML, Dataset attrs or a picture
-    found = set(tables) | {lab for lab in ds_comps if "table" in lab} | set(figures)
+    found = set(tables) | {lab for lab in ds_comps if "table" in lab} | set(figures) | set(laid)
     missing = [lab for lab in expected if lab not in found]
     bad_runs = [r for r in runs if r.status != "ok"]
     partial = [d for d in datasets if not d.complete]
@@ -673,15 +757,21 @@ def build_index(
     h.append('<h2 id="tables">Tables</h2>')
     if not expected and not tables and not ds_comps:
         h.append("<p>No paper table: this study has no paper (our tables are under Results).</p>")
-    t_labels = _labels("table", expected, tables, ds_comps)
+    t_labels = _labels("table", expected, tables, ds_comps, laid)
     for lab in t_labels:
         h.append(f'<section id="{_anchor(lab)}"><h3>{html.escape(lab)}</h3>')
-        if lab not in tables and lab not in ds_comps and lab not in figures:
+        if lab not in tables and lab not in ds_comps and lab not in figures and lab not in laid:
             h.append('<p class="status-notrun">missing</p>')
-        for nb_name, frag in tables.get(lab, []):
-            h.append(f'<p class="note">from {html.escape(nb_name)}</p>{frag}')
-        if lab in ds_comps:
-            h.append(_comparison_html(lab, ds_comps[lab]))
+        if lab in laid:  # laid out as the paper prints it, from the Datasets
+            h.append(laid_table_html(laid[lab]))
+            sources = sorted({nb for nb, _ in tables.get(lab, [])})
+            if sources:
+                h.append(f'<p class="note">also shown in {html.escape(", ".join(sources))}</p>')
+        else:
+            for nb_name, frag in tables.get(lab, []):
+                h.append(f'<p class="note">from {html.escape(nb_name)}</p>{frag}')
+            if lab in ds_comps:
+                h.append(_comparison_html(lab, ds_comps[lab]))
         for png in figures.get(lab, []):
             h.append(_figure_html(png, base, lab))
         h.append("</section>")
