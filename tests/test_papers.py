@@ -143,3 +143,18 @@ def test_no_paper_number_in_the_library_outside_papers():
                 line = code[: m.start()].count("\n") + 1
                 offenders.append(f"{path.relative_to(LIB)}:{line}: {num}")
     assert not offenders, offenders
+
+
+def test_p1_methods_worst_corner_sits_at_p1s_corner_sign_by_sign(p1_methods):
+    """P1 table 3: δρ = 1.25, δφ = (+5, −5, −5)°, δJ_ii = (+, −, −). Our P1-method scenario
+    (6 orbits, ψ after the first) finds the same corner with the box as printed (±5°); with
+    the ±0.0873° its J̃ implies, δφ₃ flips (a 0.09° angle moves ψ little)."""
+    from aocs_lib.papers.p1_report import sign_match
+
+    printed = p1.paper_worst_values(p1.reference()["table3"])
+    found = {}
+    for name, space in p1.corner_cases().items():
+        c = corner_sweep(p1_methods, space)
+        found[name] = sign_match(p1.worst_values(c, "worst_corner"), printed)
+    assert found["paper_bounds"] == "yes"
+    assert found["p1_effective_0.0873deg"] == "no: δφ₃"

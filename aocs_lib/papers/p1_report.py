@@ -20,7 +20,7 @@ from aocs_lib.papers import LaidTable, p1
 from aocs_lib.parameters import INERTIA_ERRORS, MISALIGNMENTS, PARAMETERS
 from aocs_lib.physics.spacecraft import perturbed_inertia
 
-__all__ = ["NOTES", "REASONS", "report_tables"]
+__all__ = ["NOTES", "REASONS", "report_tables", "sign_match"]
 
 #: what a reader should know beside each table (reaches the report)
 NOTES = {
@@ -132,7 +132,25 @@ def _worst_table(label, caption, runs, printed, fid_prefix, fid_sel, fid) -> Lai
         row["spread lo"], row["spread hi"] = lo, hi
         row["verdict"] = _verdict(label, q, row["P1"], lo, hi)
         frame.append(row)
+    signs = {"": "signs of (δρ − 1, δφ, δJ_ii) = P1's", "P1": ""}
+    for col, values in runs.items():
+        signs[col] = sign_match(values, printed) if values else ""
+    frame.append(signs)
     return pd.DataFrame(frame).set_index("")
+
+
+def sign_match(ours: dict, printed: dict) -> str:
+    """ "yes", or the parameters whose sign differs from P1's: does our worst point sit at
+    P1's corner (δρ above or below 1, each angle and moment error above or below 0)?"""
+    keys = ["drho", *MISALIGNMENTS, *INERTIA_ERRORS]
+    offset = {"drho": 1.0}
+    differ = [
+        PARAMETERS[k].symbol
+        for k in keys
+        if np.sign(ours.get(k, np.nan) - offset.get(k, 0.0))
+        != np.sign(printed.get(k, np.nan) - offset.get(k, 0.0))
+    ]
+    return "yes" if not differ else "no: " + ", ".join(differ)
 
 
 def _case_values(ds, case, index):
