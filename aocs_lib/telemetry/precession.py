@@ -28,6 +28,24 @@ Two consequences the tables make visible:
 * Under the torque-free Euler model K is the angular momentum exactly,
   ``alpha_k`` the mean nutation angle and mu a fitted parameter.
 
+Two precession rates
+--------------------
+* **Ours** (``precession_rate_deg_s``): the inertial rate of body Y about K.
+  Euler model: the interval mean of the rate of the precession angle about H,
+  ``psi' = |H| (Ix wx^2 + Iz wz^2)/(Ix^2 wx^2 + Iz^2 wz^2)``; for an
+  axisymmetric body (Ix = Iz) regular precession gives
+  :func:`precession_rate_regular`, ``psi' = |K|/Ix = sqrt(omega_n^2 + ((1 + mu) omega_y)^2)``,
+  about (1 + mu) times the body rate.  Constant-omega model: the slope of Y's
+  azimuth about its inertial cone axis, which is ``|omega|`` exactly.
+* **P2's** (``precession_rate_p2_definition_deg_s``,
+  :func:`precession_rate_p2_definition`): ``|omega|``, the rate at which body Y
+  turns about its cone axis under P2's constant-omega model (a rigid rotation
+  about omega).  For the Euler model the interval mean of ``|omega(t)|``.  It
+  reproduces P2's table-4 rates from P2's table-3 ``|omega|``; P2's own scheme
+  (fig. 12, ``omega = psi' K + phi' Y``) would give ``psi' = omega_n / sin(alpha_k)``
+  instead (see ``docs/bugsat1.md``).  It is the body rate, not the rate of Y
+  about K once the body spins relative to its precession (mu != 0).
+
 :func:`precession` does it for one :class:`~aocs_lib.telemetry.fit.IntervalFit`
 and returns a :class:`Precession`.
 """
@@ -50,6 +68,8 @@ __all__ = [
     "windowed_cone",
     "mu_p2_formula",
     "mu_precession",
+    "precession_rate_p2_definition",
+    "precession_rate_regular",
     "precession_constant_omega",
     "precession_euler",
 ]
@@ -110,6 +130,32 @@ def mu_precession(omega_n, omega_y, alpha_k):
     return (omega_n / omega_y) / np.tan(alpha_k) - 1.0
 
 
+def precession_rate_p2_definition(omega):
+    """P2's precession rate: ``|omega|`` of body rates ``omega`` (..., 3), in their units.
+
+    Under P2's constant-omega model the body turns rigidly about omega, so body Y
+    circles its cone axis (omega's direction) at ``|omega|``: the rate P2's table 4
+    prints (P2 §2: "knowing the position of the Y_c axis at every moment").
+    """
+    return np.linalg.norm(np.asarray(omega, float), axis=-1)
+
+
+def precession_rate_regular(omega_n, omega_y, mu):
+    """Regular-precession rate of body Y about K, ``|K|/Ix``, for an axisymmetric body.
+
+    ``psi' = sqrt(omega_n^2 + ((1 + mu) omega_y)^2)`` with ``Ix = Iz`` and
+    ``mu = (Iy - Iz)/Ix``, in the units of ``omega_n``, ``omega_y``.  It equals
+    ``omega_n / sin(alpha_k)`` with ``tan(alpha_k) = omega_n / ((1 + mu) omega_y)``
+    (``omega = psi' K + phi' Y``, P2 fig. 12, with ``phi' = -mu omega_y``).
+
+    References
+    ----------
+    Landau & Lifshitz, *Mechanics*, §33 (free symmetric top, ``Omega_pr = M/I_1``);
+    P2 fig. 12.
+    """
+    return np.hypot(omega_n, (1.0 + np.asarray(mu, float)) * omega_y)
+
+
 def _samples(x, cov, n_mc, rng):
     if n_mc <= 0:
         return np.asarray(x, float)[None]
@@ -155,7 +201,11 @@ class Precession:
     alpha_k_inertial_deg : Estimate
         Half-angle of Y's cone in inertial axes [deg].
     precession_rate_deg_s : Estimate
-        Rate of Y about K [deg/s].
+        Ours: inertial rate of Y about K [deg/s] (Euler: mean rate of the
+        precession angle about H; constant omega: = ``|omega|``).
+    precession_rate_p2_definition_deg_s : Estimate
+        P2's definition, ``|omega|`` [deg/s] (Euler: interval mean of ``|omega(t)|``);
+        see :func:`precession_rate_p2_definition`.
     epsilon_deg : Estimate
         Angle between K and the Sun [deg].
     mu_p2_formula : Estimate
@@ -177,6 +227,7 @@ class Precession:
     alpha_k_deg: Estimate
     alpha_k_inertial_deg: Estimate
     precession_rate_deg_s: Estimate
+    precession_rate_p2_definition_deg_s: Estimate
     epsilon_deg: Estimate
     mu_p2_formula: Estimate
     mu_precession: Estimate
@@ -193,7 +244,8 @@ class Precession:
 
         return (
             f"Precession(alpha_k={est(self.alpha_k_deg, 2)} deg, "
-            f"rate={est(self.precession_rate_deg_s, 3)} deg/s, "
+            f"rate={est(self.precession_rate_deg_s, 3)} deg/s "
+            f"(P2's |omega|: {est(self.precession_rate_p2_definition_deg_s, 3)}), "
             f"epsilon={est(self.epsilon_deg, 1)} deg, "
             f"mu_precession={self.mu_precession.mean:.3f}+-{self.mu_precession.sigma:.3f})"
         )
@@ -253,14 +305,14 @@ def precession_constant_omega(prob, x, cov, dense, n_mc=200, seed=0):
     A = constant_omega_attitude(omega, A0, dense.t)  # (P, M, 3, 3)
     y_I = A[:, :, 1, :]
     y_O2 = np.einsum("mij,pmj->pmi", dense.A_O2I, y_I)
-    alpha_o2, rate_o2, alpha_i, k_i = [], [], [], []
+    alpha_o2, rate_i, alpha_i, k_i = [], [], [], []
     for p in range(len(X)):
         window = 2 * 2 * np.pi / max(np.linalg.norm(omega[p]), 1e-4)  # two spin periods
         a, _ = windowed_cone(y_O2[p], dense.t, window)
         alpha_o2.append(a)
         K, a_i, r = cone_fit(y_I[p], dense.t)
         alpha_i.append(a_i)
-        rate_o2.append(r)
+        rate_i.append(r)
         k_i.append(K)
     k_i = np.array(k_i)
     wn = np.hypot(omega[:, 0], omega[:, 2])
@@ -272,7 +324,10 @@ def precession_constant_omega(prob, x, cov, dense, n_mc=200, seed=0):
         K_inertial=k_i[0],
         alpha_k_deg=_summary(np.degrees(alpha_i)),
         alpha_k_inertial_deg=_summary(np.degrees(alpha_i)),
-        precession_rate_deg_s=_summary(np.degrees(np.abs(rate_o2))),
+        precession_rate_deg_s=_summary(np.degrees(np.abs(rate_i))),
+        precession_rate_p2_definition_deg_s=_summary(
+            np.degrees(precession_rate_p2_definition(omega))
+        ),
         epsilon_deg=_summary(np.degrees(eps)),
         mu_p2_formula=_summary(mu_p2_formula(wn, wy, alpha_i)),
         mu_precession=_summary(mu_precession(wn, wy, alpha_i)),
@@ -314,6 +369,9 @@ def precession_euler(prob, x, cov, dense, n_mc=200, seed=0):
         alpha_k_deg=_summary(np.degrees(alpha_k)),
         alpha_k_inertial_deg=_summary(np.degrees(alpha_k)),
         precession_rate_deg_s=_summary(np.degrees(rate)),
+        precession_rate_p2_definition_deg_s=_summary(
+            np.degrees(precession_rate_p2_definition(w).mean(axis=1))
+        ),
         epsilon_deg=_summary(np.degrees(eps)),
         mu_p2_formula=_summary(mu_p2_formula(wn, wy, alpha_k)),
         mu_precession=_summary(mu_precession(wn, wy, alpha_k)),

@@ -281,7 +281,8 @@ def p2_form_variables(fits):
 
 
 def precession_variables(precessions):
-    """Table-4 quantities: cone half-angle, precession rate, angle K-Sun, mu by formula.
+    """Table-4 quantities: cone half-angle, precession rate (ours and P2's definition),
+    angle K-Sun, mu by formula.
 
     Parameters
     ----------
@@ -312,12 +313,30 @@ def precession_variables(precessions):
             "precession_rate": (
                 "interval",
                 values("precession_rate_deg_s", "value"),
-                _a("deg/s", "precession rate"),
+                _a(
+                    "deg/s",
+                    "precession rate, ours: inertial rate of body Y about K "
+                    "(Euler: mean psi' about H; constant omega: = |omega|)",
+                ),
             ),
             "precession_rate_sigma": (
                 "interval",
                 values("precession_rate_deg_s", "sigma"),
                 _a("deg/s", "1-sigma (MC)"),
+            ),
+            "precession_rate_p2_definition": (
+                "interval",
+                values("precession_rate_p2_definition_deg_s", "value"),
+                _a(
+                    "deg/s",
+                    "precession rate, P2's definition: |omega| = sqrt(wx^2 + wy^2 + wz^2), "
+                    "rate of body Y about omega under constant omega (Euler: mean |omega(t)|)",
+                ),
+            ),
+            "precession_rate_p2_definition_sigma": (
+                "interval",
+                values("precession_rate_p2_definition_deg_s", "sigma"),
+                _a("deg/s", "1-sigma of precession_rate_p2_definition (MC)"),
             ),
             "epsilon": (
                 "interval",
