@@ -78,6 +78,9 @@ __all__ = [
     "attitude_series",
     "reconstruct_sizes",
     "P2_BOUNDS",
+    "SUN_GAUGE_BOUNDS",
+    "DE_MUTATION",
+    "DE_RECOMBINATION",
 ]
 
 #: chi-square with 2 degrees of freedom, 99.9 % point
@@ -94,6 +97,13 @@ P2_BOUNDS = {
     "psi": (0.0, 360.0),
     "alpha": (0.0, 90.0),
 }
+
+#: the Sun gauge (constant omega, every observable attitude): P2's rates, beta and lam
+SUN_GAUGE_BOUNDS = {**P2_BOUNDS, "beta": (0.0, 180.0), "lam": (0.0, 360.0)}
+
+#: differential evolution of every fit: F (mutation) and CR (recombination), P2 §2
+DE_MUTATION = 0.5
+DE_RECOMBINATION = 0.9
 
 UNITS = {
     "omega_x": "deg/s",
@@ -146,8 +156,7 @@ def problem(kind, data, bounds=None, step_s=10.0):
     if bounds is None:
         if kind == "euler":
             raise ValueError("the euler problem needs bounds (see fit.euler_bounds)")
-        b = dict(P2_BOUNDS, beta=(0.0, 180.0), lam=(0.0, 360.0))
-        bounds = tuple(b[k] for k in names)
+        bounds = tuple(SUN_GAUGE_BOUNDS[k] for k in names)
     bounds = tuple(tuple(map(float, b)) for b in bounds)
     for name, (lo, hi) in zip(names, bounds, strict=True):
         if lo > hi:
@@ -326,8 +335,8 @@ def fit(
         run = differential_evolution(
             cost,
             list(zip(lo, hi, strict=True)),
-            mutation=0.5,
-            recombination=0.9,
+            mutation=DE_MUTATION,
+            recombination=DE_RECOMBINATION,
             popsize=popsize,
             maxiter=maxiter,
             tol=tol,

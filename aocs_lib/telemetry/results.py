@@ -32,6 +32,7 @@ import numpy as np
 import xarray as xr
 
 from aocs_lib.io import provenance
+from aocs_lib.telemetry.fit import DE_MUTATION, DE_RECOMBINATION
 
 __all__ = [
     "IntervalResult",
@@ -550,8 +551,13 @@ def results_dataset(results, *, model, telemetry, seed, sizes, joint=None):
             model=model,
             frames_source=telemetry.attrs.get("source", ""),
             frame_counts=telemetry.attrs.get("frame_counts", ""),
-            de_settings=json.dumps({"F": 0.5, "CR": 0.9, **dataclasses.asdict(sizes)}),
-            sampler="scipy.optimize.differential_evolution (F=0.5, CR=0.9), Latin hypercube",
+            de_settings=json.dumps(
+                {"F": DE_MUTATION, "CR": DE_RECOMBINATION, **dataclasses.asdict(sizes)}
+            ),
+            sampler=(
+                f"scipy.optimize.differential_evolution (F={DE_MUTATION}, "
+                f"CR={DE_RECOMBINATION}), Latin hypercube"
+            ),
             scenario=scenario,
             scenario_digest=hashlib.sha256(scenario.encode()).hexdigest()[:16],
             title=f"{satellite} rotation reconstruction ({model})".strip(),
