@@ -111,7 +111,7 @@ def test_tables_5_and_6_of_a_swarm_and_their_labels_survive_netcdf(corners, tiny
 def test_papers_of_a_scenario():
     assert papers.of(aocs_lib.load_scenario("drobysheva2025")) is p1
     assert papers.of(aocs_lib.load_scenario("cubesat3u")) is None
-    assert tuple(p2.TABLES) == ("P2 table 1", "P2 table 3", "P2 table 4")
+    assert tuple(p2.TABLES) == ("P2 table 1", "P2 table 2", "P2 table 3", "P2 table 4")
     with pytest.raises(ValueError, match="unknown paper"):
         papers.printed_values("P3")
 

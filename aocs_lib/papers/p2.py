@@ -33,8 +33,10 @@ __all__ = [
     "TABLES",
     "intervals",
     "is_p2_intervals",
+    "precession_rate_candidates",
     "reference",
     "table1",
+    "table2",
     "table3",
     "table4",
     "with_reference",
@@ -52,6 +54,7 @@ INTERVALS = tuple((r["start_utc"], r["duration_s"], r["n_vectors"]) for r in ref
 #: P2's tables that notebook 05 reproduces, and what each holds
 TABLES = {
     "P2 table 1": "measurement intervals: start, length, number of Sun vectors",
+    "P2 table 2": "search domain of the fit and the differential-evolution settings",
     "P2 table 3": "fitted omega(t0), psi, alpha with errors, sigma_J, delta_S",
     "P2 table 4": "precession: cone half-angle, rate, angle K-Sun, inertia ratio mu",
 }
@@ -91,8 +94,9 @@ def with_reference(ds):
     Adds ``p2_omega``, ``p2_omega_sigma``, ``p2_psi`` ... (table 3), ``p2_alpha_k``,
     ``p2_precession_rate``, ``p2_epsilon``, ``p2_mu_mean``, ``p2_mu_sigma`` (table 4),
     ``p2_n_vectors`` (table 1); the attrs ``paper_label`` / ``paper_value`` on our
-    variables that P2 prints (the report compares them); and the Dataset attr
-    ``p2_reference`` (tables 3-4 and the summary, JSON).
+    variables that P2 prints (the report compares them; P2's precession rate goes on
+    ``precession_rate_p2_definition``, the rate computed P2's way, when present); and
+    the Dataset attr ``p2_reference`` (tables 3-4 and the summary, JSON).
 
     Parameters
     ----------
@@ -150,7 +154,11 @@ def with_reference(ds):
         "sigma_J": ("P2 table 3", [r["sigma_J"] for r in t3]),
         "delta_S": ("P2 table 3", [r["delta_S_deg"] for r in t3]),
         "alpha_k": ("P2 table 4", [r["alpha_k_deg"] for r in t4]),
-        "precession_rate": ("P2 table 4", [r["precession_rate_deg_s"] for r in t4]),
+        # P2's rate is |omega| (precession_rate_candidates); ours (rate of Y about K) is
+        # another quantity, so P2's print goes beside the one computed P2's way
+        "precession_rate_p2_definition"
+        if "precession_rate_p2_definition" in ds
+        else "precession_rate": ("P2 table 4", [r["precession_rate_deg_s"] for r in t4]),
         "epsilon": ("P2 table 4", [r["epsilon_deg"] for r in t4]),
         # P2's mu is compared with the fitted mu where there is one (Euler model)
         "mu" if "mu" in ds else "mu_p2_formula": ("P2 table 4", [r["mu_mean"] for r in t4]),
@@ -164,6 +172,130 @@ def with_reference(ds):
 
 
 # --------------------------------------------------------------------------- tables
+
+
+def precession_rate_candidates() -> pd.DataFrame:
+    """Candidate definitions of P2's precession rate on P2's own printed inputs.
+
+    P2 table 4 prints a "precession rate" (1.77-2.0 deg/s) beside a cone half-angle
+    alpha_k and mu = 1 - (omega_n/omega_y) ctg alpha_k, without a formula. Each column
+    evaluates one candidate on P2's table-3 omega (``omega_n = sqrt(omega_x^2 +
+    omega_z^2)``) and table-4 alpha_k, mu; the first column is P2's print:
+
+    * ``|omega|`` (table 3 as printed, and from the rounded components): the rate of
+      body Y about its cone axis under P2's constant-omega model - P2's definition
+      (:func:`aocs_lib.telemetry.precession.precession_rate_p2_definition`);
+    * ``omega_y / cos alpha_k``: the same rigid rotation (phi' = 0 in P2 fig. 12)
+      with P2's alpha_k;
+    * ``omega_y``;
+    * ``omega_n / sin alpha_k``: P2 fig. 12, ``omega = psi' K + phi' Y``, with P2's alpha_k;
+    * ``|K|/Ix = sqrt(omega_n^2 + ((1 + mu) omega_y)^2)``: regular precession of an
+      axisymmetric body with P2's mu (our rate's formula,
+      :func:`aocs_lib.telemetry.precession.precession_rate_regular`).
+
+    The candidates that need the orbit (rate relative to O2, the rate of P2's angle
+    psi) are compared in ``docs/bugsat1.md``.
+    """
+    from aocs_lib.telemetry.precession import (
+        precession_rate_p2_definition,
+        precession_rate_regular,
+    )
+
+    ref = reference()
+    w = np.array([r["omega_deg_s"] for r in ref["table3"]])
+    wn, wy = np.hypot(w[:, 0], w[:, 2]), w[:, 1]
+    ak = np.radians([r["alpha_k_deg"] for r in ref["table4"]])
+    mu = np.array([r["mu_mean"] for r in ref["table4"]])
+    return pd.DataFrame(
+        {
+            "P2 rate (table 4)": [r["precession_rate_deg_s"] for r in ref["table4"]],
+            "|omega| (table 3)": [r["omega_norm_deg_s"] for r in ref["table3"]],
+            "|omega| of the printed components": precession_rate_p2_definition(w),
+            "omega_y / cos alpha_k": wy / np.cos(ak),
+            "omega_y": wy,
+            "omega_n / sin alpha_k": wn / np.sin(ak),
+            "sqrt(omega_n^2 + ((1 + mu) omega_y)^2)": precession_rate_regular(wn, wy, mu),
+        },
+        index=pd.Index(np.arange(1, len(w) + 1), name="interval"),
+    )
+
+
+def table2(sizes="paper") -> pd.DataFrame:
+    """P2 table 2 (search domain of the fit) and P2's DE settings beside ours.
+
+    Ours are read from where the fit defines them: the bounds
+    :data:`aocs_lib.telemetry.fit.P2_BOUNDS` (P2's phi(t0) = 0 form) and
+    :data:`~aocs_lib.telemetry.fit.SUN_GAUGE_BOUNDS` (the constant-omega fit that
+    reaches every observable attitude), :func:`~aocs_lib.telemetry.fit.euler_bounds`
+    (the Euler fit, centred on the Sun-gauge solution), F and CR
+    (:data:`~aocs_lib.telemetry.fit.DE_MUTATION`, ``DE_RECOMBINATION``), and the DE
+    sizes of the profile.
+
+    Parameters
+    ----------
+    sizes : str, Profile or ReconstructSizes
+        The DE sizes shown (:func:`aocs_lib.telemetry.fit.reconstruct_sizes`).
+
+    Returns
+    -------
+    DataFrame
+        One row per parameter or setting, ranges as ``[min, max]``; columns P2's (the
+        bounds of P2 table 2, F and CR from P2 §2), ours for P2's form, the Sun gauge
+        and the Euler model. A dash where P2 states nothing or a model has no such
+        parameter.
+    """
+    from aocs_lib.telemetry import fit as F
+
+    t2 = reference()["table2"]
+    sz = F.reconstruct_sizes(sizes)
+    dash = "-"
+
+    def rng(b):
+        return f"[{b[0]:g}, {b[1]:g}]"
+
+    # euler_bounds around a centre of zeros (beta at 90 deg, clear of its clip)
+    centre = np.array([0.0, 0.0, 0.0, 90.0, 0.0])
+    names = ("omega_x", "omega_y", "omega_z", "beta", "lam", "mu", "kappa")
+    euler = dict(zip(names, F.euler_bounds(centre), strict=True))
+
+    def around(name, fitted):
+        lo, hi = euler[name]
+        return f"{fitted} +- {(hi - lo) / 2:g}"
+
+    rows = {}
+    for axis in "xyz":
+        k = f"omega_{axis}"
+        rows[f"omega_{axis}(t0) [deg/s]"] = (
+            rng(t2["omega_deg_s"]),
+            rng(F.P2_BOUNDS[k]),
+            rng(F.SUN_GAUGE_BOUNDS[k]),
+            around(k, "Sun-gauge value"),
+        )
+    rows["psi(t0) [deg]"] = (rng(t2["psi_deg"]), rng(F.P2_BOUNDS["psi"]), dash, dash)
+    rows["alpha(t0) [deg]"] = (rng(t2["alpha_deg"]), rng(F.P2_BOUNDS["alpha"]), dash, dash)
+    for k, label in (("beta", "beta(t0) [deg]"), ("lam", "lam(t0) [deg]")):
+        rows[label] = (dash, dash, rng(F.SUN_GAUGE_BOUNDS[k]), around(k, "Sun-gauge value"))
+    for k in ("mu", "kappa"):
+        rows[f"{k} [1]"] = (dash, dash, dash, rng(euler[k]))
+    rows["DE F (mutation)"] = (f"{t2['de_F']:g}", *[f"{F.DE_MUTATION:g}"] * 3)
+    rows["DE CR (recombination; P2's P)"] = (
+        f"{t2['de_CR']:g}",
+        *[f"{F.DE_RECOMBINATION:g}"] * 3,
+    )
+    c, e = sz.constant, sz.euler
+    rows["DE popsize (x parameters)"] = (dash, c.popsize, c.popsize, e.popsize)
+    rows["DE generations (max)"] = (dash, c.maxiter, c.maxiter, e.maxiter)
+    rows["DE independent runs"] = (dash, c.n_starts, c.n_starts, e.n_starts)
+    rows["local polish"] = (dash, *["least squares (TRF) in the bounds"] * 3)
+    cols = [
+        "P2",
+        "ours: P2 form (constant omega)",
+        "ours: Sun gauge (constant omega)",
+        "ours: Euler",
+    ]
+    df = pd.DataFrame.from_dict(rows, orient="index", columns=cols).astype(str)
+    df.index.name = "parameter"
+    return df
 
 
 def table1(ds):
@@ -216,24 +348,34 @@ def table3(ds):
 
 
 def table4(ds):
-    """P2 table 4: alpha_k, precession rate, epsilon, mu mean and sigma - ours beside P2's."""
-    df = pd.DataFrame(
-        {
-            "alpha_k [deg]": ds.alpha_k.values.round(2),
-            "precession rate [deg/s]": ds.precession_rate.values.round(3),
-            "epsilon [deg]": ds.epsilon.values.round(1),
-            "mu, P2 formula (mean)": ds.mu_p2_formula.values.round(3),
-            "mu, P2 formula (sigma)": ds.mu_p2_formula_sigma.values.round(3),
-            "mu = (w_n/w_y)ctg(alpha_k) - 1": ds.mu_precession.values.round(3),
-        },
-        index=pd.Index(ds.interval.values, name="interval"),
-    )
+    """P2 table 4: alpha_k, precession rate, epsilon, mu mean and sigma - ours beside P2's.
+
+    Two precession rates: ours, the inertial rate of body Y about K
+    (``precession_rate``), and P2's definition ``|omega|`` (``precession_rate_p2_definition``,
+    see :func:`precession_rate_candidates`), with P2's printed rate beside the latter.
+    """
+    cols = {
+        "alpha_k [deg]": ds.alpha_k.values.round(2),
+        "rate of Y about K, ours [deg/s]": ds.precession_rate.values.round(3),
+    }
+    if "precession_rate_p2_definition" in ds:
+        cols["rate, P2's definition |omega| [deg/s]"] = (
+            ds.precession_rate_p2_definition.values.round(3)
+        )
+    if "p2_precession_rate" in ds:
+        cols["P2 rate"] = ds.p2_precession_rate.values
+    cols |= {
+        "epsilon [deg]": ds.epsilon.values.round(1),
+        "mu, P2 formula (mean)": ds.mu_p2_formula.values.round(3),
+        "mu, P2 formula (sigma)": ds.mu_p2_formula_sigma.values.round(3),
+        "mu = (w_n/w_y)ctg(alpha_k) - 1": ds.mu_precession.values.round(3),
+    }
+    df = pd.DataFrame(cols, index=pd.Index(ds.interval.values, name="interval"))
     if "mu" in ds:
         df["mu (Euler fit)"] = ds.mu.values.round(3)
         df["mu sigma (Euler fit)"] = ds.mu_sigma.values.round(3)
     if "p2_alpha_k" in ds:
         df["P2 alpha_k"] = ds.p2_alpha_k.values
-        df["P2 rate"] = ds.p2_precession_rate.values
         df["P2 epsilon"] = ds.p2_epsilon.values
         df["P2 mu"] = ds.p2_mu_mean.values
         df["P2 sigma_mu"] = ds.p2_mu_sigma.values
