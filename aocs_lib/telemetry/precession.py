@@ -41,10 +41,11 @@ Two precession rates
   :func:`precession_rate_p2_definition`): ``|omega|``, the rate at which body Y
   turns about its cone axis under P2's constant-omega model (a rigid rotation
   about omega).  For the Euler model the interval mean of ``|omega(t)|``.  It
-  reproduces P2's table-4 rates from P2's table-3 ``|omega|``; P2's own scheme
-  (fig. 12, ``omega = psi' K + phi' Y``) would give ``psi' = omega_n / sin(alpha_k)``
-  instead (see ``docs/bugsat1.md``).  It is the body rate, not the rate of Y
-  about K once the body spins relative to its precession (mu != 0).
+  reproduces P2's table-4 rates from P2's table-3 ``|omega|`` to 0.01 deg/s in four
+  of the five intervals; P2's own scheme (fig. 12, ``omega = psi' K + phi' Y``)
+  would give ``psi' = omega_n / sin(alpha_k)`` instead (see ``docs/bugsat1.md``).
+  It is the body rate, not the rate of Y about K once the body spins relative to
+  its precession (mu != 0).
 
 :func:`precession` does it for one :class:`~aocs_lib.telemetry.fit.IntervalFit`
 and returns a :class:`Precession`.
