@@ -32,6 +32,7 @@ import numpy as np
 import xarray as xr
 
 from aocs_lib.io import provenance
+from aocs_lib.telemetry.fit import DE_MUTATION, DE_RECOMBINATION
 
 __all__ = [
     "IntervalResult",
@@ -281,7 +282,8 @@ def p2_form_variables(fits):
 
 
 def precession_variables(precessions):
-    """Table-4 quantities: cone half-angle, precession rate, angle K-Sun, mu by formula.
+    """Table-4 quantities: cone half-angle, precession rate (ours and P2's definition),
+    angle K-Sun, mu by formula.
 
     Parameters
     ----------
@@ -312,12 +314,30 @@ def precession_variables(precessions):
             "precession_rate": (
                 "interval",
                 values("precession_rate_deg_s", "value"),
-                _a("deg/s", "precession rate"),
+                _a(
+                    "deg/s",
+                    "precession rate, ours: inertial rate of body Y about K "
+                    "(Euler: mean psi' about H; constant omega: = |omega|)",
+                ),
             ),
             "precession_rate_sigma": (
                 "interval",
                 values("precession_rate_deg_s", "sigma"),
                 _a("deg/s", "1-sigma (MC)"),
+            ),
+            "precession_rate_p2_definition": (
+                "interval",
+                values("precession_rate_p2_definition_deg_s", "value"),
+                _a(
+                    "deg/s",
+                    "precession rate, P2's definition: |omega| = sqrt(wx^2 + wy^2 + wz^2), "
+                    "rate of body Y about omega under constant omega (Euler: mean |omega(t)|)",
+                ),
+            ),
+            "precession_rate_p2_definition_sigma": (
+                "interval",
+                values("precession_rate_p2_definition_deg_s", "sigma"),
+                _a("deg/s", "1-sigma of precession_rate_p2_definition (MC)"),
             ),
             "epsilon": (
                 "interval",
@@ -531,8 +551,13 @@ def results_dataset(results, *, model, telemetry, seed, sizes, joint=None):
             model=model,
             frames_source=telemetry.attrs.get("source", ""),
             frame_counts=telemetry.attrs.get("frame_counts", ""),
-            de_settings=json.dumps({"F": 0.5, "CR": 0.9, **dataclasses.asdict(sizes)}),
-            sampler="scipy.optimize.differential_evolution (F=0.5, CR=0.9), Latin hypercube",
+            de_settings=json.dumps(
+                {"F": DE_MUTATION, "CR": DE_RECOMBINATION, **dataclasses.asdict(sizes)}
+            ),
+            sampler=(
+                f"scipy.optimize.differential_evolution (F={DE_MUTATION}, "
+                f"CR={DE_RECOMBINATION}), Latin hypercube"
+            ),
             scenario=scenario,
             scenario_digest=hashlib.sha256(scenario.encode()).hexdigest()[:16],
             title=f"{satellite} rotation reconstruction ({model})".strip(),
