@@ -1,4 +1,6 @@
-"""Worst case by particle swarm: the point of the box with the largest ψ (P1 §6)."""
+"""Worst case: the point of the box with the largest ψ, by P1's particle swarm (P1 §6)
+or any optimiser of :mod:`aocs_lib.methods.search` under a budget of simulations, and
+the statement a user can sign about it (:func:`statement`)."""
 
 from __future__ import annotations
 
@@ -6,15 +8,32 @@ import numpy as np
 import xarray as xr
 
 from aocs_lib.io import provenance
-from aocs_lib.methods import pso, statistics
-from aocs_lib.methods.sampling import ParameterSpace
+from aocs_lib.methods import pso, search, statistics
+from aocs_lib.methods.sampling import ParameterSpace, dkw_epsilon
 from aocs_lib.profiles import WorstCaseSizes
 from aocs_lib.profiles import profile as get_profile
 from aocs_lib.sim.scenario import Scenario
 from aocs_lib.sim.simulate import simulate
 from aocs_lib.studies.common import psi_or_nan, space_attrs
 
-__all__ = ["swarm_history", "worst_case"]
+__all__ = [
+    "DEFAULT_BUDGET",
+    "DEFAULT_METHOD",
+    "METHODS",
+    "bound_location",
+    "statement",
+    "swarm_history",
+    "worst_case",
+]
+
+#: the default optimiser: the one the search benchmark supports (docs/worst_case.md)
+DEFAULT_METHOD = "cmaes_corners"
+#: its default budget [simulations]
+DEFAULT_BUDGET = 300
+#: every method :func:`worst_case` accepts: P1's restarted swarm and the search optimisers
+METHODS = ("pso", *search.OPTIMIZERS)
+#: a parameter within this fraction of its range of a bound counts as at that bound
+BOUND_TOL = 0.01
 
 _HISTORY_UNITS = {
     "position": "per parameter (see parameter_units)",
@@ -47,52 +66,119 @@ def worst_case(
     scenario: Scenario,
     space: ParameterSpace | None = None,
     *,
-    profile="paper",
+    method: str | None = None,
+    budget: int | None = None,
+    options: dict | None = None,
+    profile=None,
     sizes: WorstCaseSizes | None = None,
     seed: int = 2025,
     tol: float = 1e-4,
     patience: int = 10,
     radius: float = 0.05,
     schedule: pso.Schedule | None = None,
+    bound_tol: float = BOUND_TOL,
     progress: bool = True,
 ) -> xr.Dataset:
-    """Worst ψ over ``space`` by particle swarm (P1 §6, eqs. 13-14).
+    """Worst ψ over ``space``: P1's restarted particle swarm, or an optimiser of
+    :mod:`aocs_lib.methods.search` under a budget of simulations.
 
-    The objective is ψ of the batched simulator: each iteration simulates the whole
-    swarm in one :func:`~aocs_lib.sim.simulate.simulate` call. A diverged particle
-    gives NaN, which the swarm treats as the worst value for itself (never preferred)
-    and counts in ``n_nonfinite``.
+    The objective is ψ of the batched simulator: every population is simulated in one
+    :func:`~aocs_lib.sim.simulate.simulate` call. A diverged run gives NaN, which no
+    optimiser prefers, counted in ``n_nonfinite``.
 
     Parameters
     ----------
     scenario : Scenario
     space : ParameterSpace, optional
-        Search box (its free parameters); default :meth:`ParameterSpace.default`.
-    profile : str or Profile
+        Search box (its free parameters); default :meth:`ParameterSpace.default`. Every
+        bound must lie inside the scenario's own box (:attr:`Scenario.space`: the
+        parameter registry's, with the scenario's ``[uncertainty]``).
+    method : str, optional
+        ``"pso"`` (P1 §6: swarms of the profile's sizes, restarted) or a key of
+        :data:`aocs_lib.methods.search.OPTIMIZERS`. Default: ``"pso"`` when ``profile``
+        or ``sizes`` is given (they are a swarm's sizes), else :data:`DEFAULT_METHOD`,
+        the optimiser the search benchmark supports (``docs/worst_case.md``).
+    budget : int, optional
+        Simulations for a search method (default :data:`DEFAULT_BUDGET`); the swarm's
+        size comes from ``profile``/``sizes`` instead.
+    options : dict, optional
+        Settings of the search optimiser (:func:`aocs_lib.methods.search.search`).
+    profile : str or Profile, optional
         Swarm sizes (``profile.worst_case``): particles for the box's dimension,
-        iterations, restarts; ``sizes`` overrides them.
+        iterations, restarts; ``sizes`` overrides them. ``"pso"`` only; default
+        ``"paper"``.
     seed : int
-        Seed of the first swarm; restart ``r`` uses ``seed + r``.
+        Seed of the search; for the swarm, of the first swarm (restart ``r`` uses
+        ``seed + r``).
     tol, patience, radius, schedule
-        Stopping rule and coefficients, see :func:`aocs_lib.methods.pso.maximize`.
+        The swarm's stopping rule and coefficients, see
+        :func:`aocs_lib.methods.pso.maximize`.
+    bound_tol : float
+        A parameter within this fraction of its range of a bound counts as at that
+        bound (``at_bound``, ``location``).
 
     Returns
     -------
     Dataset
-        The kept swarm's history (``position`` (iteration, particle, parameter),
-        ``value``, ``best_value`` [deg], coefficients); ``psi_worst`` [deg], ``x_worst``
-        (parameter), ``parameter_units``, ``n_particles``, ``max_iter``,
-        ``n_iterations``, ``n_evaluations`` (``n_particles * (nit + 1)``, initial swarm
-        included), ``n_nonfinite``, ``stop_reason``; ``restart_*`` over ``restart``
-        (every swarm's best ψ, iterations, evaluations) and ``best_restart``; the
-        ``worst_*`` variables of :func:`aocs_lib.methods.statistics.worst_member` at the
-        worst point (its δJ and J̃).
+        Both methods: ``psi_worst`` [deg], ``x_worst`` (parameter), ``parameter_units``,
+        ``n_particles``, ``max_iter``, ``n_iterations``, ``n_evaluations``,
+        ``n_nonfinite``, ``stop_reason``, the ``worst_*`` variables of
+        :func:`aocs_lib.methods.statistics.worst_member` at the worst point (its δJ and
+        J̃), and where it lies (:func:`bound_location`: ``at_bound``, ``location``,
+        ``n_at_bound``). ``"pso"``: the kept swarm's history (``position`` (iteration,
+        particle, parameter), ``value``, ``best_value`` [deg], coefficients) and
+        ``restart_*`` over ``restart`` (every swarm's best ψ, iterations, evaluations),
+        ``best_restart``; ``n_evaluations = n_particles * (nit + 1)``, initial swarm
+        included. A search method: the history of every simulation over
+        ``simulation`` (parameters, ``psi``, ``best_so_far``, ``batch``, ``stage``,
+        ``wall_s``), ``method``, ``budget``; ``n_particles`` is the method's first
+        population, ``n_iterations`` its objective calls minus one and
+        ``n_evaluations`` its simulations.
+
+    Raises
+    ------
+    ValueError
+        An unknown method (naming the allowed ones), ``budget`` with ``"pso"`` or
+        ``profile``/``sizes`` with another method, a budget smaller than one
+        population, bounds outside the scenario's box, ``restarts < 1``.
 
     Notes
     -----
     Restarts: a single swarm can stop early on a local maximum of the rugged ψ
-    landscape; independent swarms are the cheap cure, the best is kept.
+    landscape; independent swarms are the cheap cure, the best is kept. A search is
+    a lower bound of the true worst case; :func:`statement` puts it beside the corners
+    and the ensemble maximum.
     """
+    space = ParameterSpace.default() if space is None else space
+    if method is None:
+        method = "pso" if (profile is not None or sizes is not None) else DEFAULT_METHOD
+    if method not in METHODS:
+        raise ValueError(f"method = {method!r}; expected one of {METHODS}")
+    free = space.free_names
+    limits = {k: scenario.space.bounds_of(k) for k in free if k in scenario.space.names}
+    search.check_box([space.bounds_of(k) for k in free], free, limits)
+    if method != "pso":
+        if profile is not None or sizes is not None:
+            raise ValueError(
+                f"profile/sizes are a particle swarm's sizes; method = {method!r} takes "
+                "budget= (simulations) instead"
+            )
+        return _search_worst_case(
+            scenario,
+            space,
+            method,
+            DEFAULT_BUDGET if budget is None else budget,
+            options,
+            seed,
+            bound_tol,
+            progress,
+        )
+    if budget is not None or options is not None:
+        raise ValueError(
+            "method = 'pso' takes its sizes from profile/sizes, not budget/options; "
+            f"for a budget use one of {tuple(search.OPTIMIZERS)}"
+        )
+    profile = "paper" if profile is None else profile
     space = ParameterSpace.default() if space is None else space
     sizes = get_profile(profile).worst_case if sizes is None else sizes
     restarts, max_iter = sizes.restarts, sizes.max_iter
@@ -164,6 +250,7 @@ def worst_case(
     out = out.assign_coords(restart=("restart", np.arange(len(results)), rr))
     out["best_restart"] = ((), best_r, {"units": "1", "long_name": "swarm kept"})
     out["stop_reason"] = ((), str(res.stop_reason), {"units": "1", "long_name": "why it stopped"})
+    out = out.merge(bound_location(res.x, bounds, free, bound_tol))
     attrs = provenance(
         scenario,
         study="worst case by particle swarm",
@@ -175,4 +262,285 @@ def worst_case(
         **{f"pso_{k}": v for k, v in hist_attrs.items() if k not in ("seed",)},
     )
     out.attrs = {k: (v if isinstance(v, int | float | str) else str(v)) for k, v in attrs.items()}
+    return out
+
+
+def _search_worst_case(scenario, space, method, budget, options, seed, bound_tol, progress):
+    """:func:`worst_case` by an optimiser of :mod:`aocs_lib.methods.search`."""
+    free = list(space.free_names)
+    bounds = [space.bounds_of(k) for k in free]
+
+    def objective(x):
+        return psi_or_nan(simulate(scenario, space.frame(x)))
+
+    res = search.search(
+        objective,
+        bounds,
+        method=method,
+        budget=budget,
+        seed=seed,
+        names=free,
+        units=[space.units_of(k) for k in free],
+        options=options,
+        progress=progress,
+    )
+    hist = res.history
+    # the worst member from the history itself: no extra simulation outside the budget
+    params = space.frame(np.stack([hist[k].values for k in free], axis=1))
+    members = space.to_dataset(params)
+    members["psi"] = ("member", hist["psi"].values)
+    members["status"] = ("member", np.where(np.isfinite(hist["psi"].values), 0, 1))
+    worst = statistics.worst_member(members, scenario.inertia)
+    h = hist.drop_vars(free)
+    h["position"] = (
+        ("simulation", "parameter"),
+        np.stack([hist[k].values for k in free], axis=1),
+        {
+            "units": "per parameter (see parameter_units)",
+            "long_name": "parameters of each simulation",
+        },
+    )
+    hist_attrs = dict(h.attrs)
+    h.attrs = {}
+    out = xr.merge([h, worst.drop_vars("worst_member")], combine_attrs="override")
+    opt = search.OPTIMIZERS[method]
+    pop = int(opt.population(len(free), **dict(options or {})))
+    out["psi_worst"] = ((), float(res.fun), {"units": "deg", "long_name": "worst psi found"})
+    out["x_worst"] = (
+        "parameter",
+        np.asarray(res.x, dtype=float),
+        {"units": "see parameter_units", "long_name": "parameters of the worst psi"},
+    )
+    out["parameter_units"] = (
+        "parameter",
+        np.array([space.units_of(k) for k in free], dtype=object),
+        {"units": "1", "long_name": "unit of each parameter"},
+    )
+    n_calls = int(hist["batch"].values.max()) + 1 if res.n_simulations else 0
+    for k, v, ln in (
+        ("n_particles", pop, "population of the method's first objective call"),
+        (
+            "max_iter",
+            -(-budget // pop) - 1,
+            "objective calls after the first that the budget allows at that population",
+        ),
+        ("n_iterations", max(n_calls - 1, 0), "objective calls after the first"),
+        ("n_evaluations", res.n_simulations, "simulations (objective rows)"),
+        ("n_nonfinite", res.n_nonfinite, "NaN values (diverged runs)"),
+        ("budget", budget, "simulation budget"),
+    ):
+        out[k] = ((), int(v), {"units": "1", "long_name": ln})
+    out["method"] = ((), method, {"units": "1", "long_name": opt.description})
+    out["stop_reason"] = ((), res.stop_reason, {"units": "1", "long_name": "why it stopped"})
+    out = out.merge(bound_location(res.x, bounds, free, bound_tol))
+    attrs = provenance(
+        scenario,
+        study=f"worst case by {method}",
+        seed=int(seed),
+        noise=scenario.noise,
+        sampler=method,
+        **space_attrs(space),
+        **{f"search_{k}": v for k, v in hist_attrs.items() if k not in ("seed",)},
+    )
+    out.attrs = {k: (v if isinstance(v, int | float | str) else str(v)) for k, v in attrs.items()}
+    return out
+
+
+def bound_location(x, bounds, names, bound_tol: float = BOUND_TOL) -> xr.Dataset:
+    """Which parameters of ``x`` sit at a bound, and what part of the box that is.
+
+    Parameters
+    ----------
+    x : (n,) array
+        A point of the box (NaN: unknown).
+    bounds : sequence of (lo, hi)
+    names : sequence of str
+    bound_tol : float
+        Fraction of each range within which a parameter counts as at its bound.
+
+    Returns
+    -------
+    Dataset
+        ``at_bound`` (parameter): -1 at the lower bound, +1 at the upper, 0 inside;
+        ``n_at_bound``; ``location``: ``"corner"`` (all at bounds), ``"edge"`` (all
+        but one), ``"face"`` (some at bounds, two or more inside) or ``"interior"``
+        (none); ``bound_tol``.
+    """
+    if not (np.isfinite(bound_tol) and 0.0 <= bound_tol < 0.5):
+        raise ValueError(f"bound_tol = {bound_tol!r}; expected a fraction in [0, 0.5)")
+    b = np.asarray(bounds, dtype=float).reshape(-1, 2)
+    x = np.asarray(x, dtype=float)
+    u = (x - b[:, 0]) / (b[:, 1] - b[:, 0])
+    at = np.where(u <= bound_tol, -1, np.where(u >= 1.0 - bound_tol, 1, 0))
+    at = np.where(np.isfinite(u), at, 0)
+    n_at, n = int(np.count_nonzero(at)), len(at)
+    if not np.isfinite(u).all():
+        where = "unknown"
+    elif n_at == n:
+        where = "corner"
+    elif n_at == n - 1:
+        where = "edge"
+    elif n_at == 0:
+        where = "interior"
+    else:
+        where = "face"
+    return xr.Dataset(
+        {
+            "at_bound": (
+                "parameter",
+                at.astype(int),
+                {
+                    "units": "1",
+                    "long_name": f"-1: at the lower bound, +1: at the upper, 0: inside "
+                    f"(within {bound_tol:g} of the range)",
+                },
+            ),
+            "n_at_bound": ((), n_at, {"units": "1", "long_name": "parameters at a bound"}),
+            "location": (
+                (),
+                where,
+                {"units": "1", "long_name": "corner, edge, face or interior of the box"},
+            ),
+            "bound_tol": (
+                (),
+                float(bound_tol),
+                {"units": "1", "long_name": "fraction of the range counted as at a bound"},
+            ),
+        },
+        coords={"parameter": ("parameter", np.array(list(names), dtype=object))},
+    )
+
+
+_WHERE = {
+    "corner": "at a corner of",
+    "edge": "on an edge of",
+    "face": "on a face of",
+    "interior": "inside",
+}
+
+
+def statement(
+    worst: xr.Dataset,
+    *,
+    corners: xr.Dataset | None = None,
+    ensemble: xr.Dataset | None = None,
+    confidence: float = 0.99,
+    p: float = 0.01,
+) -> dict:
+    """The statement a user can sign: the worst case found beside the corner maximum and
+    the ensemble maximum with its Wilks and DKW guarantees, and where it lies.
+
+    Parameters
+    ----------
+    worst : Dataset
+        One case of :func:`worst_case`.
+    corners : Dataset, optional
+        :func:`~aocs_lib.studies.corners.corner_sweep` of the same space (``psi``,
+        ``status`` over ``corner``).
+    ensemble : Dataset, optional
+        An ensemble of independent uniform draws of the same space: its members
+        (``psi``, ``status``) or one case of
+        :func:`~aocs_lib.studies.ensembles.ensembles`' summary (``psi_max``,
+        ``n_members``).
+    confidence : float
+        Confidence of the Wilks statement.
+    p : float
+        One minus the confidence of the DKW band.
+
+    Returns
+    -------
+    dict
+        ``psi_worst``, ``method``, ``n_simulations``, ``location``, ``at_lower``,
+        ``at_upper``, ``inside`` (parameter names), ``corner_max`` and ``corner_margin``
+        (ψ_worst − corner max) [deg], ``ensemble_max``, ``ensemble_n``,
+        ``wilks_quantile``, ``dkw_epsilon``, ``consistent`` (ψ_worst is at least every
+        sampled maximum), and ``text``.
+
+    References
+    ----------
+    Wilks (1941), Ann. Math. Stat. 12, 91; Dvoretzky, Kiefer & Wolfowitz (1956) with
+    Massart's constant (P1 eqs. 9-12).
+    """
+    from aocs_lib.parameters import label
+
+    psi = float(worst["psi_worst"])
+    names = [str(n) for n in worst["parameter"].values]
+    x = worst["x_worst"].values
+    at = (
+        worst["at_bound"].values
+        if "at_bound" in worst
+        else bound_location(x, np.stack([worst["lower"].values, worst["upper"].values], 1), names)[
+            "at_bound"
+        ].values
+    )
+    units = [str(u) for u in worst["parameter_units"].values]
+    method = str(worst["method"].values) if "method" in worst else "pso"
+    n_sim = int(worst["n_evaluations"])
+    if "restart_n_evaluations" in worst:
+        n_sim = int(worst["restart_n_evaluations"].sum())
+    where = str(worst["location"].values) if "location" in worst else "unknown"
+    parts = []
+    for n, v, a, u in zip(names, x, at, units, strict=True):
+        tag = {-1: "lower bound", 1: "upper bound", 0: "inside"}[int(a)]
+        parts.append(
+            f"{label(n).split(' [')[0]} = {v:+.4g} {'' if u == '1' else u} ({tag})".replace(
+                "  ", " "
+            )
+        )
+    out = {
+        "psi_worst": psi,
+        "method": method,
+        "n_simulations": n_sim,
+        "location": where,
+        "at_lower": [n for n, a in zip(names, at, strict=True) if a == -1],
+        "at_upper": [n for n, a in zip(names, at, strict=True) if a == 1],
+        "inside": [n for n, a in zip(names, at, strict=True) if a == 0],
+    }
+    lines = [
+        f"Worst case found: psi = {psi:.2f} deg by {method} in {n_sim} simulations, at "
+        + ", ".join(parts)
+        + ".",
+        f"It lies {_WHERE.get(where, 'at an unknown place of')} the box: "
+        f"{len(out['at_lower']) + len(out['at_upper'])} of {len(names)} parameters "
+        f"at a bound" + (f", {', '.join(out['inside'])} inside." if out["inside"] else "."),
+    ]
+    sampled = []
+    if corners is not None:
+        cpsi = psi_or_nan(corners)
+        cmax = float(np.nanmax(cpsi)) if np.isfinite(cpsi).any() else float("nan")
+        out["corner_max"], out["corner_margin"] = cmax, psi - cmax
+        sampled.append(cmax)
+        lines.append(
+            f"Largest psi over the {cpsi.size} corners: {cmax:.2f} deg "
+            f"(worst case found {psi - cmax:+.2f} deg from it)."
+        )
+    if ensemble is not None:
+        if "psi_max" in ensemble:
+            emax, n = float(ensemble["psi_max"]), int(ensemble["n_members"])
+        else:
+            epsi = psi_or_nan(ensemble)
+            emax, n = float(np.nanmax(epsi)), int(epsi.size)
+        w = statistics.wilks_statement(n, confidence, emax)
+        eps = dkw_epsilon(n, p)
+        out.update(ensemble_max=emax, ensemble_n=n, wilks_quantile=w["quantile"], dkw_epsilon=eps)
+        sampled.append(emax)
+        lines.append(
+            f"Ensemble of {n} independent uniform draws: maximum {emax:.2f} deg. With "
+            f"{100 * confidence:g} % confidence it bounds the {100 * w['quantile']:.3f} % "
+            f"quantile of psi (first-order one-sided Wilks), and the empirical CDF of psi "
+            f"is within {eps:.4f} of the true one everywhere with {100 * (1 - p):g} % "
+            f"confidence (DKW)."
+        )
+    out["consistent"] = bool(all(psi >= v for v in sampled if np.isfinite(v)))
+    if sampled:
+        lines.append(
+            "The worst case found is at least every sampled maximum."
+            if out["consistent"]
+            else "The worst case found is BELOW a sampled maximum: the search stopped short."
+        )
+    lines.append(
+        "A search gives a lower bound of the true worst case over the box; the ensemble "
+        "bounds a quantile, not the worst case."
+    )
+    out["text"] = "\n".join(lines)
     return out

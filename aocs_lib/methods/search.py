@@ -1,0 +1,754 @@
+"""Worst-case search over a box under an exact budget of simulations, any optimiser.
+
+One interface for every optimiser: a *batch* objective ``fun(x) -> values`` (``x`` of
+shape ``(m, n_dim)`` in the units of ``bounds``, values of shape ``(m,)``; a batched
+simulator evaluates the whole population in one call), the box, a budget counted in
+objective rows (simulations), a seed, and a :class:`SearchResult` whose ``history``
+holds every simulation in the order it was run. :func:`search` *maximises*; NaN (a
+diverged run) is kept in the history and never preferred by the optimiser.
+
+The optimisers are data (:data:`OPTIMIZERS`: name -> :class:`Optimizer` with its
+callable, description, population and whether it starts from the corners), so a new
+one is one function and one entry. Every optimiser works in the unit cube
+``u = (x - lo) / (hi - lo)``; its settings therefore mean the same thing for every
+parameter whatever its units.
+
+The budget is exact: every objective row is counted, a batch that would overrun the
+budget is cut to what is left, and the optimiser is stopped (an internal exception)
+as soon as the budget is spent. A method that ends before its budget (DIRECT at its
+volume tolerance, a converged swarm with nothing left to restart) leaves
+``stop_reason = "finished"``.
+
+References
+----------
+Hansen & Ostermeier (2001), Evol. Comput. 9, 159 (CMA-ES); Auger & Hansen (2005),
+CEC 2005, 1769 (IPOP restarts); Storn & Price (1997), J. Glob. Optim. 11, 341
+(differential evolution); Jones, Perttunen & Stuckman (1993), J. Optim. Theory Appl.
+79, 157 (DIRECT); Xiang et al. (1997), Physica A 233, 686 (dual annealing); Sobol'
+(1967) and Owen (1998) (scrambled Sobol' points); Kennedy & Eberhart (1995) and P1 §6
+(particle swarm, :mod:`aocs_lib.methods.pso`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+import xarray as xr
+from scipy import optimize
+from scipy.stats import qmc
+from tqdm.auto import tqdm
+
+from aocs_lib.methods import pso
+
+__all__ = [
+    "OPTIMIZERS",
+    "Optimizer",
+    "SearchResult",
+    "check_box",
+    "corner_points",
+    "search",
+]
+
+#: largest number of free parameters whose 2^d corners a corner-start optimiser visits
+MAX_CORNER_DIM = 12
+
+
+# ----------------------------------------------------------------------------- results
+@dataclass(frozen=True)
+class SearchResult:
+    """Outcome of :func:`search`.
+
+    Attributes
+    ----------
+    method : str
+        Name of the optimiser (a key of :data:`OPTIMIZERS`).
+    x : (n_dim,) array
+        Parameters of the largest finite value found, in the units of ``bounds``
+        (NaN if no simulation gave a finite value).
+    fun : float
+        That largest value (``-inf`` if none was finite).
+    n_simulations : int
+        Objective rows evaluated, ``<= budget``.
+    budget : int
+        The budget asked for [simulations].
+    seed : int
+        Seed of every random draw of the run.
+    stop_reason : {"budget", "finished"}
+        ``"budget"``: stopped when the budget was spent; ``"finished"``: the method
+        ended on its own first (a deterministic method at its tolerance).
+    n_nonfinite : int
+        Simulations that returned NaN or +-inf.
+    history : xarray.Dataset
+        Dimension ``simulation`` (0 .. n_simulations - 1, in evaluation order): one
+        variable per parameter (units as given), the objective (``value_name``, NaN
+        kept), ``best_so_far`` (running maximum of the finite values), ``batch``
+        (objective call the row came in), ``stage`` (``"corners"``, ``"cma 0"``,
+        ``"polish"``, ...), ``wall_s`` (seconds since the search began, at the end of
+        the row's batch); ``lower``/``upper`` over ``parameter``; settings in attrs.
+    """
+
+    method: str
+    x: np.ndarray
+    fun: float
+    n_simulations: int
+    budget: int
+    seed: int
+    stop_reason: str
+    n_nonfinite: int
+    history: xr.Dataset = field(repr=False)
+
+
+@dataclass(frozen=True)
+class Optimizer:
+    """One optimiser of :data:`OPTIMIZERS`.
+
+    Attributes
+    ----------
+    name : str
+        Registry key.
+    run : callable
+        ``run(evaluate, n_dim, rng, **options)``: drives ``evaluate(u) -> values`` (a
+        batch in the unit cube, ``u`` of shape ``(m, n_dim)``, values to *minimise*,
+        finite) until it returns or the budget stops it.
+    description : str
+        One line: what it does and its settings.
+    population : callable
+        ``population(n_dim, **options) -> int``: the size of its first batch; the
+        budget must cover at least that.
+    corner_starts : bool
+        Whether it spends its first ``2**n_dim`` simulations on the corners and
+        starts from the best of them.
+    batched : bool
+        Whether it evaluates populations in one call (else one point per call).
+    deterministic : bool
+        Whether the seed is ignored (the same run for every seed).
+    """
+
+    name: str
+    run: Callable = field(repr=False)
+    description: str
+    population: Callable = field(repr=False)
+    corner_starts: bool = False
+    batched: bool = True
+    deterministic: bool = False
+
+
+class _BudgetSpent(Exception):
+    """Raised inside an optimiser when the budget is spent (caught by :func:`search`)."""
+
+
+class _Ledger:
+    """Counts, records and scales every objective row of one search (internal)."""
+
+    def __init__(self, fun, lo, hi, budget, progress):
+        self.fun, self.lo, self.hi, self.budget = fun, lo, hi, int(budget)
+        self.limit = self.budget
+        self.rows_u, self.values, self.batches, self.stages, self.walls = [], [], [], [], []
+        self.n, self.n_batches, self.stage = 0, 0, ""
+        self.t0 = time.perf_counter()
+        self.best = -np.inf
+        self.worst_internal = 0.0
+        self.bar = tqdm(total=self.budget, disable=not progress, desc="search", unit="sim")
+
+    def physical(self, u):
+        # clip again: lo + 1 * (hi - lo) can round past hi
+        return np.clip(self.lo + u * (self.hi - self.lo), self.lo, self.hi)
+
+    def __call__(self, u):
+        """Values to minimise (``-fun``; non-finite replaced) of the rows of ``u``."""
+        u = np.clip(np.atleast_2d(np.asarray(u, dtype=float)), 0.0, 1.0)
+        left = self.limit - self.n
+        if left <= 0:
+            raise _BudgetSpent
+        cut = u.shape[0] > left
+        u = u[:left]
+        x = self.physical(u)
+        raw = np.asarray(self.fun(x.copy()), dtype=float)
+        if raw.shape != (x.shape[0],):
+            raise ValueError(
+                f"fun returned an array of shape {raw.shape}; expected ({x.shape[0]},) "
+                f"for a batch of shape {x.shape}"
+            )
+        wall = time.perf_counter() - self.t0
+        m = x.shape[0]
+        self.rows_u.append(u.copy())
+        self.values.append(raw.copy())
+        self.batches.append(np.full(m, self.n_batches))
+        self.stages.extend([self.stage] * m)
+        self.walls.append(np.full(m, wall))
+        self.n += m
+        self.n_batches += 1
+        finite = np.isfinite(raw)
+        if finite.any():
+            self.best = max(self.best, float(raw[finite].max()))
+        self.bar.update(m)
+        internal = -raw
+        if finite.any():
+            self.worst_internal = max(self.worst_internal, float(internal[finite].max()))
+        # a diverged run is never preferred: worse than every finite value seen
+        internal = np.where(finite, internal, self.worst_internal + 1.0)
+        if cut:
+            raise _BudgetSpent
+        return internal
+
+    def close(self):
+        self.bar.close()
+
+
+# ----------------------------------------------------------------------------- inputs
+def check_box(bounds, names=None, limits: Mapping | None = None):
+    """Validate a box: ``(n_dim, 2)`` array of finite ``lo < hi``, inside ``limits``.
+
+    Parameters
+    ----------
+    bounds : sequence of (lo, hi)
+        One pair per parameter.
+    names : sequence of str, optional
+        Parameter names for the messages; default ``x0 ..``.
+    limits : mapping of name to (lo, hi), optional
+        Allowed range of each named parameter (e.g. the parameter registry's box);
+        a bound outside it raises.
+
+    Returns
+    -------
+    (bounds array, names list)
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter, its bounds and what is allowed.
+    """
+    try:
+        b = np.asarray(bounds, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"bounds must be a sequence of (lo, hi) pairs, got {bounds!r}") from exc
+    if b.ndim != 2 or b.shape[1] != 2 or b.shape[0] < 1:
+        raise ValueError(
+            f"bounds must be a sequence of (lo, hi) pairs, got an array of shape {b.shape}"
+        )
+    names = [f"x{k}" for k in range(b.shape[0])] if names is None else [str(n) for n in names]
+    if len(names) != b.shape[0]:
+        raise ValueError(f"names has {len(names)} entries; expected one per bound ({b.shape[0]})")
+    if len(set(names)) != len(names):
+        raise ValueError(f"names {names} are not unique")
+    for name, (lo, hi) in zip(names, b, strict=True):
+        if not (np.isfinite(lo) and np.isfinite(hi)):
+            raise ValueError(f"{name} bounds ({lo:g}, {hi:g}) are not finite")
+        if not lo < hi:
+            raise ValueError(
+                f"{name} bounds ({lo:g}, {hi:g}) are reversed or empty; "
+                "expected lo < hi (fix a parameter inside fun instead)"
+            )
+        if limits is not None and name in limits:
+            llo, lhi = (float(v) for v in limits[name])
+            if lo < llo or hi > lhi:
+                raise ValueError(
+                    f"{name} bounds ({lo:g}, {hi:g}) lie outside its allowed range "
+                    f"[{llo:g}, {lhi:g}]; expected bounds within it"
+                )
+    return b, names
+
+
+def corner_points(n_dim: int) -> np.ndarray:
+    """The ``2**n_dim`` corners of the unit cube, ``(2**n_dim, n_dim)``, first coordinate
+    slowest, lower bound first (the order of
+    :meth:`~aocs_lib.methods.sampling.ParameterSpace.corners`)."""
+    if n_dim > MAX_CORNER_DIM:
+        raise ValueError(
+            f"{n_dim} free parameters have 2^{n_dim} corners; corner starts allow at most "
+            f"{MAX_CORNER_DIM} free parameters"
+        )
+    k = np.arange(2**n_dim)[:, None]
+    return ((k >> np.arange(n_dim - 1, -1, -1)[None, :]) & 1).astype(float)
+
+
+def _check_int(name, value, minimum):
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+        raise ValueError(f"{name} = {value!r}; expected an integer >= {minimum}")
+    return int(value)
+
+
+# ----------------------------------------------------------------------------- adapters
+def _children(rng, n):
+    """``n`` independent generators drawn from ``rng`` (reproducible streams)."""
+    return [np.random.default_rng(s) for s in rng.bit_generator.seed_seq.spawn(n)]
+
+
+def _run_random(evaluate, n_dim, rng, batch=50):
+    """Uniform random points in batches of ``batch``."""
+    while True:
+        evaluate(rng.random((batch, n_dim)))
+
+
+def _run_sobol(evaluate, n_dim, rng, batch=64):
+    """Scrambled Sobol' points (Owen scrambling), in batches of ``batch`` (a power of 2)."""
+    sampler = qmc.Sobol(n_dim, scramble=True, rng=rng)
+    while True:
+        evaluate(sampler.random(batch))
+
+
+def _run_pso(
+    evaluate, n_dim, rng, n_particles=None, max_iter=150, tol=1e-4, patience=10, radius=0.05
+):
+    """Particle swarms (:func:`aocs_lib.methods.pso.minimize`), restarted with a fresh
+    seed whenever one converges, until the budget is spent."""
+    n = _pso_particles(n_dim, n_particles)
+    for r in range(10**6):
+        (child,) = _children(rng, 1)
+        evaluate.stage = f"swarm {r}"
+        pso.minimize(
+            evaluate,
+            [(0.0, 1.0)] * n_dim,
+            n_particles=n,
+            max_iter=max_iter,
+            seed=child,
+            tol=tol,
+            patience=patience,
+            radius=radius,
+        )
+
+
+def _pso_particles(n_dim, n_particles=None, **_):
+    if n_particles is None:
+        return 10 + 2 * n_dim
+    if isinstance(n_particles, Mapping):
+        return int(n_particles.get(n_dim, 10 + 2 * n_dim))
+    return int(n_particles)
+
+
+def _cma_popsize(n_dim, popsize=None, **_):
+    return int(4 + math.floor(3 * math.log(n_dim))) if popsize is None else int(popsize)
+
+
+def _cma_run(evaluate, n_dim, rng, x0, sigma0, popsize, tolfun):
+    """One CMA-ES run by ask/tell in the unit cube (bounds by ``BoundTransform``)."""
+    import cma
+
+    opts = {
+        "bounds": [0.0, 1.0],
+        "popsize": popsize,
+        "seed": np.nan,  # "do nothing" with numpy's global state: draws come from randn
+        "randn": lambda lam, n: rng.standard_normal((lam, n)),
+        "verbose": -9,
+        "tolfun": tolfun,
+        "tolx": 1e-6,
+    }
+    es = cma.CMAEvolutionStrategy(np.asarray(x0, dtype=float), float(sigma0), opts)
+    while not es.stop():
+        X = es.ask()
+        es.tell(X, evaluate(np.asarray(X)).tolist())
+
+
+def _run_cmaes(evaluate, n_dim, rng, popsize=None, sigma0=0.3, tolfun=1e-6, inc_popsize=2):
+    """IPOP-CMA-ES: runs from uniform random starts, population multiplied by
+    ``inc_popsize`` at each restart, until the budget is spent."""
+    lam = _cma_popsize(n_dim, popsize)
+    for r in range(10**6):
+        (child,) = _children(rng, 1)
+        evaluate.stage = f"cma {r}"
+        _cma_run(evaluate, n_dim, child, child.random(n_dim), sigma0, lam, tolfun)
+        lam *= inc_popsize
+
+
+def _run_cmaes_corners(evaluate, n_dim, rng, popsize=None, sigma0=0.2, tolfun=1e-6, inc_popsize=2):
+    """The 2^d corners first; then IPOP-CMA-ES whose restart ``r`` starts at the
+    ``r``-th best corner."""
+    corners = corner_points(n_dim)
+    evaluate.stage = "corners"
+    values = evaluate(corners)
+    order = np.argsort(values, kind="stable")  # internal values are minimised
+    lam = _cma_popsize(n_dim, popsize)
+    for r in range(10**6):
+        (child,) = _children(rng, 1)
+        evaluate.stage = f"cma {r}"
+        _cma_run(evaluate, n_dim, child, corners[order[r % order.size]], sigma0, lam, tolfun)
+        lam *= inc_popsize
+
+
+def _de_population(n_dim, popsize=6, **_):
+    return int(popsize) * n_dim
+
+
+def _run_de(
+    evaluate,
+    n_dim,
+    rng,
+    popsize=6,
+    mutation=(0.5, 1.0),
+    recombination=0.7,
+    tol=0.01,
+    strategy="best1bin",
+):
+    """scipy's differential evolution (vectorised: one call per generation, population
+    ``popsize * n_dim``, Latin-hypercube start, no polish), restarted on convergence."""
+    for r in range(10**6):
+        (child,) = _children(rng, 1)
+        evaluate.stage = f"de {r}"
+        optimize.differential_evolution(
+            lambda u: evaluate(np.asarray(u).T),
+            [(0.0, 1.0)] * n_dim,
+            strategy=strategy,
+            maxiter=10**6,
+            popsize=popsize,
+            tol=tol,
+            mutation=mutation,
+            recombination=recombination,
+            rng=child,
+            polish=False,
+            init="latinhypercube",
+            updating="deferred",
+            vectorized=True,
+        )
+
+
+def _run_direct(evaluate, n_dim, rng, locally_biased=True, eps=1e-4):
+    """scipy's DIRECT (one point per call; deterministic: the seed is not used)."""
+    evaluate.stage = "direct"
+    optimize.direct(
+        lambda u: float(evaluate(u[None, :])[0]),
+        [(0.0, 1.0)] * n_dim,
+        maxfun=10**7,
+        maxiter=10**6,
+        locally_biased=locally_biased,
+        eps=eps,
+        vol_tol=0.0,
+        len_tol=1e-9,
+    )
+
+
+def _run_dual_annealing(evaluate, n_dim, rng, maxiter=10**6):
+    """scipy's dual annealing (one point per call) with its L-BFGS-B local search."""
+    evaluate.stage = "dual annealing"
+    optimize.dual_annealing(
+        lambda u: float(evaluate(u[None, :])[0]),
+        [(0.0, 1.0)] * n_dim,
+        maxiter=maxiter,
+        maxfun=10**9,
+        rng=rng,
+    )
+
+
+def _one(n_dim, **_):
+    return 1
+
+
+def _fixed(n):
+    def population(n_dim, batch=n, **_):
+        return int(batch)
+
+    return population
+
+
+def _corner_population(n_dim, **_):
+    return 2**n_dim
+
+
+def _optimizers(*items: Optimizer) -> MappingProxyType:
+    return MappingProxyType({o.name: o for o in items})
+
+
+#: the optimisers :func:`search` knows, by name
+OPTIMIZERS = _optimizers(
+    Optimizer(
+        "random",
+        _run_random,
+        "uniform random points in batches of 50 (baseline)",
+        _fixed(50),
+    ),
+    Optimizer(
+        "sobol",
+        _run_sobol,
+        "scrambled Sobol' points in batches of 64 (baseline)",
+        _fixed(64),
+    ),
+    Optimizer(
+        "pso",
+        _run_pso,
+        "particle swarm of aocs_lib.methods.pso (10 + 2d particles unless n_particles, "
+        "150 iterations, P1's stopping rule), restarted with a fresh seed on convergence",
+        _pso_particles,
+    ),
+    Optimizer(
+        "cmaes",
+        _run_cmaes,
+        "IPOP-CMA-ES (cma): uniform random start, sigma0 = 0.3 of the range, "
+        "population 4 + 3 ln d doubled at each restart",
+        _cma_popsize,
+    ),
+    Optimizer(
+        "cmaes_corners",
+        _run_cmaes_corners,
+        "the 2^d corners, then IPOP-CMA-ES restarted from the best, second best, ... corner "
+        "(sigma0 = 0.2 of the range)",
+        _corner_population,
+        corner_starts=True,
+    ),
+    Optimizer(
+        "de",
+        _run_de,
+        "differential evolution (scipy, best1bin, population 6d, vectorised, no polish), "
+        "restarted on convergence",
+        _de_population,
+    ),
+    Optimizer(
+        "direct",
+        _run_direct,
+        "DIRECT (scipy, locally biased), one point per call; deterministic",
+        _one,
+        batched=False,
+        deterministic=True,
+    ),
+    Optimizer(
+        "dual_annealing",
+        _run_dual_annealing,
+        "dual annealing (scipy) with L-BFGS-B local search, one point per call",
+        _one,
+        batched=False,
+    ),
+)
+
+
+# ----------------------------------------------------------------------------- search
+def _polish(evaluate, u0):
+    """Bounded Nelder-Mead from ``u0`` in the unit cube, one point per call."""
+    evaluate.stage = "polish"
+    optimize.minimize(
+        lambda u: float(evaluate(u[None, :])[0]),
+        np.asarray(u0, dtype=float),
+        method="Nelder-Mead",
+        bounds=[(0.0, 1.0)] * u0.size,
+        options={"maxfev": 10**9, "xatol": 1e-6, "fatol": 1e-8, "adaptive": True},
+    )
+
+
+def search(
+    fun: Callable[[np.ndarray], np.ndarray],
+    bounds: Sequence[tuple[float, float]],
+    *,
+    method: str = "cmaes",
+    budget: int = 300,
+    seed: int = 0,
+    names: Sequence[str] | None = None,
+    units: Sequence[str] | None = None,
+    limits: Mapping | None = None,
+    polish: float = 0.0,
+    options: Mapping | None = None,
+    value_name: str = "psi",
+    value_units: str = "deg",
+    progress: bool = False,
+) -> SearchResult:
+    """Maximise a batch objective over a box with one optimiser of :data:`OPTIMIZERS`.
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(x) -> values``: ``x`` an ``(m, n_dim)`` array in the units of ``bounds``,
+        ``values`` of shape ``(m,)`` (NaN for a run that failed). Batched optimisers
+        call it once per population.
+    bounds : sequence of (lo, hi)
+        The box, one pair per parameter, finite, ``lo < hi``.
+    method : str
+        A key of :data:`OPTIMIZERS`.
+    budget : int
+        Most objective rows (simulations) to spend, at least one population of the
+        method (``OPTIMIZERS[method].population(n_dim)``).
+    seed : int
+        Seed of every random draw (``numpy.random.SeedSequence(seed)``): the same seed
+        gives the same history bit for bit.
+    names, units : sequence of str, optional
+        Parameter names and units for the history (default ``x0 ..`` and ``"1"``).
+    limits : mapping of name to (lo, hi), optional
+        Allowed range of each parameter (e.g. the parameter registry's); bounds
+        outside it raise.
+    polish : float
+        Fraction of the budget, in ``[0, 1)``, kept for a bounded Nelder-Mead polish
+        from the best point at the end (0: none).
+    options : mapping, optional
+        Settings of the optimiser (keywords of its function, e.g. ``{"popsize": 12}``
+        for CMA-ES, ``{"n_particles": 24, "max_iter": 150}`` for the swarm).
+    value_name, value_units : str
+        Name and unit of the objective in the history.
+    progress : bool
+        Show a ``tqdm`` bar over the budget.
+
+    Returns
+    -------
+    SearchResult
+
+    Raises
+    ------
+    ValueError
+        An unknown method (naming the known ones), a budget smaller than one
+        population, bad bounds or bounds outside ``limits``, a bad seed or polish, or
+        ``fun`` returning the wrong shape.
+    TypeError
+        If ``fun`` is not callable.
+    """
+    if not callable(fun):
+        raise TypeError(f"fun must be callable, got {type(fun).__name__}")
+    if method not in OPTIMIZERS:
+        raise ValueError(f"unknown optimiser {method!r}; expected one of {tuple(OPTIMIZERS)}")
+    opt = OPTIMIZERS[method]
+    b, names = check_box(bounds, names, limits)
+    n_dim = b.shape[0]
+    units = ["1"] * n_dim if units is None else [str(u) for u in units]
+    if len(units) != n_dim:
+        raise ValueError(f"units has {len(units)} entries; expected one per bound ({n_dim})")
+    budget = _check_int("budget", budget, 1)
+    seed = _check_int("seed", seed, 0)
+    options = dict(options or {})
+    pop = int(opt.population(n_dim, **options))
+    if not (np.isfinite(polish) and 0.0 <= polish < 1.0):
+        raise ValueError(f"polish = {polish!r}; expected a fraction in [0, 1)")
+    main_budget = budget - int(round(polish * budget))
+    if main_budget < pop:
+        raise ValueError(
+            f"budget = {budget} simulations (of which {main_budget} for the search) is smaller "
+            f"than one population of {method!r} in {n_dim} dimensions ({pop}); "
+            f"expected budget >= {pop}"
+        )
+    lo, hi = b[:, 0], b[:, 1]
+    ledger = _Ledger(fun, lo, hi, budget, progress)
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    stop_reason = "finished"
+    try:
+        ledger.limit = main_budget
+        try:
+            opt.run(ledger, n_dim, rng, **options)
+        except _BudgetSpent:
+            stop_reason = "budget"
+        if polish > 0.0 and ledger.n > 0:
+            ledger.limit = budget
+            stop_reason = "finished"
+            try:
+                _polish(ledger, _best_u(ledger))
+            except _BudgetSpent:
+                stop_reason = "budget"
+    finally:
+        ledger.close()
+    return _result(
+        ledger,
+        opt,
+        names,
+        units,
+        budget,
+        seed,
+        stop_reason,
+        options,
+        polish,
+        value_name,
+        value_units,
+    )
+
+
+def _best_u(ledger):
+    values = np.concatenate(ledger.values)
+    u = np.concatenate(ledger.rows_u)
+    v = np.where(np.isfinite(values), values, -np.inf)
+    return u[int(np.argmax(v))]
+
+
+def _result(
+    ledger, opt, names, units, budget, seed, stop_reason, options, polish, value_name, value_units
+):
+    n_dim = len(names)
+    if ledger.n:
+        u = np.concatenate(ledger.rows_u)
+        values = np.concatenate(ledger.values)
+        batch = np.concatenate(ledger.batches)
+        wall = np.concatenate(ledger.walls)
+    else:
+        u, values = np.empty((0, n_dim)), np.empty(0)
+        batch, wall = np.empty(0, dtype=int), np.empty(0)
+    x = ledger.physical(u)
+    finite = np.isfinite(values)
+    best_so_far = np.maximum.accumulate(np.where(finite, values, -np.inf)) if ledger.n else values
+    if finite.any():
+        k = int(np.argmax(np.where(finite, values, -np.inf)))
+        x_best, f_best = x[k].copy(), float(values[k])
+    else:
+        x_best, f_best = np.full(n_dim, np.nan), -np.inf
+    sim = {"units": "1", "long_name": "simulation (in evaluation order)"}
+    data = {
+        name: ("simulation", x[:, k], {"units": unit, "long_name": f"{name} of the simulation"})
+        for k, (name, unit) in enumerate(zip(names, units, strict=True))
+    }
+    data[value_name] = (
+        "simulation",
+        values,
+        {"units": value_units, "long_name": f"{value_name} (NaN: failed run)"},
+    )
+    data["best_so_far"] = (
+        "simulation",
+        np.where(np.isfinite(best_so_far), best_so_far, np.nan),
+        {"units": value_units, "long_name": f"largest finite {value_name} up to this simulation"},
+    )
+    data["batch"] = (
+        "simulation",
+        batch.astype(int),
+        {"units": "1", "long_name": "objective call the simulation came in"},
+    )
+    data["stage"] = (
+        "simulation",
+        np.array(ledger.stages, dtype=object),
+        {"units": "1", "long_name": "stage of the optimiser"},
+    )
+    data["wall_s"] = (
+        "simulation",
+        wall,
+        {
+            "units": "s",
+            "long_name": "wall time since the search began, at the end of the simulation's batch",
+        },
+    )
+    data["lower"] = (
+        "parameter",
+        ledger.lo.copy(),
+        {"units": "per parameter", "long_name": "lower bound"},
+    )
+    data["upper"] = (
+        "parameter",
+        ledger.hi.copy(),
+        {"units": "per parameter", "long_name": "upper bound"},
+    )
+    hist = xr.Dataset(
+        data,
+        coords={
+            "simulation": ("simulation", np.arange(ledger.n), sim),
+            "parameter": (
+                "parameter",
+                np.array(names, dtype=object),
+                {"units": "1", "long_name": "parameter name"},
+            ),
+        },
+        attrs={
+            "title": f"worst-case search history ({opt.name})",
+            "method": opt.name,
+            "method_description": opt.description,
+            "corner_starts": int(opt.corner_starts),
+            "deterministic": int(opt.deterministic),
+            "budget": int(budget),
+            "seed": int(seed),
+            "polish": float(polish),
+            "options": repr(dict(options)),
+            "stop_reason": stop_reason,
+            "n_simulations": int(ledger.n),
+            "n_nonfinite": int((~finite).sum()),
+        },
+    )
+    return SearchResult(
+        method=opt.name,
+        x=x_best,
+        fun=f_best,
+        n_simulations=int(ledger.n),
+        budget=int(budget),
+        seed=int(seed),
+        stop_reason=stop_reason,
+        n_nonfinite=int((~finite).sum()),
+        history=hist,
+    )

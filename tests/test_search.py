@@ -1,0 +1,297 @@
+"""The worst-case search interface (aocs_lib.methods.search), its benchmark and the study:
+every adapter against analytic maxima in a box with mixed units, the exact budget, the
+history, seeds, bad input, and the statement a user can sign."""
+
+import warnings
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from aocs_lib.methods import search
+from aocs_lib.methods import search_benchmark as bench
+from aocs_lib.methods.sampling import ParameterSpace
+from aocs_lib.papers import p1
+from aocs_lib.studies.corners import corner_sweep
+from aocs_lib.studies.worst_case import bound_location, statement, worst_case
+
+#: a box with P1's units: relative inertia errors, angles [deg], density factor
+BOX = [(-0.05, 0.05), (-5.0, 5.0), (0.75, 1.25)]
+LO, HI = np.array(BOX).T
+
+
+def _u(x):
+    return (np.asarray(x) - LO) / (HI - LO)
+
+
+def bowl(x):
+    """Smooth, maximum 10 at an interior point u = (0.3, 0.7, 0.55)."""
+    u = _u(x)
+    return 10.0 - np.sum((u - [0.3, 0.7, 0.55]) ** 2, axis=1)
+
+
+def edge(x):
+    """Main effects and a two-factor interaction with a maximum on an edge of the box,
+    the shape of ψ near P1's worst case: 13 at u = (1, 1, 0.3)."""
+    u = _u(x)
+    return 10.0 + u[:, 0] + u[:, 1] + u[:, 0] * u[:, 1] - 4.0 * (u[:, 2] - 0.3) ** 2
+
+
+def bumps(x):
+    """Two bumps: the higher (1.0) at u = (0.8, 0.2, 0.8), a wider lower one (0.7) at
+    u = (0.2, 0.7, 0.3) that a greedy search falls into."""
+    u = _u(x)
+    a = np.exp(-np.sum((u - [0.8, 0.2, 0.8]) ** 2, axis=1) / 0.05)
+    b = 0.7 * np.exp(-np.sum((u - [0.2, 0.7, 0.3]) ** 2, axis=1) / 0.15)
+    return a + b
+
+
+def _bumps_max():
+    """The higher bump's peak, a little above 1 (the lower bump's tail adds to it): by
+    Nelder-Mead from the peak of the higher bump alone."""
+    from scipy.optimize import minimize
+
+    u0 = np.array([0.8, 0.2, 0.8])
+    r = minimize(lambda u: -bumps((LO + u * (HI - LO))[None])[0], u0, method="Nelder-Mead",
+                 options={"xatol": 1e-10, "fatol": 1e-14})
+    return -float(r.fun)
+
+
+FUNCTIONS = {"bowl": (bowl, 10.0), "edge": (edge, 13.0), "bumps": (bumps, _bumps_max())}
+
+#: relative tolerance on the maximum each adapter must reach within BUDGET: the
+#: optimisers converge (1e-3); the baselines only sample, and 5 % still tells the higher
+#: bump (1.0) from the lower (0.7); scipy's DE re-draws a trial component that leaves
+#: the box at random, so a maximum on a bound (``edge``) is approached slowly: 0.5 %
+BUDGET = 2000
+TOLERANCE = {"random": 0.05, "sobol": 0.05, "de": 5e-3}
+DEFAULT_TOLERANCE = 1e-3
+
+
+@pytest.mark.parametrize("fname", list(FUNCTIONS))
+@pytest.mark.parametrize("method", list(search.OPTIMIZERS))
+def test_each_adapter_finds_the_analytic_maximum_within_budget(method, fname):
+    fun, fmax = FUNCTIONS[fname]
+    r = search.search(fun, BOX, method=method, budget=BUDGET, seed=3)
+    tol = TOLERANCE.get(method, DEFAULT_TOLERANCE)
+    assert r.fun >= fmax * (1 - tol) - 1e-12, f"{method} on {fname}: {r.fun} < {fmax}"
+    assert r.fun <= fmax + 1e-12
+    assert r.n_simulations <= BUDGET
+    assert np.all((r.x >= LO) & (r.x <= HI))
+
+
+@pytest.mark.parametrize("method", list(search.OPTIMIZERS))
+def test_budget_is_exact_and_history_has_one_row_per_simulation(method):
+    seen = []
+
+    def fun(x):
+        seen.append(x.copy())
+        return edge(x)
+
+    budget = 157  # not a multiple of any population
+    r = search.search(fun, BOX, method=method, budget=budget, seed=1, names=["a", "b", "c"],
+                      units=["1", "deg", "1"])
+    rows = np.concatenate(seen)
+    assert rows.shape[0] == r.n_simulations == budget and r.stop_reason == "budget"
+    h = r.history
+    assert h.sizes["simulation"] == budget
+    np.testing.assert_array_equal(np.stack([h[k].values for k in "abc"], 1), rows)
+    np.testing.assert_array_equal(h["psi"].values, edge(rows))
+    np.testing.assert_array_equal(h["best_so_far"].values, np.maximum.accumulate(edge(rows)))
+    assert h["b"].attrs["units"] == "deg" and h["psi"].attrs["units"] == "deg"
+    assert np.all(np.diff(h["batch"].values) >= 0) and np.all(np.diff(h["wall_s"].values) >= 0)
+    batched = search.OPTIMIZERS[method].batched
+    assert (h["batch"].values.max() + 1 < budget) == batched  # populations in one call
+    assert r.fun == h["psi"].max() and np.array_equal(r.x, rows[int(np.argmax(h["psi"].values))])
+    for var in h.data_vars.values():
+        assert "units" in var.attrs and "long_name" in var.attrs, var.name
+
+
+@pytest.mark.parametrize("method", list(search.OPTIMIZERS))
+def test_seeds_reproduce_bit_for_bit(method):
+    a = search.search(bumps, BOX, method=method, budget=200, seed=7).history
+    b = search.search(bumps, BOX, method=method, budget=200, seed=7).history
+    xr.testing.assert_identical(a.drop_vars("wall_s"), b.drop_vars("wall_s"))
+    c = search.search(bumps, BOX, method=method, budget=200, seed=8).history
+    same = np.array_equal(a["psi"].values, c["psi"].values)
+    assert same == search.OPTIMIZERS[method].deterministic
+
+
+def test_corner_start_visits_every_corner_first():
+    r = search.search(edge, BOX, method="cmaes_corners", budget=100, seed=0)
+    h = r.history.isel(simulation=slice(0, 8))
+    assert set(h["stage"].values) == {"corners"}
+    corners = np.stack([h[k].values for k in ("x0", "x1", "x2")], 1)
+    np.testing.assert_array_equal(corners, LO + search.corner_points(3) * (HI - LO))
+    assert search.OPTIMIZERS["cmaes_corners"].corner_starts
+    assert not search.OPTIMIZERS["cmaes"].corner_starts
+
+
+def test_polish_spends_its_share_and_refines_an_interior_maximum():
+    plain = search.search(bowl, BOX, method="random", budget=200, seed=2)
+    polished = search.search(bowl, BOX, method="random", budget=200, seed=2, polish=0.5)
+    stages = polished.history["stage"].values
+    assert (stages == "polish").sum() == 100 and polished.n_simulations == 200
+    assert polished.fun > plain.fun and polished.fun > 10.0 - 1e-6
+
+
+def test_diverged_runs_are_kept_and_never_the_worst_case():
+    def fun(x):
+        v = edge(x)
+        return np.where(_u(x)[:, 0] > 0.9, np.nan, v)  # the true maximum diverges
+
+    r = search.search(fun, BOX, method="cmaes", budget=300, seed=0)
+    assert r.n_nonfinite > 0 and np.isnan(r.history["psi"].values).sum() == r.n_nonfinite
+    assert np.isfinite(r.fun) and _u(r.x)[0] <= 0.9
+    best = r.history["best_so_far"].values
+    first = int(np.flatnonzero(np.isfinite(r.history["psi"].values))[0])
+    assert np.isnan(best[:first]).all() and np.isfinite(best[first:]).all()
+
+
+def test_bad_input_names_what_is_allowed():
+    with pytest.raises(ValueError, match=r"unknown optimiser 'cma'; expected one of \("):
+        search.search(edge, BOX, method="cma")
+    with pytest.raises(ValueError, match=r"smaller than one population of 'cmaes_corners'.*128"):
+        search.search(edge, [(0.0, 1.0)] * 7, method="cmaes_corners", budget=100)
+    with pytest.raises(ValueError, match=r"smaller than one population of 'random'"):
+        search.search(edge, BOX, method="random", budget=10)
+    with pytest.raises(ValueError, match=r"b bounds \(-6, 5\) lie outside its allowed range"):
+        search.search(edge, [(-0.05, 0.05), (-6, 5), (0.75, 1.25)], names="abc",
+                      limits={"b": (-5, 5)})
+    with pytest.raises(ValueError, match="reversed or empty"):
+        search.search(edge, [(0.05, -0.05), (-5, 5), (0.75, 1.25)])
+    with pytest.raises(ValueError, match=r"budget = 0"):
+        search.search(edge, BOX, budget=0)
+    with pytest.raises(ValueError, match=r"seed = -1"):
+        search.search(edge, BOX, seed=-1)
+    with pytest.raises(ValueError, match=r"polish = 1"):
+        search.search(edge, BOX, polish=1.0)
+    with pytest.raises(ValueError, match="fun returned an array of shape"):
+        search.search(lambda x: np.zeros(1), BOX, method="random", budget=100)
+
+
+# ------------------------------------------------------------------------------ study
+def test_bound_location_names_corner_edge_face_and_interior():
+    b = [(0.0, 1.0)] * 3
+    names = ["a", "b", "c"]
+    cases = {
+        "corner": [0.0, 1.0, 0.995],
+        "edge": [0.0, 1.0, 0.5],
+        "face": [0.0, 0.4, 0.5],
+        "interior": [0.2, 0.4, 0.5],
+    }
+    for where, x in cases.items():
+        ds = bound_location(x, b, names)
+        assert str(ds["location"].values) == where
+    assert list(bound_location(cases["edge"], b, names)["at_bound"].values) == [-1, 1, 0]
+    with pytest.raises(ValueError, match="bound_tol"):
+        bound_location(cases["edge"], b, names, bound_tol=0.6)
+
+
+def test_search_worst_case_keeps_the_variables_p1s_tables_read(tiny):
+    space = p1.cases()["six_params"]
+    ds = worst_case(tiny, space, method="cmaes_corners", budget=100, seed=1, progress=False)
+    assert int(ds["n_evaluations"]) == 100 and ds.sizes["simulation"] == 100
+    assert float(ds["psi_worst"]) == float(np.nanmax(ds["psi"].values))
+    assert float(ds["worst_psi"]) == float(ds["psi_worst"])
+    assert float(ds["worst_drho"]) == 1.25 and int(ds["n_particles"]) == 64
+    np.testing.assert_array_equal(ds["x_worst"].values, ds["position"].values[
+        int(np.nanargmax(ds["psi"].values))])
+    t = p1.add_tables(ds, "worst_case", "six_params")
+    assert "table5_ours" in t and "table6_ours" in t
+    for var in ds.data_vars.values():
+        assert "units" in var.attrs and "long_name" in var.attrs, var.name
+    again = worst_case(tiny, space, method="cmaes_corners", budget=100, seed=1, progress=False)
+    np.testing.assert_array_equal(ds["psi"].values, again["psi"].values)
+
+
+def test_worst_case_method_choice_and_its_errors(tiny):
+    space = p1.cases()["six_params"]
+    ds = worst_case(tiny, space, budget=64, seed=1, progress=False)  # the default method
+    from aocs_lib.studies.worst_case import DEFAULT_METHOD
+
+    assert str(ds["method"].values) == DEFAULT_METHOD
+    with pytest.raises(ValueError, match=r"method = 'nope'; expected one of \('pso', "):
+        worst_case(tiny, space, method="nope", progress=False)
+    with pytest.raises(ValueError, match="take.* budget= .simulations. instead"):
+        worst_case(tiny, space, method="cmaes", profile="quick", progress=False)
+    with pytest.raises(ValueError, match="method = 'pso' takes its sizes"):
+        worst_case(tiny, space, method="pso", budget=300, progress=False)
+    wide = ParameterSpace.default(dphi1_deg=(-10.0, 10.0))
+    with pytest.raises(ValueError, match=r"dphi1_deg bounds \(-10, 10\) lie outside its "
+                       r"allowed range \[-5, 5\]"):
+        worst_case(tiny, wide, method="cmaes", progress=False)
+
+
+def test_statement_puts_the_worst_case_beside_corners_and_ensemble(tiny):
+    space = p1.cases()["six_params"]
+    ds = worst_case(tiny, space, method="cmaes_corners", budget=120, seed=1, progress=False)
+    corners = corner_sweep(tiny, space)
+    ens = xr.Dataset({"psi_max": 0.2, "n_members": 26492})
+    s = statement(ds, corners=corners, ensemble=ens)
+    assert s["psi_worst"] == float(ds["psi_worst"])
+    assert s["corner_max"] == pytest.approx(float(corners["psi"].max()))
+    assert s["corner_margin"] >= 0 and s["consistent"]  # the corners come first
+    assert s["wilks_quantile"] == pytest.approx(0.01 ** (1 / 26492))
+    assert s["dkw_epsilon"] == pytest.approx(0.01, rel=1e-3)  # P1's n for eps = p = 0.01
+    assert set(s["at_lower"]) | set(s["at_upper"]) | set(s["inside"]) == set(space.free_names)
+    assert s["location"] in s["text"] and "26492" in s["text"] and "Wilks" in s["text"]
+    low = statement(ds, ensemble=xr.Dataset({"psi_max": 1e3, "n_members": 10}))
+    assert not low["consistent"] and "BELOW" in low["text"]
+
+
+# -------------------------------------------------------------------------- benchmark
+def _fake_runs(curves, psi_star_run=(0, 0)):
+    """A run_case-like Dataset from best-so-far curves (optimizer, seed, simulation)."""
+    curves = np.asarray(curves, dtype=float)
+    n_o, n_s, n = curves.shape
+    x = np.zeros((n_o, n_s, 1))
+    return xr.Dataset(
+        {
+            "best_so_far": (("optimizer", "seed", "simulation"), curves),
+            "wall_s": (("optimizer", "seed", "simulation"),
+                       np.broadcast_to(np.arange(1, n + 1) * 0.5, curves.shape).copy()),
+            "psi_best": (("optimizer", "seed"), curves[..., -1]),
+            "x_best": (("optimizer", "seed", "parameter"), x),
+        },
+        coords={"optimizer": ["a", "b"][:n_o], "seed": np.arange(n_s),
+                "simulation": np.arange(1, n + 1), "parameter": ["p"]},
+    )
+
+
+def test_summary_counts_seeds_within_one_percent_and_simulations_to_reach_it():
+    # psi* = 10; seed curves of optimizer a reach 9.9 at simulation 2 and 4, b never
+    a = [[5, 9.9, 9.9, 10.0], [5, 6, 7, 9.95]]
+    b = [[1, 2, 3, 4], [1, 2, 3, 9.8]]
+    t = bench.summarize(_fake_runs([a, b]), budgets=[2, 4], tol=0.01)
+    assert float(t["psi_star"]) == 10.0
+    np.testing.assert_array_equal(t["frac_within"].sel(optimizer="a").values, [0.5, 1.0])
+    np.testing.assert_array_equal(t["frac_within"].sel(optimizer="b").values, [0.0, 0.0])
+    np.testing.assert_array_equal(t["sims_to_reach_median"].sel(optimizer="a").values, [2, 3])
+    np.testing.assert_array_equal(t["wall_to_reach_median"].sel(optimizer="a").values,
+                                  [1.0, 1.5])
+    assert np.isnan(t["sims_to_reach_median"].sel(optimizer="b").values).all()
+    np.testing.assert_array_equal(t["psi_median"].sel(optimizer="a").values, [7.95, 9.975])
+    with pytest.raises(ValueError, match=r"budgets \[5\] outside the runs' 1..4"):
+        bench.summarize(_fake_runs([a, b]), budgets=[5])
+
+
+def test_benchmark_runs_end_to_end_with_units_and_rejects_unknown_optimisers(tiny, tmp_path):
+    cases = {"six_params": p1.cases()["six_params"]}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ds = bench.run_benchmark(tiny, cases, budgets=[64, 100], seeds=2,
+                                 optimizers=["random", "cmaes_corners", "direct"],
+                                 parts_dir=tmp_path / "parts", progress=False)
+    assert ds.sizes["seed"] == 2 and ds.sizes["simulation"] == 100
+    assert float(ds["psi_star"].sel(case="six_params")) == float(ds["psi_best"].max())
+    np.testing.assert_array_equal(ds["best_so_far"].sel(optimizer="direct", seed=0),
+                                  ds["best_so_far"].sel(optimizer="direct", seed=1))
+    for var in ds.data_vars.values():
+        assert "units" in var.attrs and "long_name" in var.attrs, var.name
+    assert "git_revision" in ds.attrs and (tmp_path / "parts" / "six_params.nc").exists()
+    with pytest.raises(ValueError, match=r"unknown optimiser\(s\) \['cma'\]"):
+        bench.run_benchmark(tiny, cases, budgets=[100], seeds=1, optimizers=["cma"])
+    with pytest.raises(ValueError, match="smaller than one population of 'cmaes_corners'"):
+        bench.run_benchmark(tiny, {"all": ParameterSpace.default()}, budgets=[100], seeds=1,
+                            optimizers=["cmaes_corners"])
