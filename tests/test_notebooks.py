@@ -23,6 +23,10 @@ PRODUCTS = {
     "03_ensembles": ("ensembles.nc", lambda ds: np.all(np.asarray(ds.psi_max) >= 0)),
     "04_pso_worst_case": ("worst_case.nc", lambda ds: np.all(np.asarray(ds.psi_worst) >= 0)),
     "05_bugsat1": ("bugsat1.nc", lambda ds: ds.sizes["interval"] >= 1),
+    "06_worst_case_search": (
+        "search_benchmark.nc",
+        lambda ds: bool((ds.psi_star >= ds.psi_best.max(("optimizer", "seed"))).all()),
+    ),
 }
 
 

@@ -1,4 +1,5 @@
-"""Figures of the studies beyond P1's own: corner ψ with factorial effects, PSO convergence.
+"""Figures of the studies beyond P1's own: corner ψ with factorial effects, PSO convergence,
+the worst-case search benchmark.
 
 Built on ``matplotlib.figure.Figure`` (no pyplot state), like :mod:`aocs_lib.plots`.
 """
@@ -11,7 +12,7 @@ import numpy as np
 import xarray as xr
 from matplotlib.figure import Figure
 
-__all__ = ["corner_effects", "pso_convergence"]
+__all__ = ["corner_effects", "pso_convergence", "search_benchmark"]
 
 
 def corner_effects(ds: xr.Dataset) -> Figure:
@@ -88,4 +89,70 @@ def pso_convergence(results: Mapping[str, xr.Dataset]) -> Figure:
         ax.legend(fontsize="small")
     ax_b.set_label("best")
     ax_s.set_label("spread")
+    return fig
+
+
+def search_benchmark(ds: xr.Dataset, highlight: str | None = None, budget: int = 300) -> Figure:
+    """Best ψ against simulations spent, median and quartiles over seeds per optimiser,
+    and the fraction of seeds within ``tol`` of the best-known worst case.
+
+    Parameters
+    ----------
+    ds : Dataset
+        Output of :func:`aocs_lib.methods.search_benchmark.run_benchmark`
+        (``best_so_far`` over case, optimizer, seed, simulation; ``psi_star``, ``tol``).
+    highlight : str, optional
+        An optimiser drawn thicker (the default method).
+    budget : int
+        A budget marked by a vertical line [simulations].
+
+    Returns
+    -------
+    Figure
+        One column per case: axes ``"best psi <case>"`` (log simulations; dashed:
+        ψ*, dotted: (1 - tol) ψ*) and ``"within tol <case>"``.
+    """
+    cases = [str(c) for c in ds["case"].values]
+    fig = Figure(figsize=(6.5 * len(cases), 8), layout="constrained")
+    axes = np.atleast_2d(fig.subplots(2, len(cases), squeeze=False))
+    tol = float(ds["tol"]) if "tol" in ds else 0.01
+    sims = ds["simulation"].values
+    colours = {str(o): f"C{k % 10}" for k, o in enumerate(ds["optimizer"].values)}
+    for col, case in enumerate(cases):
+        sub = ds.sel(case=case)
+        star = float(sub["psi_star"])
+        ax_b, ax_f = axes[0, col], axes[1, col]
+        for opt in sub["optimizer"].values:
+            curve = sub["best_so_far"].sel(optimizer=opt)
+            q = np.nanquantile(curve.values, [0.25, 0.5, 0.75], axis=0)
+            lw = 2.8 if str(opt) == highlight else 1.3
+            c = colours[str(opt)]
+            ax_b.plot(sims, q[1], color=c, lw=lw, label=str(opt))
+            ax_b.fill_between(sims, q[0], q[2], color=c, alpha=0.12, lw=0)
+            frac = (curve >= (1 - tol) * star).mean("seed")
+            ax_f.plot(sims, frac.values, color=c, lw=lw, label=str(opt))
+        ax_b.axhline(star, color="k", ls="--", lw=1)
+        ax_b.axhline((1 - tol) * star, color="k", ls=":", lw=1)
+        lo = np.nanquantile(sub["best_so_far"].isel(simulation=min(49, sims.size - 1)), 0.25)
+        ax_b.set_ylim(max(0.0, lo - 2.0), star * 1.03)
+        ax_b.set(
+            xscale="log",
+            xlabel="simulations",
+            ylabel="best ψ so far [deg]",
+            title=f"{case}: median and quartiles over {sub.sizes['seed']} seeds; ψ* = {star:.2f}°",
+        )
+        ax_f.axhline(0.95, color="0.5", lw=0.8)
+        ax_f.set(
+            xscale="log",
+            xlabel="simulations",
+            ylim=(-0.02, 1.02),
+            ylabel=f"fraction of seeds within {100 * tol:g} % of ψ*",
+            title=f"{case}: found the worst case",
+        )
+        for ax in (ax_b, ax_f):
+            if sims[0] <= budget <= sims[-1]:
+                ax.axvline(budget, color="0.6", lw=0.8, ls="-.")
+        ax_b.set_label(f"best psi {case}")
+        ax_f.set_label(f"within tol {case}")
+    axes[1, 0].legend(fontsize="small", ncols=2, loc="upper left")
     return fig
