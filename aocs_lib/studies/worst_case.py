@@ -411,6 +411,12 @@ def bound_location(x, bounds, names, bound_tol: float = BOUND_TOL) -> xr.Dataset
     )
 
 
+def _symbol(name: str) -> str:
+    from aocs_lib.parameters import label
+
+    return label(name).split(" [")[0]
+
+
 _WHERE = {
     "corner": "at a corner of",
     "edge": "on an edge of",
@@ -461,8 +467,6 @@ def statement(
     Wilks (1941), Ann. Math. Stat. 12, 91; Dvoretzky, Kiefer & Wolfowitz (1956) with
     Massart's constant (P1 eqs. 9-12).
     """
-    from aocs_lib.parameters import label
-
     psi = float(worst["psi_worst"])
     names = [str(n) for n in worst["parameter"].values]
     x = worst["x_worst"].values
@@ -482,11 +486,7 @@ def statement(
     parts = []
     for n, v, a, u in zip(names, x, at, units, strict=True):
         tag = {-1: "lower bound", 1: "upper bound", 0: "inside"}[int(a)]
-        parts.append(
-            f"{label(n).split(' [')[0]} = {v:+.4g} {'' if u == '1' else u} ({tag})".replace(
-                "  ", " "
-            )
-        )
+        parts.append(f"{_symbol(n)} = {v:+.4g} {'' if u == '1' else u} ({tag})".replace("  ", " "))
     out = {
         "psi_worst": psi,
         "method": method,
@@ -502,7 +502,8 @@ def statement(
         + ".",
         f"It lies {_WHERE.get(where, 'at an unknown place of')} the box: "
         f"{len(out['at_lower']) + len(out['at_upper'])} of {len(names)} parameters "
-        f"at a bound" + (f", {', '.join(out['inside'])} inside." if out["inside"] else "."),
+        f"at a bound"
+        + (f", {', '.join(_symbol(n) for n in out['inside'])} inside." if out["inside"] else "."),
     ]
     sampled = []
     if corners is not None:
