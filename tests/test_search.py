@@ -295,3 +295,18 @@ def test_benchmark_runs_end_to_end_with_units_and_rejects_unknown_optimisers(tin
     with pytest.raises(ValueError, match="smaller than one population of 'cmaes_corners'"):
         bench.run_benchmark(tiny, {"all": ParameterSpace.default()}, budgets=[100], seeds=1,
                             optimizers=["cmaes_corners"])
+
+
+def test_combined_benchmarks_recompute_the_best_known_worst_case_over_all_runs():
+    a = [[5, 9.9, 9.9, 10.0], [5, 6, 7, 9.95]]
+    b = [[1, 2, 3, 4], [1, 2, 3, 9.8]]
+    one = _fake_runs([a, b]).expand_dims(case=["c"])
+    two = _fake_runs([[[1, 1, 1, 20.0], [1, 1, 1, 1]]]).expand_dims(case=["c"])
+    two = two.assign_coords(optimizer=["z"])
+    parts = [xr.merge([d, bench.summarize(d, [2, 4])]) for d in (one, two)]
+    both = bench.combine(parts)
+    assert list(both["optimizer"].values) == ["a", "b", "z"]
+    assert float(both["psi_star"].sel(case="c")) == 20.0  # the new optimiser's run
+    assert float(both["frac_within"].sel(case="c", optimizer="a", budget=4)) == 0.0
+    with pytest.raises(ValueError, match="appear more than once"):
+        bench.combine([parts[0], parts[0]])

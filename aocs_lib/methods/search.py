@@ -370,6 +370,50 @@ def _run_cmaes_corners(evaluate, n_dim, rng, popsize=None, sigma0=0.2, tolfun=1e
         lam *= inc_popsize
 
 
+def _edge_points(corners, n_dim, steps):
+    """From each corner, every parameter alone moved inward by each of ``steps``
+    (fractions of its range): points on the edges that leave the corner."""
+    pts = []
+    for c in corners:
+        for k in range(n_dim):
+            for s in steps:
+                p = c.copy()
+                p[k] = abs(c[k] - s)
+                pts.append(p)
+    return np.array(pts).reshape(-1, n_dim)
+
+
+def _run_cmaes_edges(
+    evaluate,
+    n_dim,
+    rng,
+    top=3,
+    steps=(0.03, 0.1, 0.25),
+    popsize=None,
+    sigma0=0.05,
+    tolfun=1e-6,
+    inc_popsize=2,
+):
+    """The 2^d corners; then the edges of the ``top`` best corners (each parameter alone
+    moved inward by each of ``steps``); then IPOP-CMA-ES with a small ``sigma0`` whose
+    restart ``r`` starts at the ``r``-th best of all those points."""
+    corners = corner_points(n_dim)
+    evaluate.stage = "corners"
+    v_c = evaluate(corners)
+    best = corners[np.argsort(v_c, kind="stable")[:top]]
+    edges = _edge_points(best, n_dim, steps)
+    evaluate.stage = "edges"
+    v_e = evaluate(edges)
+    starts = np.concatenate([corners, edges])
+    order = np.argsort(np.concatenate([v_c, v_e]), kind="stable")
+    lam = _cma_popsize(n_dim, popsize)
+    for r in range(10**6):
+        (child,) = _children(rng, 1)
+        evaluate.stage = f"cma {r}"
+        _cma_run(evaluate, n_dim, child, starts[order[r % order.size]], sigma0, lam, tolfun)
+        lam *= inc_popsize
+
+
 def _de_population(n_dim, popsize=6, **_):
     return int(popsize) * n_dim
 
@@ -485,6 +529,15 @@ OPTIMIZERS = _optimizers(
         _run_cmaes_corners,
         "the 2^d corners, then IPOP-CMA-ES restarted from the best, second best, ... corner "
         "(sigma0 = 0.2 of the range)",
+        _corner_population,
+        corner_starts=True,
+    ),
+    Optimizer(
+        "cmaes_edges",
+        _run_cmaes_edges,
+        "the 2^d corners, then the edges of the 3 best (each parameter alone moved inward by "
+        "3, 10 and 25 % of its range), then IPOP-CMA-ES (sigma0 = 0.05 of the range) "
+        "restarted from the best, second best, ... of those points",
         _corner_population,
         corner_starts=True,
     ),

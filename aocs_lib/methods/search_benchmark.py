@@ -43,6 +43,7 @@ from aocs_lib.methods.sampling import ParameterSpace
 
 __all__ = [
     "Configuration",
+    "combine",
     "configurations",
     "main",
     "run_benchmark",
@@ -504,6 +505,61 @@ def run_benchmark(
     return out
 
 
+#: the variables :func:`summarize` adds (dropped before benchmarks are combined)
+_SUMMARY = (
+    "psi_star",
+    "x_star",
+    "star_found_by",
+    "psi_median",
+    "psi_q25",
+    "psi_q75",
+    "psi_min",
+    "frac_within",
+    "sims_to_reach_median",
+    "wall_to_reach_median",
+    "n_seeds",
+    "tol",
+)
+
+
+def combine(datasets: Sequence[xr.Dataset], tol: float | None = None) -> xr.Dataset:
+    """Benchmarks of other optimisers on the same cases, seeds and budget as one, with
+    the table recomputed (ψ* over every run of all of them).
+
+    Raises
+    ------
+    ValueError
+        When the cases, seeds or run budgets differ, or an optimiser appears twice.
+    """
+    if not datasets:
+        raise ValueError("no benchmark to combine")
+    first = datasets[0]
+    for ds in datasets[1:]:
+        for dim in ("case", "seed", "simulation"):
+            if not np.array_equal(ds[dim].values, first[dim].values):
+                raise ValueError(f"benchmarks differ in {dim}; expected the same {dim} values")
+    labels = [str(o) for ds in datasets for o in ds["optimizer"].values]
+    if len(set(labels)) != len(labels):
+        raise ValueError(f"optimisers {labels} appear more than once")
+    runs = [ds.drop_vars([v for v in _SUMMARY if v in ds]).drop_dims("budget") for ds in datasets]
+    out = xr.concat(
+        runs,
+        dim="optimizer",
+        data_vars="minimal",
+        coords="minimal",
+        compat="override",
+        combine_attrs="override",
+    )
+    tol = float(first["tol"]) if tol is None else float(tol)
+    budgets = [int(b) for b in first["budget"].values]
+    out = xr.merge([out, summarize(out, budgets, tol)], combine_attrs="override")
+    out.attrs = dict(first.attrs)
+    out.attrs["optimizers"] = ",".join(labels)
+    out.attrs["wall_s"] = round(sum(float(ds.attrs.get("wall_s", 0.0)) for ds in datasets), 1)
+    out.attrs["combined_from"] = "; ".join(str(ds.attrs.get("created", "?")) for ds in datasets)
+    return out
+
+
 def table_frame(ds: xr.Dataset):
     """The benchmark table as a DataFrame: one row per case, optimiser and budget."""
     cols = [
@@ -539,7 +595,20 @@ def main(argv=None) -> int:
     p.add_argument("--tol", type=float, default=0.01)
     p.add_argument("--out", default="results/search_benchmark.nc")
     p.add_argument("--no-progress", action="store_true")
+    p.add_argument(
+        "--combine",
+        nargs="+",
+        default=None,
+        metavar="FILE",
+        help="combine benchmark files of other optimisers into --out (no runs)",
+    )
     a = p.parse_args(argv)
+    if a.combine:
+        ds = combine([open_netcdf(f).load() for f in a.combine])
+        write_netcdf(ds, a.out)
+        _print_table(ds)
+        print(f"wrote {a.out}")
+        return 0
     changes = {} if a.duration_orbits is None else {"duration_orbits": a.duration_orbits}
     scn, cases, sizes = _cases_and_paper(a.scenario, a.variant, changes)
     if a.cases is not None:
@@ -560,6 +629,12 @@ def main(argv=None) -> int:
         progress=not a.no_progress,
     )
     write_netcdf(ds, out)
+    _print_table(ds)
+    print(f"wrote {out}")
+    return 0
+
+
+def _print_table(ds):
     import pandas as pd
 
     with pd.option_context("display.width", 160, "display.max_rows", 500):
@@ -570,8 +645,6 @@ def main(argv=None) -> int:
             f"({ds.star_found_by.sel(case=c).item()}) at",
             dict(zip(ds.parameter.values, np.round(ds.x_star.sel(case=c).values, 4), strict=True)),
         )
-    print(f"wrote {out}")
-    return 0
 
 
 if __name__ == "__main__":
