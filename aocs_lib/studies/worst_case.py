@@ -26,10 +26,12 @@ __all__ = [
     "worst_case",
 ]
 
-#: the default optimiser: the one the search benchmark supports (docs/worst_case.md)
-DEFAULT_METHOD = "cmaes_corners"
-#: its default budget [simulations]
-DEFAULT_BUDGET = 300
+#: the default optimiser: the one the search benchmark supports (docs/worst_case.md: on
+#: P1's scenario within 1 % of the best-known worst case for 20 of 20 seeds in 98
+#: simulations with 6 free parameters, by 1 000 with 7)
+DEFAULT_METHOD = "cmaes_edges"
+#: its default budget [simulations]: enough for both of P1's spaces in that benchmark
+DEFAULT_BUDGET = 1000
 #: every method :func:`worst_case` accepts: P1's restarted swarm and the search optimisers
 METHODS = ("pso", *search.OPTIMIZERS)
 #: a parameter within this fraction of its range of a bound counts as at that bound
