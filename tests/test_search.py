@@ -52,8 +52,12 @@ def _bumps_max():
     from scipy.optimize import minimize
 
     u0 = np.array([0.8, 0.2, 0.8])
-    r = minimize(lambda u: -bumps((LO + u * (HI - LO))[None])[0], u0, method="Nelder-Mead",
-                 options={"xatol": 1e-10, "fatol": 1e-14})
+    r = minimize(
+        lambda u: -bumps((LO + u * (HI - LO))[None])[0],
+        u0,
+        method="Nelder-Mead",
+        options={"xatol": 1e-10, "fatol": 1e-14},
+    )
     return -float(r.fun)
 
 
@@ -89,8 +93,15 @@ def test_budget_is_exact_and_history_has_one_row_per_simulation(method):
         return edge(x)
 
     budget = 157  # not a multiple of any population
-    r = search.search(fun, BOX, method=method, budget=budget, seed=1, names=["a", "b", "c"],
-                      units=["1", "deg", "1"])
+    r = search.search(
+        fun,
+        BOX,
+        method=method,
+        budget=budget,
+        seed=1,
+        names=["a", "b", "c"],
+        units=["1", "deg", "1"],
+    )
     rows = np.concatenate(seen)
     assert rows.shape[0] == r.n_simulations == budget and r.stop_reason == "budget"
     h = r.history
@@ -156,8 +167,9 @@ def test_bad_input_names_what_is_allowed():
     with pytest.raises(ValueError, match=r"smaller than one population of 'random'"):
         search.search(edge, BOX, method="random", budget=10)
     with pytest.raises(ValueError, match=r"b bounds \(-6, 5\) lie outside its allowed range"):
-        search.search(edge, [(-0.05, 0.05), (-6, 5), (0.75, 1.25)], names="abc",
-                      limits={"b": (-5, 5)})
+        search.search(
+            edge, [(-0.05, 0.05), (-6, 5), (0.75, 1.25)], names="abc", limits={"b": (-5, 5)}
+        )
     with pytest.raises(ValueError, match="reversed or empty"):
         search.search(edge, [(0.05, -0.05), (-5, 5), (0.75, 1.25)])
     with pytest.raises(ValueError, match=r"budget = 0"):
@@ -195,8 +207,9 @@ def test_search_worst_case_keeps_the_variables_p1s_tables_read(tiny):
     assert float(ds["psi_worst"]) == float(np.nanmax(ds["psi"].values))
     assert float(ds["worst_psi"]) == float(ds["psi_worst"])
     assert float(ds["worst_drho"]) == 1.25 and int(ds["n_particles"]) == 64
-    np.testing.assert_array_equal(ds["x_worst"].values, ds["position"].values[
-        int(np.nanargmax(ds["psi"].values))])
+    np.testing.assert_array_equal(
+        ds["x_worst"].values, ds["position"].values[int(np.nanargmax(ds["psi"].values))]
+    )
     t = p1.add_tables(ds, "worst_case", "six_params")
     assert "table5_ours" in t and "table6_ours" in t
     for var in ds.data_vars.values():
@@ -218,8 +231,11 @@ def test_worst_case_method_choice_and_its_errors(tiny):
     with pytest.raises(ValueError, match="method = 'pso' takes its sizes"):
         worst_case(tiny, space, method="pso", budget=300, progress=False)
     wide = ParameterSpace.default(dphi1_deg=(-10.0, 10.0))
-    with pytest.raises(ValueError, match=r"dphi1_deg bounds \(-10, 10\) lie outside its "
-                       r"allowed range \[-5, 5\]"):
+    with pytest.raises(
+        ValueError,
+        match=r"dphi1_deg bounds \(-10, 10\) lie outside its "
+        r"allowed range \[-5, 5\]",
+    ):
         worst_case(tiny, wide, method="cmaes", progress=False)
 
 
@@ -249,13 +265,19 @@ def _fake_runs(curves, psi_star_run=(0, 0)):
     return xr.Dataset(
         {
             "best_so_far": (("optimizer", "seed", "simulation"), curves),
-            "wall_s": (("optimizer", "seed", "simulation"),
-                       np.broadcast_to(np.arange(1, n + 1) * 0.5, curves.shape).copy()),
+            "wall_s": (
+                ("optimizer", "seed", "simulation"),
+                np.broadcast_to(np.arange(1, n + 1) * 0.5, curves.shape).copy(),
+            ),
             "psi_best": (("optimizer", "seed"), curves[..., -1]),
             "x_best": (("optimizer", "seed", "parameter"), x),
         },
-        coords={"optimizer": ["a", "b"][:n_o], "seed": np.arange(n_s),
-                "simulation": np.arange(1, n + 1), "parameter": ["p"]},
+        coords={
+            "optimizer": ["a", "b"][:n_o],
+            "seed": np.arange(n_s),
+            "simulation": np.arange(1, n + 1),
+            "parameter": ["p"],
+        },
     )
 
 
@@ -268,8 +290,7 @@ def test_summary_counts_seeds_within_one_percent_and_simulations_to_reach_it():
     np.testing.assert_array_equal(t["frac_within"].sel(optimizer="a").values, [0.5, 1.0])
     np.testing.assert_array_equal(t["frac_within"].sel(optimizer="b").values, [0.0, 0.0])
     np.testing.assert_array_equal(t["sims_to_reach_median"].sel(optimizer="a").values, [2, 3])
-    np.testing.assert_array_equal(t["wall_to_reach_median"].sel(optimizer="a").values,
-                                  [1.0, 1.5])
+    np.testing.assert_array_equal(t["wall_to_reach_median"].sel(optimizer="a").values, [1.0, 1.5])
     assert np.isnan(t["sims_to_reach_median"].sel(optimizer="b").values).all()
     np.testing.assert_array_equal(t["psi_median"].sel(optimizer="a").values, [7.95, 9.975])
     with pytest.raises(ValueError, match=r"budgets \[5\] outside the runs' 1..4"):
@@ -280,21 +301,34 @@ def test_benchmark_runs_end_to_end_with_units_and_rejects_unknown_optimisers(tin
     cases = {"six_params": p1.cases()["six_params"]}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        ds = bench.run_benchmark(tiny, cases, budgets=[64, 100], seeds=2,
-                                 optimizers=["random", "cmaes_corners", "direct"],
-                                 parts_dir=tmp_path / "parts", progress=False)
+        ds = bench.run_benchmark(
+            tiny,
+            cases,
+            budgets=[64, 100],
+            seeds=2,
+            optimizers=["random", "cmaes_corners", "direct"],
+            parts_dir=tmp_path / "parts",
+            progress=False,
+        )
     assert ds.sizes["seed"] == 2 and ds.sizes["simulation"] == 100
     assert float(ds["psi_star"].sel(case="six_params")) == float(ds["psi_best"].max())
-    np.testing.assert_array_equal(ds["best_so_far"].sel(optimizer="direct", seed=0),
-                                  ds["best_so_far"].sel(optimizer="direct", seed=1))
+    np.testing.assert_array_equal(
+        ds["best_so_far"].sel(optimizer="direct", seed=0),
+        ds["best_so_far"].sel(optimizer="direct", seed=1),
+    )
     for var in ds.data_vars.values():
         assert "units" in var.attrs and "long_name" in var.attrs, var.name
     assert "git_revision" in ds.attrs and (tmp_path / "parts" / "six_params.nc").exists()
     with pytest.raises(ValueError, match=r"unknown optimiser\(s\) \['cma'\]"):
         bench.run_benchmark(tiny, cases, budgets=[100], seeds=1, optimizers=["cma"])
     with pytest.raises(ValueError, match="smaller than one population of 'cmaes_corners'"):
-        bench.run_benchmark(tiny, {"all": ParameterSpace.default()}, budgets=[100], seeds=1,
-                            optimizers=["cmaes_corners"])
+        bench.run_benchmark(
+            tiny,
+            {"all": ParameterSpace.default()},
+            budgets=[100],
+            seeds=1,
+            optimizers=["cmaes_corners"],
+        )
 
 
 def test_combined_benchmarks_recompute_the_best_known_worst_case_over_all_runs():
