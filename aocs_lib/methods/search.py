@@ -391,12 +391,15 @@ def _run_cmaes_edges(
     steps=(0.03, 0.1, 0.25),
     popsize=None,
     sigma0=0.05,
+    sigma_global=0.3,
     tolfun=1e-6,
     inc_popsize=2,
 ):
     """The 2^d corners; then the edges of the ``top`` best corners (each parameter alone
-    moved inward by each of ``steps``); then IPOP-CMA-ES with a small ``sigma0`` whose
-    restart ``r`` starts at the ``r``-th best of all those points."""
+    moved inward by each of ``steps``); then IPOP-CMA-ES, restarts alternating between
+    local (even ``r``: from the ``r/2``-th best of those points, step ``sigma0``) and global
+    (odd ``r``: from a uniform random start, step ``sigma_global``), so that an interior
+    maximum far from every corner is not missed for ever."""
     corners = corner_points(n_dim)
     evaluate.stage = "corners"
     v_c = evaluate(corners)
@@ -409,8 +412,13 @@ def _run_cmaes_edges(
     lam = _cma_popsize(n_dim, popsize)
     for r in range(10**6):
         (child,) = _children(rng, 1)
-        evaluate.stage = f"cma {r}"
-        _cma_run(evaluate, n_dim, child, starts[order[r % order.size]], sigma0, lam, tolfun)
+        if r % 2:  # global: the worst case may be inside, far from every corner
+            evaluate.stage = f"cma {r} (global)"
+            x0, sigma = child.random(n_dim), sigma_global
+        else:
+            evaluate.stage = f"cma {r}"
+            x0, sigma = starts[order[(r // 2) % order.size]], sigma0
+        _cma_run(evaluate, n_dim, child, x0, sigma, lam, tolfun)
         lam *= inc_popsize
 
 
@@ -536,8 +544,9 @@ OPTIMIZERS = _optimizers(
         "cmaes_edges",
         _run_cmaes_edges,
         "the 2^d corners, then the edges of the 3 best (each parameter alone moved inward by "
-        "3, 10 and 25 % of its range), then IPOP-CMA-ES (sigma0 = 0.05 of the range) "
-        "restarted from the best, second best, ... of those points",
+        "3, 10 and 25 % of its range), then IPOP-CMA-ES, restarts alternating local (from the "
+        "best, second best, ... of those points, sigma0 = 0.05 of the range) and global "
+        "(uniform random start, sigma0 = 0.3)",
         _corner_population,
         corner_starts=True,
     ),
