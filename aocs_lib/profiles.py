@@ -56,15 +56,20 @@ class EnsembleSizes:
 
 @dataclass(frozen=True)
 class WorstCaseSizes:
-    """Particle-swarm worst-case search.
+    """Worst-case search: which method, and how much of it.
 
-    ``n_particles`` maps the number of free parameters to the swarm size; a dimension
-    not listed takes ``10 + 2 d`` particles.
+    ``method = "pso"`` (P1 §6): ``n_particles`` maps the number of free parameters to
+    the swarm size (a dimension not listed takes ``10 + 2 d`` particles), ``max_iter``
+    caps the iterations, ``restarts`` independent swarms are run and the best kept.
+    Any other method (a key of :data:`aocs_lib.methods.search.OPTIMIZERS`) runs
+    ``budget`` simulations.
     """
 
     n_particles: MappingProxyType
     max_iter: int
     restarts: int
+    method: str = "pso"
+    budget: int | None = None
 
     def particles(self, dim: int) -> int:
         """Swarm size for ``dim`` free parameters."""
@@ -133,7 +138,9 @@ PROFILES = MappingProxyType(
             nominal_timeseries_s=20.0,
             design=DesignSizes(n_particles=24, max_iter=150),
             ensemble=EnsembleSizes(n=None, n_timeseries=256, timeseries_s=60.0, sobol_n=512),
-            worst_case=WorstCaseSizes(MappingProxyType({}), max_iter=150, restarts=4),
+            worst_case=WorstCaseSizes(
+                MappingProxyType({}), max_iter=150, restarts=4, method="cmaes_edges", budget=1000
+            ),
             reconstruct=ReconstructSizes(
                 constant=DESizes(popsize=20, maxiter=400, n_starts=3),
                 euler=DESizes(popsize=20, maxiter=400, n_starts=4),
@@ -147,7 +154,13 @@ PROFILES = MappingProxyType(
             nominal_timeseries_s=60.0,
             design=DesignSizes(n_particles=6, max_iter=5),
             ensemble=EnsembleSizes(n=256, n_timeseries=32, timeseries_s=60.0, sobol_n=16),
-            worst_case=WorstCaseSizes(MappingProxyType({6: 8, 7: 8}), max_iter=5, restarts=1),
+            worst_case=WorstCaseSizes(
+                MappingProxyType({6: 8, 7: 8}),
+                max_iter=5,
+                restarts=1,
+                method="cmaes_edges",
+                budget=300,
+            ),
             reconstruct=ReconstructSizes(
                 constant=DESizes(popsize=12, maxiter=200, n_starts=2),
                 euler=DESizes(popsize=15, maxiter=200, n_starts=3),

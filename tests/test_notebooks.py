@@ -23,12 +23,18 @@ PRODUCTS = {
     "03_ensembles": ("ensembles.nc", lambda ds: np.all(np.asarray(ds.psi_max) >= 0)),
     "04_pso_worst_case": ("worst_case.nc", lambda ds: np.all(np.asarray(ds.psi_worst) >= 0)),
     "05_bugsat1": ("bugsat1.nc", lambda ds: ds.sizes["interval"] >= 1),
+    "06_worst_case_search": (
+        "search_benchmark.nc",
+        lambda ds: bool((ds.psi_star >= ds.psi_best.max(("optimizer", "seed"))).all()),
+    ),
     "07_fidelity": ("fidelity.nc", lambda ds: ds.sizes["variant"] >= 7),
 }
 
 
 #: results that must stay bit-identical to main 999be83 at profile quick: that main's
-#: scenario is today's variant beyond_p1, whose Datasets are <study>-beyond_p1.nc
+#: scenario is today's variant beyond_p1, whose Datasets are <study>-beyond_p1.nc. Its
+#: worst case is no longer compared: beyond P1 now searches with cmaes_edges (issue 15,
+#: docs/worst_case.md), not main's restarted swarm
 REGRESSION = {
     "nominal-beyond_p1.nc": ("nominal.nc", ("psi",)),
     "corners-beyond_p1.nc": ("corners.nc", ("psi", "psi_nominal", "main_effect")),
@@ -36,7 +42,6 @@ REGRESSION = {
         "ensembles.nc",
         ("psi_max", "psi_median", "table4_ours", "ecss_mixed", "sobol_total_order"),
     ),
-    "worst_case-beyond_p1.nc": ("pso.nc", ("psi_worst", "x_worst", "restart_psi_worst")),
     "bugsat1.nc": (
         "bugsat1.nc",
         ("omega", "psi", "alpha", "sigma_J", "delta_S", "mu", "mu_sigma", "alpha_k"),

@@ -41,14 +41,21 @@ def test_p1_box_is_its_table_2_and_the_cases_fix_drho_at_its_upper_bound():
         p1.space(0.0)
 
 
-def test_p1_profile_uses_table_5_swarms_at_full_size_only():
+def test_p1_methods_search_with_one_table_5_swarm_beyond_p1_with_the_library_search():
     t5 = p1.reference()["table5"]
     full = p1.profile("paper").worst_case
+    assert full.method == "pso" and full.restarts == 1
     assert full.particles(6) == t5["six_params"]["n_particles"] == 24
     assert full.particles(7) == t5["seven_params"]["n_particles"] == 35
     assert full.max_iter == 150
-    assert p1.profile("quick") == aocs_lib.profile("quick")
-    assert aocs_lib.profile("paper").worst_case.particles(7) == 24  # the library's own rule
+    quick = p1.profile("quick").worst_case
+    assert quick.method == "pso" and quick.particles(7) == aocs_lib.profile(
+        "quick"
+    ).worst_case.particles(7)
+    for name in ("paper", "quick"):
+        assert p1.profile(name, "beyond_p1") == aocs_lib.profile(name)
+    assert aocs_lib.profile("paper").worst_case.method == "cmaes_edges"
+    assert aocs_lib.profile("paper").worst_case.budget == 1000
 
 
 def test_table3_sets_the_worst_corner_beside_p1(corners):

@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 import xarray as xr
 
+import aocs_lib
 from aocs_lib.methods.sampling import ParameterSpace
+from aocs_lib.papers import p1
 from aocs_lib.profiles import EnsembleSizes, WorstCaseSizes
 from aocs_lib.studies import ensembles as ens_mod
 from aocs_lib.studies import worst_case as wc_mod
@@ -215,8 +217,12 @@ def test_worst_case_restarts_keep_the_best_swarm(tiny):
 
 
 def test_worst_case_sizes_come_from_the_profile(tiny):
+    sizes = aocs_lib.profile("quick").worst_case
     quick = worst_case(tiny, profile="quick", seed=1, progress=False)
-    assert int(quick["n_particles"]) == 8 and int(quick["max_iter"]) == 5
+    assert str(quick["method"].values) == sizes.method
+    assert int(quick["n_evaluations"]) == sizes.budget
+    swarm = worst_case(tiny, profile=p1.profile("quick"), seed=1, progress=False)  # P1's
+    assert int(swarm["n_particles"]) == 8 and int(swarm["max_iter"]) == sizes.max_iter
     with pytest.raises(ValueError, match="profile = 'quik'"):
         worst_case(tiny, profile="quik", progress=False)
 

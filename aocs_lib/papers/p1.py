@@ -115,23 +115,25 @@ def case_of(space_: ParameterSpace) -> str:
 
 
 def profile(name, variant: str | None = None) -> Profile:
-    """The library's profile with P1's swarm sizes at full size (table 5: particles per
-    number of free parameters and the iteration cap).
+    """The library's profile refined for P1's scenario.
 
-    P1's methods (``variant=None``) search with one swarm, as P1 did; ``beyond_p1`` keeps
-    the library's independent restarts (one swarm can stop on a local maximum).
+    P1's methods (``variant=None``) search the worst case with one particle swarm, as
+    P1 did, at full size with P1's swarm sizes (table 5: particles per number of free
+    parameters and the iteration cap). ``beyond_p1`` keeps the library's search (the
+    optimiser the benchmark of ``docs/worst_case.md`` supports, under its budget).
     """
     base = library_profile(name)
-    if base.name != "paper":
+    if variant is not None:
         return base
-    t5 = reference()["table5"]
-    dims = {"six_params": 6, "seven_params": 7}
-    wc = dataclasses.replace(
-        base.worst_case,
-        n_particles=MappingProxyType({dims[c]: int(t5[c]["n_particles"]) for c in CASES}),
-        max_iter=int(t5["seven_params"]["max_iter"]),
-        restarts=1 if variant is None else base.worst_case.restarts,
-    )
+    wc = dataclasses.replace(base.worst_case, method="pso", restarts=1)
+    if base.name == "paper":
+        t5 = reference()["table5"]
+        dims = {"six_params": 6, "seven_params": 7}
+        wc = dataclasses.replace(
+            wc,
+            n_particles=MappingProxyType({dims[c]: int(t5[c]["n_particles"]) for c in CASES}),
+            max_iter=int(t5["seven_params"]["max_iter"]),
+        )
     return dataclasses.replace(base, worst_case=wc)
 
 

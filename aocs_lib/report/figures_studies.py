@@ -1,4 +1,5 @@
-"""Figures of the studies beyond P1's own: corner ψ with factorial effects, PSO convergence.
+"""Figures of the studies beyond P1's own: corner ψ with factorial effects, PSO convergence,
+the worst-case search benchmark.
 
 Built on ``matplotlib.figure.Figure`` (no pyplot state), like :mod:`aocs_lib.plots`.
 """
@@ -11,7 +12,7 @@ import numpy as np
 import xarray as xr
 from matplotlib.figure import Figure
 
-__all__ = ["corner_effects", "pso_convergence", "spread_strips"]
+__all__ = ["corner_effects", "pso_convergence", "search_benchmark", "spread_strips"]
 
 
 def corner_effects(ds: xr.Dataset) -> Figure:
@@ -63,29 +64,38 @@ def corner_effects(ds: xr.Dataset) -> Figure:
 
 
 def pso_convergence(results: Mapping[str, xr.Dataset]) -> Figure:
-    """Best ψ so far and the spread of the swarm per iteration, one line per case.
+    """Best ψ so far against the simulations spent, one line per search, and for the
+    particle swarms the spread of the swarm per iteration.
 
     Parameters
     ----------
     results : mapping of label to Dataset
-        Outputs of :func:`aocs_lib.studies.pso_worst_case`.
+        Outputs of :func:`aocs_lib.studies.worst_case.worst_case`, by any method (a
+        swarm's iteration ``i`` has spent ``n_particles * (i + 1)`` simulations).
     """
     fig = Figure(figsize=(11, 4), layout="constrained")
     ax_b, ax_s = fig.subplots(1, 2)
     for label, ds in results.items():
+        if "simulation" in ds.dims:  # a search method: every simulation in order
+            n = np.arange(1, ds.sizes["simulation"] + 1)
+            ax_b.plot(n, ds["best_so_far"].values, label=f"{label} ({ds['method'].item()})")
+            continue
         it = ds["iteration"].values
-        ax_b.plot(it, ds["best_value"].values, label=label)
+        ax_b.plot(
+            int(ds["n_particles"]) * (it + 1), ds["best_value"].values, label=f"{label} (pso)"
+        )
         span = (ds["position"] - ds["lower"]) / (ds["upper"] - ds["lower"])
         spread = (span.max("particle") - span.min("particle")).max("parameter")
         ax_s.semilogy(it, np.maximum(spread.values, 1e-6), label=label)
-    ax_b.set(xlabel="iteration", ylabel="best ψ so far [deg]", title="swarm best")
+    ax_b.set(xlabel="simulations", ylabel="best ψ so far [deg]", title="best found", xscale="log")
     ax_s.set(
-        xlabel="iteration",
+        xlabel="swarm iteration",
         ylabel="largest normalised spread",
         title="swarm diameter (1 = whole box)",
     )
     for ax in (ax_b, ax_s):
-        ax.legend(fontsize="small")
+        if ax.lines:
+            ax.legend(fontsize="small")
     ax_b.set_label("best")
     ax_s.set_label("spread")
     return fig
@@ -146,4 +156,69 @@ def spread_strips(values, marks=None, x_label="ψ [deg]") -> Figure:
     ax.legend(fontsize="small", loc="lower right", ncols=2)
     ax.grid(axis="x", alpha=0.3)
     ax.set_label("spread")
+
+
+def search_benchmark(ds: xr.Dataset, highlight: str | None = None, budget: int = 300) -> Figure:
+    """Best ψ against simulations spent, median and quartiles over seeds per optimiser,
+    and the fraction of seeds within ``tol`` of the best-known worst case.
+
+    Parameters
+    ----------
+    ds : Dataset
+        Output of :func:`aocs_lib.methods.search_benchmark.run_benchmark`
+        (``best_so_far`` over case, optimizer, seed, simulation; ``psi_star``, ``tol``).
+    highlight : str, optional
+        An optimiser drawn thicker (the default method).
+    budget : int
+        A budget marked by a vertical line [simulations].
+
+    Returns
+    -------
+    Figure
+        One column per case: axes ``"best psi <case>"`` (log simulations; dashed:
+        ψ*, dotted: (1 - tol) ψ*) and ``"within tol <case>"``.
+    """
+    cases = [str(c) for c in ds["case"].values]
+    fig = Figure(figsize=(6.5 * len(cases), 8), layout="constrained")
+    axes = np.atleast_2d(fig.subplots(2, len(cases), squeeze=False))
+    tol = float(ds["tol"]) if "tol" in ds else 0.01
+    sims = ds["simulation"].values
+    colours = {str(o): f"C{k % 10}" for k, o in enumerate(ds["optimizer"].values)}
+    for col, case in enumerate(cases):
+        sub = ds.sel(case=case)
+        star = float(sub["psi_star"])
+        ax_b, ax_f = axes[0, col], axes[1, col]
+        for opt in sub["optimizer"].values:
+            curve = sub["best_so_far"].sel(optimizer=opt)
+            q = np.nanquantile(curve.values, [0.25, 0.5, 0.75], axis=0)
+            lw = 2.8 if str(opt) == highlight else 1.3
+            c = colours[str(opt)]
+            ax_b.plot(sims, q[1], color=c, lw=lw, label=str(opt))
+            ax_b.fill_between(sims, q[0], q[2], color=c, alpha=0.12, lw=0)
+            frac = (curve >= (1 - tol) * star).mean("seed")
+            ax_f.plot(sims, frac.values, color=c, lw=lw, label=str(opt))
+        ax_b.axhline(star, color="k", ls="--", lw=1)
+        ax_b.axhline((1 - tol) * star, color="k", ls=":", lw=1)
+        lo = np.nanquantile(sub["best_so_far"].isel(simulation=min(49, sims.size - 1)), 0.25)
+        ax_b.set_ylim(max(0.0, lo - 2.0), star * 1.03)
+        ax_b.set(
+            xscale="log",
+            xlabel="simulations",
+            ylabel="best ψ so far [deg]",
+            title=f"{case}: median and quartiles over {sub.sizes['seed']} seeds; ψ* = {star:.2f}°",
+        )
+        ax_f.axhline(0.95, color="0.5", lw=0.8)
+        ax_f.set(
+            xscale="log",
+            xlabel="simulations",
+            ylim=(-0.02, 1.02),
+            ylabel=f"fraction of seeds within {100 * tol:g} % of ψ*",
+            title=f"{case}: found the worst case",
+        )
+        for ax in (ax_b, ax_f):
+            if sims[0] <= budget <= sims[-1]:
+                ax.axvline(budget, color="0.6", lw=0.8, ls="-.")
+        ax_b.set_label(f"best psi {case}")
+        ax_f.set_label(f"within tol {case}")
+    axes[1, 0].legend(fontsize="small", ncols=2, loc="upper left")
     return fig

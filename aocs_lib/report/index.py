@@ -57,6 +57,8 @@ PRODUCTS = {
     "03_ensembles": "ensembles.nc",
     "04_pso_worst_case": "worst_case.nc",
     "05_bugsat1": "bugsat1.nc",
+    "06_worst_case_search": "search_benchmark.nc",
+    "07_fidelity": "fidelity.nc",
 }
 
 #: the notebooks of a checkout (absent in an installed wheel)
