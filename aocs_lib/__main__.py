@@ -13,6 +13,10 @@
     One notebook through papermill (what ``make`` does per notebook).
 ``index REPORTS RESULTS OUTPUT``
     The HTML index of a batch run.
+``store verify STORE`` / ``store repair STORE``
+    Check an ensemble zarr store (every chunk present and readable, counts and
+    checksums consistent), or cut a damaged one back to its sound chunks so that the
+    next run recomputes the rest (``docs/reliability.md``).
 
 SCENARIO is a shipped scenario's name (``drobysheva2025``, ``cubesat3u``) or the path of
 a TOML file.
@@ -136,6 +140,30 @@ def cmd_index(a) -> int:
     return 0
 
 
+def cmd_store(a) -> int:
+    from aocs_lib.io import LockHeldError
+    from aocs_lib.methods import ensemble
+
+    try:
+        if a.action == "verify":
+            check = ensemble.verify_store(a.store)
+            print(check.describe())
+            return 0 if check.ok else 1
+        check = ensemble.repair_store(a.store)
+    except (OSError, ValueError, LockHeldError) as e:
+        print(f"store {a.action}: {e}", file=sys.stderr)
+        return 2
+    if check.ok and not check.legacy:
+        print(f"{check.describe()}; nothing to repair")
+    else:
+        print(
+            f"{check.describe()}\nrepaired: kept {check.sound} of {check.members_done} "
+            "member(s); rerun the ensemble (the study, or ensemble.run with the same "
+            "arguments) to recompute the rest"
+        )
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m aocs_lib", description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -175,6 +203,11 @@ def main(argv=None) -> int:
     i.add_argument("output")
     i.add_argument("--no-paper", action="store_true", help="expect no paper table or figure")
     i.set_defaults(func=cmd_index)
+
+    st = sub.add_parser("store", help="verify or repair an ensemble zarr store")
+    st.add_argument("action", choices=("verify", "repair"))
+    st.add_argument("store", help="the .zarr folder")
+    st.set_defaults(func=cmd_store)
 
     a = ap.parse_args(argv)
     return a.func(a)

@@ -1,23 +1,46 @@
-"""Results as data (SPEC §7): provenance attrs and netCDF writing, for every study.
+"""Results as data (SPEC §7): provenance attrs, netCDF writing, atomic files and locks.
 
 Every Dataset the workbench writes goes through :func:`write_netcdf` (netCDF-4 via
 h5netcdf, whose HDF5 backend h5py is pinned in the lock) and carries the attrs of
 :func:`provenance`. Files shipped with the package (scenarios, designs, the papers'
 printed values, the BugSat-1 set) are found by :func:`data_path`, through
 ``importlib.resources``, so an installed wheel finds them as a checkout does.
+
+Every file the workbench produces is written atomically (:func:`atomic_path`,
+:func:`atomic_write_text`): into a temporary file beside the target, flushed to disk,
+then renamed over it, so a reader (or a crash) sees the old file or the new one, never
+half of one. A store that a run appends to is held with :func:`exclusive_lock` (see
+``docs/reliability.md``).
 """
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
+import errno
+import fcntl
 import functools
 import importlib.resources
+import json
+import os
+import secrets
+import socket
 import subprocess
 from pathlib import Path
 
 import xarray as xr
 
-__all__ = ["data_path", "git_revision", "open_netcdf", "provenance", "write_netcdf"]
+__all__ = [
+    "LockHeldError",
+    "atomic_path",
+    "atomic_write_text",
+    "data_path",
+    "exclusive_lock",
+    "git_revision",
+    "open_netcdf",
+    "provenance",
+    "write_netcdf",
+]
 
 
 def data_path(*parts: str) -> Path:
@@ -80,17 +103,212 @@ def provenance(scenario=None, **extra) -> dict:
 
 
 def write_netcdf(ds: xr.Dataset, path) -> Path:
-    """Write ``ds`` as netCDF-4 with h5netcdf (object and unicode arrays as strings)."""
+    """Write ``ds`` as netCDF-4 with h5netcdf (object and unicode arrays as strings).
+
+    Atomic (:func:`atomic_path`): an existing file is replaced only by a complete one.
+    """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     out = ds.copy()
     for name, var in out.variables.items():
         if var.dtype.kind in "OU":
             out[name] = var.astype(str)
-    out.to_netcdf(path, engine="h5netcdf", invalid_netcdf=False)
+    with atomic_path(path) as tmp:
+        out.to_netcdf(tmp, engine="h5netcdf", invalid_netcdf=False)
     return path
 
 
 def open_netcdf(path) -> xr.Dataset:
     """Open a file written by :func:`write_netcdf`."""
     return xr.open_dataset(path, engine="h5netcdf")
+
+
+# --------------------------------------------------------------------------- atomic files
+def _parent_dir(path: Path) -> Path:
+    """The folder of ``path``, created if missing; a clear error if a file is in the way."""
+    parent = path.parent
+    for p in (parent, *parent.parents):
+        if p.exists():
+            if not p.is_dir():
+                raise NotADirectoryError(
+                    errno.ENOTDIR, f"cannot write {path}: {p} is a file, not a folder"
+                )
+            break
+    parent.mkdir(parents=True, exist_ok=True)
+    return parent
+
+
+def _fsync_dir(folder: Path) -> None:
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:  # pragma: no cover - a platform without directory fds
+        return
+    try:
+        os.fsync(fd)
+    except OSError:  # pragma: no cover - some file systems refuse; the rename still happened
+        pass
+    finally:
+        os.close(fd)
+
+
+@contextlib.contextmanager
+def atomic_path(path):
+    """Write a file atomically: yield a temporary path beside ``path``, then rename it.
+
+    The body writes the complete file at the yielded path (any writer that takes a
+    path: ``to_netcdf``, ``savefig``, ``open``). On success the file is flushed to disk
+    and renamed over ``path`` (``os.replace``, atomic on POSIX within one folder); on
+    an exception the temporary file is removed and ``path`` is untouched. The
+    temporary name starts with ``.`` and ends with ``.tmp``, so no ``*.nc`` /
+    ``*.ipynb`` / ``*.json`` glob of a reader picks it up.
+
+    Raises
+    ------
+    NotADirectoryError
+        A file stands where a folder of ``path`` should be (the path named).
+    """
+    path = Path(path)
+    parent = _parent_dir(path)
+    tmp = parent / f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
+    try:
+        yield tmp
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+    _fsync_dir(parent)
+
+
+def atomic_write_text(path, text: str, encoding: str = "utf-8") -> Path:
+    """``Path(path).write_text(text)``, atomically (:func:`atomic_path`)."""
+    path = Path(path)
+    with atomic_path(path) as tmp, open(tmp, "x", encoding=encoding) as f:
+        f.write(text)
+    return path
+
+
+# --------------------------------------------------------------------------- locks
+class LockHeldError(RuntimeError):
+    """Another process holds the lock of a store; the message names it (PID, host)."""
+
+
+def _lock_record(what: str) -> dict:
+    return {
+        "pid": os.getpid(),
+        "host": socket.gethostname(),
+        "started": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        "what": what,
+    }
+
+
+def _read_record(fd) -> dict:
+    try:
+        raw = os.pread(fd, 4096, 0).decode("utf-8", "replace")
+    except OSError:
+        return {}
+    if not raw.strip():
+        return {}
+    try:
+        rec = json.loads(raw)
+    except ValueError:
+        return {"unreadable": raw[:200]}
+    return rec if isinstance(rec, dict) else {"unreadable": raw[:200]}
+
+
+def _holder(rec: dict) -> str:
+    if not rec or "unreadable" in rec:
+        return "another process (its lock file names none)"
+    me = " (this process)" if rec.get("pid") == os.getpid() and _same_host(rec) else ""
+    return f"PID {rec.get('pid')}{me} on host {rec.get('host')!r} since {rec.get('started')}"
+
+
+def _same_host(rec: dict) -> bool:
+    return rec.get("host") == socket.gethostname()
+
+
+def _pid_alive(pid) -> bool:
+    try:
+        os.kill(int(pid), 0)
+    except (OSError, ValueError, TypeError, OverflowError):
+        return False
+    return True
+
+
+@contextlib.contextmanager
+def exclusive_lock(target, what: str = "", warn=None):
+    """Hold an exclusive lock on ``target`` (a store) for the duration of the block.
+
+    The lock is a POSIX ``flock`` on ``<target>.lock`` beside it, which records the
+    holder's PID, host and start time. A second holder, in this process or another,
+    is refused at once with :class:`LockHeldError` naming the holder. The kernel drops
+    an ``flock`` when its process dies, so the lock of a killed run (SIGKILL, a crash)
+    is taken over; when its file names a process on this host, ``warn`` (default
+    :func:`warnings.warn`) says whose lock was recovered. A lock file left by a process
+    on *another* host is refused (file locks may not reach across hosts on a shared
+    file system); the message says to delete the file once that run is over.
+
+    The lock file is removed on release.
+
+    Raises
+    ------
+    LockHeldError
+        The store is in use (or its lock names another host).
+    """
+    import warnings
+
+    warn = warnings.warn if warn is None else warn
+    lock = Path(str(target) + ".lock")
+    _parent_dir(lock)
+    while True:
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            rec = _read_record(fd)
+            os.close(fd)
+            if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                raise
+            raise LockHeldError(
+                f"{target} is in use by {_holder(rec)} (lock file {lock}); wait for that "
+                "run to finish, or give this run another store"
+            ) from None
+        # the holder may have released (and unlinked) the file between our open and flock
+        try:
+            same = os.stat(lock).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    try:
+        old = _read_record(fd)
+        if old and not _same_host(old) and "unreadable" not in old:
+            raise LockHeldError(
+                f"{target}: its lock file {lock} names PID {old.get('pid')} on host "
+                f"{old.get('host')!r} (since {old.get('started')}), which cannot be checked "
+                "from here; if that run is over, delete the lock file and rerun"
+            )
+        if old:
+            state = "still running" if _pid_alive(old.get("pid")) else "no longer running"
+            warn(
+                f"{target}: recovered the lock left by {_holder(old)} ({state}, no longer "
+                "holding it): that run ended without releasing it (killed or crashed)",
+                stacklevel=3,
+            )
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, json.dumps(_lock_record(what or str(target))).encode(), 0)
+        os.fsync(fd)
+    except BaseException:
+        os.close(fd)
+        raise
+    try:
+        yield lock
+    finally:
+        try:
+            if os.stat(lock).st_ino == os.fstat(fd).st_ino:
+                os.unlink(lock)
+        except OSError:
+            pass
+        os.close(fd)

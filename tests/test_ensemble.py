@@ -81,8 +81,12 @@ def test_half_written_chunk_is_cut_back_on_resume(tiny, space, tmp_path):
     store = tmp_path / "e.zarr"
     full = ensemble.run(tiny, space, 8, seed=1, chunk=4, store=store, progress=False)
     ref = _data(full)
-    # pretend the second chunk's data landed but its commit marker did not
-    zarr.open_group(str(store), mode="r+").attrs["members_done"] = 4
+    # pretend the second chunk's data landed but its commit (marker and checksum, one
+    # attribute write) did not
+    group = zarr.open_group(str(store), mode="r+", use_consolidated=False)
+    group.attrs.update(
+        {"members_done": 4, "chunk_digests": group.attrs["chunk_digests"][:1]}
+    )
     again = ensemble.run(tiny, space, 8, seed=1, chunk=4, store=store, progress=False)
     xr.testing.assert_identical(_data(again), ref)
 

@@ -20,6 +20,24 @@ sampler, space or time-series setting is refused with ``ValueError``); arrays lo
 than ``members_done`` (a chunk interrupted half-written) are cut back before
 appending.
 
+Reliability (``docs/reliability.md``)
+-------------------------------------
+- *One writer*: :func:`run` holds :func:`aocs_lib.io.exclusive_lock` on the store
+  (``<store>.lock``) while it reads or writes it; a second run on the same store is
+  refused at once with :class:`~aocs_lib.io.LockHeldError` naming the holder's PID.
+- *Verified on open*: every commit records, in the same attribute write as
+  ``members_done``, a checksum of the committed chunk's data (``chunk_digests``); the
+  arrays and their dimensions (``arrays``) and a checksum of the arrays without
+  ``member`` (``static_digest``) are recorded at the first commit. Before resuming,
+  :func:`verify_store` checks that every array's metadata is there, every chunk file up
+  to ``members_done`` exists and decodes, the lengths agree with ``members_done`` and
+  ``n``, and the data agree with the checksums. A damaged store is refused with
+  :class:`StoreDamagedError` naming what is wrong; ``run(..., repair=True)`` or
+  :func:`repair_store` (``python -m aocs_lib store repair STORE``) keeps the sound
+  prefix of chunks and the run recomputes the rest (bit-identical: members are drawn
+  and seeded by index).
+- A finished store gets consolidated metadata (one read to open it, no warning).
+
 Diverged members are kept with ``status = 1`` and never dropped (STYLE: Monte Carlo
 lessons). With ``noise = "per_member"`` each member gets realisation
 ``noise_member`` = its global index, so it reruns alone from its stored row.
@@ -27,7 +45,12 @@ lessons). With ``noise = "per_member"`` each member gets realisation
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
 import json
+import math
+import warnings
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -36,15 +59,32 @@ import xarray as xr
 import zarr
 from tqdm.auto import tqdm
 
-from aocs_lib.io import provenance
+from aocs_lib.io import LockHeldError, exclusive_lock, provenance
 from aocs_lib.methods.sampling import ParameterSpace
 from aocs_lib.sim.scenario import Scenario
 from aocs_lib.sim.simulate import simulate
 
-__all__ = ["run", "space_json", "store_identity"]
+__all__ = [
+    "LockHeldError",
+    "StoreCheck",
+    "StoreDamagedError",
+    "repair_store",
+    "run",
+    "space_json",
+    "store_identity",
+    "verify_store",
+]
 
 #: attrs that must agree between a store and the run that wants to resume it
 IDENTITY_KEYS = ("scenario_digest", "seed", "n", "sampler", "space", "timeseries_s")
+
+#: layout version of the store: 2 adds ``chunk_digests``, ``arrays``, ``static_digest``
+#: and writes every chunk file (also one that holds only the fill value)
+STORE_FORMAT = 2
+
+#: the arrays every ensemble store has (a store written before format 2 is checked
+#: against these)
+CORE_ARRAYS = ("member", "psi", "psi_alpha", "psi_beta", "psi_gamma", "status", "k_omega", "k_d")
 
 
 def space_json(space: ParameterSpace) -> str:
@@ -102,13 +142,324 @@ def _check_args(n, chunk, timeseries):
         raise ValueError(f"timeseries = {timeseries} must be None or a positive interval [s]")
 
 
-def _open_existing(store: Path, identity: dict) -> int:
-    """Check a store's identity; cut back a half-written chunk; return members done."""
+class StoreDamagedError(ValueError):
+    """An ensemble store failed :func:`verify_store`; the message lists what is wrong
+    and how to repair it (``problems`` holds the list, ``check`` the full result)."""
+
+    def __init__(self, message, check=None):
+        super().__init__(message)
+        self.check = check
+        self.problems = list(check.problems) if check is not None else []
+
+
+@dataclass
+class StoreCheck:
+    """What :func:`verify_store` found.
+
+    Attributes
+    ----------
+    store : Path
+    attrs : dict
+        The group attrs (empty when unreadable).
+    members_done : int
+        The commit marker as stored.
+    sound : int
+        Members in the leading chunks that passed every check (what a repair keeps).
+    problems : list of str
+        Every failed check, naming the array, chunk file or attribute.
+    legacy : bool
+        Written before store format 2 (no checksums): checked for structure only.
+    repairable : bool
+        False when the group metadata itself is unreadable (the store's identity cannot
+        be told, so it is never rewritten).
+    """
+
+    store: Path
+    attrs: dict = field(default_factory=dict)
+    members_done: int = 0
+    sound: int = 0
+    problems: list = field(default_factory=list)
+    legacy: bool = False
+    repairable: bool = True
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+    def describe(self) -> str:
+        head = f"store {self.store}"
+        if self.ok:
+            n = self.attrs.get("n")
+            of = f" of {n}" if n is not None and n != self.members_done else ""
+            state = "" if not of else ", partial: the run resumes after them"
+            return f"{head}: sound ({self.members_done}{of} members committed{state})"
+        lines = "\n  - ".join(self.problems)
+        return f"{head} is damaged:\n  - {lines}"
+
+
+def _open_group(store: Path, mode="r"):
+    return zarr.open_group(str(store), mode=mode, use_consolidated=False)
+
+
+def _is_int(x) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool)
+
+
+def _member_axis(arr) -> int | None:
+    dims = tuple(arr.metadata.dimension_names or ())
+    return dims.index("member") if "member" in dims else None
+
+
+def _values(arr, axis, a, b):
+    sel = tuple(slice(a, b) if i == axis else slice(None) for i in range(arr.ndim))
+    return np.asarray(arr[sel])
+
+
+def _update_digest(h, name: str, v: np.ndarray) -> None:
+    v = np.ascontiguousarray(v)
+    h.update(f"{name}|{v.dtype.str}|{v.shape}|".encode())
+    if v.dtype.kind == "O":
+        h.update(json.dumps(v.tolist(), default=str).encode())
+    else:
+        h.update(v.tobytes())
+
+
+def _piece_digest(arrays: dict, a: int, b: int) -> str:
+    """Checksum of members ``a .. b-1`` of every array with dimension ``member``."""
+    h = hashlib.sha256()
+    for name in sorted(arrays):
+        arr = arrays[name]
+        _update_digest(h, name, _values(arr, _member_axis(arr), a, b))
+    return h.hexdigest()[:16]
+
+
+def _static_digest(arrays: dict) -> str:
+    """Checksum of every array without dimension ``member`` (labels, the time axis)."""
+    h = hashlib.sha256()
+    for name in sorted(arrays):
+        _update_digest(h, name, np.asarray(arrays[name][...]))
+    return h.hexdigest()[:16]
+
+
+def _chunk_files(store: Path, name: str, arr, axis: int, a: int, b: int) -> list[Path]:
+    """The chunk files that hold members ``a .. b-1`` of ``arr``."""
+    chunks = arr.chunks
+    ranges = []
+    for i in range(arr.ndim):
+        if i == axis:
+            ranges.append(range(a // chunks[i], (b - 1) // chunks[i] + 1))
+        else:
+            ranges.append(range(max(1, math.ceil(arr.shape[i] / chunks[i]))))
+    import itertools
+
+    return [
+        store / name / arr.metadata.encode_chunk_key(idx) for idx in itertools.product(*ranges)
+    ]
+
+
+def verify_store(store, identity: dict | None = None) -> StoreCheck:
+    """Check an ensemble store without changing it.
+
+    Checks, each failure named in :attr:`StoreCheck.problems`: the group metadata and
+    attrs are readable; ``n``, ``chunk`` and ``members_done`` are integers with
+    ``0 <= members_done <= n``; one checksum per committed chunk; every recorded array
+    has its metadata; every array with dimension ``member`` holds at least
+    ``members_done`` members; every chunk file up to ``members_done`` exists and
+    decodes; the ``member`` coordinate is ``0 .. members_done-1``; each chunk's data
+    agree with the checksum recorded when it was committed. A store written before
+    format 2 (no checksums, :attr:`StoreCheck.legacy`) gets the structural checks.
+
+    Parameters
+    ----------
+    store : path
+        The zarr store (folder).
+    identity : dict, optional
+        :func:`store_identity` of the run that wants the store: a store of another run
+        raises ``ValueError`` (it is foreign, not damaged).
+
+    Raises
+    ------
+    FileNotFoundError
+        ``store`` is not a folder.
+    ValueError
+        ``store`` is not a zarr store, or (with ``identity``) belongs to another run.
+    """
+    store = Path(store)
+    if not store.is_dir():
+        raise FileNotFoundError(f"ensemble store {store} not found (or not a folder)")
+    check = StoreCheck(store)
+    root = store / "zarr.json"
+    if not root.exists():
+        raise ValueError(
+            f"{store} exists but is not a zarr ensemble store (no {root.name}); use another "
+            "store path, or move this folder away"
+        )
     try:
-        group = zarr.open_group(str(store), mode="r+")
-    except Exception as exc:  # noqa: BLE001 - any unreadable store is refused the same way
-        raise ValueError(f"{store} exists but is not a zarr ensemble store ({exc})") from exc
-    attrs = dict(group.attrs)
+        attrs = dict(_open_group(store).attrs)
+    except Exception as exc:  # noqa: BLE001 - any unreadable metadata is the same damage
+        check.problems.append(f"group metadata {root} is unreadable ({type(exc).__name__}: {exc})")
+        check.repairable = False
+        return check
+    check.attrs = attrs
+    if identity is not None:
+        _check_identity(store, attrs, identity)
+    n, chunk, done = attrs.get("n"), attrs.get("chunk"), attrs.get("members_done", 0)
+    if not _is_int(n) or n < 1:
+        check.problems.append(f"attribute n = {n!r} is not an integer >= 1")
+    if not _is_int(chunk) or chunk < 1:
+        check.problems.append(f"attribute chunk = {chunk!r} is not an integer >= 1")
+    if not _is_int(done) or done < 0 or (_is_int(n) and done > n):
+        check.problems.append(
+            f"attribute members_done = {done!r} is not an integer in [0, n = {n}]"
+        )
+    if check.problems:
+        check.repairable = _is_int(n) and _is_int(chunk) and n >= 1 and chunk >= 1
+        check.members_done = done if _is_int(done) else 0
+        return check
+    check.members_done = done
+    check.legacy = "store_format" not in attrs
+    if done == 0:  # nothing committed: the run starts the store afresh
+        return check
+    pieces = math.ceil(done / chunk)
+    digests = attrs.get("chunk_digests")
+    if not check.legacy:
+        if not isinstance(digests, list) or not all(isinstance(d, str) for d in digests):
+            check.problems.append(f"attribute chunk_digests = {digests!r:.60} is not a list")
+            digests = []
+        elif len(digests) != pieces:
+            check.problems.append(
+                f"members_done = {done} means {pieces} committed chunk(s) of {chunk}, but "
+                f"{len(digests)} chunk checksum(s) are recorded: members_done was changed "
+                "after the commit"
+            )
+    expected = None
+    if not check.legacy:
+        for key in ("arrays", "static_digest"):
+            if key not in attrs:
+                check.problems.append(f"attribute {key} (recorded at the first commit) is missing")
+        try:
+            expected = json.loads(attrs.get("arrays", "null"))
+        except (TypeError, ValueError):
+            check.problems.append("attribute arrays is not JSON")
+        if expected is not None and not isinstance(expected, dict):
+            check.problems.append("attribute arrays is not a JSON object")
+            expected = None
+    group = _open_group(store)
+    found = dict(_safe_arrays(group))
+    names = sorted(expected) if expected else sorted(set(found) | set(CORE_ARRAYS))
+    member_arrays, static_arrays, short = {}, {}, {}
+    for name in names:
+        arr = found.get(name)
+        if arr is None:
+            check.problems.append(
+                f"array {name!r}: its metadata {store / name / 'zarr.json'} is missing or "
+                "unreadable"
+            )
+            continue
+        axis = _member_axis(arr)
+        want_dims = expected.get(name) if expected else None
+        dims = list(arr.metadata.dimension_names or ())
+        if want_dims is not None and dims != list(want_dims):
+            check.problems.append(f"array {name!r} has dimensions {dims}, recorded {want_dims}")
+            continue
+        if axis is None:
+            static_arrays[name] = arr
+            continue
+        member_arrays[name] = arr
+        if arr.shape[axis] < done:
+            short.setdefault(arr.shape[axis], []).append(name)
+    for length, which in sorted(short.items()):
+        check.problems.append(
+            f"array(s) {which} hold {length} members but members_done = {done}"
+        )
+    if static_arrays:
+        try:
+            sd = _static_digest(static_arrays)
+        except Exception as exc:  # noqa: BLE001 - a chunk that does not decode
+            check.problems.append(f"an array without 'member' does not decode ({exc})")
+        else:
+            if not check.legacy and attrs.get("static_digest") not in (None, sd):
+                check.problems.append(
+                    f"arrays {sorted(static_arrays)} differ from their recorded checksum"
+                )
+    sound = None
+    # an array without metadata or reshaped: no chunk of the store is whole
+    all_there = len(member_arrays) + len(static_arrays) == len(names)
+    for k in range(pieces):
+        a, b = k * chunk, min((k + 1) * chunk, done)
+        if b > min([done, *(arr.shape[_member_axis(arr)] for arr in member_arrays.values())]):
+            bad = True  # beyond the shortest array: reported above
+        else:
+            bad = _check_piece(check, store, member_arrays, a, b)
+        if not bad and not check.legacy and all_there:
+            if k >= len(digests or []):
+                bad = True
+            else:
+                try:
+                    if _piece_digest(member_arrays, a, b) != digests[k]:
+                        check.problems.append(
+                            f"members {a}-{b - 1}: the data differ from the checksum recorded "
+                            "when they were committed (a chunk file was changed or replaced)"
+                        )
+                        bad = True
+                except Exception:  # noqa: BLE001 - reported by _check_piece already
+                    bad = True
+        if bad and sound is None:
+            sound = a
+    check.sound = 0 if not all_there else (done if sound is None else sound)
+    if not check.legacy and isinstance(digests, list) and len(digests) < pieces:
+        check.sound = min(check.sound, len(digests) * chunk)
+    return check
+
+
+def _safe_arrays(group):
+    """The arrays of a group that open; one with broken metadata is left out."""
+    try:
+        with warnings.catch_warnings():
+            # a folder without metadata is what verify_store reports, not zarr
+            warnings.simplefilter("ignore", category=UserWarning)
+            names = sorted(group.array_keys())
+    except Exception:  # noqa: BLE001 - a listing that fails leaves nothing to check
+        return
+    for name in names:
+        try:
+            arr = group[name]
+        except Exception:  # noqa: BLE001 - broken metadata: reported as missing
+            continue
+        if isinstance(arr, zarr.Array):
+            yield name, arr
+
+
+def _check_piece(check: StoreCheck, store: Path, arrays: dict, a: int, b: int) -> bool:
+    """Chunk files present and decodable, member coordinate right; True when bad."""
+    bad = False
+    for name, arr in sorted(arrays.items()):
+        axis = _member_axis(arr)
+        for f in _chunk_files(store, name, arr, axis, a, b):
+            # before format 2 a chunk of nothing but the fill value was not written
+            legit_absent = check.legacy and np.dtype(arr.dtype).kind in "iub"
+            if not f.exists() and not legit_absent:
+                check.problems.append(
+                    f"array {name!r}: chunk file {f.relative_to(store)} (members {a}-{b - 1}) "
+                    "is missing"
+                )
+                bad = True
+        try:
+            v = _values(arr, axis, a, b)
+        except Exception as exc:  # noqa: BLE001 - a truncated or corrupted chunk
+            check.problems.append(
+                f"array {name!r}: members {a}-{b - 1} do not decode ({type(exc).__name__}: "
+                f"{exc})"
+            )
+            bad = True
+            continue
+        if name == "member" and not np.array_equal(v, np.arange(a, b)):
+            check.problems.append(f"member coordinate of members {a}-{b - 1} is not {a}..{b - 1}")
+            bad = True
+    return bad
+
+
+def _check_identity(store: Path, attrs: dict, identity: dict) -> None:
     wrong = {
         k: (attrs.get(k, "<missing>"), identity[k])
         for k in IDENTITY_KEYS
@@ -120,20 +471,171 @@ def _open_existing(store: Path, identity: dict) -> int:
             f"store {store} belongs to another ensemble ({lines}); refusing to mix results. "
             "Use another store path or delete this one."
         )
+
+
+def _damaged_message(check: StoreCheck) -> str:
+    if not check.repairable:
+        what = (
+            "its identity cannot be read, so it is never rewritten: move it away (or delete "
+            "it) and rerun"
+        )
+    else:
+        what = (
+            f"repair keeps the {check.sound} member(s) of its sound leading chunks and "
+            "recomputes the rest (bit-identical): ensemble.run(..., repair=True), or "
+            f"`python -m aocs_lib store repair {check.store}` and rerun"
+        )
+    return f"{check.describe()}\n{what}"
+
+
+def _cut_back(store: Path, done: int, digests: list) -> None:
+    """Commit marker and checksums to ``done`` first, then arrays cut to that length."""
+    group = _open_group(store, mode="r+")
+    group.attrs.update({"members_done": int(done), "chunk_digests": list(digests)})
+    for _, arr in _safe_arrays(group):
+        axis = _member_axis(arr)
+        if axis is not None and arr.shape[axis] > done:
+            shape = list(arr.shape)
+            shape[axis] = done
+            arr.resize(tuple(shape))
+
+
+def _seal_legacy(store: Path, check: StoreCheck) -> list:
+    """Give a sound store of format 1 its checksums (it keeps its data)."""
+    group = _open_group(store, mode="r+")
+    arrays = dict(_safe_arrays(group))
+    member = {k: a for k, a in arrays.items() if _member_axis(a) is not None}
+    static = {k: a for k, a in arrays.items() if _member_axis(a) is None}
+    chunk, done = check.attrs["chunk"], check.sound
+    digests = [
+        _piece_digest(member, a, min(a + chunk, done)) for a in range(0, done, chunk)
+    ]
+    group.attrs.update(
+        {
+            "store_format": STORE_FORMAT,
+            "arrays": json.dumps(
+                {k: list(a.metadata.dimension_names or ()) for k, a in arrays.items()},
+                sort_keys=True,
+            ),
+            "static_digest": _static_digest(static),
+            "members_done": int(done),
+            "chunk_digests": digests,
+        }
+    )
+    return digests
+
+
+def repair_store(store, identity: dict | None = None) -> StoreCheck:
+    """Cut a damaged ensemble store back to its sound leading chunks.
+
+    The store keeps the members of the chunks that pass :func:`verify_store` up to the
+    first that does not; the commit marker and checksums are set to them and every
+    array is cut to that length. :func:`run` with the same arguments then recomputes the
+    rest, bit-identical to an undamaged run (the sample is drawn whole, members are
+    seeded by index). Holds the store's lock. A store with every array's metadata
+    missing or unreadable keeps nothing (``sound = 0``) and is rewritten by the run.
+
+    Returns
+    -------
+    StoreCheck
+        The check before the repair (``sound`` is what was kept).
+
+    Raises
+    ------
+    StoreDamagedError
+        The group metadata is unreadable: the store's identity is unknown, so it is
+        not touched.
+    LockHeldError
+        Another process is using the store.
+    """
+    store = Path(store)
+    with exclusive_lock(store, what="ensemble repair"):
+        return _repair_locked(store, identity)
+
+
+def _repair_locked(store: Path, identity) -> StoreCheck:
+    check = verify_store(store, identity)
+    if not check.repairable:
+        raise StoreDamagedError(_damaged_message(check), check)
+    if check.ok and not check.legacy:
+        return check
+    if check.legacy and check.ok:
+        _seal_legacy(store, check)
+        return check
+    digests = check.attrs.get("chunk_digests") if not check.legacy else None
+    chunk = check.attrs["chunk"]
+    keep = check.sound
+    if check.legacy and keep > 0:
+        check.sound = keep
+        _cut_back(store, keep, [])
+        _seal_legacy(store, check)
+    else:
+        _cut_back(store, keep, (digests or [])[: math.ceil(keep / chunk)])
+    # zarr's temporary files of an interrupted write (ours, never a user's)
+    for tmp in store.rglob("*.partial"):
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+    return check
+
+
+def _resume_point(store: Path, identity: dict, repair: bool) -> tuple[int, dict, list]:
+    """Verify a store to resume (repairing it when asked): members done, attrs, checksums."""
+    check = verify_store(store, identity)
+    if not check.ok:
+        if not repair or not check.repairable:
+            raise StoreDamagedError(_damaged_message(check), check)
+        warnings.warn(
+            f"{check.describe()}\nrepairing: keeping {check.sound} member(s), recomputing "
+            "the rest",
+            stacklevel=3,
+        )
+        _repair_locked(store, identity)
+    elif check.legacy:
+        _seal_legacy(store, check)
+    attrs = dict(_open_group(store).attrs)
     done = int(attrs.get("members_done", 0))
-    for _, arr in group.arrays():
-        dims = arr.metadata.dimension_names or ()
-        if "member" in dims:
-            axis = dims.index("member")
-            if arr.shape[axis] > done:
-                shape = list(arr.shape)
-                shape[axis] = done
-                arr.resize(tuple(shape))
-    return done
+    digests = list(attrs.get("chunk_digests", [])) if done else []
+    # arrays longer than members_done: a chunk interrupted half-written, cut back
+    _cut_back(store, done, digests)
+    return done, attrs, digests
 
 
-def _mark_done(store: Path, done: int) -> None:
-    zarr.open_group(str(store), mode="r+").attrs["members_done"] = int(done)
+def _commit(store: Path, ds: xr.Dataset, attrs: dict, digests: list, chunk: int) -> list:
+    """Append one chunk, then (one attribute write) its checksum and the commit marker.
+
+    ``attrs`` receives the attrs recorded at the first commit (``arrays``,
+    ``static_digest``): xarray rewrites the group attrs with every append, so each
+    append must carry them all.
+    """
+    start = int(ds["member"].values[0])
+    stop = start + ds.sizes["member"]
+    first = start == 0
+    managed = {"members_done": start, "chunk_digests": list(digests), "store_format": STORE_FORMAT}
+    if first:
+        managed["arrays"] = json.dumps(
+            {k: list(v.dims) for k, v in ds.variables.items()}, sort_keys=True
+        )
+    _append(store, ds, {**attrs, **managed}, chunk, first=first)
+    group = _open_group(store, mode="r+")
+    arrays = dict(_safe_arrays(group))
+    member = {k: a for k, a in arrays.items() if _member_axis(a) is not None}
+    new = [*digests, _piece_digest(member, start, stop)]
+    update = {"members_done": stop, "chunk_digests": new}
+    if first:
+        update["static_digest"] = _static_digest(
+            {k: a for k, a in arrays.items() if _member_axis(a) is None}
+        )
+        attrs.update(arrays=managed["arrays"], static_digest=update["static_digest"])
+    attrs["store_format"] = STORE_FORMAT
+    group.attrs.update(update)
+    return new
+
+
+def _consolidate(store: Path) -> None:
+    with warnings.catch_warnings():
+        # zarr warns that consolidated metadata is not (yet) in the v3 specification
+        warnings.simplefilter("ignore", category=UserWarning)
+        zarr.consolidate_metadata(str(store))
 
 
 def run(
@@ -148,6 +650,7 @@ def run(
     method: str = "uniform",
     timeseries: float | None = None,
     progress: bool = True,
+    repair: bool = False,
 ) -> xr.Dataset:
     """Run a seeded ensemble of ``n`` members over ``space``, chunk by chunk.
 
@@ -164,8 +667,11 @@ def run(
         before the first chunk, so the chunk size cannot change it.
     store : str or Path, optional
         zarr store (directory). A new store is created; an existing one of the same
-        run (see :data:`IDENTITY_KEYS`) is resumed after its last complete chunk; one
-        of another run is refused (``ValueError``). ``None``: keep everything in memory.
+        run (see :data:`IDENTITY_KEYS`) is verified (:func:`verify_store`) and resumed
+        after its last complete chunk; one of another run is refused (``ValueError``),
+        a damaged one too (:class:`StoreDamagedError`, unless ``repair``). The store is
+        locked while the run reads and writes it (``<store>.lock``). ``None``: keep
+        everything in memory.
     chunk : int
         Members per :func:`~aocs_lib.simulate.simulate` call and per zarr chunk.
     client : dask.distributed.Client, optional
@@ -179,6 +685,9 @@ def run(
         torques, relative rate); size ``n * duration / timeseries * 12`` doubles.
     progress : bool
         Show a ``tqdm.auto`` bar (members).
+    repair : bool
+        A damaged store keeps its sound leading chunks and the rest is recomputed
+        (:func:`repair_store`), with a warning naming what was wrong.
 
     Returns
     -------
@@ -192,6 +701,10 @@ def run(
     ------
     ValueError
         ``n < 1``, ``chunk < 1``, an unknown sampler, or a store of another run.
+    StoreDamagedError
+        The store fails :func:`verify_store` (and ``repair`` is False).
+    LockHeldError
+        Another run holds the store (the message names its PID and host).
     """
     _check_args(n, chunk, timeseries)
     n, chunk = int(n), int(chunk)
@@ -208,33 +721,41 @@ def run(
         free_parameters=",".join(space.free_names),
     )
 
-    done = 0
-    if store is not None:
-        store = Path(store)
+    if store is None:
+        return _run_in_memory(scenario, params, timeseries, n, chunk, client, attrs, progress)
+    store = Path(store)
+    with exclusive_lock(store, what=f"ensemble run (n = {n}, seed = {seed})"):
+        done, digests = 0, []
         if store.exists() and any(store.iterdir()):
-            done = _open_existing(store, identity)
-            attrs = dict(zarr.open_group(str(store), mode="r").attrs)
+            done, attrs, digests = _resume_point(store, identity, repair)
+            if done:  # chunks must stay aligned with the store's zarr chunks
+                chunk = int(attrs.get("chunk", chunk))
+        starts = list(range(done, n, chunk))
+        bar = tqdm(total=n, initial=done, unit="member", disable=not progress, desc="ensemble")
+        try:
+            for _, ds in _chunks(scenario, params, timeseries, starts, chunk, client):
+                digests = _commit(store, ds, attrs, digests, chunk)
+                bar.update(ds.sizes["member"])
+        finally:
+            bar.close()
+        _consolidate(store)
+    return xr.open_zarr(str(store), chunks=None, consolidated=True)
 
-    starts = list(range(done, n, chunk))
-    bar = tqdm(total=n, initial=done, unit="member", disable=not progress, desc="ensemble")
+
+def _run_in_memory(scenario, params, timeseries, n, chunk, client, attrs, progress):
+    starts = list(range(0, n, chunk))
+    bar = tqdm(total=n, unit="member", disable=not progress, desc="ensemble")
     pieces = []
     try:
-        for start, ds in _chunks(scenario, params, timeseries, starts, chunk, client):
-            if store is None:
-                pieces.append(ds)
-            else:
-                _append(store, ds, {**attrs, "members_done": start}, chunk, first=(start == 0))
-                _mark_done(store, start + ds.sizes["member"])
+        for _, ds in _chunks(scenario, params, timeseries, starts, chunk, client):
+            pieces.append(ds)
             bar.update(ds.sizes["member"])
     finally:
         bar.close()
-
-    if store is None:
-        out = xr.concat(pieces, dim="member") if len(pieces) > 1 else pieces[0]
-        out.attrs = attrs
-        out.attrs["members_done"] = n
-        return out
-    return xr.open_zarr(str(store), chunks=None, consolidated=False)
+    out = xr.concat(pieces, dim="member") if len(pieces) > 1 else pieces[0]
+    out.attrs = attrs
+    out.attrs["members_done"] = n
+    return out
 
 
 def _chunks(scenario, params, timeseries, starts, chunk, client):
@@ -276,6 +797,12 @@ def _append(store: Path, ds: xr.Dataset, attrs: dict, chunk: int, first: bool) -
             for name, var in ds.variables.items()
             if "member" in var.dims
         }
-        ds.to_zarr(str(store), mode="w", encoding=encoding, consolidated=False)
+        # every chunk file is written, also one of nothing but the fill value (status 0),
+        # so a missing file always means damage
+        ds.to_zarr(
+            str(store), mode="w", encoding=encoding, consolidated=False, write_empty_chunks=True
+        )
     else:
-        ds.to_zarr(str(store), append_dim="member", consolidated=False)
+        ds.to_zarr(
+            str(store), append_dim="member", consolidated=False, write_empty_chunks=True
+        )
