@@ -11,12 +11,21 @@ of ``--satellite`` in :data:`aocs_lib.telemetry.decoders.DECODERS`) with
 ``Authorization: Token $SATNOGS_DB_TOKEN``, follows the ``next`` links of the
 cursor-paginated pages (a bare-list answer from an older server is one page;
 an RFC 5988 ``Link: <...>; rel="next"`` header is followed too), waits
-``--min-interval-s`` between requests and honours ``429`` with
-``Retry-After``.  Plain ``requests`` is used: the generated SatNOGS API client
-drops the ``timestamp`` field.  Each interval is saved as one page object
-``{"next": null, "previous": null, "results": [...]}`` in
+``--min-interval-s`` between requests and honours ``429`` / ``503`` with
+``Retry-After`` as long as the wait fits in ``--timeout`` (the most seconds one
+request may take, retries and waits included).  Plain ``requests`` is used: the
+generated SatNOGS API client drops the ``timestamp`` field.  Each interval is saved
+as one page object ``{"next": null, "previous": null, "results": [...]}`` in
 ``frames_<start>_<end>.json``, which :func:`aocs_lib.telemetry.frames.read_frames`
 reads.
+
+The token (``docs/reliability.md``): it is sent only to the origin (scheme, host,
+port) of ``--base-url``, only over https (loopback excepted, for tests); a ``next``
+link to another origin is refused, redirects are not followed, and any server text
+quoted in a message has the token redacted.  Files are written atomically, and a
+download never replaces an earlier file of the same interval that holds more records
+(an empty page from a server that lost its data keeps the good file; ``--replace``
+overrides).
 
 TLEs: ``{base}/api/tle/?norad_cat_id=<NORAD>`` gives the current set only; a
 2022 history has to come from Space-Track (``gp_history``, account needed) and
@@ -28,13 +37,17 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
+import email.utils
+import ipaddress
 import json
 import os
 import re
 import sys
 import time
 from pathlib import Path
+from urllib.parse import quote, urljoin, urlsplit
 
+from aocs_lib.io import atomic_write_text
 from aocs_lib.telemetry.decoders import DECODERS, decoder
 
 __all__ = ["FetchError", "fetch_telemetry", "fetch_tle", "main"]
@@ -47,53 +60,150 @@ class FetchError(RuntimeError):
     """The download could not be done; the message says why and what to do."""
 
 
-def _session(token):
+#: statuses retried (with Retry-After, or backing off) while the request's time lasts
+RETRY_STATUSES = (429, 503)
+
+
+def _origin(url: str) -> tuple[str, str, int | None]:
+    u = urlsplit(url)
+    port = u.port or {"https": 443, "http": 80}.get(u.scheme)
+    return (u.scheme.lower(), (u.hostname or "").lower(), port)
+
+
+def _is_loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def _check_base(base_url: str) -> None:
+    scheme, host, _ = _origin(base_url)
+    if scheme not in ("http", "https") or not host:
+        raise FetchError(f"--base-url {base_url!r} is not an http(s) URL")
+    if scheme != "https" and not _is_loopback(host):
+        raise FetchError(
+            f"--base-url {base_url!r}: the API token is sent only over https (plain http "
+            "only to this machine, for tests); use https://"
+        )
+
+
+def _redact(text, token) -> str:
+    """``text`` with the token (and its quoted forms) replaced, control characters out."""
+    text = str(text)
+    if token and len(token) >= 4:  # shorter is no secret, and would blank out every word
+        for form in {token, quote(token, safe=""), json.dumps(token)[1:-1]}:
+            text = text.replace(form, "<token>")
+    text = re.sub(r"(?i)(authorization\W{0,3}\s*token\s+)\S+", r"\1<token>", text)
+    return "".join(c if c.isprintable() or c in "\n\t" else "?" for c in text)
+
+
+def _session():
     import requests
 
     s = requests.Session()
     s.headers["Accept"] = "application/json"
     s.headers["User-Agent"] = "aocs-workbench bugsat fetch"
-    if token:
-        s.headers["Authorization"] = f"Token {token}"
+    s.trust_env = False  # no .netrc credentials or proxies picked up behind our back
     return s
 
 
-def _get(session, url, params, timeout, min_interval_s, max_retries, state):
+def _retry_after(value: str) -> float | None:
+    """Seconds of a ``Retry-After`` header (delta-seconds or an HTTP date)."""
+    value = (value or "").strip()
+    if re.fullmatch(r"\d+(\.\d+)?", value):
+        return float(value)
+    try:
+        when = email.utils.parsedate_to_datetime(value)
+    except (TypeError, ValueError):
+        return None
+    if when is None:
+        return None
+    if when.tzinfo is None:
+        when = when.replace(tzinfo=_dt.timezone.utc)
+    return max(0.0, (when - _dt.datetime.now(_dt.timezone.utc)).total_seconds())
+
+
+def _get(session, url, params, timeout, min_interval_s, max_retries, state, token, base_url):
+    """One GET with the token (only to the API's origin), retried within ``timeout`` s."""
     import requests
 
+    if _origin(url) != _origin(base_url):
+        raise FetchError(
+            f"refusing to request {_redact(url, token)[:200]}: not the API host "
+            f"{base_url} (the token is sent only there)"
+        )
+    headers = {"Authorization": f"Token {token}"} if token else {}
+    deadline = time.monotonic() + timeout
     for attempt in range(max_retries + 1):
         wait = state.get("next_ok", 0.0) - time.monotonic()
         if wait > 0:
-            time.sleep(wait)
+            time.sleep(min(wait, max(0.0, deadline - time.monotonic())))
+        left = deadline - time.monotonic()
+        if left <= 0:
+            raise FetchError(f"{url}: no answer within --timeout {timeout:g} s")
         try:
-            r = session.get(url, params=params, timeout=timeout)
+            r = session.get(
+                url, params=params, headers=headers, timeout=left, allow_redirects=False
+            )
         except requests.exceptions.RequestException as exc:
             raise FetchError(
-                f"cannot reach {url} ({type(exc).__name__}: {exc}); fetching needs network "
-                "access to the SatNOGS DB - without it the notebook uses the synthetic set "
-                "in data/bugsat1/"
-            ) from exc
+                f"cannot reach {url} ({type(exc).__name__}: {_redact(exc, token)}); fetching "
+                "needs network access to the SatNOGS DB - without it the notebook uses the "
+                "synthetic set in data/bugsat1/"
+            ) from None
         state["next_ok"] = time.monotonic() + min_interval_s
-        if r.status_code == 429 and attempt < max_retries:
-            retry = r.headers.get("Retry-After", "")
-            time.sleep(float(retry) if retry.replace(".", "", 1).isdigit() else 2.0**attempt)
+        if r.status_code in RETRY_STATUSES and attempt < max_retries:
+            pause = _retry_after(r.headers.get("Retry-After", ""))
+            pause = 2.0**attempt if pause is None else pause
+            if pause > deadline - time.monotonic():
+                raise FetchError(
+                    f"{url} answered {r.status_code} and asks to retry after {pause:g} s, "
+                    f"beyond --timeout {timeout:g} s; rerun later (or raise --timeout)"
+                )
+            time.sleep(pause)
             continue
+        if 300 <= r.status_code < 400:
+            where = _redact(r.headers.get("Location", "?"), token)[:200]
+            raise FetchError(
+                f"{url} redirects ({r.status_code}) to {where}; redirects are not followed "
+                "with the token: give the final address as --base-url"
+            )
         if r.status_code in (401, 403):
             raise FetchError(
                 f"{url} answered {r.status_code}: the SatNOGS DB telemetry API needs a valid "
                 "token in SATNOGS_DB_TOKEN (db.satnogs.org, user settings -> API key)"
             )
         if r.status_code != 200:
-            raise FetchError(f"{url} answered HTTP {r.status_code}: {r.text[:200]}")
+            raise FetchError(
+                f"{url} answered HTTP {r.status_code}: {_redact(r.text[:200], token)!r}"
+            )
         return r
-    raise FetchError(f"{url}: still rate-limited (429) after {max_retries} retries")
+    raise FetchError(
+        f"{url}: still rate-limited ({r.status_code}) after {max_retries} retries"
+    )
 
 
 def _next_link(resp, body):
     if isinstance(body, dict):
-        return body.get("next")
-    m = re.search(r'<([^>]+)>\s*;\s*rel="?next"?', resp.headers.get("Link", ""))
-    return m.group(1) if m else None
+        nxt = body.get("next")
+        if nxt is not None and not isinstance(nxt, str):
+            raise FetchError(f"{resp.url}: 'next' is {type(nxt).__name__}, not a URL")
+    else:
+        m = re.search(r'<([^>]+)>\s*;\s*rel="?next"?', resp.headers.get("Link", ""))
+        nxt = m.group(1) if m else None
+    return urljoin(resp.url, nxt) if nxt else None
+
+
+def _json(resp, token):
+    try:
+        return resp.json()
+    except ValueError:
+        raise FetchError(
+            f"{resp.url} did not return JSON: {_redact(resp.text[:200], token)!r}"
+        ) from None
 
 
 def fetch_telemetry(
@@ -110,24 +220,44 @@ def fetch_telemetry(
 ):
     """All telemetry records of ``norad`` between ``start`` and ``end`` (UTC).
 
+    Parameters
+    ----------
+    token : str
+        SatNOGS DB API token, sent only to the origin of ``base_url`` (https, or
+        loopback); never printed.
+    timeout : float
+        The most seconds one request may take, waits for ``Retry-After`` included.
+    max_retries : int
+        Retries of a ``429`` / ``503`` answer (within ``timeout``).
+
     Returns
     -------
     list of dict (the API's records, pages concatenated in order)
+
+    Raises
+    ------
+    FetchError
+        Unreachable host, bad token, an answer that is not a page, a ``next`` link to
+        another host, a redirect, or a rate limit that outlasts ``timeout``; server text
+        in the message has the token redacted.
     """
-    session = _session(token)
+    _check_base(base_url)
+    session = _session()
     fmt = "%Y-%m-%dT%H:%M:%SZ"
     url = f"{base_url.rstrip('/')}/api/telemetry/"
     params = {"satellite": norad, "start": start.strftime(fmt), "end": end.strftime(fmt)}
-    records, state = [], {}
-    for _ in range(max_pages):
-        resp = _get(session, url, params, timeout, min_interval_s, max_retries, state)
-        try:
-            body = resp.json()
-        except ValueError as exc:
-            raise FetchError(f"{resp.url} did not return JSON: {resp.text[:200]!r}") from exc
+    records, state, seen = [], {}, set()
+    for page in range(1, max_pages + 1):
+        resp = _get(
+            session, url, params, timeout, min_interval_s, max_retries, state, token, base_url
+        )
+        body = _json(resp, token)
         if isinstance(body, dict):
-            if "results" not in body:
-                raise FetchError(f"{resp.url}: JSON object without 'results': {list(body)[:5]}")
+            if not isinstance(body.get("results"), list):
+                raise FetchError(
+                    f"{resp.url}: JSON object without a 'results' list: "
+                    f"{_redact(list(body)[:5], token)}"
+                )
             records += body["results"]
         elif isinstance(body, list):
             records += body
@@ -136,20 +266,32 @@ def fetch_telemetry(
         nxt = _next_link(resp, body)
         if not nxt:
             return records
+        if _origin(nxt) != _origin(base_url):
+            raise FetchError(
+                f"page {page} of {base_url} names a next page on another host "
+                f"({_redact(nxt, token)[:200]}); not following it: the token is sent only "
+                "to the API host"
+            )
+        if nxt in seen:
+            raise FetchError(f"page {page} links back to an earlier page ({nxt}); stopping")
+        seen.add(nxt)
         url, params = nxt, None  # the next link carries the cursor and the filters
     raise FetchError(f"more than {max_pages} pages; raise --max-pages")
 
 
 def fetch_tle(*, token=None, base_url=DEFAULT_BASE, norad=NORAD, timeout=30.0):
     """The current TLE of ``norad`` from the SatNOGS DB as three lines."""
-    session = _session(token)
+    _check_base(base_url)
+    session = _session()
     url = f"{base_url.rstrip('/')}/api/tle/"
-    r = _get(session, url, {"norad_cat_id": norad}, timeout, 0.0, 3, {})
-    body = r.json()
+    r = _get(session, url, {"norad_cat_id": norad}, timeout, 0.0, 3, {}, token, base_url)
+    body = _json(r, token)
     if not body:
         raise FetchError(f"{url}: no TLE for NORAD {norad}")
     rec = body[0] if isinstance(body, list) else body
-    return rec.get("tle0", f"0 NORAD {norad}"), rec["tle1"], rec["tle2"]
+    if not isinstance(rec, dict) or not all(isinstance(rec.get(k), str) for k in ("tle1", "tle2")):
+        raise FetchError(f"{url}: answer has no 'tle1' and 'tle2' text")
+    return str(rec.get("tle0") or f"0 NORAD {norad}"), rec["tle1"], rec["tle2"]
 
 
 def _intervals(args):
@@ -188,16 +330,25 @@ def main(argv=None):
     p.add_argument("--max-pages", type=int, default=10000)
     p.add_argument("--tle-history", help="a validated multi-TLE file to copy (e.g. Space-Track)")
     p.add_argument("--no-tle", action="store_true", help="skip the TLE download")
+    p.add_argument(
+        "--replace",
+        action="store_true",
+        help="replace an earlier download of an interval even when it holds more records",
+    )
     args = p.parse_args(argv)
     norad = decoder(args.satellite).norad
     token = os.environ.get("SATNOGS_DB_TOKEN", "")
     out = Path(args.out)
+    kept = 0
     try:
         if not token:
             raise FetchError(
                 "SATNOGS_DB_TOKEN is not set: the SatNOGS DB telemetry API needs an API token "
                 "(db.satnogs.org -> user settings); export SATNOGS_DB_TOKEN=... and rerun"
             )
+        _check_base(args.base_url)
+        if out.exists() and not out.is_dir():
+            raise FetchError(f"--out {out} is a file, not a folder")
         out.mkdir(parents=True, exist_ok=True)
         for s, e in _intervals(args):
             recs = fetch_telemetry(
@@ -211,8 +362,23 @@ def main(argv=None):
                 max_pages=args.max_pages,
             )
             name = f"frames_{s:%Y%m%dT%H%M%S}_{e:%Y%m%dT%H%M%S}.json"
-            page = {"next": None, "previous": None, "results": recs}
-            (out / name).write_text(json.dumps(page, indent=1) + "\n")
+            before = _records_in(out / name)
+            if before is not None and len(recs) < before and not args.replace:
+                kept += 1
+                print(
+                    f"fetch-bugsat1: {name}: the server returned {len(recs)} records, the "
+                    f"earlier download holds {before}; kept it (--replace to overwrite)",
+                    file=sys.stderr,
+                )
+                continue
+            page = {
+                "next": None,
+                "previous": None,
+                "results": recs,
+                "fetched_from": f"{args.base_url.rstrip('/')}/api/telemetry/",
+                "fetched_at": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            }
+            atomic_write_text(out / name, json.dumps(page, indent=1) + "\n")
             print(f"{name}: {len(recs)} records")
         if args.tle_history:
             from aocs_lib.telemetry.tle import read_tles
@@ -220,7 +386,7 @@ def main(argv=None):
             tles = read_tles(args.tle_history)
             name = decoder(args.satellite).satellite.upper()
             text = "".join(f"{t.name or name}\n{t.line1}\n{t.line2}\n" for t in tles)
-            (out / f"tle_{norad}.txt").write_text(text)
+            atomic_write_text(out / f"tle_{norad}.txt", text)
             print(f"tle_{norad}.txt: {len(tles)} validated TLEs from {args.tle_history}")
         elif not args.no_tle:
             name, l1, l2 = fetch_tle(
@@ -229,15 +395,26 @@ def main(argv=None):
             from aocs_lib.telemetry.tle import validate_tle_lines
 
             validate_tle_lines(l1, l2, where="SatNOGS DB /api/tle/")
-            (out / f"tle_{norad}_current.txt").write_text(f"{name}\n{l1}\n{l2}\n")
+            atomic_write_text(out / f"tle_{norad}_current.txt", f"{name}\n{l1}\n{l2}\n")
             print(
                 f"tle_{norad}_current.txt: current TLE only; for past intervals pass a history "
                 "with --tle-history (Space-Track gp_history)"
             )
-    except FetchError as exc:
-        print(f"fetch-bugsat1: {exc}", file=sys.stderr)
+    except (FetchError, ValueError, OSError) as exc:  # TLEError is a ValueError
+        print(f"fetch-bugsat1: {_redact(exc, token)}", file=sys.stderr)
         return 2
-    return 0
+    return 1 if kept else 0
+
+
+def _records_in(path: Path) -> int | None:
+    """Records in an earlier download (None: no file, or not a readable page)."""
+    try:
+        body = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if isinstance(body, dict) and isinstance(body.get("results"), list):
+        return len(body["results"])
+    return len(body) if isinstance(body, list) else None
 
 
 if __name__ == "__main__":  # pragma: no cover
