@@ -124,7 +124,7 @@ def cmd_run(a) -> int:
     try:
         rec = run_notebook(a.notebook, a.output, profile=a.profile, kernel=a.kernel,
                            parameters=params)
-    except RuntimeError as e:
+    except RuntimeError as e:  # the notebook failed (ValueError, OSError: see main)
         print(f"run: {e}", file=sys.stderr)
         return 1
     print(f"{a.notebook} -> {a.output} ({rec['wall_s']:.1f} s)")
@@ -210,7 +210,15 @@ def main(argv=None) -> int:
     st.set_defaults(func=cmd_store)
 
     a = ap.parse_args(argv)
-    return a.func(a)
+    from aocs_lib.io import LockHeldError
+    from aocs_lib.sim.scenario import DesignMissingError
+
+    try:
+        return a.func(a)
+    except (ValueError, OSError, LockHeldError, DesignMissingError) as e:
+        # bad input, a missing file, a store in use: the message says which; no traceback
+        print(f"{a.cmd}: {e}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from aocs_lib.io import open_netcdf
+from aocs_lib.io import atomic_write_text, open_netcdf
 from aocs_lib.papers import p1, p2
 
 __all__ = [
@@ -137,7 +137,7 @@ def save_paper_figure(fig, figures_dir, label: str | None, name: str = "", capti
     paths = savefig(fig, stem)
     cap = stem.parent / f"{stem.name}.caption.txt"
     if caption:
-        cap.write_text(str(caption).strip() + "\n")
+        atomic_write_text(cap, str(caption).strip() + "\n")
     else:
         cap.unlink(missing_ok=True)
     return paths
@@ -575,7 +575,7 @@ def build_index(
     complete = not (missing or bad_runs or partial)
 
     h = [
-        '<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">',
+        f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">{GENERATOR}',
         f"<title>{html.escape(title or 'aocs-workbench report')}</title>",
         f"<style>{_CSS}</style></head><body>",
         f"<h1>{html.escape(title or 'aocs-workbench report')}</h1>",
@@ -753,8 +753,23 @@ def build_index(
         h.extend(f'<li data-missing="{html.escape(m)}">{html.escape(m)}</li>' for m in missing)
         h.append("</ul>")
     h.append("</body></html>")
-    output_html.write_text("\n".join(h), encoding="utf-8")
+    atomic_write_text(output_html, "\n".join(h))
     return output_html
+
+
+#: the mark of a page written by :func:`build_index` (what the runner may remove)
+GENERATOR = '<meta name="generator" content="aocs-workbench build_index">'
+
+
+def is_workbench_index(path) -> bool:
+    """Was the HTML page at ``path`` written by :func:`build_index`? (its generator mark,
+    or for a page of an older version its navigation bar)"""
+    try:
+        head = Path(path).read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        return False
+    legacy = '<nav><a href="#notebooks">Notebooks</a><a href="#results">Results</a>'
+    return GENERATOR in head[:400] or (head.startswith("<!DOCTYPE html>") and legacy in head)
 
 
 def _figure_html(png: Path, base: Path, label: str | None) -> str:

@@ -9,17 +9,34 @@ Command line (``python -m aocs_lib``, used by the Makefile)::
 ``figures_dir`` injected into its ``parameters`` cell and writes a sidecar
 ``<output>.run.json`` (wall time, status, parameters).  A failing notebook
 stops with a message naming the notebook and the cell; its partial output is
-renamed ``*.failed.ipynb`` so it is never mistaken for a finished report.
+kept as ``*.failed.ipynb`` so it is never mistaken for a finished report.
+
+What it never does (``docs/reliability.md``): delete or move a file it did not
+write. The notebook executes into a temporary file under ``<output folder>/.partial/``
+and is renamed onto ``output`` only when it finished (a failed rerun leaves the
+previous report and its sidecar in place, and the newer ``*.failed.ipynb`` beside
+them says it failed); ``output`` equal to the source notebook is refused; an
+existing ``output``, ``*.failed.ipynb`` or ``*.run.json`` that the workbench did not
+write is refused, not overwritten; an ``index.html`` beside the output is removed
+after a failure only if :func:`aocs_lib.report.index.build_index` wrote it.
 """
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import json
+import os
+import secrets
 import time
 from pathlib import Path
 
+from aocs_lib.io import atomic_write_text
+
 __all__ = ["run_notebook"]
+
+#: the folder (under the output's) where a notebook executes before it is renamed
+PARTIAL_DIR = ".partial"
 
 
 def _dirs_for(output: Path, profile: str):
@@ -28,41 +45,139 @@ def _dirs_for(output: Path, profile: str):
     return str(results).rstrip("/"), str(root / "figures")
 
 
+def _read_json(path: Path):
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+def _executed_by_papermill(path: Path) -> bool:
+    nb = _read_json(path)
+    return isinstance(nb, dict) and "papermill" in (nb.get("metadata") or {})
+
+
+def _our_sidecar(path: Path) -> bool:
+    rec = _read_json(path)
+    return isinstance(rec, dict) and {"notebook", "output", "status"} <= set(rec)
+
+
+def _refuse_foreign(path: Path, ours, what: str) -> None:
+    if path.exists() and not ours(path):
+        raise ValueError(
+            f"{path} exists and was not written by the workbench ({what}); refusing to "
+            "overwrite it: move it away or choose another output"
+        )
+
+
+def _folder(path, what: str) -> Path:
+    p = Path(path)
+    for q in (p, *p.parents):
+        if q.exists():
+            if not q.is_dir():
+                raise NotADirectoryError(f"{what}: {q} is a file, not a folder")
+            break
+    p.mkdir(parents=True, exist_ok=True)
+    return p
+
+
+def _check_kernel(kernel: str) -> None:
+    from jupyter_client.kernelspec import KernelSpecManager
+
+    specs = KernelSpecManager().find_kernel_specs()
+    if kernel not in specs:
+        raise ValueError(
+            f"kernel {kernel!r} is not installed; installed kernels: {sorted(specs)} "
+            "(python3 is the project's environment)"
+        )
+
+
+def _remove_our_index(folder: Path) -> None:
+    """An older index must not keep saying "complete" -- if it is ours to remove."""
+    from aocs_lib.report.index import is_workbench_index
+
+    index = folder / "index.html"
+    if index.is_file() and is_workbench_index(index):
+        index.unlink()
+
+
 def run_notebook(notebook, output, *, profile="paper", parameters=None, kernel="python3",
                  cwd=None, results_dir=None, figures_dir=None, log_output=False):
     """Execute ``notebook`` with papermill into ``output``.
 
-    Returns the sidecar record (dict).  Raises ``RuntimeError`` naming the
-    notebook and the failing cell when execution fails.
+    Returns the sidecar record (dict).
+
+    Raises
+    ------
+    RuntimeError
+        Execution failed: names the notebook and the failing cell (the partial output
+        is kept as ``<output stem>.failed.ipynb``).
+    ValueError
+        An unknown ``profile`` or ``kernel``; ``output`` is the source notebook; an
+        existing output, ``.failed.ipynb`` or ``.run.json`` that the workbench did not
+        write.
+    FileNotFoundError
+        ``notebook`` does not exist.
+    NotADirectoryError
+        A file stands where the output's (or results' or figures') folder should be.
     """
     import papermill as pm
 
+    from aocs_lib.profiles import NAMES
+
     notebook, output = Path(notebook), Path(output)
-    output.parent.mkdir(parents=True, exist_ok=True)
+    if profile not in NAMES:
+        raise ValueError(f"profile = {profile!r}; expected one of {NAMES}")
+    if not notebook.is_file():
+        raise FileNotFoundError(f"notebook {notebook} not found")
+    if output.resolve() == notebook.resolve() or (
+        output.exists() and os.path.samefile(output, notebook)
+    ):
+        raise ValueError(
+            f"output {output} is the source notebook {notebook}; give another output "
+            "(e.g. reports/<name>.ipynb)"
+        )
+    if output.suffix != ".ipynb":
+        raise ValueError(f"output {output} must end in .ipynb")
+    failed = output.with_suffix(".failed.ipynb")
+    sidecar = output.with_suffix(".run.json")
+    _refuse_foreign(output, _executed_by_papermill, "not an executed notebook")
+    _refuse_foreign(failed, _executed_by_papermill, "not an executed notebook")
+    _refuse_foreign(sidecar, _our_sidecar, "not a run record")
+    _check_kernel(kernel)
+    _folder(output.parent, f"cannot write output {output}")
+    partial_dir = _folder(output.parent / PARTIAL_DIR, f"cannot write output {output}")
     res, fig = _dirs_for(output, profile)
     params = {"profile": profile, "results_dir": results_dir or res,
               "figures_dir": figures_dir or fig}
     params.update(parameters or {})
-    Path(params["results_dir"]).mkdir(parents=True, exist_ok=True)
-    Path(params["figures_dir"]).mkdir(parents=True, exist_ok=True)
-    failed = output.with_suffix(".failed.ipynb")
-    sidecar = output.with_suffix(".run.json")
-    for stale in (failed, sidecar):
-        stale.unlink(missing_ok=True)
+    _folder(params["results_dir"], f"results_dir {params['results_dir']}")
+    _folder(params["figures_dir"], f"figures_dir {params['figures_dir']}")
+    tmp = partial_dir / f"{os.getpid()}-{secrets.token_hex(3)}-{output.name}"
     t0 = time.perf_counter()
     try:
-        pm.execute_notebook(
-            str(notebook), str(output), parameters=params, kernel_name=kernel,
-            cwd=str(cwd) if cwd else None, progress_bar=False, log_output=log_output,
-        )
-    except pm.PapermillExecutionError as e:
-        output.rename(failed) if output.exists() else None
-        # an older index must not keep saying "complete"
-        (output.parent / "index.html").unlink(missing_ok=True)
-        raise RuntimeError(
-            f"{notebook}: cell {e.exec_count} failed with {e.ename}: {e.evalue}\n"
-            f"partial output kept in {failed}"
-        ) from None
+        try:
+            pm.execute_notebook(
+                str(notebook), str(tmp), parameters=params, kernel_name=kernel,
+                cwd=str(cwd) if cwd else None, progress_bar=False, log_output=log_output,
+            )
+        except pm.PapermillExecutionError as e:
+            if tmp.exists():
+                os.replace(tmp, failed)
+            _remove_our_index(output.parent)
+            raise RuntimeError(
+                f"{notebook}: cell {e.exec_count} failed with {e.ename}: {e.evalue}\n"
+                f"partial output kept in {failed}"
+            ) from None
+        # the old record goes first: an output without its record reads "incomplete"
+        sidecar.unlink(missing_ok=True)
+        os.replace(tmp, output)
+    finally:
+        with contextlib.suppress(OSError):
+            tmp.unlink()  # any other failure (a kernel that died, Ctrl-C): ours to remove
+        with contextlib.suppress(OSError):
+            partial_dir.rmdir()  # only when empty (another run may be using it)
+    failed.unlink(missing_ok=True)  # an older failure of this output (checked ours above)
     record = {
         "notebook": str(notebook),
         "output": str(output),
@@ -72,5 +187,5 @@ def run_notebook(notebook, output, *, profile="paper", parameters=None, kernel="
         "finished": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "status": "ok",
     }
-    sidecar.write_text(json.dumps(record, indent=1))
+    atomic_write_text(sidecar, json.dumps(record, indent=1))
     return record
