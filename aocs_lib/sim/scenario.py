@@ -87,10 +87,148 @@ class DesignMissingError(RuntimeError):
     """A scenario that flies a design (``reference = "design"``) has none applied."""
 
 
+#: switches: TOML booleans (``true``/``false``), never strings or numbers
+BOOL_FIELDS = (
+    "j2",
+    "corotating_atmosphere",
+    "gravity_gradient",
+    "aerodynamic",
+    "random_torque",
+    "residual_dipole",
+)
+#: integer fields (a float or a bool is refused)
+INT_FIELDS = ("seed", "igrf_degree", "aero_torque_sign")
+#: text fields (the choices of ``_CHOICES`` are checked against their lists)
+STR_FIELDS = ("name", "epoch", "design_file", "variant")
+#: altitude range [km] of the models the workbench flies: the aerodynamic torque of P1
+#: eq. (18) is free-molecular flow, which for a body of decimetres needs a mean free
+#: path of metres (above about 120 km; below, a circular orbit also decays within
+#: hours); above 2000 km is no longer low Earth orbit, where the density model (an
+#: exponential thermosphere) and magnetic control apply
+ALTITUDE_RANGE_KM = (120.0, 2000.0)
+#: epochs the geomagnetic model covers: IGRF-14 (1900 to its secular variation's end)
+EPOCH_RANGE = ("1900-01-01T00:00:00+00:00", "2030-01-01T00:00:00+00:00")
+#: the fewest RK4 steps a run may have
+MIN_STEPS = 10
+#: the run is a whole number of steps: the most it may differ from ``duration_orbits``
+#: periods (relative); ψ is a worst angle over the run, and 2 % of an orbit is what a
+#: run a step short may miss
+RUN_LENGTH_TOLERANCE = 0.02
+#: a seed is stored as a netCDF int64 attribute
+SEED_MAX = 2**63 - 1
+
+
+def _is_real(v) -> bool:
+    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(
+        v, (bool, np.bool_)
+    )
+
+
+def _kind(v) -> str:
+    if isinstance(v, (bool, np.bool_)):
+        return "a boolean"
+    if isinstance(v, str):
+        return "a string"
+    if hasattr(v, "isoformat"):
+        return "a TOML date/time"
+    if isinstance(v, dict):
+        return "a table"
+    if isinstance(v, (list, tuple)):
+        return "a list"
+    return type(v).__name__
+
+
+def _checked_types(scn) -> None:
+    """Booleans are booleans, integers integers, text text, numbers numbers."""
+    for k in BOOL_FIELDS:
+        v = getattr(scn, k)
+        if not isinstance(v, (bool, np.bool_)):
+            hint = f" (write {k} = {str(v).strip().lower()}, without quotes)" if str(v).strip(
+            ).lower() in ("true", "false") else ""
+            raise ValueError(f"{k} = {v!r} is {_kind(v)}; expected true or false{hint}")
+        object.__setattr__(scn, k, bool(v))
+    for k in INT_FIELDS:
+        v = getattr(scn, k)
+        if not isinstance(v, (int, np.integer)) or isinstance(v, (bool, np.bool_)):
+            raise ValueError(f"{k} = {v!r} is {_kind(v)}; expected an integer")
+        object.__setattr__(scn, k, int(v))
+    for k in (*STR_FIELDS, *_CHOICES):
+        v = getattr(scn, k)
+        if not isinstance(v, str):
+            quoted = f' (write {k} = "{v.isoformat()}")' if hasattr(v, "isoformat") else ""
+            raise ValueError(f"{k} = {v!r} is {_kind(v)}; expected a string{quoted}")
+    skip = {*BOOL_FIELDS, *INT_FIELDS, *STR_FIELDS, *_CHOICES, "source"}
+    for f in dataclasses.fields(scn):
+        v = getattr(scn, f.name)
+        if f.name in skip or isinstance(f.default, tuple) or f.name in _TUPLE_FIELDS:
+            continue
+        if not _is_real(v):
+            raise ValueError(f"{f.name} = {v!r} is {_kind(v)}; expected a number")
+        if not math.isfinite(v):
+            raise ValueError(f"{f.name} = {v!r}; expected a finite number")
+        if not isinstance(v, (int, float)):
+            object.__setattr__(scn, f.name, float(v))
+
+
+#: fields holding several numbers
+_TUPLE_FIELDS = (
+    "inertia_kg_m2",
+    "size_m",
+    "com_offset_m",
+    "reference_coeffs_deg",
+    "k_omega_bounds_N_m_s",
+    "k_d_bounds_N_m",
+    "uncertainty",
+)
+
+
+def _checked_label(k: str, v: str, required: bool) -> None:
+    """A name that becomes a folder (results/<name>/): no separators, no control text."""
+    if required and not v.strip():
+        raise ValueError(f"{k} = {v!r}; expected a non-empty name")
+    if v and (
+        "/" in v or "\\" in v or v in (".", "..") or not v.isprintable() or v != v.strip()
+    ):
+        raise ValueError(
+            f"{k} = {v!r}; a name becomes a folder (results/<name>/): no '/', '\\', "
+            "'.' or '..', no control characters or surrounding blanks"
+        )
+
+
+def _checked_epoch(v: str) -> None:
+    import datetime as _dt
+
+    try:
+        t = _dt.datetime.fromisoformat(v.strip().replace("Z", "+00:00"))
+    except ValueError:
+        raise ValueError(
+            f"epoch = {v!r} is not an ISO-8601 time; expected e.g. '2024-01-01T00:00:00Z'"
+        ) from None
+    if t.tzinfo is None:
+        raise ValueError(f"epoch = {v!r} has no time zone; give UTC, e.g. '2024-01-01T00:00:00Z'")
+    lo, hi = (_dt.datetime.fromisoformat(x) for x in EPOCH_RANGE)
+    if not lo <= t < hi:
+        raise ValueError(
+            f"epoch = {v!r} is outside the geomagnetic model's years (IGRF-14: "
+            f"{lo.year} to {hi.year})"
+        )
+
+
 def _tuple(x, n=None):
-    t = tuple(float(v) for v in np.ravel(x))
+    if isinstance(x, (str, dict)) or hasattr(x, "isoformat"):
+        raise ValueError(f"{x!r} is {_kind(x)}; expected {n or 'some'} numbers")
+    try:
+        flat = np.ravel(np.asarray(x, dtype=object))
+    except ValueError:
+        raise ValueError(f"{x!r} is not a flat list of numbers") from None
+    bad = [v for v in flat if not _is_real(v)]
+    if bad:
+        raise ValueError(f"{bad[0]!r} is {_kind(bad[0])}; expected numbers")
+    t = tuple(float(v) for v in flat)
     if n is not None and len(t) != n:
         raise ValueError(f"expected {n} values, got {len(t)}")
+    if not all(math.isfinite(v) for v in t):
+        raise ValueError(f"{list(t)} has a value that is not finite")
     return t
 
 
@@ -203,8 +341,19 @@ class Scenario:
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
+        _checked_types(self)
+        _checked_label("name", self.name, required=True)
+        _checked_label("variant", self.variant, required=False)
+        _checked_epoch(self.epoch)
         for k in ("size_m", "com_offset_m"):
             set_(k, _checked_tuple(k, getattr(self, k), 3))
+        if not all(x > 0 for x in self.size_m):
+            raise ValueError(f"size_m = {list(self.size_m)}; expected three lengths > 0 [m]")
+        if any(abs(c) > d / 2 for c, d in zip(self.com_offset_m, self.size_m, strict=True)):
+            raise ValueError(
+                f"com_offset_m = {list(self.com_offset_m)} puts the centre of mass outside "
+                f"the box size_m = {list(self.size_m)} (|offset| <= size / 2 per axis)"
+            )
         set_(
             "reference_coeffs_deg",
             _checked_tuple("reference_coeffs_deg", self.reference_coeffs_deg, 12),
@@ -219,7 +368,7 @@ class Scenario:
             if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
                 raise ValueError(f"{k} = {list(b)}; expected finite 0 < lo < hi, or [] (scaled)")
             set_(k, (lo, hi))
-        J = np.asarray(self.inertia_kg_m2, dtype=float)
+        J = np.asarray(_checked_tuple("inertia_kg_m2", self.inertia_kg_m2, None))
         if J.size == 3:
             J = np.diag(J.ravel())
         if J.shape not in ((3, 3), (9,)):
@@ -227,6 +376,12 @@ class Scenario:
         J = J.reshape(3, 3)
         if not np.allclose(J, J.T) or np.any(np.linalg.eigvalsh(0.5 * (J + J.T)) <= 0):
             raise ValueError(f"inertia_kg_m2 = {J.tolist()} is not symmetric positive definite")
+        moments = np.linalg.eigvalsh(0.5 * (J + J.T))
+        if moments[0] + moments[1] < moments[2] * (1.0 - 1e-9):
+            raise ValueError(
+                f"inertia_kg_m2 = {J.tolist()}: principal moments {moments.tolist()} break the "
+                "triangle inequality J1 + J2 >= J3 that every real mass distribution obeys"
+            )
         set_("inertia_kg_m2", tuple(J.ravel().tolist()))
         for k, allowed in _CHOICES.items():
             if getattr(self, k) not in allowed:
@@ -264,6 +419,33 @@ class Scenario:
                 raise ValueError(f"{k} = {v}; expected a finite value >= 0")
         if not 0.0 <= self.specular_fraction <= 1.0:
             raise ValueError(f"specular_fraction = {self.specular_fraction}; expected in [0, 1]")
+        lo, hi = ALTITUDE_RANGE_KM
+        if not lo <= self.altitude_km <= hi:
+            raise ValueError(
+                f"altitude_km = {self.altitude_km}; expected {lo:g} to {hi:g} km, the range of "
+                "the free-molecular aerodynamics (P1 eq. 18) and the exponential "
+                "thermosphere the workbench models"
+            )
+        if not 0.0 <= self.inclination_deg <= 180.0:
+            raise ValueError(f"inclination_deg = {self.inclination_deg}; expected 0 to 180 deg")
+        if not 0 <= self.seed <= SEED_MAX:
+            raise ValueError(f"seed = {self.seed}; expected an integer 0 <= seed < 2**63")
+        run_s = self.duration_orbits * self.orbital_period_s
+        if self.n_steps < MIN_STEPS:
+            raise ValueError(
+                f"step_s = {self.step_s:g} s leaves {self.n_steps} RK4 step(s) in the run of "
+                f"{run_s:.1f} s (duration_orbits = {self.duration_orbits:g}); expected at "
+                f"least {MIN_STEPS}: a shorter step or a longer run"
+            )
+        if abs(self.duration_s - run_s) > RUN_LENGTH_TOLERANCE * run_s:
+            n = max(self.n_steps, 1)
+            raise ValueError(
+                f"step_s = {self.step_s:g} s does not divide the run of {run_s:.1f} s "
+                f"(duration_orbits = {self.duration_orbits:g}): {self.n_steps} steps make "
+                f"{self.duration_s:.1f} s, {100 * (self.duration_s / run_s - 1):+.1f} %; "
+                f"expected within {100 * RUN_LENGTH_TOLERANCE:g} % (e.g. step_s = "
+                f"{run_s / n:.4g} s, or a step several times shorter)"
+            )
         ratio = self.disturbance_hold_s / self.step_s
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ValueError(
@@ -279,7 +461,7 @@ class Scenario:
             )
         if self.aero_torque_sign not in (1, -1):
             raise ValueError(f"aero_torque_sign = {self.aero_torque_sign!r}; expected 1 or -1")
-        if not 1 <= int(self.igrf_degree) <= 13:
+        if not 1 <= self.igrf_degree <= 13:
             raise ValueError(f"igrf_degree = {self.igrf_degree}; expected 1..13")
 
     # ------------------------------------------------------------------ derived
@@ -420,16 +602,33 @@ REQUIRED = frozenset(
 def _checked_uncertainty(value) -> tuple:
     from aocs_lib.parameters import PARAMETERS
 
-    items = value.items() if isinstance(value, dict) else [(v[0], v[1:]) for v in value]
+    if isinstance(value, dict):
+        items = value.items()
+    elif isinstance(value, (list, tuple)) and all(
+        isinstance(v, (list, tuple)) and len(v) == 3 for v in value
+    ):
+        items = [(v[0], v[1:]) for v in value]
+    else:
+        raise ValueError(
+            f"uncertainty = {value!r}; expected a table of bounds, e.g. "
+            "[uncertainty] drho = [0.5, 2.0]"
+        )
     out = []
     for name, b in items:
         if name not in PARAMETERS:
             raise ValueError(
                 f"uncertainty: unknown parameter {name!r}; expected some of {list(PARAMETERS)}"
             )
-        lo, hi = _checked_tuple(f"uncertainty.{name}", np.ravel(b), 2)
+        lo, hi = _checked_tuple(f"uncertainty.{name}", b, 2)
         if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
             raise ValueError(f"uncertainty.{name} = [{lo}, {hi}]; expected finite lo <= hi")
+        if name.startswith("dJ") and lo <= -1:
+            raise ValueError(
+                f"uncertainty.{name} = [{lo}, {hi}]; a moment's relative error must be > -1 "
+                "(the perturbation scales the axis by sqrt(1 + dJ))"
+            )
+        if name == "drho" and lo < 0:
+            raise ValueError(f"uncertainty.drho = [{lo}, {hi}]; a density factor is >= 0")
         out.append((str(name), lo, hi))
     return tuple(sorted(out, key=lambda x: list(PARAMETERS).index(x[0])))
 
@@ -476,26 +675,30 @@ def load_scenario(name_or_path="drobysheva2025", *, variant=None, design=None, *
         raw = tomllib.loads(p.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{p}: not valid TOML ({exc})") from None
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{p}: not UTF-8 text, so not a TOML file ({exc.reason})") from None
     variants = raw.pop("variants", {})
     uncertainty = raw.pop("uncertainty", None)
-    flat = _flatten(raw, p.name)
+    if not isinstance(variants, dict) or not all(isinstance(v, dict) for v in variants.values()):
+        raise ValueError(f"{p}: 'variants' must be tables [variants.<name>] of overrides")
+    if uncertainty is not None and not isinstance(uncertainty, dict):
+        raise ValueError(f"{p}: 'uncertainty' must be a table [uncertainty] of bounds")
+    flat = _flatten(raw, p)
     if uncertainty is not None:
         flat["uncertainty"] = uncertainty
+    where = str(p)
     if variant is not None:
         if variant not in variants:
             raise ValueError(
-                f"{p.name}: no variant {variant!r}; the file has {sorted(variants)}"
+                f"{p}: no variant {variant!r}; the file has {sorted(variants)}"
             )
-        flat.update(_flatten(variants[variant], f"{p.name} [variants.{variant}]"))
+        where = f"{p} [variants.{variant}]"
+        flat.update(_flatten(variants[variant], where))
         flat["variant"] = str(variant)
     known = {f.name for f in dataclasses.fields(Scenario)} - {"source", "variant"}
     unknown = set(flat) - known - {"variant"}
     if unknown:
-        raise ValueError(f"{p.name}: unknown scenario key(s) {sorted(unknown)}")
-    for k in ("inertia_kg_m2", "size_m", "com_offset_m", "reference_coeffs_deg",
-              "k_omega_bounds_N_m_s", "k_d_bounds_N_m"):
-        if k in flat:
-            flat[k] = tuple(np.ravel(flat[k]).tolist())
+        raise ValueError(f"{p}: unknown scenario key(s) {sorted(unknown)}")
     bad = set(changes) - known
     if bad:
         raise ValueError(f"unknown scenario field(s) {sorted(bad)}")
@@ -503,10 +706,13 @@ def load_scenario(name_or_path="drobysheva2025", *, variant=None, design=None, *
     missing = sorted(REQUIRED - set(flat))
     if missing:
         raise ValueError(
-            f"{p.name}: missing key(s) {missing}: a scenario states its spacecraft, orbit "
+            f"{p}: missing key(s) {missing}: a scenario states its spacecraft, orbit "
             "and air (see docs/scenarios.md)"
         )
-    scn = Scenario(**flat, source=source)
+    try:
+        scn = Scenario(**flat, source=source)
+    except ValueError as exc:  # every check names its key; this names the file
+        raise ValueError(f"{where}: {exc}") from None
     if scn.reference == "design" and design is not False:
         if design is None:
             design = design_path(scn)
@@ -531,13 +737,17 @@ def scenario_path(name_or_path) -> Path:
     return p
 
 
-def _flatten(raw: dict, where: str) -> dict:
+def _flatten(raw: dict, where) -> dict:
     flat: dict = {}
     for k, v in raw.items():
         items = v.items() if isinstance(v, dict) else [(k, v)]
         for kk, vv in items:
             if kk in flat:
                 raise ValueError(f"{where}: key {kk!r} given twice")
+            if isinstance(vv, dict) and kk != "uncertainty":
+                raise ValueError(
+                    f"{where}: [{k}.{kk}] is a table; sections only group keys, one level deep"
+                )
             flat[kk] = vv
     return flat
 

@@ -95,10 +95,50 @@ _AXIS_LABELS = {
 
 
 # --------------------------------------------------------------------------- members
-def _params_frame(params) -> pd.DataFrame:
+class UnphysicalInertiaWarning(UserWarning):
+    """Members whose truth inertia no real mass distribution has (triangle inequality)."""
+
+
+#: variables a Dataset given as ``params`` may carry besides the inputs: what
+#: :func:`simulate` and the ensemble runner write (a stored member reruns from its row)
+_OUTPUT_VARIABLES = frozenset(
+    {"psi", "psi_alpha", "psi_beta", "psi_gamma", "status", "q_final", "omega_final"}
+    | set(TIMESERIES_VARIABLES)
+)
+#: scenarios already warned about (one warning per scenario and process, not per call)
+_WARNED_UNPHYSICAL: set = set()
+
+
+def _unknown(names, allowed) -> str:
+    import difflib
+
+    parts = []
+    for c in names:
+        near = difflib.get_close_matches(str(c), sorted(allowed), n=1)
+        parts.append(f"{c!r}" + (f" (did you mean {near[0]!r}?)" if near else ""))
+    return ", ".join(parts)
+
+
+def _params_frame(params, scenario=None) -> pd.DataFrame:
+    """The members as a DataFrame, every input checked (the column and row named).
+
+    Checks: known columns only (a misspelt one is refused, with the nearest name);
+    numbers, finite (NaN allowed where it means "not given": the initial state);
+    ``dJ > -1`` (the axis scales by ``sqrt(1 + dJ)``); ``drho >= 0``; gains ``>= 0``;
+    ``noise_member`` a non-negative integer. With ``scenario``, members whose truth
+    inertia breaks the triangle inequality get an :class:`UnphysicalInertiaWarning`.
+    """
     if params is None or (isinstance(params, dict) and not params):
         params = pd.DataFrame(index=[0])
     if isinstance(params, xr.Dataset):
+        extra = [
+            k for k in params.data_vars if k not in _INPUT_COLUMNS and k not in _OUTPUT_VARIABLES
+        ]
+        if extra:
+            raise ValueError(
+                f"params Dataset has unknown variable(s) {_unknown(extra, _INPUT_COLUMNS)}; "
+                f"expected some of {sorted(_INPUT_COLUMNS)} (and simulate's outputs)"
+            )
         keep = [k for k in params.data_vars if k in _INPUT_COLUMNS]
         sub = params[keep]
         params = (
@@ -114,20 +154,86 @@ def _params_frame(params) -> pd.DataFrame:
     unknown = [c for c in params.columns if c not in allowed]
     if unknown:
         raise ValueError(
-            f"unknown parameter column(s) {unknown}; expected some of {sorted(allowed)}"
+            f"unknown parameter column(s) {_unknown(unknown, allowed)}; expected some of "
+            f"{sorted(allowed)}"
         )
     if len(params) < 1:
         raise ValueError("params has no rows; give at least one member")
     out = params.reset_index(drop=True).copy()
+    for c in out.columns:
+        if out[c].dtype.kind not in "iuf":
+            raise ValueError(
+                f"params column {c!r} holds {out[c].dtype} values (e.g. {out[c].iloc[0]!r}); "
+                "expected numbers"
+            )
     for k, par in PARAMETERS.items():
         if k not in out:
             out[k] = par.nominal
     vals = out[list(PARAMETERS)].to_numpy(float)
     if not np.all(np.isfinite(vals)):
-        raise ValueError("params contain NaN or infinite values")
-    if np.any(out["drho"] < 0):
-        raise ValueError("drho must be >= 0")
+        col, row = _first(~np.isfinite(vals), list(PARAMETERS))
+        raise ValueError(
+            f"params contain NaN or infinite values (column {col!r}, member {row}: "
+            f"{out[col].iloc[row]!r})"
+        )
+    _bound(out, INERTIA_ERRORS, lambda v: v > -1.0,
+           "a moment's relative error must be > -1 (the axis scales by sqrt(1 + dJ))")
+    _bound(out, ("drho",), lambda v: v >= 0.0, "drho must be >= 0 (a density factor)")
+    gains = [k for k in CONTROL if k in out]
+    _bound(out, gains, lambda v: np.isfinite(v) & (v >= 0.0),
+           "a gain must be finite and >= 0 (leave the column out for the scenario's)")
+    if "noise_member" in out:
+        v = out["noise_member"].to_numpy(float)
+        bad = ~(np.isfinite(v) & (v >= 0) & (v == np.round(v)))
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise ValueError(
+                f"params column 'noise_member', member {i}: {float(v[i])!r}; expected an "
+                "integer >= 0"
+            )
+    if scenario is not None:
+        _warn_unphysical(scenario, out)
     return out
+
+
+def _first(mask: np.ndarray, cols) -> tuple[str, int]:
+    row, j = np.argwhere(mask)[0]
+    return cols[j], int(row)
+
+
+def _bound(out: pd.DataFrame, cols, ok, why: str) -> None:
+    for c in cols:
+        v = out[c].to_numpy(float)
+        bad = ~ok(v)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise ValueError(
+                f"params column {c!r}, member {i}: {float(v[i])!r}; {why} ({int(bad.sum())} such "
+                "member(s))"
+            )
+
+
+def _warn_unphysical(scn: Scenario, p: pd.DataFrame) -> None:
+    import warnings
+
+    _, Jt = perturbed_inertia(
+        scn.inertia, p[list(INERTIA_ERRORS)].to_numpy(float), p[list(MISALIGNMENTS)].to_numpy(float)
+    )
+    m = np.linalg.eigvalsh(Jt)
+    bad = m[:, 0] + m[:, 1] < m[:, 2] * (1.0 - 1e-9)
+    key = scn.digest()
+    if bad.any() and key not in _WARNED_UNPHYSICAL:
+        _WARNED_UNPHYSICAL.add(key)
+        i = int(np.flatnonzero(bad)[0])
+        warnings.warn(
+            f"simulate: {int(bad.sum())} of {len(p)} member(s) of scenario {scn.name!r} have a "
+            f"truth inertia that breaks the triangle inequality J1 + J2 >= J3 (member {i}: "
+            f"principal moments {np.round(m[i], 6).tolist()} kg m^2), which no real mass "
+            "distribution has; they are integrated as given. Narrow the scenario's dJ bounds "
+            "to keep every member physical (warned once per scenario)",
+            UnphysicalInertiaWarning,
+            stacklevel=3,
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -422,7 +528,7 @@ def simulate(
     """
     scn = scenario
     names = _timeseries_names(timeseries_vars) if timeseries is not None else ()
-    p = _params_frame(params)
+    p = _params_frame(params, scn)
     track = build_track(scn)
     mi = member_inputs(scn, p, track, seed)
     out, dec = _run_kernel(scn, track, mi, timeseries)

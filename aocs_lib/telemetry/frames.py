@@ -17,6 +17,15 @@ Frames are decoded with the satellite's ``satnogsdecoders.decoder`` class
 declared in the registry, are applied here.  Text messages and broken frames are
 counted per reason, never fatal.
 
+Every failure to read names the file and the reason (a missing path is a
+``FileNotFoundError``; an empty file, text that is not JSON or not UTF-8, JSON of
+another shape, or sources from which no beacon decodes are ``ValueError``); a string
+is taken as a path unless it looks like data (JSON, or a line with ``|``).
+``data_source`` comes from the content: receptions marked by the synthetic
+generator (``app_source = "synthetic"``, or a station named ``SYN<k>-<locator>`` in
+a CSV export, which has no ``app_source``) make ``"synthetic"``, others ``"real"``,
+both ``"mixed"`` -- never the file name.
+
 The measurement time is the on-board clock (BugSat-1: ``rtc_s``, UNIX seconds);
 the reception time of the first station that received the beacon is kept beside
 it.  Several stations receiving one beacon give duplicates: same bytes, or the
@@ -32,6 +41,7 @@ import datetime as _dt
 import io
 import json
 import os
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -77,12 +87,12 @@ def _parse_time(s: str) -> _dt.datetime:
     return t.astimezone(_dt.timezone.utc)
 
 
-def _records_from_json(obj):
+def _records_from_json(obj, label="SatNOGS JSON"):
     """Yield records from a bare list, a paginated page, or a list of pages."""
     if isinstance(obj, dict):
-        if "results" not in obj:
+        if not isinstance(obj.get("results"), list):
             raise ValueError(
-                "SatNOGS JSON object has no 'results' key; expected a bare list of records "
+                f"{label}: JSON object has no 'results' list; expected a bare list of records "
                 "or a page {'next', 'previous', 'results'}"
             )
         yield from obj["results"]
@@ -93,7 +103,10 @@ def _records_from_json(obj):
             else:
                 yield item
     else:
-        raise ValueError(f"SatNOGS JSON top level is {type(obj).__name__}; expected list or dict")
+        raise ValueError(
+            f"{label}: SatNOGS JSON top level is {type(obj).__name__} ({str(obj)[:40]!r}); "
+            "expected a list of records or a page object"
+        )
 
 
 def _bad(counter, reason):
@@ -126,13 +139,58 @@ def _reception_from_record(rec, counter):
     )
 
 
+def _is_path(source) -> bool:
+    """A path, or a string that is one (not JSON, not a CSV line)."""
+    if isinstance(source, os.PathLike):
+        return True
+    if not isinstance(source, str):
+        return False
+    t = source.strip()
+    return bool(t) and "\n" not in t and "|" not in t and t[:1] not in ("[", "{")
+
+
+def _label(source) -> str:
+    return str(source) if _is_path(source) else "SatNOGS text"
+
+
 def _read_text(source):
-    if isinstance(source, (str, os.PathLike)) and os.path.exists(source):
-        with open(source, encoding="utf-8") as f:
-            return f.read()
+    """``(label, text)`` of a path, file object or text; the path named in every error."""
+    if _is_path(source):
+        path = os.fspath(source)
+        if not os.path.exists(path):
+            raise FileNotFoundError(f"SatNOGS export {path} not found")
+        if os.path.isdir(path):
+            raise ValueError(f"SatNOGS export {path} is a folder; give its files")
+        with open(path, "rb") as f:
+            raw = f.read()
+        return path, _decode(raw, path)
     if hasattr(source, "read"):
-        return source.read()
-    return str(source)
+        name = str(getattr(source, "name", "SatNOGS file object"))
+        raw = source.read()
+        return name, _decode(raw, name) if isinstance(raw, bytes) else raw
+    if isinstance(source, bytes):
+        return "SatNOGS bytes", _decode(source, "SatNOGS bytes")
+    return "SatNOGS text", str(source)
+
+
+def _decode(raw: bytes, label: str) -> str:
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ValueError(
+            f"{label}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); "
+            "expected SatNOGS JSON or a CSV export, not a binary file"
+        ) from None
+
+
+def _parse_json(text: str, label: str):
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(
+            f"{label}: not valid JSON ({exc.msg} at line {exc.lineno} column {exc.colno}); "
+            "a truncated download?"
+        ) from None
 
 
 def read_api_json(source, counter=None):
@@ -149,9 +207,15 @@ def read_api_json(source, counter=None):
     list of Reception, in file order.
     """
     counter = collections.Counter() if counter is None else counter
-    obj = source if isinstance(source, (list, dict)) else json.loads(_read_text(source))
+    if isinstance(source, (list, dict)):
+        obj, label = source, "SatNOGS JSON"
+    else:
+        label, text = _read_text(source)
+        if not text.strip():
+            raise ValueError(f"{label}: empty; expected SatNOGS JSON")
+        obj = _parse_json(text, label)
     out = []
-    for rec in _records_from_json(obj):
+    for rec in _records_from_json(obj, label):
         r = _reception_from_record(rec, counter)
         if r is not None:
             out.append(r)
@@ -169,7 +233,8 @@ def read_csv_export(source, counter=None):
     """
     counter = collections.Counter() if counter is None else counter
     out = []
-    for row in csv.reader(io.StringIO(_read_text(source)), delimiter="|"):
+    _, text = _read_text(source)
+    for row in csv.reader(io.StringIO(text), delimiter="|"):
         if not row or not "".join(row).strip():
             continue
         if len(row) < 2:
@@ -187,13 +252,42 @@ def read_csv_export(source, counter=None):
 
 
 def read_receptions(source, counter=None):
-    """Receptions from a JSON or CSV export, told apart by the content."""
+    """Receptions from a JSON or CSV export, told apart by the content.
+
+    Raises
+    ------
+    FileNotFoundError
+        A path that does not exist.
+    ValueError
+        An empty file, text that is not UTF-8, JSON that is truncated or not a list of
+        records / page (the file named).
+    """
     if isinstance(source, (list, dict)):
         return read_api_json(source, counter)
-    text = _read_text(source)
-    if text.lstrip()[:1] in ("[", "{"):
-        return read_api_json(text, counter)
+    label, text = _read_text(source)
+    if not text.strip():
+        raise ValueError(f"{label}: empty; expected SatNOGS JSON or a CSV export")
+    if text.lstrip()[:1] in ("[", "{") or _json_like(text):
+        counter = collections.Counter() if counter is None else counter
+        out = []
+        for rec in _records_from_json(_parse_json(text, label), label):
+            r = _reception_from_record(rec, counter)
+            if r is not None:
+                out.append(r)
+        return out
     return read_csv_export(text, counter)
+
+
+def _json_like(text: str) -> bool:
+    """A JSON scalar (a number, a string, true/false/null) rather than CSV rows."""
+    t = text.strip()
+    if "|" in t:
+        return False
+    try:
+        json.loads(t)
+    except ValueError:
+        return False
+    return True
 
 
 # --------------------------------------------------------------------------------------
@@ -418,7 +512,8 @@ def read_frames(source, satellite="bugsat1", *, data_source=None):
 
     The Dataset's ``frame_counts`` attr (JSON) and ``n_decoded``, ``n_duplicate``,
     ``n_message``, ``n_broken`` attrs give the outcome of every reception.
-    ``data_source`` defaults to ``"synthetic"`` when the path says so.
+    ``data_source`` defaults to what the content says (``"synthetic"``, ``"real"``,
+    ``"mixed"``; see the module docstring), never to the file name.
 
     Parameters
     ----------
@@ -430,8 +525,12 @@ def read_frames(source, satellite="bugsat1", *, data_source=None):
 
     Raises
     ------
+    FileNotFoundError
+        A path that does not exist (each of a list is checked).
     ValueError
-        For a satellite without a registered decoder (the message lists them).
+        For a satellite without a registered decoder (the message lists them); an
+        empty, binary, truncated or wrongly shaped file (named); no beacon decoded from
+        all sources together (the counts per reason given).
     """
     spec = _registered(satellite)
     sources = (
@@ -446,9 +545,37 @@ def read_frames(source, satellite="bugsat1", *, data_source=None):
     for src in sources:
         receptions += read_receptions(src, counter)
     rows, report = decode_receptions(receptions, counter, spec)
-    name = ";".join(
-        str(s) for s in sources if isinstance(s, (str, os.PathLike)) and os.path.exists(s)
-    )
+    name = ";".join(str(s) for s in sources if _is_path(s))
+    if not rows:
+        what = name or "the given records"
+        raise ValueError(
+            f"{what}: no {spec.satellite} telemetry beacon decoded "
+            f"({_counts(report)}); expected SatNOGS frames of NORAD {spec.norad}"
+        )
     if data_source is None:
-        data_source = "synthetic" if "synthetic" in name.lower() else "real" if name else "unknown"
+        data_source = _data_source(receptions)
     return telemetry_dataset(rows, report, source=name, data_source=data_source, satellite=spec)
+
+
+#: station names of the synthetic generator (``SYN<k>-<Maidenhead locator>``)
+_SYNTHETIC_STATION = re.compile(r"^SYN\d+-[A-Za-z]{2}\d{2}[A-Za-z]{2}$")
+
+
+def _data_source(receptions) -> str:
+    """``"synthetic"``, ``"real"`` or ``"mixed"``, from the receptions' own marks."""
+    syn = [
+        r.app_source == "synthetic" or bool(_SYNTHETIC_STATION.match(r.observer))
+        for r in receptions
+    ]
+    if syn and all(syn):
+        return "synthetic"
+    return "mixed" if any(syn) else "real"
+
+
+def _counts(report) -> str:
+    d = report.as_dict()
+    parts = [f"{d['receptions']} reception(s)"]
+    parts += [f"{d[k]} {k}" for k in ("duplicate", "message", "broken") if d[k]]
+    if d["broken_reasons"]:
+        parts.append("broken: " + ", ".join(f"{k} {v}" for k, v in d["broken_reasons"].items()))
+    return "; ".join(parts)

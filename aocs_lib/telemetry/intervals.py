@@ -17,9 +17,16 @@ UTC = _dt.timezone.utc
 
 def _as_utc(t):
     if isinstance(t, str):
-        t = _dt.datetime.fromisoformat(t.strip().replace("Z", "+00:00"))
+        try:
+            t = _dt.datetime.fromisoformat(t.strip().replace("Z", "+00:00"))
+        except ValueError:
+            raise ValueError(
+                f"time {t!r} is not ISO-8601; give UTC, e.g. '2022-01-10T18:00:00Z'"
+            ) from None
     if isinstance(t, np.datetime64):
         t = t.astype("datetime64[us]").astype(_dt.datetime).replace(tzinfo=UTC)
+    if not isinstance(t, _dt.datetime):
+        raise ValueError(f"time {t!r} is a {type(t).__name__}; give an ISO string or a datetime")
     if t.tzinfo is None:
         raise ValueError(f"time {t!r} has no time zone; give UTC, e.g. '2022-01-10T18:00:00Z'")
     return t.astimezone(UTC)
@@ -35,21 +42,46 @@ def parse_intervals(intervals):
     Raises
     ------
     ValueError
-        For no intervals, a start without a time zone, or a duration <= 0.
+        For no intervals, a single pair not in a list, an item that is not a pair, a
+        start that does not parse or has no time zone, or a duration that is not a
+        finite number > 0 (each naming the interval).
     """
-    if intervals is None or len(intervals) == 0:
+    example = "e.g. [('2022-01-10T18:00:00Z', 6000)]"
+    if isinstance(intervals, (str, bytes, dict)) or not hasattr(intervals, "__len__"):
         raise ValueError(
-            f"intervals = {intervals!r}; give [(start_utc, duration_s), ...], "
-            "e.g. [('2022-01-10T18:00:00Z', 6000)]"
+            f"intervals = {intervals!r}; give a list [(start_utc, duration_s), ...], {example}"
+        )
+    if len(intervals) == 0:
+        raise ValueError(
+            f"intervals = {intervals!r}; give [(start_utc, duration_s), ...], {example}"
+        )
+    if len(intervals) >= 2 and _is_start(intervals[0]) and not _is_start(intervals[1]):
+        raise ValueError(
+            f"intervals = {intervals!r} is one (start, duration) pair; give a list of pairs: "
+            f"[{tuple(intervals)!r}]"
         )
     out = []
-    for item in intervals:
+    for k, item in enumerate(intervals, start=1):
+        if isinstance(item, (str, bytes)) or not hasattr(item, "__getitem__") or len(item) < 2:
+            raise ValueError(f"interval {k} = {item!r}; expected (start_utc, duration_s)")
         start, duration = item[0], item[1]
-        duration = float(duration)
-        if duration <= 0:
-            raise ValueError(f"interval duration {duration} s must be positive")
-        out.append((_as_utc(start), duration))
+        try:
+            duration = float(duration)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"interval {k}: duration {duration!r} is not a number of seconds"
+            ) from None
+        if not (np.isfinite(duration) and duration > 0):
+            raise ValueError(f"interval {k}: duration {duration} s must be a finite number > 0")
+        try:
+            out.append((_as_utc(start), duration))
+        except (TypeError, ValueError, AttributeError) as exc:
+            raise ValueError(f"interval {k}: start {start!r}: {exc}") from None
     return out
+
+
+def _is_start(x) -> bool:
+    return isinstance(x, (str, _dt.datetime, np.datetime64))
 
 
 @dataclass(frozen=True)

@@ -39,7 +39,7 @@ from aocs_lib.telemetry.intervals import interval_data, parse_intervals
 from aocs_lib.telemetry.precession import precession
 from aocs_lib.telemetry.results import IntervalResult, JointFit, results_dataset
 from aocs_lib.telemetry.table import is_table, read_table
-from aocs_lib.telemetry.tle import read_tles
+from aocs_lib.telemetry.tle import TLE, read_tles
 
 __all__ = [
     "CHI2_2_999",
@@ -103,6 +103,7 @@ def reconstruct_interval(data, model="constant_omega", *, seed=0, sizes="paper")
     -------
     IntervalResult
     """
+    _check_model(model)
     sizes = reconstruct_sizes(sizes)
     t_start = time.perf_counter()
     fit = fit_interval(data, model, seed=seed, sizes=sizes)
@@ -164,16 +165,28 @@ def reconstruct(
         magnetometer results (``phi_full`` ...); per-vector residual series and
         dense hodographs for the figures (see :mod:`aocs_lib.telemetry.results`).
     """
+    # every argument is checked before the first (minutes long) fit
+    _check_model(model)
     sizes = reconstruct_sizes(profile)
-    if model not in F.MODELS:
-        raise ValueError(f"model {model!r} unknown; expected one of {F.MODELS}")
     if joint and model != "euler":
         raise ValueError(
             f"joint=True fits shared inertia ratios; it needs model='euler', not {model!r}"
         )
+    if tle_mode not in ("latest", "nearest"):
+        raise ValueError(f"tle_mode = {tle_mode!r}; expected 'latest' or 'nearest'")
     ivs = parse_intervals(intervals)
     telemetry = read_telemetry(source, satellite)
-    tle_list = list(read_tles(tles) if isinstance(tles, (str, os.PathLike)) else tles)
+    if isinstance(tles, (str, os.PathLike)):
+        tle_list = read_tles(tles)
+    else:
+        tle_list = list(tles) if isinstance(tles, (list, tuple)) else None
+        if tle_list is None or not all(isinstance(t, TLE) for t in tle_list):
+            raise ValueError(
+                f"tles = {str(tles)[:60]!r}; expected the path of a TLE history or a list of "
+                "TLE (aocs_lib.telemetry.tle.read_tles)"
+            )
+    if not tle_list:
+        raise ValueError("tles is empty; give the TLE history of the satellite")
     iterator = enumerate(ivs)
     if progress:
         from tqdm.auto import tqdm
@@ -187,6 +200,11 @@ def reconstruct(
     return results_dataset(
         results, model=model, telemetry=telemetry, seed=seed, sizes=sizes, joint=jf
     )
+
+
+def _check_model(model) -> None:
+    if model not in F.MODELS:
+        raise ValueError(f"model {model!r} unknown; expected one of {F.MODELS}")
 
 
 def joint_fit(fits, max_nfev=60):

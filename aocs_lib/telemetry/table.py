@@ -100,10 +100,13 @@ def is_table(source) -> bool:
     if isinstance(source, pd.DataFrame):
         return True
     if isinstance(source, (str, os.PathLike)) and os.path.isfile(source):
-        with open(source, encoding="utf-8") as f:
-            for line in f:
-                if line.strip():
-                    return "time_utc" in [c.strip().strip('"') for c in line.split(",")]
+        try:
+            with open(source, encoding="utf-8-sig") as f:
+                for line in f:
+                    if line.strip():
+                        return "time_utc" in [c.strip().strip('"') for c in line.split(",")]
+        except (UnicodeDecodeError, OSError):
+            return False  # not a text table; the frames reader says what it is
     return False
 
 
@@ -170,12 +173,24 @@ def read_table(source):
         df = source
     elif isinstance(source, (str, os.PathLike)):
         path = str(source)
-        df = pd.read_csv(path, dtype={"time_utc": str})
+        if not os.path.isfile(path):
+            raise FileNotFoundError(f"telemetry table {path} not found")
+        try:
+            df = pd.read_csv(path, dtype={"time_utc": str}, encoding="utf-8-sig")
+        except (ValueError, UnicodeDecodeError) as exc:  # pandas' parser errors are ValueErrors
+            raise ValueError(f"{path}: not a readable CSV table ({exc})") from None
     else:
         raise ValueError(
             f"telemetry table source is a {type(source).__name__}; expected a pandas "
             "DataFrame or the path of a CSV file"
         )
+    try:
+        return _table_dataset(df, path)
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}" if path else str(exc)) from None
+
+
+def _table_dataset(df, path):
     df = df.rename(columns=lambda c: str(c).strip())
     missing = [c.name for c in TABLE_COLUMNS if c.required and c.name not in df.columns]
     if missing:

@@ -2,7 +2,13 @@
 
 skyfield and sgp4 accept lines with a wrong checksum or length silently; a TLE
 history for a reconstruction must not, so every line is checked here first
-(line number, length 69, mod-10 checksum, matching catalogue numbers).
+(line number, length 69, mod-10 checksum, matching catalogue numbers), and every
+field in its columns (CelesTrak, "NORAD Two-Line Element Set Format"): the epoch
+``YYDDD.DDDDDDDD`` with a day of year 1..366, the angles within their ranges, the
+eccentricity seven digits below 1, the mean motion of an orbit above the Earth's
+surface (0 < n < 17.1 rev/day: a circular orbit at R_E has n = 17.0). A letter where
+a digit belongs is refused even when the checksum (which counts only digits and
+'-') happens to agree.
 """
 
 from __future__ import annotations
@@ -11,10 +17,13 @@ import datetime as _dt
 import io
 import math
 import os
+import re
+import warnings
 from dataclasses import dataclass
 
 __all__ = [
     "TLE",
+    "TLEAgeWarning",
     "TLEError",
     "tle_checksum",
     "validate_tle_lines",
@@ -26,6 +35,85 @@ __all__ = [
 
 class TLEError(ValueError):
     """A TLE line failed validation; the message names the line and the check."""
+
+
+class TLEAgeWarning(UserWarning):
+    """The TLE chosen for an interval is far from it in time."""
+
+
+#: a TLE farther than this from the interval it propagates is warned about: SGP4
+#: predictions of a LEO object drift by kilometres per day (Vallado et al. 2006,
+#: "Revisiting Spacetrack Report #3"), so past two weeks the orbital frame and the
+#: field along the orbit are tens of kilometres or more off
+TLE_AGE_WARN_DAYS = 14.0
+#: mean motion of a circular orbit at the Earth's equatorial radius is 17.0 rev/day
+MAX_MEAN_MOTION = 17.1
+
+_EXP = r"[ +-]\d{5}[ +-]\d"  # "assumed decimal point" field, e.g. " 12345-3"
+#: (line, columns (0-based slice), name, regex) of every field, CelesTrak's layout
+_FIELDS = (
+    (1, (2, 7), "catalogue number", r"[ \d]{4}\d|[A-HJ-NP-Z]\d{4}"),
+    (1, (7, 8), "classification", r"[UCS ]"),
+    (1, (18, 32), "epoch (YYDDD.DDDDDDDD)", r"\d{2}[ \d]{2}\d\.\d{1,8} *"),
+    (1, (33, 43), "first derivative of mean motion", r" *[+-]?\d*\.\d+"),
+    (1, (44, 52), "second derivative of mean motion", _EXP),
+    (1, (53, 61), "B* drag term", _EXP),
+    (1, (62, 63), "ephemeris type", r"[ \d]"),
+    (1, (64, 68), "element set number", r"[ \d]{3}\d|[ ]{4}"),
+    (2, (2, 7), "catalogue number", r"[ \d]{4}\d|[A-HJ-NP-Z]\d{4}"),
+    (2, (8, 16), "inclination [deg]", r" *\d{1,3}\.\d{1,4} *"),
+    (2, (17, 25), "right ascension of the node [deg]", r" *\d{1,3}\.\d{1,4} *"),
+    (2, (26, 33), "eccentricity (7 digits)", r"\d{7}"),
+    (2, (34, 42), "argument of perigee [deg]", r" *\d{1,3}\.\d{1,4} *"),
+    (2, (43, 51), "mean anomaly [deg]", r" *\d{1,3}\.\d{1,4} *"),
+    (2, (52, 63), "mean motion [rev/day]", r" *\d{1,2}\.\d{1,8} *"),
+    (2, (63, 68), "revolution number", r"[ \d]{4}\d|[ ]{5}"),
+)
+#: separating blanks of each line (0-based columns)
+_BLANKS = {1: (1, 8, 17, 32, 43, 52, 61, 63), 2: (1, 7, 16, 25, 33, 42, 51)}
+#: ranges of the line-2 angles [deg]
+_RANGES = {
+    "inclination [deg]": (0.0, 180.0),
+    "right ascension of the node [deg]": (0.0, 360.0),
+    "argument of perigee [deg]": (0.0, 360.0),
+    "mean anomaly [deg]": (0.0, 360.0),
+}
+
+
+def _check_fields(k: int, line: str, at: str) -> None:
+    if not line.isascii():
+        bad = next(c for c in line if not c.isascii())
+        raise TLEError(f"TLE line {k}{at} has a non-ASCII character {bad!r}: {line!r}")
+    for col in _BLANKS[k]:
+        if line[col] != " ":
+            raise TLEError(
+                f"TLE line {k}{at} column {col + 1} must be blank, is {line[col]!r}: {line!r}"
+            )
+    for lk, (a, b), name, rx in _FIELDS:
+        if lk != k:
+            continue
+        field = line[a:b]
+        if not re.fullmatch(rx, field):
+            raise TLEError(
+                f"TLE line {k}{at} columns {a + 1}-{b}: {name} {field!r} is malformed: {line!r}"
+            )
+        if name in _RANGES:
+            lo, hi = _RANGES[name]
+            if not lo <= float(field) <= hi:
+                raise TLEError(f"TLE line {k}{at}: {name} {field.strip()} outside [{lo}, {hi}]")
+        if name.startswith("epoch"):
+            day = float(field[2:])
+            if not 1.0 <= day < 367.0:
+                raise TLEError(
+                    f"TLE line {k}{at}: epoch day of year {field[2:].strip()} outside 1..366"
+                )
+        if name.startswith("mean motion"):
+            n = float(field)
+            if not 0.0 < n < MAX_MEAN_MOTION:
+                raise TLEError(
+                    f"TLE line {k}{at}: mean motion {n} rev/day; an Earth orbit above the "
+                    f"surface has 0 < n < {MAX_MEAN_MOTION}"
+                )
 
 
 @dataclass(frozen=True)
@@ -43,7 +131,11 @@ class TLE:
 
     @property
     def satnum(self) -> int:
-        return int(self.line1[2:7])
+        """Catalogue number (the "alpha-5" form A0001 = 100001 decoded)."""
+        f = self.line1[2:7]
+        if f[0].isalpha():
+            return (ord(f[0]) - 55 - (f[0] > "I") - (f[0] > "O")) * 10000 + int(f[1:])
+        return int(f)
 
 
 def tle_checksum(line: str) -> int:
@@ -55,10 +147,13 @@ def validate_tle_lines(line1: str, line2: str, where: str = "") -> None:
     """Raise :class:`TLEError` unless both lines are well-formed TLE lines.
 
     Checks: line numbers '1' / '2' in column 1 followed by a blank, length 69,
-    mod-10 checksum in column 69, and the same catalogue number on both lines.
+    mod-10 checksum in column 69, the same catalogue number on both lines, and every
+    field's format and range (see the module docstring).
     """
     at = f" ({where})" if where else ""
     for k, line in ((1, line1), (2, line2)):
+        if not isinstance(line, str):
+            raise TLEError(f"TLE line {k}{at} is {type(line).__name__}, not text: {line!r}")
         if not line.startswith(f"{k} "):
             raise TLEError(f"TLE line {k}{at} must start with '{k} ': {line!r}")
         if len(line) != 69:
@@ -68,21 +163,49 @@ def validate_tle_lines(line1: str, line2: str, where: str = "") -> None:
         want = tle_checksum(line)
         if int(line[68]) != want:
             raise TLEError(f"TLE line {k}{at} checksum is {line[68]}, computed {want}: {line!r}")
+        _check_fields(k, line, at)
     if line1[2:7] != line2[2:7]:
         raise TLEError(
             f"TLE{at} catalogue numbers differ: line 1 {line1[2:7]!r}, line 2 {line2[2:7]!r}"
         )
 
 
-def _read_lines(source):
+def _is_path(source) -> bool:
+    """A path, or a string that is one (one line, not a TLE or name line)."""
+    if isinstance(source, os.PathLike):
+        return True
+    if not isinstance(source, str):
+        return False
+    t = source.strip().lstrip("\ufeff")
+    return bool(t) and "\n" not in t and t[:2] not in ("0 ", "1 ", "2 ")
+
+
+def _read_lines(source) -> tuple[str, list]:
+    """``(label, lines)``; the label (the path, or "TLE text") goes into every error."""
     if isinstance(source, (list, tuple)):
-        return [str(x) for x in source]
-    if isinstance(source, (str, os.PathLike)) and os.path.exists(source):
-        with open(source, encoding="ascii", errors="replace") as f:
-            return f.read().splitlines()
+        return "TLE lines", [str(x) for x in source]
+    if _is_path(source):
+        path = os.fspath(source)
+        if not os.path.isfile(path):
+            raise FileNotFoundError(f"TLE file {path} not found")
+        with open(path, "rb") as f:
+            raw = f.read()
+        return path, _decode(raw, path).splitlines()
     if hasattr(source, "read"):
-        return source.read().splitlines()
-    return str(source).splitlines()
+        raw = source.read()
+        name = str(getattr(source, "name", "TLE file object"))
+        return name, (_decode(raw, name) if isinstance(raw, bytes) else raw).splitlines()
+    return "TLE text", str(source).lstrip("\ufeff").splitlines()
+
+
+def _decode(raw: bytes, label: str) -> str:
+    try:
+        return raw.decode("utf-8-sig")  # a byte-order mark is no part of the first line
+    except UnicodeDecodeError as exc:
+        raise TLEError(
+            f"{label}: not text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); expected "
+            "a TLE history (two or three lines per set)"
+        ) from None
 
 
 def read_tles(source, satnum=None):
@@ -100,14 +223,18 @@ def read_tles(source, satnum=None):
 
     Raises
     ------
+    FileNotFoundError
+        A path that does not exist.
     TLEError
-        On the first malformed line, naming its line number in the source.
+        On the first malformed line, naming the file and its line number; a file that
+        is not text or holds no TLE.
     """
     from skyfield.iokit import parse_tle_file
 
     from aocs_lib.physics.environment import timescale
 
-    lines = [ln.rstrip("\r\n").rstrip() for ln in _read_lines(source)]
+    label, raw_lines = _read_lines(source)
+    lines = [ln.rstrip("\r\n").rstrip() for ln in raw_lines]
     sets = []
     name = ""
     i = 0
@@ -118,18 +245,20 @@ def read_tles(source, satnum=None):
             continue
         if ln.startswith("1 ") and len(ln) >= 2:
             if i + 1 >= len(lines):
-                raise TLEError(f"TLE line 1 at source line {i + 1} has no line 2 after it")
-            validate_tle_lines(ln, lines[i + 1], where=f"source lines {i + 1}-{i + 2}")
+                raise TLEError(f"{label}: TLE line 1 at source line {i + 1} has no line 2 after it")
+            validate_tle_lines(ln, lines[i + 1], where=f"{label}, source lines {i + 1}-{i + 2}")
             sets.append((name, ln, lines[i + 1]))
             name = ""
             i += 2
             continue
         if ln.startswith("2 "):
-            raise TLEError(f"TLE line 2 at source line {i + 1} is not preceded by a line 1")
+            raise TLEError(
+                f"{label}: TLE line 2 at source line {i + 1} is not preceded by a line 1"
+            )
         name = ln[2:].strip() if ln.startswith("0 ") else ln.strip()
         i += 1
     if not sets:
-        raise TLEError("no TLE found in source")
+        raise TLEError(f"{label}: no TLE found (no line starting '1 ' followed by a line '2 ')")
     text = "\n".join((f"{n}\n" if n else "") + f"{a}\n{b}" for n, a, b in sets).encode("ascii")
     sats = list(parse_tle_file(io.BytesIO(text), timescale()))
     if len(sats) != len(sets):  # pragma: no cover - skyfield parses what we validated
@@ -163,13 +292,13 @@ def select_tle(tles, when, mode="latest"):
         ``latest``: the newest epoch at or before ``when`` (what an operator had
         at the time); ``nearest``: the epoch closest to ``when`` either side.
     """
+    if mode not in ("latest", "nearest"):
+        raise ValueError(f"mode {mode!r} unknown; expected 'latest' or 'nearest'")
     when = _as_utc(when)
     if not tles:
         raise TLEError("no TLEs to choose from")
     if mode == "nearest":
-        return min(tles, key=lambda t: abs((t.epoch - when).total_seconds()))
-    if mode != "latest":
-        raise ValueError(f"mode {mode!r} unknown; expected 'latest' or 'nearest'")
+        return _warn_age(min(tles, key=lambda t: abs((t.epoch - when).total_seconds())), when)
     before = [t for t in tles if t.epoch <= when]
     if not before:
         first = min(t.epoch for t in tles)
@@ -177,7 +306,21 @@ def select_tle(tles, when, mode="latest"):
             f"no TLE at or before {when.isoformat()} (earliest epoch {first.isoformat()}); "
             "use mode='nearest'"
         )
-    return max(before, key=lambda t: t.epoch)
+    return _warn_age(max(before, key=lambda t: t.epoch), when)
+
+
+def _warn_age(tle: TLE, when) -> TLE:
+    days = abs((tle.epoch - when).total_seconds()) / 86400.0
+    if days > TLE_AGE_WARN_DAYS:
+        warnings.warn(
+            f"the TLE chosen for {when.isoformat()} has epoch {tle.epoch.isoformat()}, "
+            f"{days:.0f} days away (more than {TLE_AGE_WARN_DAYS:g}): SGP4 drifts by km per "
+            "day, so the orbit, the orbital frame and the field along it are off; give a TLE "
+            "history that covers the interval",
+            TLEAgeWarning,
+            stacklevel=3,
+        )
+    return tle
 
 
 def _exp_field(x: float) -> str:
