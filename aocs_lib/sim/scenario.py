@@ -361,6 +361,8 @@ class Scenario:
         set_("uncertainty", _checked_uncertainty(self.uncertainty))
         for k in ("k_omega_bounds_N_m_s", "k_d_bounds_N_m"):
             b = getattr(self, k)
+            if not isinstance(b, (list, tuple, np.ndarray)):
+                raise ValueError(f"{k} = {b!r} is {_kind(b)}; expected [lo, hi] or [] (scaled)")
             if len(b) == 0:
                 set_(k, ())
                 continue
@@ -739,7 +741,10 @@ def scenario_path(name_or_path) -> Path:
 
 def _flatten(raw: dict, where) -> dict:
     flat: dict = {}
+    fields = {f.name for f in dataclasses.fields(Scenario)}
     for k, v in raw.items():
+        if isinstance(v, dict) and k in fields:
+            raise ValueError(f"{where}: {k} = {v!r} is a table; expected a value")
         items = v.items() if isinstance(v, dict) else [(k, v)]
         for kk, vv in items:
             if kk in flat:

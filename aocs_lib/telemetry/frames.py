@@ -38,7 +38,6 @@ from __future__ import annotations
 import collections
 import csv
 import datetime as _dt
-import io
 import json
 import os
 import re
@@ -97,8 +96,13 @@ def _records_from_json(obj, label="SatNOGS JSON"):
             )
         yield from obj["results"]
     elif isinstance(obj, list):
-        for item in obj:
+        for k, item in enumerate(obj):
             if isinstance(item, dict) and "results" in item and "frame" not in item:
+                if not isinstance(item["results"], list):
+                    raise ValueError(
+                        f"{label}: page {k} has 'results' = {str(item['results'])[:40]!r}; "
+                        "expected a list of records"
+                    )
                 yield from item["results"]
             else:
                 yield item
@@ -232,9 +236,18 @@ def read_csv_export(source, counter=None):
         Receives one count per unreadable line, keyed by reason.
     """
     counter = collections.Counter() if counter is None else counter
-    out = []
     _, text = _read_text(source)
-    for row in csv.reader(io.StringIO(text), delimiter="|"):
+    return _csv_receptions(text, counter)
+
+
+def _csv_receptions(text: str, counter) -> list:
+    out = []
+    for line in text.splitlines():
+        try:  # line by line: a malformed line (a NUL, a huge field) is one bad record
+            row = next(csv.reader([line.replace("\0", "\ufffd")], delimiter="|"), [])
+        except csv.Error:
+            _bad(counter, "bad_record")
+            continue
         if not row or not "".join(row).strip():
             continue
         if len(row) < 2:
@@ -275,7 +288,7 @@ def read_receptions(source, counter=None):
             if r is not None:
                 out.append(r)
         return out
-    return read_csv_export(text, counter)
+    return _csv_receptions(text, collections.Counter() if counter is None else counter)
 
 
 def _json_like(text: str) -> bool:
