@@ -332,3 +332,15 @@ def test_checksums_do_not_change_the_numbers(tmp_path, tiny, space, reference):
     ds = _run(tiny, space, tmp_path / "e.zarr")
     xr.testing.assert_identical(_data(ds), reference)
     assert np.isfinite(ds["psi"].values).all()
+
+
+def test_the_report_lists_a_damaged_store_as_damaged(tmp_path, tiny, space):
+    from aocs_lib.report.index import build_index
+
+    res = tmp_path / "results"
+    store = res / "ensemble_all.zarr"
+    _run(tiny, space, store)
+    _delete_chunk(store)
+    page = build_index(tmp_path / "reports", res, tmp_path / "index.html", notebooks_dir=[],
+                       expected=()).read_text()
+    assert "INCOMPLETE" in page and "damaged store: array &#x27;psi&#x27;: chunk file" in page

@@ -396,6 +396,13 @@ def _dataset_info(path: Path) -> DatasetInfo:
         n, done = ds.attrs.get("n"), ds.attrs.get("members_done")
         if n is not None and (done is None or int(done) < int(n)):
             complete, detail = False, f"partial store: {done} of {n} members committed"
+        if "store_format" in ds.attrs:  # an ensemble store with checksums: verify it
+            from aocs_lib.methods.ensemble import verify_store
+
+            check = verify_store(path)
+            if not check.ok:
+                more = f" (+{len(check.problems) - 1} more)" if len(check.problems) > 1 else ""
+                complete, detail = False, f"damaged store: {check.problems[0]}{more}"
     else:
         ds = open_netcdf(path)
     with ds:
