@@ -344,3 +344,19 @@ def test_the_report_lists_a_damaged_store_as_damaged(tmp_path, tiny, space):
     page = build_index(tmp_path / "reports", res, tmp_path / "index.html", notebooks_dir=[],
                        expected=()).read_text()
     assert "INCOMPLETE" in page and "damaged store: array &#x27;psi&#x27;: chunk file" in page
+
+
+def test_rerunning_a_finished_store_only_reads_it(tmp_path, tiny, space, reference):
+    store = tmp_path / "e.zarr"
+    _run(tiny, space, store)
+    before = {p: p.read_bytes() for p in store.rglob("*") if p.is_file()}
+    xr.testing.assert_identical(_data(_run(tiny, space, store)), reference)
+    assert {p: p.read_bytes() for p in store.rglob("*") if p.is_file()} == before
+
+
+def test_a_file_given_as_store_is_refused(tmp_path, tiny, space):
+    f = tmp_path / "e.zarr"
+    f.write_text("mine")
+    with pytest.raises(ValueError, match="is a file, not a zarr store"):
+        _run(tiny, space, f)
+    assert f.read_text() == "mine"

@@ -596,7 +596,13 @@ def _resume_point(store: Path, identity: dict, repair: bool) -> tuple[int, dict,
     done = int(attrs.get("members_done", 0))
     digests = list(attrs.get("chunk_digests", [])) if done else []
     # arrays longer than members_done: a chunk interrupted half-written, cut back
-    _cut_back(store, done, digests)
+    group = _open_group(store)
+    if any(
+        arr.shape[_member_axis(arr)] > done
+        for _, arr in _safe_arrays(group)
+        if _member_axis(arr) is not None
+    ):
+        _cut_back(store, done, digests)
     return done, attrs, digests
 
 
@@ -726,10 +732,12 @@ def run(
     store = Path(store)
     with exclusive_lock(store, what=f"ensemble run (n = {n}, seed = {seed})"):
         done, digests = 0, []
+        if store.exists() and not store.is_dir():
+            raise ValueError(f"store {store} is a file, not a zarr store (a folder)")
         if store.exists() and any(store.iterdir()):
-            done, attrs, digests = _resume_point(store, identity, repair)
-            if done:  # chunks must stay aligned with the store's zarr chunks
-                chunk = int(attrs.get("chunk", chunk))
+            done, stored, digests = _resume_point(store, identity, repair)
+            if done:  # the store's attrs, and its chunks: appends stay aligned with them
+                attrs, chunk = stored, int(stored.get("chunk", chunk))
         starts = list(range(done, n, chunk))
         bar = tqdm(total=n, initial=done, unit="member", disable=not progress, desc="ensemble")
         try:
@@ -738,8 +746,17 @@ def run(
                 bar.update(ds.sizes["member"])
         finally:
             bar.close()
-        _consolidate(store)
+        if starts or not _is_consolidated(store):
+            _consolidate(store)
     return xr.open_zarr(str(store), chunks=None, consolidated=True)
+
+
+def _is_consolidated(store: Path) -> bool:
+    try:
+        meta = json.loads((store / "zarr.json").read_text())
+    except (OSError, ValueError):
+        return False
+    return bool(meta.get("consolidated_metadata"))
 
 
 def _run_in_memory(scenario, params, timeseries, n, chunk, client, attrs, progress):
