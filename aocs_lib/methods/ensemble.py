@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import itertools
 import json
 import math
 import warnings
@@ -250,8 +251,6 @@ def _chunk_files(store: Path, name: str, arr, axis: int, a: int, b: int) -> list
             ranges.append(range(a // chunks[i], (b - 1) // chunks[i] + 1))
         else:
             ranges.append(range(max(1, math.ceil(arr.shape[i] / chunks[i]))))
-    import itertools
-
     return [
         store / name / arr.metadata.encode_chunk_key(idx) for idx in itertools.product(*ranges)
     ]
