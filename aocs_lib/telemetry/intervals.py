@@ -49,7 +49,7 @@ def parse_intervals(intervals):
     example = "e.g. [('2022-01-10T18:00:00Z', 6000)]"
     if isinstance(intervals, (str, bytes, dict)) or not hasattr(intervals, "__len__"):
         raise ValueError(
-            f"intervals = {intervals!r}; give a list [(start_utc, duration_s), ...], {example}"
+            f"intervals = {intervals!r}; give [(start_utc, duration_s), ...] (a list), {example}"
         )
     if len(intervals) == 0:
         raise ValueError(
