@@ -13,6 +13,10 @@
     One notebook through papermill (what ``make`` does per notebook).
 ``index REPORTS RESULTS OUTPUT``
     The HTML index of a batch run.
+``store verify STORE`` / ``store repair STORE``
+    Check an ensemble zarr store (every chunk present and readable, counts and
+    checksums consistent), or cut a damaged one back to its sound chunks so that the
+    next run recomputes the rest (``docs/reliability.md``).
 
 SCENARIO is a shipped scenario's name (``drobysheva2025``, ``cubesat3u``) or the path of
 a TOML file.
@@ -120,7 +124,7 @@ def cmd_run(a) -> int:
     try:
         rec = run_notebook(a.notebook, a.output, profile=a.profile, kernel=a.kernel,
                            parameters=params)
-    except RuntimeError as e:
+    except RuntimeError as e:  # the notebook failed (ValueError, OSError: see main)
         print(f"run: {e}", file=sys.stderr)
         return 1
     print(f"{a.notebook} -> {a.output} ({rec['wall_s']:.1f} s)")
@@ -133,6 +137,30 @@ def cmd_index(a) -> int:
     kw = {"expected": ()} if a.no_paper else {}
     build_index(a.reports, a.results, a.output, **kw)
     print(f"report written to {a.output}")
+    return 0
+
+
+def cmd_store(a) -> int:
+    from aocs_lib.io import LockHeldError
+    from aocs_lib.methods import ensemble
+
+    try:
+        if a.action == "verify":
+            check = ensemble.verify_store(a.store)
+            print(check.describe())
+            return 0 if check.ok else 1
+        check = ensemble.repair_store(a.store)
+    except (OSError, ValueError, LockHeldError) as e:
+        print(f"store {a.action}: {e}", file=sys.stderr)
+        return 2
+    if check.ok and not check.legacy:
+        print(f"{check.describe()}; nothing to repair")
+    else:
+        print(
+            f"{check.describe()}\nrepaired: kept {check.sound} of {check.members_done} "
+            "member(s); rerun the ensemble (the study, or ensemble.run with the same "
+            "arguments) to recompute the rest"
+        )
     return 0
 
 
@@ -176,8 +204,21 @@ def main(argv=None) -> int:
     i.add_argument("--no-paper", action="store_true", help="expect no paper table or figure")
     i.set_defaults(func=cmd_index)
 
+    st = sub.add_parser("store", help="verify or repair an ensemble zarr store")
+    st.add_argument("action", choices=("verify", "repair"))
+    st.add_argument("store", help="the .zarr folder")
+    st.set_defaults(func=cmd_store)
+
     a = ap.parse_args(argv)
-    return a.func(a)
+    from aocs_lib.io import LockHeldError
+    from aocs_lib.sim.scenario import DesignMissingError
+
+    try:
+        return a.func(a)
+    except (ValueError, OSError, LockHeldError, DesignMissingError) as e:
+        # bad input, a missing file, a store in use: the message says which; no traceback
+        print(f"{a.cmd}: {e}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":
