@@ -86,6 +86,7 @@ VALID = (
     .replace('reference = "design"', 'reference = "zero"')
     .replace('design_file = "../designs/drobysheva2025.nc"', "")
     .replace("duration_orbits = 6.0", "duration_orbits = 0.05")
+    .replace("settle_orbits = 1.0 ", "settle_orbits = 0.0 ")
 )
 
 

@@ -23,13 +23,14 @@ from aocs_lib.telemetry.tle import TLEAgeWarning, TLEError, read_tles, select_tl
 R = importlib.import_module("aocs_lib.telemetry.reconstruct")  # the module, not the function
 
 # ------------------------------------------------------------------------- scenario
-#: the shipped P1 file, flying the zero reference (no design file), 0.05 orbit
+#: the shipped P1 file, flying the zero reference (no design file), 0.05 orbit, no settling
 BASE = (
     scenario_path("drobysheva2025")
     .read_text()
     .replace('reference = "design"', 'reference = "zero"')
     .replace('design_file = "../designs/drobysheva2025.nc"', "")
     .replace("duration_orbits = 6.0", "duration_orbits = 0.05")
+    .replace("settle_orbits = 1.0 ", "settle_orbits = 0.0 ")
 )
 
 
@@ -127,6 +128,18 @@ def test_a_binary_file_is_not_toml_and_says_so(tmp_path):
         load_scenario(p)
 
 
+def test_a_moment_box_no_real_body_fits_is_refused_with_the_widest_allowed(tmp_path):
+    # cubesat3u's principal moments (0.028, 0.048, 0.070): (J1 + J2 - J3) / sum = 0.0411
+    text = scenario_path("cubesat3u").read_text().replace("[-0.03, 0.03]", "[-0.10, 0.10]")
+    p = tmp_path / "flat.toml"
+    p.write_text(text)
+    with pytest.raises(ValueError, match=r"flat.toml: uncertainty.dJ11/dJ22/dJ33 .* 2 of 8 corners"
+                       r".* at most \+-0.0411"):
+        load_scenario(p, design=False)
+    p.write_text(text.replace("[-0.10, 0.10]", "[-0.04, 0.04]"))
+    assert load_scenario(p, design=False).space.bounds[0] == (-0.04, 0.04)
+
+
 def test_python_changes_are_checked_as_strictly():
     s = load_scenario("drobysheva2025", design=False)
     with pytest.raises(ValueError, match="j2 = 'false' is a string"):
@@ -138,17 +151,21 @@ def test_python_changes_are_checked_as_strictly():
 def test_the_shipped_scenarios_keep_their_digests_design_keys_and_store_names():
     from aocs_lib.studies.ensembles import store_path
 
-    # digests from main 5e0dc4e: stores and designs made before still match
+    # Pinned so that a change to the scenario JSON (and with it every store and design
+    # name) is a decision, not an accident. drobysheva2025 flies P1's methods since
+    # issue 11; the beyond_p1 variant is the former default and keeps its design key
+    # (ab1227ff..., the shipped design re-used), its digest records the variant name.
     want = {
-        "drobysheva2025": ("358477df023adeaa", "ab1227ff3169e7ed", "ensemble_all-c80673a9bd.zarr"),
-        "cubesat3u": ("6ec35ad0a429b911", "a4df984843aec827", "ensemble_all-c1293cfc3a.zarr"),
+        ("drobysheva2025", None): ("2c8195cb36ddd56e", "3dd41025d4c5bb38", "ensemble_all-63f3e607d5.zarr"),
+        ("drobysheva2025", "beyond_p1"): ("b04046f9464edc61", "ab1227ff3169e7ed", "ensemble_all-de02e4f1cc.zarr"),
+        ("cubesat3u", None): ("1f9572de8f7b87e8", "a4df984843aec827", "ensemble_all-50fa954f66.zarr"),
     }
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for name, (digest, key, store) in want.items():
-            s = load_scenario(name)
+        for (name, variant), (digest, key, store) in want.items():
+            s = load_scenario(name, variant=variant)
             got = (s.digest(), s.design_key(), store_path("r", "all", s, s.space, 256, 2025).name)
-            assert got == (digest, key, store), name
+            assert got == (digest, key, store), (name, variant)
 
 
 # ------------------------------------------------------------------------- simulate

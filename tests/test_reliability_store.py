@@ -63,7 +63,7 @@ def slow(*a, **k):
     time.sleep(float(sys.argv[2]))
     return real(*a, **k)
 ensemble._simulate_chunk = slow
-scn = load_scenario("drobysheva2025", duration_orbits=0.05)
+scn = load_scenario("drobysheva2025", variant="beyond_p1", duration_orbits=0.05)  # = conftest tiny
 ensemble.run(scn, ParameterSpace.default(), {n}, seed={seed}, chunk={chunk},
              store=sys.argv[1], progress=False)
 print("finished")

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import itertools
 import json
 import math
 import tomllib
@@ -385,6 +386,7 @@ class Scenario:
                 "triangle inequality J1 + J2 >= J3 that every real mass distribution obeys"
             )
         set_("inertia_kg_m2", tuple(J.ravel().tolist()))
+        _check_inertia_box(J, self.space)
         for k, allowed in _CHOICES.items():
             if getattr(self, k) not in allowed:
                 raise ValueError(f"{k} = {getattr(self, k)!r}; expected one of {allowed}")
@@ -599,6 +601,35 @@ REQUIRED = frozenset(
     for f in dataclasses.fields(Scenario)
     if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
 )
+
+
+def _check_inertia_box(J: np.ndarray, space) -> None:
+    """Refuse an uncertainty box whose moment corners no real body has.
+
+    The misalignment ``D`` rotates without changing the principal moments, so they are
+    those of ``S J S`` with ``S = diag(sqrt(1 + dJ_ii))`` (:func:`perturbed_inertia`);
+    every corner of the ``dJ11..dJ33`` box must keep ``J1 + J2 >= J3``. For a symmetric
+    box ``+-h`` on principal moments ``J1 <= J2 <= J3`` this holds while
+    ``h <= (J1 + J2 - J3) / (J1 + J2 + J3)``.
+    """
+    names = ("dJ11", "dJ22", "dJ33")
+    bounds = [space.bounds[space.names.index(n)] if n in space.names else (0.0, 0.0) for n in names]
+    bad = []
+    for corner in itertools.product(*bounds):
+        s = np.sqrt(1.0 + np.asarray(corner))
+        m = np.linalg.eigvalsh(s[:, None] * J * s[None, :])
+        if m[0] + m[1] < m[2] * (1.0 - 1e-9):
+            bad.append(corner)
+    if bad:
+        m = np.linalg.eigvalsh(J)
+        h = (m[0] + m[1] - m[2]) / m.sum()
+        raise ValueError(
+            f"uncertainty.dJ11/dJ22/dJ33 = {[list(b) for b in bounds]}: {len(bad)} of 8 corners "
+            f"(e.g. dJ = {[round(c, 6) for c in bad[0]]}) give moments that break the triangle "
+            "inequality J1 + J2 >= J3 no real body breaks; with inertia_kg_m2 principal moments "
+            f"{m.round(6).tolist()} a symmetric box may be at most +-{h:.4f} "
+            "((J1 + J2 - J3) / (J1 + J2 + J3))"
+        )
 
 
 def _checked_uncertainty(value) -> tuple:
