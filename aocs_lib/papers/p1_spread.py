@@ -185,8 +185,9 @@ def run_spread(
         Sizes (P1's table-5 swarms at ``"paper"``, via :func:`aocs_lib.papers.p1.profile`).
     variants : sequence of OpenInput
     cache_dir : path, optional
-        Keep each variant's design there and reuse it (designs are deterministic in the
-        scenario, the seed and the sizes).
+        Keep each variant's design and headline numbers there and reuse them (both are
+        deterministic in the scenario, the seeds and the sizes), so that a spread stopped
+        part way resumes at the variant it was in.
     seed : int
         Seed of the ensembles and of the swarms (the same for every variant: common
         random numbers, so variants differ by their input only).
@@ -207,6 +208,13 @@ def run_spread(
             with open_netcdf(p1_design_path()) as ds:
                 d = ds.load()
         scn = scn.replace(**prof.scenario_changes(scn))
+        done = None
+        if cache_dir is not None:  # a killed spread resumes at the variant it was in
+            done = Path(cache_dir) / f"headlines-{scn.digest()}-{prof.name}-seed{seed}.nc"
+        if done is not None and done.is_file():
+            with open_netcdf(done) as ds:
+                rows[v.key] = ds.load()
+            continue
         h = headlines(
             scn,
             p1.corner_cases(),
@@ -230,6 +238,8 @@ def run_spread(
             float(d["max_abs_multiplier"]),
             {"units": "1", "long_name": "largest |Floquet multiplier|"},
         )
+        if done is not None:
+            write_netcdf(h, done)
         rows[v.key] = h
     out = combine_cases(rows, dim="variant")
     out = out.assign_coords(

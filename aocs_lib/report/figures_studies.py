@@ -156,6 +156,7 @@ def spread_strips(values, marks=None, x_label="ψ [deg]") -> Figure:
     ax.legend(fontsize="small", loc="lower right", ncols=2)
     ax.grid(axis="x", alpha=0.3)
     ax.set_label("spread")
+    return fig
 
 
 def search_benchmark(ds: xr.Dataset, highlight: str | None = None, budget: int = 300) -> Figure:
