@@ -151,3 +151,43 @@ def test_quaternion_rate_twin_is_half_q_times_omega():
     for q, w in zip(qs, ws, strict=True):
         want = 0.5 * quat_multiply(q, np.concatenate([[0.0], w]))
         np.testing.assert_allclose(quat_rate_jit(tuple(q), tuple(w)), want, rtol=0, atol=1e-15)
+
+
+def test_rotation_of_a_non_unit_quaternion_is_the_dcm_of_its_direction():
+    """A(q) / |q|^2 is orthonormal and equals A(q / |q|) for any q != 0 (issue 11, item 6)."""
+    from aocs_lib.physics.rotations import rotation_from_quat, rotation_from_quat_jit
+
+    rng = np.random.default_rng(11)
+    for q in rng.normal(size=(50, 4)) * rng.uniform(0.5, 2.0, size=(50, 1)):
+        R = rotation_from_quat(q)
+        assert orthonormality_error(R) < 1e-15
+        np.testing.assert_allclose(R, dcm_from_quat(q / np.linalg.norm(q)), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(np.array(rotation_from_quat_jit(tuple(q))), R.ravel(),
+                                   rtol=0, atol=1e-15)
+    assert orthonormality_error(dcm_from_quat(1.01 * np.array([1.0, 0, 0, 0]))) > 0.02
+
+
+def test_angle_bound_test_without_inverse_trigonometry_is_the_angle_comparison():
+    """angles_231_reach_jit decides max(|alpha|, |beta|, |gamma|) >= E from the matrix
+    elements alone; against the angles themselves for random attitudes and bounds over
+    [0, 180] deg, including bounds beyond 90 deg (which beta never reaches)."""
+    from aocs_lib.physics.rotations import (
+        angle_bound_jit,
+        angles_231_reach,
+        angles_231_reach_jit,
+    )
+
+    rng = np.random.default_rng(12)
+    D = dcm_from_quat(quat_normalize(rng.normal(size=(400, 4))))
+    a, b, g = angles_231(D)
+    err = np.maximum(np.maximum(np.abs(a), np.abs(b)), np.abs(g))
+    bounds = np.concatenate([np.radians(np.arange(0.0, 180.0, 7.5)), [np.pi / 2, np.pi]])
+    n = 0
+    for E in bounds:
+        c, s, sb = angle_bound_jit(float(E))
+        got = np.array([angles_231_reach_jit(tuple(d.ravel()), c, s, sb) for d in D])
+        want = angles_231_reach(D, E)
+        near = np.abs(err - E) < 1e-12  # within rounding of the bound either answer is right
+        np.testing.assert_array_equal(got[~near], want[~near])
+        n += int(got.sum())
+    assert 0 < n < D.shape[0] * bounds.size  # both answers occur

@@ -30,17 +30,22 @@ __all__ = [
     "R3",
     "dcm_231",
     "angles_231",
+    "angles_231_reach",
     "dcm_232",
     "angles_232",
     "dcm_from_quat",
+    "rotation_from_quat",
     "quat_from_dcm",
     "quat_multiply",
     "quat_normalize",
     "orthonormality_error",
     "unit",
     "angles_231_jit",
+    "angles_231_reach_jit",
+    "angle_bound_jit",
     "dcm_from_quat_jit",
     "quat_rate_jit",
+    "rotation_from_quat_jit",
 ]
 
 
@@ -150,6 +155,25 @@ def angles_231(D):
     return alpha, beta, gamma
 
 
+def angles_231_reach(D, bound):
+    """Whether ``max(|alpha|, |beta|, |gamma|) >= bound`` for the 2-3-1 angles of ``D``.
+
+    The reference of :func:`angles_231_reach_jit` (which decides it without inverse
+    trigonometric functions).
+
+    Parameters
+    ----------
+    D : (..., 3, 3) array
+    bound : float or array broadcasting with ``D[..., 0, 0]`` [rad], in [0, pi]
+
+    Returns
+    -------
+    (...) bool array
+    """
+    a, b, g = angles_231(D)
+    return np.maximum(np.maximum(np.abs(a), np.abs(b)), np.abs(g)) >= bound
+
+
 def dcm_232(psi, alpha, phi):
     """DCM of P2's 2-3-2 sequence: ``A = R2(phi) R3(alpha) R2(psi)``.
 
@@ -217,6 +241,31 @@ def dcm_from_quat(q):
         [2 * (q1 * q3 + q0 * q2), 2 * (q2 * q3 - q0 * q1), q0**2 - q1**2 - q2**2 + q3**2],
     ]
     return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+
+
+def rotation_from_quat(q):
+    """The rotation a quaternion of any non-zero length stands for: ``A(q) / |q|^2``.
+
+    :func:`dcm_from_quat` is quadratic in ``q``, so for ``|q| != 1`` it returns ``|q|^2``
+    times the DCM of ``q / |q|``; dividing by ``|q|^2`` gives that DCM exactly, without a
+    square root. RK4's stage quaternions are not unit (by ``O((h |w|)^2)``); with this
+    matrix every body-frame vector of the right-hand side keeps its length, so e.g. the
+    gravity gradient scales as ``|q|^0`` in the kernel and in
+    :func:`~aocs_lib.physics.torques.gravity_gradient_torque` alike.
+
+    Parameters
+    ----------
+    q : (..., 4) array
+        Scalar-first quaternion, not necessarily unit.
+
+    Returns
+    -------
+    (..., 3, 3) array
+        Orthonormal passive DCM.
+    """
+    q = np.asarray(q, dtype=float)
+    n2 = np.sum(q * q, axis=-1)[..., None, None]
+    return dcm_from_quat(q) / n2
 
 
 def quat_from_dcm(A):
@@ -316,12 +365,60 @@ def dcm_from_quat_jit(q):
 
 
 @scalar_jit
+def rotation_from_quat_jit(q):
+    """Scalar twin of :func:`rotation_from_quat`: ``A(q) / |q|^2`` as a row-major 9-tuple,
+    orthonormal for any non-zero 4-tuple ``q`` (one division, no square root)."""
+    q0, q1, q2, q3 = q
+    inv = 1.0 / (q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+    A = dcm_from_quat_jit(q)
+    return (
+        A[0] * inv,
+        A[1] * inv,
+        A[2] * inv,
+        A[3] * inv,
+        A[4] * inv,
+        A[5] * inv,
+        A[6] * inv,
+        A[7] * inv,
+        A[8] * inv,
+    )
+
+
+@scalar_jit
 def angles_231_jit(D):
     """Scalar twin of :func:`angles_231` for a row-major 9-tuple ``D``: ``(alpha, beta, gamma)``."""
     beta = math.asin(min(1.0, max(-1.0, D[1])))
     alpha = math.atan2(-D[2], D[0])
     gamma = math.atan2(-D[7], D[4])
     return alpha, beta, gamma
+
+
+@scalar_jit
+def angle_bound_jit(bound):
+    """``(cos E, sin E, sin E if E <= pi/2 else 2)`` of a bound ``E`` [rad] in [0, pi], the
+    constants with which :func:`angles_231_reach_jit` compares."""
+    s = math.sin(bound)
+    return math.cos(bound), s, s if bound <= 0.5 * math.pi else 2.0
+
+
+@scalar_jit
+def angles_231_reach_jit(D, c, s, sb):
+    """Twin of :func:`angles_231_reach` without inverse trigonometric functions.
+
+    With ``alpha = atan2(-d13, d11)`` the point ``(d11, |d13|)`` lies at angle ``|alpha|``
+    in the upper half-plane, so ``|alpha| >= E`` (``E`` in [0, pi]) exactly when it lies
+    counter-clockwise of ``(cos E, sin E)``: ``|d13| cos E - d11 sin E >= 0``; the same for
+    ``gamma`` with ``(d22, |d32|)``; ``|beta| = asin |d12| >= E`` exactly when
+    ``|d12| >= sin E`` (never for ``E > pi/2``). ``(c, s, sb)`` come from
+    :func:`angle_bound_jit`. In exact arithmetic this equals :func:`angles_231_reach`; in
+    floating point the two can disagree only for angles within rounding (~1e-16 rad) of
+    ``E``.
+    """
+    return (
+        abs(D[2]) * c >= D[0] * s
+        or abs(D[1]) >= sb
+        or abs(D[7]) * c >= D[4] * s
+    )
 
 
 @scalar_jit
