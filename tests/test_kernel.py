@@ -31,12 +31,13 @@ def test_absolute_rows_sit_inside_their_blocks():
         (kernel.W, "work", kernel.WORK_FIELDS),
         (kernel.RC, "record", kernel.RECORD_FIELDS),
         (kernel.P, "member", kernel.MEMBER_FIELDS),
+        (kernel.PK, "peak", kernel.PEAK_FIELDS),
     ):
         start = getattr(kernel.ROW, block)
         assert rows[0] == start
         assert rows[-1] + fields[-1][1] == start + dict(kernel.BUFFER_FIELDS)[block]
-    # the buffer of the speed notes: 116 rows of 8 lanes, 7.4 kB per block
-    assert (kernel.N_ROWS, kernel.LANES) == (116, 8)
+    # the buffer of the speed notes: 130 rows of 8 lanes, 8.3 kB per block (in L1)
+    assert (kernel.N_ROWS, kernel.LANES) == (130, 8)
 
 
 def test_recorded_torques_keep_their_names_in_the_series():

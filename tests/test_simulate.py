@@ -159,10 +159,15 @@ def test_per_member_noise_is_keyed_by_member_index(short):
 
 
 def test_diverging_member_is_flagged_not_fatal(short):
+    """A member already spinning at 2 rad/s diverges at t = 0: status 1 and psi NaN (no
+    sample counted), not 0 (issue 11, item 5); its neighbour is untouched."""
     p = pd.DataFrame({"k_omega": [1e-3, 1e-3], "init_wx": [0.0, 2.0]})
-    ds = simulate(short, p)
+    ds = simulate(short, p, return_final=True)
     assert ds.status.values.tolist() == [0, 1]
-    assert np.isfinite(ds.psi.values[0])
+    assert np.isfinite(ds.psi.values[0]) and np.isnan(ds.psi.values[1])
+    assert np.isnan(ds[["psi_alpha", "psi_beta", "psi_gamma"]].isel(member=1).to_array()).all()
+    w0 = member_inputs(short, _params_frame(p), build_track(short)).w0[1]
+    np.testing.assert_array_equal(ds.omega_final.values[1], w0)  # the state it stopped in
 
 
 def test_bad_parameters_are_refused(short):
@@ -224,3 +229,77 @@ def test_psi_counts_only_after_settle_s(short):
     np.testing.assert_allclose(late.psi.values, a.values, rtol=0, atol=1e-12)
     assert np.all(late.psi.values <= full.psi.values)
     assert np.any(late.psi.values < full.psi.values)  # the window really cut something
+
+
+def test_right_hand_side_off_the_unit_sphere_is_the_reference_and_the_unit_ones(short):
+    """RK4's stage quaternions are not unit. Kernel and NumPy reference both use the
+    rotation of q/|q| (issue 11, item 6): at 1.05 q they agree with each other, the
+    torques (gravity gradient included) and w' are those at q, and q' scales with q."""
+    scn = short
+    track = build_track(scn)
+    mi = member_inputs(scn, _params_frame(PERTURBED), track)
+    shared, model = _packed(scn.to_json())
+    P = kernel.pack_members(J=mi.J, J_inv=mi.J_inv, drho=mi.drho, k_omega=mi.k_omega, k_d=mi.k_d)
+    rng = np.random.default_rng(3)
+    Q = np.stack([quat_normalize(mi.q0[m] + rng.normal(size=4) * 0.05) for m in range(3)], 1)
+    W = np.stack([mi.w0[m] + rng.normal(size=3) * 2e-3 for m in range(3)], 1)
+    UD = np.ascontiguousarray(mi.dist_u[mi.noise_index, 5].T)
+    MR = np.ascontiguousarray(mi.m_res[mi.noise_index].T)
+    k = 17
+    DQ1, DW1, TQ1 = kernel.rhs_lanes(shared, k, model, P, UD, MR, Q, W)
+    DQ, DW, TQ = kernel.rhs_lanes(shared, k, model, P, UD, MR, 1.05 * Q, W)
+    np.testing.assert_allclose(DW, DW1, rtol=1e-12, atol=1e-20)
+    np.testing.assert_allclose(TQ, TQ1, rtol=1e-12, atol=1e-22)
+    np.testing.assert_allclose(DQ, 1.05 * DQ1, rtol=1e-13, atol=1e-20)
+    for m in range(3):
+        rdq, rdw, Mc, Mu, _ = rhs_reference(scn, track, mi, m, k, 1.05 * Q[:, m], W[:, m],
+                                            u_dist=UD[:, m])
+        np.testing.assert_allclose(DQ[:, m], rdq, rtol=1e-12, atol=1e-18)
+        np.testing.assert_allclose(DW[:, m], rdw, rtol=1e-9, atol=1e-16)
+        np.testing.assert_allclose(TQ[0:3, m], Mc, rtol=1e-9, atol=1e-18)
+
+
+def test_a_member_whose_attitude_runs_away_has_lost_tracking(short):
+    """k_d x 100 tumbles the spacecraft (psi ~180 deg with status 0 before issue 11):
+    status 2 once the principal angle of B relative to R passes lost_tracking_deg, the
+    angles kept up to the loss; the same members with the criterion off (180) run on."""
+    scn = short.replace(duration_orbits=1.0)
+    p = pd.DataFrame({"k_d": [scn.k_d_N_m, 100 * scn.k_d_N_m]})
+    ds = simulate(scn, p, timeseries=scn.step_s, timeseries_vars=("angles",))
+    assert ds.status.values.tolist() == [0, 2]
+    a = np.radians(ds.angles.values[1])
+    from aocs_lib.physics.rotations import dcm_231
+
+    theta = np.degrees(np.arccos(np.clip((np.trace(dcm_231(*a.T), axis1=-2, axis2=-1) - 1) / 2,
+                                         -1, 1)))
+    seen = np.isfinite(theta)
+    j = np.flatnonzero(seen)[-1]  # the sample where the loss was found is the last one
+    assert theta[j] > scn.lost_tracking_deg and np.all(theta[:j] <= scn.lost_tracking_deg)
+    assert not seen[j + 1 :].any()
+    np.testing.assert_array_equal(ds.psi.values[1], np.nanmax(np.abs(ds.angles.values[1])))
+    off = simulate(scn.replace(lost_tracking_deg=180.0), p)
+    assert off.status.values.tolist() == [0, 0] and off.psi.values[1] > ds.psi.values[1]
+    with pytest.raises(ValueError, match="lost_tracking_deg"):
+        scn.replace(lost_tracking_deg=0.0)
+
+
+def test_error_histogram_counts_every_step_of_psi(short):
+    """angle_histogram bins max(|alpha|, |beta|, |gamma|) at every RK4 step after
+    settle_s: the same counts as binning the every-step time series, the samples of a
+    full run per member, and (like psi) independent of the batch to the bit."""
+    scn = short.replace(settle_s=60.0)
+    p = pd.concat([PERTURBED] * 3, ignore_index=True).assign(init_alpha_deg=[0, 2, 7] * 3)
+    ds = simulate(scn, p, timeseries=scn.step_s, timeseries_vars=("angles",),
+                  angle_histogram_deg=0.5)
+    h = ds.angle_histogram
+    assert h.dims == ("member", "angle_bin") and h.sizes["angle_bin"] == 360
+    e = np.abs(ds.angles).max("angle").where(ds.time >= scn.settle_s, drop=True).values
+    want = np.stack([np.bincount(np.floor(r / 0.5).astype(int), minlength=360) for r in e])
+    np.testing.assert_array_equal(h.values, want)
+    np.testing.assert_array_equal(h.sum("angle_bin"), h.attrs["angle_histogram_samples"])
+    top = (h > 0).values[:, ::-1].argmax(axis=1)  # psi lies in the highest occupied bin
+    np.testing.assert_array_equal(np.floor(ds.psi.values / 0.5), 359 - top)
+    part = simulate(scn, p.iloc[4:7], angle_histogram_deg=0.5)
+    np.testing.assert_array_equal(part.angle_histogram.values, h.values[4:7])
+    with pytest.raises(ValueError, match="angle_histogram_deg"):
+        simulate(scn, p, angle_histogram_deg=-1.0)

@@ -27,9 +27,19 @@ same declarations. Adding a quantity is one line in a declaration.
   separate 2-D arrays (runtime strides, aliasing checks).  Blocks run in parallel
   (``prange``); nothing is allocated inside the time loop.
 
+Watching (issue 14, item 1): psi needs no inverse trigonometric function in the time
+loop. Each lane keeps, per axis, the matrix elements of the sample with the largest
+angle so far (:data:`PEAK_FIELDS`); a new sample replaces it when a cross product says
+its angle is larger, and the angles are computed once, at the end. The error histogram
+(``stepping.bins``) walks bin edges the same way; the loss test (status 2) is a trace
+comparison. So the whole step -- four right-hand sides, the update with its square
+root, the watch -- is straight-line code over the lanes that LLVM vectorises
+(``docs/speed.md`` has the evidence); only the time-series recording and the histogram
+walk stay scalar.
+
 Bits: the twins and the kernel are compiled with the same flags
-(:data:`aocs_lib.physics._jit.FASTMATH`, no FMA contraction) and keep the order of
-operations of the kernel they replaced, so every number is the one it was.
+(:data:`aocs_lib.physics._jit.FASTMATH`, no FMA contraction), so a member's result
+does not depend on its lane or batch (``tests/test_simulate.py``, to the bit).
 """
 
 from __future__ import annotations
@@ -47,7 +57,12 @@ from aocs_lib.physics.control import (
     tracking_errors_jit,
     tracking_torque_jit,
 )
-from aocs_lib.physics.rotations import angles_231_jit, dcm_from_quat_jit, quat_rate_jit
+from aocs_lib.physics.rotations import (
+    angles_231_jit,
+    angles_231_reach_jit,
+    quat_rate_jit,
+    rotation_from_quat_jit,
+)
 from aocs_lib.physics.torques import (
     aerodynamic_face_force_torque_jit,
     gravity_gradient_coefficient_jit,
@@ -75,6 +90,8 @@ __all__ = [
 
 LANES = 8
 DIVERGED_RATE = 1.0  # [rad/s]; far beyond anything a 1 A m^2 torquer can spin up
+#: member status codes (``out.status``)
+STATUS_OK, STATUS_DIVERGED, STATUS_LOST = 0, 1, 2
 
 
 def _offsets(name, fields, start=0):
@@ -129,13 +146,18 @@ WORK_FIELDS = (
     ("M_grav", 3),  # truth gravity gradient (J~) [N m]
     ("M_grav_model", 3),  # the controller's model (nominal J)
     ("M_aero", 3),  # aerodynamic torque at nominal density [N m]
+    ("D", 9),  # A_BR = A_BI A_RI^T, row-major (the attitude the step start is watched by)
 )
+#: per lane, the sample with the largest |angle| so far, kept as the matrix elements the
+#: angle is the direction of: alpha (d11, |d13|), beta |d12|, gamma (d22, |d32|)
+PEAK_FIELDS = (("alpha", 2), ("beta", 1), ("gamma", 2))
 SH, N_SHARED = _offsets("Shared", SHARED_FIELDS)
 MP, N_MEMBER = _offsets("MemberRows", MEMBER_FIELDS)
 FC, N_FACE = _offsets("Face", FACE_FIELDS)
 ST, N_STATE = _offsets("State", STATE_FIELDS)
 _, N_RECORD = _offsets("Record", RECORD_FIELDS)
 _, N_WORK = _offsets("Work", WORK_FIELDS)
+_, N_PEAK = _offsets("Peak", PEAK_FIELDS)
 #: rows of a block's lane buffer, each row holding LANES values
 BUFFER_FIELDS = (
     ("x", N_STATE),  # state at the start of the step
@@ -150,12 +172,14 @@ BUFFER_FIELDS = (
     ("u_dist", 3),  # held random-torque factors of the current hold interval
     ("m_res", 3),  # residual dipole [A m^2]
     ("member", N_MEMBER),
+    ("peak", N_PEAK),  # running maxima of the angles (PEAK_FIELDS)
 )
 ROW, N_ROWS = _offsets("Rows", BUFFER_FIELDS)
 #: absolute buffer rows of the blocks that have fields
 W, _ = _offsets("WorkRows", WORK_FIELDS, ROW.work)
 RC, _ = _offsets("RecordRows", RECORD_FIELDS, ROW.record)
 P, _ = _offsets("MemberBufferRows", MEMBER_FIELDS, ROW.member)
+PK, _ = _offsets("PeakRows", PEAK_FIELDS, ROW.peak)
 #: columns of ``out.series`` (the decimated time series of a member)
 SERIES_FIELDS = (
     ("angles", 3),  # 2-3-1 angles of B relative to R [rad]
@@ -179,9 +203,11 @@ FLAG_GRAV, FLAG_AERO, FLAG_DIST, FLAG_RES, FLAG_IDEAL, FLAG_CLIP, FLAG_NONE = (
 
 # --------------------------------------------------------------------------- arguments
 #: how to integrate
-Stepping = namedtuple("Stepping", "h n_steps settle_step decimate hold")
+Stepping = namedtuple("Stepping", "h n_steps settle_step decimate hold trace_lost bins")
 Stepping.__doc__ = """Step [s], number of RK4 steps, first step counted in psi, time-series
-decimation [steps], random-torque hold [steps]."""
+decimation [steps], random-torque hold [steps], loss threshold on ``tr A_BR`` (status 2
+below it: ``1 + 2 cos(lost_tracking)``), lower bin edges of the error histogram as
+(n_bins, 3) :func:`~aocs_lib.physics.rotations.angle_bound_jit` rows (0 rows: none)."""
 #: per-scenario constants of the right-hand side
 Model = namedtuple("Model", "flags mu J eps v_ratio m_max faces")
 Model.__doc__ = """Torque switches (``FLAG_*``), gravitational parameter [m^3/s^2], nominal
@@ -195,9 +221,10 @@ body rate (M, 3) [rad/s], realisation of each member (M,) int64."""
 Noise = namedtuple("Noise", "u_dist m_res")
 Noise.__doc__ = """Held random-torque factors (R, n_hold, 3), residual dipoles (R, 3)."""
 #: what integrate writes
-Outputs = namedtuple("Outputs", "max_angles status q omega series")
+Outputs = namedtuple("Outputs", "max_angles status q omega series histogram")
 Outputs.__doc__ = """Per-axis max |angle| (M, 3) [rad], status (M,) int8, final q (M, 4),
-final body rate (M, 3), time series (M, n_out, N_SERIES) (n_out may be 0)."""
+final body rate (M, 3), time series (M, n_out, N_SERIES) (n_out may be 0), samples of the
+error per bin (M, n_bins) int32 (n_bins may be 0)."""
 
 
 def _kernel_jit(**options):
@@ -281,7 +308,9 @@ def rhs_block(S, k, model, buf):
     Reads the state from rows ``ROW.x_stage`` of the lane buffer ``buf``, member
     parameters from ``ROW.member``, the held random-torque factors from
     ``ROW.u_dist`` and the residual dipole from ``ROW.m_res``; writes the derivative
-    to rows ``ROW.dx`` and the recorded torques and rate to ``ROW.record``.
+    to rows ``ROW.dx``, the recorded torques and rate to ``ROW.record`` and ``A_BR`` to
+    ``W.D``. The attitude is ``A(q) / |q|^2``, the rotation of ``q / |q|``: RK4's stage
+    quaternions are not unit, and every body-frame vector keeps its length.
     """
     L = LANES
     flags, Jn, faces = model.flags, model.J, model.faces
@@ -298,7 +327,7 @@ def rhs_block(S, k, model, buf):
     cgg = gravity_gradient_coefficient_jit(dot(r, r), model.mu) if flags & FLAG_GRAV else 0.0
     # ---- pass 1: attitude, body vectors, tracking errors, gravity gradient
     for l in range(L):
-        A = dcm_from_quat_jit(_lanes4(buf, X_Q, l))
+        A = rotation_from_quat_jit(_lanes4(buf, X_Q, l))  # orthonormal for stage q too
         r_b = mat_vec(A, r)
         _set_lanes(buf, W.B_truth, l, mat_vec(A, B_truth))
         _set_lanes(buf, W.B_measured, l, mat_vec(A, B_meas))
@@ -306,6 +335,7 @@ def rhs_block(S, k, model, buf):
         _set_lanes(buf, W.flow_dir, l, e)
         buf[W.V2 * L + l] = V2
         D = mat_mat_t(A, A_RI)  # A_BR = A_BI A_RI^T
+        _set_lanes(buf, W.D, l, D)
         w_rel, Dw, Dw_dot, S_d = tracking_errors_jit(D, _lanes3(buf, X_W, l), w_R, w_R_dot)
         _set_lanes(buf, W.w_rel, l, w_rel)
         _set_lanes(buf, W.Dw_R, l, Dw)
@@ -387,13 +417,6 @@ def rhs_block(S, k, model, buf):
 
 # --------------------------------------------------------------------------- RK4
 @_kernel_jit(inline="always")
-def _angles_231(buf, l, S, k):
-    """2-3-1 angles of D = A(q) A_RI^T (B relative to R) for lane l of the step state."""
-    A = dcm_from_quat_jit(_lanes4(buf, ROW.x + ST.q, l))
-    return angles_231_jit(mat_mat_t(A, _shared9(S, k, SH.A_RI)))
-
-
-@_kernel_jit(inline="always")
 def _copy_state(buf, src, dst):
     for i in range(N_STATE * LANES):
         buf[dst * LANES + i] = buf[src * LANES + i]
@@ -406,23 +429,109 @@ def _stage(buf, der, c):
         buf[ROW.x_stage * LANES + i] = buf[ROW.x * LANES + i] + c * buf[der * LANES + i]
 
 
-@_kernel_jit()  # a call, as before: inlined into the time loop it measured slower
+@_kernel_jit()
 def _rk4_update(buf, h6):
+    """``x += h/6 (k1 + 2 k2 + 2 k3 + k4)``, then ``q / |q|`` (SPEC §3), lane by lane.
+
+    One loop over the lanes with the whole state in its body: large enough that LLVM
+    vectorises it across lanes instead of unrolling it (the square root too).
+    """
     L = LANES
-    for i in range(N_STATE * L):
-        buf[ROW.x * L + i] += h6 * (
-            buf[ROW.k1 * L + i]
-            + 2.0 * buf[ROW.k2 * L + i]
-            + 2.0 * buf[ROW.k3 * L + i]
-            + buf[ROW.k4 * L + i]
-        )
     for l in range(L):
-        n2 = 0.0
-        for c in range(4):
-            n2 += buf[(ROW.x + ST.q + c) * L + l] ** 2
-        inv = 1.0 / math.sqrt(n2)
-        for c in range(4):
-            buf[(ROW.x + ST.q + c) * L + l] *= inv
+        for c in range(N_STATE):
+            r = (ROW.x + c) * L + l
+            buf[r] += h6 * (
+                buf[(ROW.k1 + c) * L + l]
+                + 2.0 * buf[(ROW.k2 + c) * L + l]
+                + 2.0 * buf[(ROW.k3 + c) * L + l]
+                + buf[(ROW.k4 + c) * L + l]
+            )
+        q0, q1, q2, q3 = _lanes4(buf, ROW.x + ST.q, l)
+        inv = 1.0 / math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+        _set_lanes(buf, ROW.x + ST.q, l, (q0 * inv, q1 * inv, q2 * inv, q3 * inv))
+
+
+# --------------------------------------------------------------------------- watching
+@_kernel_jit(inline="always")
+def _watch(buf, alive, sampled, status, count, trace_lost):
+    """Status and running maxima of every lane at the state of the step start.
+
+    Reads ``D = A_BR`` from the work rows (the step's first right-hand side wrote it) and
+    the state from rows ``x``. A live lane whose state is not finite or spins faster
+    than :data:`DIVERGED_RATE` is diverged (status 1) and its sample is not counted;
+    otherwise, when ``count``, the sample is counted (``sampled``) and each per-axis
+    peak (:data:`PEAK_FIELDS`) moves to it if its angle is larger: compared through
+    the matrix elements themselves, ``|alpha| > |alpha_peak|`` exactly when
+    ``|d13| x_peak > d11 y_peak`` (both points in the upper half-plane), no inverse
+    trigonometric function. Then a lane whose principal angle of B relative to R
+    exceeds the loss threshold (``tr D < trace_lost``) has lost tracking (status 2).
+    Branch-free over the lanes. Returns the number of lanes still alive.
+    """
+    L = LANES
+    R = DIVERGED_RATE
+    n_alive = 0
+    for l in range(L):
+        w0, w1, w2 = _lanes3(buf, ROW.x + ST.omega, l)
+        q0, q1, q2, q3 = _lanes4(buf, ROW.x + ST.q, l)
+        # NaN fails every comparison, so a non-finite state is never "ok"
+        ok = (abs(w0) < R) & (abs(w1) < R) & (abs(w2) < R) & (abs(q0) <= 2.0)
+        ok = ok & (abs(q1) <= 2.0) & (abs(q2) <= 2.0) & (abs(q3) <= 2.0)
+        D = _lanes9(buf, W.D, l)
+        was = alive[l]
+        live = was & ok
+        s = live & count
+        ax, ay = buf[PK.alpha * L + l], buf[(PK.alpha + 1) * L + l]
+        xa, ya = D[0], abs(D[2])
+        new = s & (ya * ax > xa * ay)
+        buf[PK.alpha * L + l] = xa if new else ax
+        buf[(PK.alpha + 1) * L + l] = ya if new else ay
+        pb, b = buf[PK.beta * L + l], abs(D[1])
+        buf[PK.beta * L + l] = b if (s & (b > pb)) else pb
+        gx, gy = buf[PK.gamma * L + l], buf[(PK.gamma + 1) * L + l]
+        xg, yg = D[4], abs(D[7])
+        new = s & (yg * gx > xg * gy)
+        buf[PK.gamma * L + l] = xg if new else gx
+        buf[(PK.gamma + 1) * L + l] = yg if new else gy
+        lost = live & (D[0] + D[4] + D[8] < trace_lost)
+        st = status[l]
+        status[l] = STATUS_DIVERGED if (was & (not ok)) else (STATUS_LOST if lost else st)
+        alive[l] = live & (not lost)
+        sampled[l] = s
+        n_alive += 1 if (live & (not lost)) else 0
+    return n_alive
+
+
+@_kernel_jit(inline="always")
+def _tally(buf, sampled, current, bins, counts, m0):
+    """Add each sampled lane's error ``max(|alpha|, |beta|, |gamma|)`` to its histogram.
+
+    The bin is found by walking from the lane's previous bin with
+    :func:`~aocs_lib.physics.rotations.angles_231_reach_jit` against the lower edges
+    (``bins``: their :func:`~aocs_lib.physics.rotations.angle_bound_jit` constants), so
+    no angle is computed; the error moves by far less than a bin per step, so the walk
+    is a step or two.
+    """
+    n_bins = bins.shape[0]
+    for l in range(LANES):
+        if sampled[l]:
+            D = _lanes9(buf, W.D, l)
+            j = current[l]
+            while j + 1 < n_bins and angles_231_reach_jit(
+                D, bins[j + 1, 0], bins[j + 1, 1], bins[j + 1, 2]
+            ):
+                j += 1
+            while j > 0 and not angles_231_reach_jit(D, bins[j, 0], bins[j, 1], bins[j, 2]):
+                j -= 1
+            current[l] = j
+            counts[m0 + l, j] += 1
+
+
+@_kernel_jit(inline="always")
+def _final_state(buf, l, out_q, out_w, m):
+    for c in range(4):
+        out_q[m, c] = buf[(ROW.x + ST.q + c) * LANES + l]
+    for c in range(3):
+        out_w[m, c] = buf[(ROW.x + ST.omega + c) * LANES + l]
 
 
 @_kernel_jit(parallel=True)
@@ -436,13 +545,18 @@ def integrate(stepping, model, shared, members, noise, out):
     shared : (K, N_SHARED) array from :func:`pack_shared`, ``K = 2 n_steps + 1``
     members : Members (a multiple of LANES members: pad the tail, :func:`pad_members`)
     noise : Noise
-    out : Outputs, filled in place: per-axis max |angle| after ``settle_step`` [rad]
-        (up to divergence), status (1: |omega_i| > DIVERGED_RATE or non-finite), final
-        q and omega, and every ``decimate``-th step's state and torques
-        (:data:`SERIES_FIELDS`) while ``out.series`` has room.
+    out : Outputs, filled in place: per-axis max |angle| over the counted samples [rad]
+        (every step from ``settle_step`` on while the member is alive; NaN when none
+        was counted), status (:data:`STATUS_OK`, :data:`STATUS_DIVERGED`,
+        :data:`STATUS_LOST`), q and omega at the end (or at the step where the member
+        stopped; a stopped lane is still integrated with its block, unused),
+        every ``decimate``-th step's state and torques (:data:`SERIES_FIELDS`) while
+        ``out.series`` has room, and the histogram of the error over the counted samples
+        on the bins of ``stepping.bins`` (none when it has no rows).
     """
     h, n_steps, settle_step = stepping.h, stepping.n_steps, stepping.settle_step
     dec, hold = stepping.decimate, stepping.hold
+    trace_lost, bins = stepping.trace_lost, stepping.bins
     params, q_init, w_init, noise_index = (
         members.params,
         members.q0,
@@ -450,18 +564,23 @@ def integrate(stepping, model, shared, members, noise, out):
         members.noise_index,
     )
     dist_u, m_res = noise.u_dist, noise.m_res
-    out_max, out_status, out_q, out_w, out_ts = out
+    out_max, out_status, out_q, out_w, out_ts, out_hist = out
     S = shared
     M = params.shape[1]
     L = LANES
     n_blocks = M // L
     n_out = out_ts.shape[1]
     n_hold = dist_u.shape[1]
+    tally = bins.shape[0] > 0
     for b in nb.prange(n_blocks):
         m0 = b * L
         buf = np.zeros(N_ROWS * L)
-        mx = np.zeros((3, L))
         alive = np.ones(L, dtype=np.bool_)
+        sampled = np.zeros(L, dtype=np.bool_)
+        was = np.ones(L, dtype=np.bool_)
+        counted = np.zeros(L, dtype=np.bool_)
+        status = np.zeros(L, dtype=np.int8)
+        current = np.zeros(L, dtype=np.int64)
         for l in range(L):
             m = m0 + l
             for c in range(4):
@@ -471,49 +590,44 @@ def integrate(stepping, model, shared, members, noise, out):
                 buf[(ROW.m_res + c) * L + l] = m_res[noise_index[m], c]
             for c in range(N_MEMBER):
                 buf[(ROW.member + c) * L + l] = params[c, m]
+            buf[PK.alpha * L + l] = 1.0  # peaks start at angle 0: the points (1, 0), 0
+            buf[PK.gamma * L + l] = 1.0
         for i in range(n_steps + 1):
             k = 2 * i
-            hi = min(i // hold, n_hold - 1)
-            for l in range(L):
-                ni = noise_index[m0 + l]
-                for c in range(3):
-                    buf[(ROW.u_dist + c) * L + l] = dist_u[ni, hi, c]
+            if i % hold == 0:
+                hi = min(i // hold, n_hold - 1)
+                for l in range(L):
+                    ni = noise_index[m0 + l]
+                    for c in range(3):
+                        buf[(ROW.u_dist + c) * L + l] = dist_u[ni, hi, c]
             _copy_state(buf, ROW.x, ROW.x_stage)
             rhs_block(S, k, model, buf)
             _copy_state(buf, ROW.dx, ROW.k1)
-            record = n_out > 0 and i % dec == 0 and i // dec < n_out
-            n_alive = 0
+            if n_out > 0 and i % dec == 0 and i // dec < n_out:
+                j = i // dec
+                for l in range(L):
+                    if alive[l]:
+                        m = m0 + l
+                        al, be, ga = angles_231_jit(_lanes9(buf, W.D, l))
+                        out_ts[m, j, SER.angles] = al
+                        out_ts[m, j, SER.angles + 1] = be
+                        out_ts[m, j, SER.angles + 2] = ga
+                        for c in range(3):
+                            out_ts[m, j, SER.M_ctrl + c] = buf[(RC.M_ctrl + c) * L + l]
+                            out_ts[m, j, SER.M_act + c] = buf[(RC.M_act + c) * L + l]
+                            out_ts[m, j, SER.w_rel + c] = buf[(RC.w_rel + c) * L + l]
+                            out_ts[m, j, SER.omega + c] = buf[(ROW.x + ST.omega + c) * L + l]
+                        for c in range(4):
+                            out_ts[m, j, SER.q + c] = buf[(ROW.x + ST.q + c) * L + l]
             for l in range(L):
-                if not alive[l]:
-                    continue
-                al, be, ga = _angles_231(buf, l, S, k)
-                if i >= settle_step:
-                    mx[0, l] = max(mx[0, l], abs(al))
-                    mx[1, l] = max(mx[1, l], abs(be))
-                    mx[2, l] = max(mx[2, l], abs(ga))
-                if record:
-                    m, j = m0 + l, i // dec
-                    out_ts[m, j, SER.angles] = al
-                    out_ts[m, j, SER.angles + 1] = be
-                    out_ts[m, j, SER.angles + 2] = ga
-                    for c in range(3):
-                        out_ts[m, j, SER.M_ctrl + c] = buf[(RC.M_ctrl + c) * L + l]
-                        out_ts[m, j, SER.M_act + c] = buf[(RC.M_act + c) * L + l]
-                        out_ts[m, j, SER.w_rel + c] = buf[(RC.w_rel + c) * L + l]
-                        out_ts[m, j, SER.omega + c] = buf[(ROW.x + ST.omega + c) * L + l]
-                    for c in range(4):
-                        out_ts[m, j, SER.q + c] = buf[(ROW.x + ST.q + c) * L + l]
-                w0, w1, w2 = _lanes3(buf, ROW.x + ST.omega, l)
-                if not (
-                    abs(w0) < DIVERGED_RATE
-                    and abs(w1) < DIVERGED_RATE
-                    and abs(w2) < DIVERGED_RATE
-                    and abs(al) <= 4.0
-                ):
-                    alive[l] = False
-                    out_status[m0 + l] = 1
-                else:
-                    n_alive += 1
+                was[l] = alive[l]
+            n_alive = _watch(buf, alive, sampled, status, i >= settle_step, trace_lost)
+            if tally:
+                _tally(buf, sampled, current, bins, out_hist, m0)
+            for l in range(L):
+                counted[l] = counted[l] | sampled[l]
+                if was[l] and not alive[l]:  # stopped here: keep the state it stopped in
+                    _final_state(buf, l, out_q, out_w, m0 + l)
             if i == n_steps or n_alive == 0:
                 break
             _stage(buf, ROW.k1, 0.5 * h)
@@ -528,15 +642,16 @@ def integrate(stepping, model, shared, members, noise, out):
             _rk4_update(buf, h / 6.0)
         for l in range(L):
             m = m0 + l
-            for c in range(3):
-                out_max[m, c] = mx[c, l]
-                out_w[m, c] = buf[(ROW.x + ST.omega + c) * L + l]
-            for c in range(4):
-                out_q[m, c] = buf[(ROW.x + ST.q + c) * L + l]
-            if not (
-                math.isfinite(mx[0, l]) and math.isfinite(mx[1, l]) and math.isfinite(mx[2, l])
-            ):
-                out_status[m] = 1
+            out_status[m] = status[l]
+            if alive[l]:
+                _final_state(buf, l, out_q, out_w, m)
+            if counted[l]:
+                out_max[m, 0] = math.atan2(buf[(PK.alpha + 1) * L + l], buf[PK.alpha * L + l])
+                out_max[m, 1] = math.asin(min(1.0, buf[PK.beta * L + l]))
+                out_max[m, 2] = math.atan2(buf[(PK.gamma + 1) * L + l], buf[PK.gamma * L + l])
+            else:
+                for c in range(3):
+                    out_max[m, c] = np.nan
 
 
 # --------------------------------------------------------------------------- packing

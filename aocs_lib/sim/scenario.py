@@ -77,6 +77,7 @@ DESIGN_INDEPENDENT = frozenset(
         "reference_coeffs_deg",
         "design_file",
         "uncertainty",
+        "lost_tracking_deg",
     }
 )
 
@@ -132,6 +133,10 @@ class Scenario:
         multiplier, eq. 17) or "tuned" (best nominal psi among pairs with all
         multipliers inside the unit circle).
     variant : name of the TOML variant this scenario was loaded as ("" for none).
+    lost_tracking_deg : principal angle of B relative to R beyond which a member has lost
+        tracking (status 2, see :func:`aocs_lib.sim.simulate.simulate`), in (0, 180]
+        [deg]; default 90: past it the tracking law's restoring torque
+        ``2 k_d sin(theta)`` weakens as the error grows. 180 never flags.
     uncertainty : ((name, lo, hi), ...) bounds of uncertain parameters that differ from
         the registry's (:data:`aocs_lib.parameters.PARAMETERS`); the TOML's
         ``[uncertainty]`` table (``dJ11 = [-0.03, 0.03]``). See :attr:`space`.
@@ -187,6 +192,8 @@ class Scenario:
     design_gains: str = "floquet"
     variant: str = ""
     uncertainty: tuple = ()
+    # ---- kernel status criterion (issue 11, item 5)
+    lost_tracking_deg: float = 90.0
     #: where the scenario was read from (not part of its identity)
     source: str = field(default="", compare=False, repr=False)
 
@@ -266,6 +273,11 @@ class Scenario:
             )
         if not 1 <= int(self.igrf_degree) <= 13:
             raise ValueError(f"igrf_degree = {self.igrf_degree}; expected 1..13")
+        # ---- kernel status criterion (issue 11, item 5)
+        if not (math.isfinite(self.lost_tracking_deg) and 0 < self.lost_tracking_deg <= 180):
+            raise ValueError(
+                f"lost_tracking_deg = {self.lost_tracking_deg}; expected 0 < value <= 180 [deg]"
+            )
 
     # ------------------------------------------------------------------ derived
     @property

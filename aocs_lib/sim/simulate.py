@@ -38,7 +38,7 @@ from aocs_lib.parameters import (
     MISALIGNMENTS,
     PARAMETERS,
 )
-from aocs_lib.physics.rotations import dcm_231, quat_from_dcm
+from aocs_lib.physics.rotations import angle_bound_jit, dcm_231, quat_from_dcm
 from aocs_lib.physics.spacecraft import perturbed_inertia
 from aocs_lib.physics.torques import noise_realisation
 from aocs_lib.sim import kernel
@@ -47,6 +47,8 @@ from aocs_lib.sim.track import Track, _scenario_key, build_track
 
 __all__ = [
     "DEFAULT_TIMESERIES",
+    "ENGINES",
+    "STATUS_LONG_NAME",
     "TIMESERIES_VARIABLES",
     "Track",
     "build_track",
@@ -87,6 +89,11 @@ TIMESERIES_VARIABLES = {
 }
 #: what ``timeseries=`` returns unless ``timeseries_vars`` says otherwise
 DEFAULT_TIMESERIES = ("angles", "torque_ideal", "torque_magnetic", "omega_rel")
+#: what the ``status`` codes of :func:`simulate` mean
+STATUS_LONG_NAME = (
+    "0 ok, 1 diverged (non-finite or |omega_i| >= 1 rad/s), 2 lost tracking (principal "
+    "angle of B relative to R beyond the scenario's lost_tracking_deg)"
+)
 _AXIS_LABELS = {
     "axis": ["1", "2", "3"],
     "angle": ["alpha", "beta", "gamma"],
@@ -308,7 +315,24 @@ def _packed(key: str):
     return shared, model
 
 
-def _run_kernel(scn: Scenario, track: Track, mi: MemberInputs, decimate_s=None):
+def histogram_bins(bin_deg: float) -> np.ndarray:
+    """Lower edges [deg] of the error histogram: ``0, w, 2w, ...`` below 180 deg.
+
+    The last bin ``[edge, 180]`` is closed (the error never exceeds 180 deg).
+    """
+    if not (math.isfinite(bin_deg) and 0 < bin_deg <= 180):
+        raise ValueError(f"angle_histogram_deg = {bin_deg}; expected 0 < width <= 180 [deg]")
+    n = max(1, math.ceil(180.0 / bin_deg - 1e-9))
+    return bin_deg * np.arange(n)
+
+
+#: where :func:`simulate` integrates: numba on the CPU cores, or a CUDA GPU
+ENGINES = ("cpu", "cuda")
+
+
+def _run_kernel(
+    scn: Scenario, track: Track, mi: MemberInputs, decimate_s=None, bins_deg=None, engine="cpu"
+):
     """Pack the members, run :func:`kernel.integrate`, return its outputs for M members."""
     M = mi.J.shape[0]
     h = scn.step_s
@@ -325,6 +349,11 @@ def _run_kernel(scn: Scenario, track: Track, mi: MemberInputs, decimate_s=None):
         settle_step=int(math.ceil(scn.settle_s / h - 1e-9)),
         decimate=int(dec),
         hold=int(round(scn.disturbance_hold_s / h)),
+        trace_lost=1.0 + 2.0 * math.cos(math.radians(scn.lost_tracking_deg)),
+        bins=np.array(
+            [angle_bound_jit(e) for e in np.radians(() if bins_deg is None else bins_deg)],
+            dtype=float,
+        ).reshape(-1, 3),
     )
     members = kernel.Members(
         params=kernel.pack_members(
@@ -342,8 +371,14 @@ def _run_kernel(scn: Scenario, track: Track, mi: MemberInputs, decimate_s=None):
         q=np.zeros((Mp, 4)),
         omega=np.zeros((Mp, 3)),
         series=np.full((Mp, n_out, kernel.N_SERIES), np.nan),
+        histogram=np.zeros((Mp, stepping.bins.shape[0]), dtype=np.int32),
     )
-    kernel.integrate(stepping, model, shared, members, noise, out)
+    if engine == "cuda":
+        from aocs_lib.sim import gpu
+
+        gpu.integrate(stepping, model, shared, members, noise, out)
+    else:
+        kernel.integrate(stepping, model, shared, members, noise, out)
     return kernel.Outputs(*(a[:M] for a in out)), dec
 
 
@@ -379,6 +414,8 @@ def simulate(
     timeseries_vars=None,
     seed=None,
     return_final=False,
+    angle_histogram_deg=None,
+    engine="cpu",
 ) -> xr.Dataset:
     """Integrate every member (row of ``params``) over the scenario.
 
@@ -411,21 +448,48 @@ def simulate(
         Noise seed (default ``scenario.seed``).
     return_final : bool
         Also return the final quaternion ``q_BI`` and rate (used by the monodromy).
+    angle_histogram_deg : float, optional
+        Also return ``angle_histogram`` (member, angle_bin): how many of the member's
+        samples of the error ``e(t) = max(|alpha|, |beta|, |gamma|)`` (2-3-1 angles of B
+        relative to R) fell in each bin of this width [deg] (P1: 0.5), bins
+        ``[lo, lo + w)`` from 0 to 180 deg (the last closed). The samples are those of
+        ``psi``: every RK4 step with ``t >= settle_s`` while the member is alive; a full
+        run has ``angle_histogram_samples`` of them (attr), a member that stopped
+        (status != 0) fewer. O(bins) memory per member, whatever the duration: the ECSS
+        temporal and mixed interpretations of a whole ensemble come from these
+        (:func:`aocs_lib.methods.statistics.ecss_from_histograms`).
+    engine : {"cpu", "cuda"}
+        ``"cpu"``: the numba kernel on the CPU cores (:mod:`aocs_lib.sim.kernel`);
+        ``"cuda"``: one GPU thread per member (:mod:`aocs_lib.sim.gpu`, numba's CUDA
+        target), the same physics; summaries only (no ``timeseries``), results equal to
+        the CPU's to rounding.
 
     Returns
     -------
     xarray.Dataset
         Dimension ``member``; ``psi`` [deg] = max over ``t >= settle_s`` of
-        ``max(|alpha|, |beta|, |gamma|)`` (SPEC §4.2), per-axis maxima,
-        ``status`` (0 ok, 1 diverged: non-finite or ``|omega_i| > 1 rad/s``; the
-        angles then cover the run until divergence).
+        ``max(|alpha|, |beta|, |gamma|)`` (SPEC §4.2) at every RK4 step, per-axis maxima,
+        ``status``: 0 ok; 1 diverged (a non-finite state or ``|omega_i| >= 1 rad/s``; the
+        sample where it is found is not counted); 2 lost tracking (the principal angle
+        of B relative to R exceeded the scenario's ``lost_tracking_deg``, default 90:
+        past it the tracking law's restoring torque ``2 k_d sin(theta)`` weakens as
+        the error grows, and a member there goes on to tumble). The angles cover the
+        run until the member stopped (for status 2 including the sample of the loss);
+        ``psi`` is NaN when no sample was counted (e.g. diverged at ``t = 0``). Treat
+        only status 0 as a result (:func:`aocs_lib.studies.common.psi_or_nan`).
     """
     scn = scenario
+    if engine not in ENGINES:
+        raise ValueError(f"engine = {engine!r}; expected one of {ENGINES}")
+    if engine == "cuda" and timeseries is not None:
+        raise ValueError("engine='cuda' returns summaries only; use engine='cpu' for "
+                         f"timeseries={timeseries}")
     names = _timeseries_names(timeseries_vars) if timeseries is not None else ()
     p = _params_frame(params)
     track = build_track(scn)
     mi = member_inputs(scn, p, track, seed)
-    out, dec = _run_kernel(scn, track, mi, timeseries)
+    bins_deg = None if angle_histogram_deg is None else histogram_bins(angle_histogram_deg)
+    out, dec = _run_kernel(scn, track, mi, timeseries, bins_deg, engine)
     M = len(p)
     deg = np.degrees(out.max_angles)
     seed_used = scn.seed if seed is None else int(seed)
@@ -445,11 +509,26 @@ def simulate(
         deg.max(axis=1),
         {"units": "deg", "long_name": "worst relative attitude angle over the run (P1 psi)"},
     )
-    ds["status"] = (
-        "member",
-        out.status,
-        {"units": "1", "long_name": "0 ok, 1 diverged (non-finite or |omega| > 1 rad/s)"},
-    )
+    ds["status"] = ("member", out.status, {"units": "1", "long_name": STATUS_LONG_NAME})
+    if bins_deg is not None:
+        w = float(angle_histogram_deg)
+        hi = np.minimum(bins_deg + w, 180.0)
+        ds = ds.assign_coords(
+            angle_bin=("angle_bin", bins_deg, {"units": "deg", "long_name": "lower bin edge"}),
+            angle_bin_hi=("angle_bin", hi, {"units": "deg", "long_name": "upper bin edge"}),
+        )
+        n_samples = scn.n_steps + 1 - int(math.ceil(scn.settle_s / scn.step_s - 1e-9))
+        ds["angle_histogram"] = (
+            ("member", "angle_bin"),
+            out.histogram,
+            {
+                "units": "1",
+                "long_name": "RK4 steps (t >= settle_s, member alive) with max(|alpha|, "
+                "|beta|, |gamma|) of B relative to R in [angle_bin, angle_bin_hi)",
+                "angle_histogram_deg": w,
+                "angle_histogram_samples": int(n_samples),
+            },
+        )
     if return_final:
         ds["q_final"] = (
             ("member", "quat"),
@@ -476,7 +555,8 @@ def simulate(
                 {"units": var.units, "long_name": var.long_name},
             )
     ds = ds.assign_coords({d: (d, lab) for d, lab in _AXIS_LABELS.items() if d in ds.dims})
-    ds.attrs.update(provenance(scn, seed=seed_used, noise=scn.noise, step_s=scn.step_s))
+    ds.attrs.update(provenance(scn, seed=seed_used, noise=scn.noise, step_s=scn.step_s,
+                               engine=engine))
     return ds
 
 
@@ -487,10 +567,10 @@ def rhs_reference(scn: Scenario, track: Track, mi: MemberInputs, m: int, k: int,
     Returns ``dq, dw, M_ctrl, M_actual, omega_rel``.
     """
     from aocs_lib.physics.control import allocate_dipole, saturate_dipole, tracking_torque
-    from aocs_lib.physics.rotations import dcm_from_quat
+    from aocs_lib.physics.rotations import rotation_from_quat
     from aocs_lib.physics.torques import aerodynamic_torque, gravity_gradient_torque
 
-    A = dcm_from_quat(q)
+    A = rotation_from_quat(q)  # the rotation of q / |q| (RK4 stage quaternions are not unit)
     r_b = A @ track.r[k]
     B_b = A @ track.B_truth[k]
     Bm_b = A @ (track.B_truth[k] if scn.measured_field == "truth" else track.B_design[k])
