@@ -1,11 +1,27 @@
 """Regression against stored values of main at 999be83 (before the layout of issue 10).
 
-Every case below calls the library the way the notebooks do and compares the numbers
-bit for bit (``np.array_equal``, NaN equal to NaN) with ``tests/data/regression_main.json``,
-which was written by running this very module on that commit
-(``python tests/test_regression_main.py --write``). A refactoring that changes a single
-bit of ψ, a corner, an ensemble member, a swarm, a design step or a BugSat-1 fit fails
-here and names the case and the quantity.
+Every case below calls the library the way the notebooks do and compares the numbers with
+``tests/data/regression_main.json``, which was written by running this very module on
+that commit (``python tests/test_regression_main.py --write``).
+
+What the kernel of issue 14 / issue 11 changed, and how it is compared
+------------------------------------------------------------------------
+The right-hand side now evaluates the attitude of an RK4 stage as the rotation of
+``q/|q|`` (``A(q)/|q|^2``, issue 11 item 6; before, ``A(q)`` of the non-unit stage
+quaternion, off by ``O((h |w|)^2) ~ 1e-6`` in its length). Every number the kernel
+computes moved by that alone: measured over every quantity below, at most 1.4e-11 deg in
+psi (simulate.init) and 4e-11 relative anywhere (design.floquet.abs 3.6e-11, Sobol'
+indices 1.7e-12). psi is now watched without asin/atan2, from the same samples
+(the same atan2 of the same sample: no change of its own). So the kernel's numbers are
+compared to :data:`KERNEL_RTOL` of each quantity's largest magnitude, 1e-9: 25 times
+what item 6 moved at most, and ten million times below the 0.01 deg of the convergence
+study (``docs/convergence.md``). Statuses, every decision taken from psi (PSO positions,
+the chosen gains, histogram bins and ECSS fractions) and everything the kernel does not
+compute (the reference-motion design, the BugSat-1 fits, time coordinates) stay bit for
+bit (:data:`EXACT`). One history changed by design: a gain pair whose members now lose
+tracking (status 2) scores ``DIVERGED_PENALTY`` instead of ``1 + min(|lambda|, 100)``, so
+the gain swarm moves differently from there (:func:`_check_gain_values`); the gains it
+returns are unchanged.
 """
 
 from __future__ import annotations
@@ -222,8 +238,49 @@ def _stored():
     return json.loads(DATA.read_text())
 
 
+#: relative tolerance of the kernel's numbers (see the module docstring)
+KERNEL_RTOL = 1e-9
+#: quantities that stay bit-identical: statuses, decisions, and what the kernel does not compute
+EXACT = (
+    "simulate.*.status",
+    "simulate.timeseries.time",
+    "corners.status",
+    "ensembles.probability",
+    "ensembles.ecdf",
+    "ensembles.ecss_*",
+    "ensembles.wilks_quantile",
+    "pso.*.x_worst",
+    "design.ref.*",
+    "design.phi_designed",
+    "design.gains.k",
+    "design.nominal.reference_angles",
+    "design.nominal.phi",
+    "bugsat.*",
+)
+
+
+def _exact(key: str) -> bool:
+    from fnmatch import fnmatchcase
+
+    return any(fnmatchcase(key, pat) for pat in EXACT)
+
+
+def _check_gain_values(have, want):
+    """design.gains.value (iteration, particle): the first iteration scores the same
+    pairs; a pair the old kernel found unstable (value > 1) may now be a pair whose
+    members lose tracking (DIVERGED_PENALTY). Later iterations follow other personal
+    bests and are not compared."""
+    from aocs_lib.studies.design import DIVERGED_PENALTY
+
+    h, w = have[0], want[0]
+    lost = (w > 1.0) & (h == DIVERGED_PENALTY)
+    assert lost.any(), "expected a runaway gain pair in the first iteration"
+    scale = np.max(np.abs(w[~lost]))
+    assert np.all(np.abs(h[~lost] - w[~lost]) <= KERNEL_RTOL * scale), (h, w)
+
+
 @pytest.mark.parametrize("name", list(CASES))
-def test_bit_identical_to_main_999be83(name):
+def test_against_main_999be83(name):
     stored = _stored()["cases"][name]
     got = CASES[name]()
     assert sorted(got) == sorted(stored), f"{name}: quantities differ"
@@ -241,10 +298,21 @@ def test_bit_identical_to_main_999be83(name):
         else:
             have = have.astype(complex if have.dtype.kind == "c" else float)
         assert have.shape == want.shape, f"{name}.{k}: shape {have.shape} != {want.shape}"
-        assert np.array_equal(have, want, equal_nan=True), (
-            f"{name}.{k} differs from main 999be83: max |diff| = "
-            f"{np.nanmax(np.abs(have - want)) if have.dtype.kind != 'M' else 'n/a'}"
-        )
+        key = f"{name}.{k}"
+        if key == "design.gains.value":
+            _check_gain_values(have, want)
+        elif have.dtype.kind == "M" or _exact(key):
+            assert np.array_equal(have, want, equal_nan=True), (
+                f"{key} differs from main 999be83: max |diff| = "
+                f"{np.nanmax(np.abs(have - want)) if have.dtype.kind != 'M' else 'n/a'}"
+            )
+        else:
+            assert np.array_equal(np.isnan(have), np.isnan(want)), f"{key}: NaN pattern"
+            scale = np.nanmax(np.abs(want)) if np.isfinite(want).any() else 0.0
+            diff = np.nanmax(np.abs(have - want)) if np.isfinite(want).any() else 0.0
+            assert diff <= KERNEL_RTOL * scale, (
+                f"{key} differs from main 999be83 by {diff:.3g} (> {KERNEL_RTOL:g} x {scale:.3g})"
+            )
 
 
 if __name__ == "__main__" and "--write" in sys.argv:
