@@ -149,9 +149,10 @@ def test_ensemble_stores_are_per_run_resumed_and_never_deleted(tiny, tmp_path):
 
 
 def test_diverged_members_are_flagged_counted_and_shown(tiny):
-    # absurd density (1e-4 kg/m^3) with drho in [0, 1.25]: drho = 0 corners stay
-    # controlled, drho = 1.25 corners are spun up beyond 1 rad/s
-    wild = tiny.replace(density_kg_m3=1e-4)
+    # absurd density (1e-4 kg/m^3) with drho in [0, 1.25]: drho = 1.25 corners are spun up
+    # beyond 1 rad/s; drho = 0 corners stay below it but tumble (psi 150-175 deg, lost
+    # tracking by the kernel's criterion): with the criterion off they count as converged
+    wild = tiny.replace(density_kg_m3=1e-4, lost_tracking_deg=180.0)
     ds = corner_sweep(wild, ParameterSpace.default(drho=(0.0, 1.25)))
     status = ds["status"].values
     assert ds.sizes["corner"] == 128

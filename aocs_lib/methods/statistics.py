@@ -2,18 +2,21 @@
 
 Input: the simulator's ``xarray.Dataset`` with dimension ``member`` (or ``corner``), the
 parameter variables of :data:`aocs_lib.perturbations.PARAMETER_NAMES`, ``psi`` [deg]
-(worst relative attitude angle of a run), ``status`` (0 ok, 1 diverged/NaN) and
-optionally ``angles`` (member, time, axis) [deg].
+(worst relative attitude angle of a run), ``status`` (0 ok, 1 diverged, 2 lost tracking;
+:func:`aocs_lib.sim.simulate.simulate`) and optionally ``angles`` (member, time, axis)
+[deg] or ``angle_histogram`` (member, angle_bin).
 
-Diverged members are never dropped silently. The rule used throughout:
+Members that did not finish are never dropped silently. The rule used throughout:
 
 - tables (:func:`worst_member_table`) pick the maximum among ``status == 0`` members and
-  report ``n_diverged`` beside it; :func:`diverged_members` lists them;
-- probabilities (:func:`histogram_probabilities`, :func:`ecss_interpretations`) divide
-  by the total number of members and count a diverged member (non-finite ψ or angle) as
-  *not* meeting any bound, i.e. as ψ = +inf. This is conservative for P(ψ <= ξ).
+  report ``n_diverged`` (status 1, or a non-finite ψ) and ``n_lost`` (status 2: the
+  attitude ran away from the reference) beside it; :func:`diverged_members` lists both;
+- probabilities (:func:`histogram_probabilities`, :func:`ecss_interpretations`,
+  :func:`ecss_from_histograms`) divide by the total number of members and count a member
+  that did not finish as *not* meeting any bound from where it stopped, i.e. as
+  ψ = +inf. This is conservative for P(ψ <= ξ).
 
-A member counts as diverged when ``status != 0`` or its ψ is not finite.
+A member counts as converged when ``status == 0`` and its ψ is finite.
 """
 
 from __future__ import annotations
@@ -40,6 +43,7 @@ from aocs_lib.physics.spacecraft import perturbed_inertia
 __all__ = [
     "box_stats",
     "diverged_members",
+    "ecss_from_histograms",
     "ecss_interpretations",
     "factorial_effects",
     "histogram_probabilities",
@@ -69,6 +73,17 @@ def _ok_mask(ds: xr.Dataset) -> np.ndarray:
     return ok
 
 
+#: the status code of a member that lost tracking (:data:`aocs_lib.sim.kernel.STATUS_LOST`)
+STATUS_LOST = 2
+
+
+def _lost_mask(ds: xr.Dataset) -> np.ndarray:
+    """True for members that lost tracking (``status == 2``)."""
+    if "status" not in ds:
+        return np.zeros(ds["psi"].shape, dtype=bool)
+    return ds["status"].to_numpy() == STATUS_LOST
+
+
 def _require(ds: xr.Dataset, names) -> None:
     missing = [n for n in names if n not in ds]
     if missing:
@@ -91,10 +106,12 @@ def worst_member_table(ds: xr.Dataset, J_nominal) -> pd.Series:
     Series
         Index (quantity): ``member`` (the index along the member dimension), ``psi_deg``,
         ``drho``, ``dphi1_deg..dphi3_deg``, ``dJ11..dJ33``, ``dJ[i,j]`` (perturbation
-        matrix, i, j = 1..3), ``J_pert[i,j]`` [kg m²], ``n_members``, ``n_diverged``.
-        The worst member is the argmax of ψ over members with ``status == 0`` and finite
-        ψ; diverged members are counted in ``n_diverged`` (listed by
-        :func:`diverged_members`) and never silently treated as the worst or dropped.
+        matrix, i, j = 1..3), ``J_pert[i,j]`` [kg m²], ``n_members``, ``n_diverged``,
+        ``n_lost``. The worst member is the argmax of ψ over members with
+        ``status == 0`` and finite ψ; members that diverged (status 1 or non-finite ψ)
+        or lost tracking (status 2) are counted in ``n_diverged`` and ``n_lost``
+        (listed by :func:`diverged_members`) and never silently treated as the worst or
+        dropped.
 
     Raises
     ------
@@ -121,8 +138,10 @@ def worst_member_table(ds: xr.Dataset, J_nominal) -> pd.Series:
     out.update({n: values[n] for n in _DJ})
     out.update(_matrix_items("dJ", dJ))
     out.update(_matrix_items("J_pert", J_pert))
+    lost = _lost_mask(ds)
     out["n_members"] = int(ok.size)
-    out["n_diverged"] = int((~ok).sum())
+    out["n_diverged"] = int((~ok & ~lost).sum())
+    out["n_lost"] = int(lost.sum())
     s = pd.Series(out, name="ours", dtype=object)
     s.index.name = "quantity"
     return s
@@ -134,7 +153,7 @@ def worst_member(ds: xr.Dataset, J_nominal) -> xr.Dataset:
     ``worst_member`` (index along the member dimension; -1 when no member converged),
     ``worst_psi`` [deg], ``worst_<parameter>`` for every registered parameter,
     ``worst_dJ`` and ``worst_J_pert`` [kg m^2] over (``axis``, ``axis_2``),
-    ``n_members``, ``n_diverged``. All NaN when no member converged.
+    ``n_members``, ``n_diverged``, ``n_lost``. All NaN when no member converged.
     """
     try:
         s = worst_member_table(ds, J_nominal)
@@ -173,10 +192,16 @@ def worst_member(ds: xr.Dataset, J_nominal) -> xr.Dataset:
             {"units": unit, "long_name": f"{what} of the worst member"},
         )
     out["n_members"] = ((), n, {"units": "1", "long_name": "members"})
+    lost = _lost_mask(ds)
     out["n_diverged"] = (
         (),
-        int((~_ok_mask(ds)).sum()),
-        {"units": "1", "long_name": "members that diverged (kept, status != 0)"},
+        int((~_ok_mask(ds) & ~lost).sum()),
+        {"units": "1", "long_name": "members that diverged (kept; status 1 or non-finite psi)"},
+    )
+    out["n_lost"] = (
+        (),
+        int(lost.sum()),
+        {"units": "1", "long_name": "members that lost tracking (kept; status 2)"},
     )
     return out
 
@@ -187,7 +212,8 @@ def _matrix_items(prefix: str, m) -> dict[str, float]:
 
 
 def diverged_members(ds: xr.Dataset) -> pd.DataFrame:
-    """Parameters, ψ and status of the members that diverged (``status != 0`` or ψ not finite)."""
+    """Parameters, ψ and status of the members that did not converge: diverged (status 1
+    or ψ not finite) or lost tracking (status 2)."""
     dim = _member_dim(ds)
     bad = ~_ok_mask(ds)
     cols = [n for n in (*PARAMETER_NAMES, "psi", "status") if n in ds]
@@ -426,6 +452,93 @@ def ecss_interpretations(angles_deg, xi_deg) -> xr.Dataset:
     }
     for k, ln in long.items():
         ds[k].attrs.update(units="1", long_name=ln)
+    ds["xi"].attrs.update(units="deg", long_name="attitude requirement xi")
+    ds[member_dim].attrs.update(units="1", long_name=f"{member_dim} index")
+    return ds.squeeze("xi") if scalar else ds
+
+
+def ecss_from_histograms(histogram, xi_deg, n_samples: int | None = None) -> xr.Dataset:
+    """The ECSS interpretations of :func:`ecss_interpretations` from per-member histograms.
+
+    Parameters
+    ----------
+    histogram : DataArray (member, angle_bin)
+        ``simulate(..., angle_histogram_deg=w)["angle_histogram"]``: per member, the
+        samples of the error ``max(|alpha|, |beta|, |gamma|)`` per bin ``[lo, lo + w)``,
+        coordinate ``angle_bin`` (lower edges [deg]) and attr ``angle_histogram_samples``
+        (samples of a full run). O(bins) per member whatever the run length, so a whole
+        ensemble fits where its time series would not.
+    xi_deg : float or (k,) array_like
+        Requirement(s) ξ [deg]; each must be a bin edge (a multiple of the width) or
+        180 (``ValueError`` otherwise: a ξ inside a bin cannot be answered from counts).
+    n_samples : int, optional
+        Samples of a full run; default the attr.
+
+    Returns
+    -------
+    Dataset
+        As :func:`ecss_interpretations`: ``ensemble``, ``temporal_fraction`` (member, xi),
+        ``temporal_min``, ``temporal_mean``, ``mixed``; attr ``n_samples``.
+
+    Notes
+    -----
+    "Within ξ" is ``e < ξ`` here and ``e <= ξ`` in the series form; they differ only for a
+    sample exactly on ξ. A member that stopped (status != 0) has fewer samples than
+    ``n_samples``; the missing ones count as not within any ξ, as its NaN time series
+    does in :func:`ecss_interpretations`. The samples are every RK4 step (after
+    ``settle_s``) rather than a decimated series: the same time fractions, finer.
+
+    References
+    ----------
+    P1 §7; ECSS-E-ST-60-10C; ECSS-E-HB-60-10A.
+    """
+    if not isinstance(histogram, xr.DataArray) or "angle_bin" not in histogram.dims:
+        raise ValueError("histogram must be a DataArray over (member, angle_bin), e.g. "
+                         "simulate(..., angle_histogram_deg=0.5)['angle_histogram']")
+    member_dim = next(d for d in histogram.dims if d != "angle_bin")
+    counts = histogram.transpose(member_dim, "angle_bin").to_numpy().astype(np.int64)
+    lo = np.asarray(histogram["angle_bin"].to_numpy(), dtype=float)
+    n = int(histogram.attrs["angle_histogram_samples"] if n_samples is None else n_samples)
+    if counts.shape[0] < 1 or n < 1:
+        raise ValueError(f"histogram has {counts.shape[0]} members and {n} samples per run")
+    if np.any(counts.sum(axis=1) > n):
+        raise ValueError(f"a member has more than n_samples = {n} samples")
+    edges = np.append(lo, 180.0)
+    scalar = np.ndim(xi_deg) == 0
+    xi = np.atleast_1d(np.asarray(xi_deg, dtype=float))
+    cut = np.searchsorted(edges, xi)
+    bad = (cut >= edges.size) | (np.abs(edges[np.minimum(cut, edges.size - 1)] - xi) > 1e-9)
+    if bad.any():
+        width = lo[1] - lo[0] if lo.size > 1 else 180.0
+        raise ValueError(
+            f"xi_deg {xi[bad].tolist()} not on a bin edge; with {width:g} deg bins expected "
+            "multiples of it in [0, 180]"
+        )
+    within = np.cumsum(np.concatenate([np.zeros((counts.shape[0], 1), np.int64), counts], 1), 1)
+    frac = within[:, cut] / n  # (member, xi): samples below xi over a full run's samples
+    ensemble = (within[:, cut] == n).mean(axis=0)
+    coord = (histogram[member_dim].to_numpy() if member_dim in histogram.coords
+             else np.arange(counts.shape[0]))
+    ds = xr.Dataset(
+        {
+            "ensemble": ("xi", ensemble),
+            "temporal_fraction": ((member_dim, "xi"), frac),
+            "temporal_min": ("xi", frac.min(axis=0)),
+            "temporal_mean": ("xi", frac.mean(axis=0)),
+            "mixed": ("xi", frac.mean(axis=0)),
+        },
+        coords={"xi": xi, member_dim: coord},
+        attrs={"references": "P1 §7; ECSS-E-ST-60-10C; ECSS-E-HB-60-10A", "n_samples": n},
+    )
+    long = {
+        "ensemble": "ensemble interpretation: fraction of members within xi over the whole run",
+        "temporal_fraction": "temporal interpretation: fraction of time within xi, per member",
+        "temporal_min": "temporal interpretation: time fraction within xi met by all members",
+        "temporal_mean": "temporal interpretation: mean over members of the time fraction",
+        "mixed": "mixed interpretation: fraction of member-time samples within xi",
+    }
+    for k, ln in long.items():
+        ds[k].attrs.update(units="1", long_name=ln + " (from histograms of every RK4 step)")
     ds["xi"].attrs.update(units="deg", long_name="attitude requirement xi")
     ds[member_dim].attrs.update(units="1", long_name=f"{member_dim} index")
     return ds.squeeze("xi") if scalar else ds

@@ -24,7 +24,14 @@ def space_attrs(space: ParameterSpace) -> dict:
 
 
 def psi_or_nan(ds: xr.Dataset) -> np.ndarray:
-    """ψ [deg] of each member, NaN where it diverged (``status != 0``)."""
+    """ψ [deg] of each member, NaN unless it converged (``status == 0``).
+
+    A member that diverged (status 1) or lost tracking (status 2: its attitude ran away
+    from the reference, see :func:`aocs_lib.sim.simulate.simulate`) has a ψ that covers
+    the run only up to where it stopped; tables, histograms and the particle swarm take
+    it as NaN and count it (``n_diverged``, ``n_lost`` of
+    :func:`aocs_lib.methods.statistics.worst_member`; the swarm's ``n_nonfinite``).
+    """
     return np.where(ds["status"].values == 0, ds["psi"].values, np.nan)
 
 
