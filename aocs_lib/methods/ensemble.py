@@ -9,7 +9,10 @@ chunks on dask workers changes a single bit of the result (SPEC §4.4, §7).
 Store layout (zarr format 3, written through xarray)
 ----------------------------------------------------
 - every variable of :func:`~aocs_lib.simulate.simulate` with dimension ``member``;
-  ``noise_member`` too when the scenario draws noise per member;
+  ``noise_member`` too when the scenario draws noise per member; ``angle_histogram``
+  (member, angle_bin), each member's histogram of its error over every RK4 step (the
+  whole-ensemble ECSS temporal and mixed interpretations read it; 360 int32 per member
+  at 0.5 deg, 38 MB for 26 492 members);
 - group attrs: provenance (:func:`aocs_lib.io.provenance`), and the identity of
   the run: ``scenario_digest``, ``seed``, ``n``, ``sampler``, ``space`` (JSON),
   ``timeseries_s``; plus ``members_done``, the commit marker, written *after* each
@@ -20,9 +23,10 @@ sampler, space or time-series setting is refused with ``ValueError``); arrays lo
 than ``members_done`` (a chunk interrupted half-written) are cut back before
 appending.
 
-Diverged members are kept with ``status = 1`` and never dropped (STYLE: Monte Carlo
-lessons). With ``noise = "per_member"`` each member gets realisation
-``noise_member`` = its global index, so it reruns alone from its stored row.
+Members that diverged (``status = 1``) or lost tracking (``status = 2``) are kept and
+never dropped (STYLE: Monte Carlo lessons). With ``noise = "per_member"`` each member
+gets realisation ``noise_member`` = its global index, so it reruns alone from its stored
+row.
 """
 
 from __future__ import annotations
@@ -44,7 +48,11 @@ from aocs_lib.sim.simulate import simulate
 __all__ = ["run", "space_json", "store_identity"]
 
 #: attrs that must agree between a store and the run that wants to resume it
-IDENTITY_KEYS = ("scenario_digest", "seed", "n", "sampler", "space", "timeseries_s")
+IDENTITY_KEYS = (
+    "scenario_digest", "seed", "n", "sampler", "space", "timeseries_s", "angle_histogram_deg"
+)
+#: bin width of the per-member error histogram an ensemble stores by default [deg] (P1)
+HISTOGRAM_DEG = 0.5
 
 
 def space_json(space: ParameterSpace) -> str:
@@ -61,7 +69,13 @@ def space_json(space: ParameterSpace) -> str:
 
 
 def store_identity(
-    scenario: Scenario, space: ParameterSpace, n: int, seed: int, method: str, timeseries
+    scenario: Scenario,
+    space: ParameterSpace,
+    n: int,
+    seed: int,
+    method: str,
+    timeseries,
+    angle_histogram_deg=HISTOGRAM_DEG,
 ) -> dict:
     """The attrs that identify an ensemble run (see :data:`IDENTITY_KEYS`)."""
     return {
@@ -72,12 +86,18 @@ def store_identity(
         "space": space_json(space),
         # NaN is not JSON; "none" says "no time series"
         "timeseries_s": "none" if timeseries is None else float(timeseries),
+        "angle_histogram_deg": (
+            "none" if angle_histogram_deg is None else float(angle_histogram_deg)
+        ),
     }
 
 
-def _simulate_chunk(scenario: Scenario, params: pd.DataFrame, timeseries, start: int):
+def _simulate_chunk(
+    scenario: Scenario, params: pd.DataFrame, timeseries, start: int, histogram=HISTOGRAM_DEG
+):
     """Simulate one chunk; the ``member`` coordinate is the global member index."""
-    ds = simulate(scenario, params.reset_index(drop=True), timeseries=timeseries)
+    ds = simulate(scenario, params.reset_index(drop=True), timeseries=timeseries,
+                  angle_histogram_deg=histogram)
     ds = ds.assign_coords(member=np.arange(start, start + len(params), dtype=np.int64))
     ds["member"].attrs.update(units="1", long_name="member index (global, row of the sample)")
     if "noise_member" in params:
@@ -93,7 +113,14 @@ def _simulate_chunk(scenario: Scenario, params: pd.DataFrame, timeseries, start:
     return ds
 
 
-def _check_args(n, chunk, timeseries):
+def _check_args(n, chunk, timeseries, angle_histogram_deg=None):
+    if angle_histogram_deg is not None and not (
+        np.isfinite(angle_histogram_deg) and 0 < angle_histogram_deg <= 180
+    ):
+        raise ValueError(
+            f"angle_histogram_deg = {angle_histogram_deg} must be None or a bin width in "
+            "(0, 180] [deg]"
+        )
     if isinstance(n, bool) or int(n) != n or n < 1:
         raise ValueError(f"n = {n} must be an integer >= 1 (number of members)")
     if isinstance(chunk, bool) or int(chunk) != chunk or chunk < 1:
@@ -148,6 +175,7 @@ def run(
     method: str = "uniform",
     timeseries: float | None = None,
     progress: bool = True,
+    angle_histogram_deg: float | None = HISTOGRAM_DEG,
 ) -> xr.Dataset:
     """Run a seeded ensemble of ``n`` members over ``space``, chunk by chunk.
 
@@ -179,26 +207,32 @@ def run(
         torques, relative rate); size ``n * duration / timeseries * 12`` doubles.
     progress : bool
         Show a ``tqdm.auto`` bar (members).
+    angle_histogram_deg : float or None
+        Bin width [deg] of the per-member error histogram stored with the members
+        (``angle_histogram``, see :func:`~aocs_lib.sim.simulate.simulate`); default
+        :data:`HISTOGRAM_DEG` (P1's 0.5 deg); ``None``: none.
 
     Returns
     -------
     xarray.Dataset
         Dimension ``member`` (0..n-1): the seven parameters, ``k_omega``, ``k_d``,
-        ``psi`` [deg], ``psi_alpha/beta/gamma``, ``status`` (0 ok, 1 diverged; diverged
-        members are kept), optionally the time series. Attrs: provenance and the run
-        identity. With a ``store`` the Dataset is opened from it lazily (no dask).
+        ``psi`` [deg], ``psi_alpha/beta/gamma``, ``status`` (0 ok, 1 diverged, 2 lost
+        tracking; such members are kept), ``angle_histogram`` (member, angle_bin),
+        optionally the time series. Attrs: provenance and the run identity. With a
+        ``store`` the Dataset is opened from it lazily (no dask).
 
     Raises
     ------
     ValueError
         ``n < 1``, ``chunk < 1``, an unknown sampler, or a store of another run.
     """
-    _check_args(n, chunk, timeseries)
+    _check_args(n, chunk, timeseries, angle_histogram_deg)
     n, chunk = int(n), int(chunk)
     params = space.sample(n, seed, method=method)
     if scenario.noise == "per_member":
         params["noise_member"] = np.arange(n, dtype=np.int64)
-    identity = store_identity(scenario, space, n, seed, method, timeseries)
+    identity = store_identity(scenario, space, n, seed, method, timeseries,
+                              angle_histogram_deg)
     attrs = provenance(
         scenario,
         **identity,
@@ -219,7 +253,8 @@ def run(
     bar = tqdm(total=n, initial=done, unit="member", disable=not progress, desc="ensemble")
     pieces = []
     try:
-        for start, ds in _chunks(scenario, params, timeseries, starts, chunk, client):
+        for start, ds in _chunks(scenario, params, timeseries, starts, chunk, client,
+                                 angle_histogram_deg):
             if store is None:
                 pieces.append(ds)
             else:
@@ -237,12 +272,15 @@ def run(
     return xr.open_zarr(str(store), chunks=None, consolidated=False)
 
 
-def _chunks(scenario, params, timeseries, starts, chunk, client):
+def _chunks(scenario, params, timeseries, starts, chunk, client, histogram):
     """Yield ``(start, Dataset)`` in member order, computed here or on dask workers."""
     if client is None:
+        # the default width is _simulate_chunk's own default: its four-argument call (which
+        # tests substitute) stays the common case
+        extra = {} if histogram == HISTOGRAM_DEG else {"histogram": histogram}
         for start in starts:
             sub = params.iloc[start : start + chunk]
-            yield start, _simulate_chunk(scenario, sub, timeseries, start)
+            yield start, _simulate_chunk(scenario, sub, timeseries, start, **extra)
         return
     # scatter the scenario once; each task gets only its rows
     scn_future = client.scatter(scenario, broadcast=True)
@@ -253,6 +291,7 @@ def _chunks(scenario, params, timeseries, starts, chunk, client):
             params.iloc[start : start + chunk],
             timeseries,
             start,
+            histogram,
             pure=False,
         )
         for start in starts

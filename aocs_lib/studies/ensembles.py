@@ -7,8 +7,9 @@ A short sequence of calls, each usable alone:
    folder is given (:func:`aocs_lib.methods.ensemble.run`);
 2. :func:`summarize` — per case: box statistics, the histogram of ψ with its DKW
    band, the worst member, the Wilks statement (a pure function of the members);
-3. :func:`time_statistics` — the ECSS ensemble / temporal / mixed interpretations
-   from members with stored time series;
+3. :func:`time_statistics` — the ECSS ensemble / temporal / mixed interpretations of
+   the whole ensemble from its per-member error histograms, checked against members
+   with stored time series;
 4. :func:`sensitivity` — Sobol' indices of ψ (runs its own design through the
    simulator).
 
@@ -216,19 +217,38 @@ def time_statistics(
     timeseries_s: float,
     xi_deg: Sequence[float],
     *,
+    members: xr.Dataset | None = None,
     chunk: int = 2048,
     client=None,
     progress: bool = True,
 ) -> tuple[xr.Dataset, xr.Dataset]:
-    """ECSS interpretations (ensemble, temporal, mixed) from ``n`` members with time series.
+    """ECSS interpretations (ensemble, temporal, mixed) of a whole ensemble, and their check.
 
-    The members are the first ``n`` of the ensemble over ``space`` with ``seed``
-    (the same draws), so their ψ equals those members' ψ.
+    The whole ensemble's come from each member's histogram of its error over every RK4
+    step (``angle_histogram``, stored by :func:`aocs_lib.methods.ensemble.run`; O(bins)
+    per member: 26 492 members at 0.5 deg bins take 38 MB, their time series would take
+    ~70 GB at 60 s). The check: the first ``n`` members of the same ensemble (same space
+    and seed, so the same draws) are run again with time series decimated to
+    ``timeseries_s``; the interpretations from those series after ``settle_s``
+    (:func:`~aocs_lib.methods.statistics.ecss_interpretations`, the former method) and
+    from the same members' histograms
+    (:func:`~aocs_lib.methods.statistics.ecss_from_histograms`) must agree to the
+    sampling of the series.
+
+    Parameters
+    ----------
+    members : Dataset, optional
+        The whole ensemble over ``space`` with ``seed`` (``angle_histogram``, ``psi``);
+        :func:`ensembles` passes the last case's. ``None``: the ``n`` members stand for it.
 
     Returns
     -------
     ecss : Dataset over ``xi`` [deg]: ``ecss_ensemble``, ``ecss_temporal_min``,
-        ``ecss_temporal_mean``, ``ecss_mixed``
+        ``ecss_temporal_mean``, ``ecss_mixed`` (the whole ensemble, from histograms);
+        ``ecss_series_*`` (the ``n`` members from their series) and ``ecss_check_*`` (the
+        same members from their histograms); attrs ``n_ecss`` (members behind
+        ``ecss_*``), ``n_timeseries``, ``timeseries_s``, ``ecss_check_max_abs_diff``
+        (largest difference between ``ecss_series_*`` and ``ecss_check_*``).
     members : the time-series members (``angles`` over member, time, angle)
     """
     ts = ensemble.run(
@@ -241,12 +261,35 @@ def time_statistics(
         client=client,
         progress=progress,
     ).load()
-    ecss = statistics.ecss_interpretations(ts["angles"], np.asarray(xi_deg, dtype=float))
-    out = xr.Dataset(
-        {f"ecss_{k}": ecss[k] for k in ("ensemble", "temporal_min", "temporal_mean", "mixed")}
-    )
+    xi = np.asarray(xi_deg, dtype=float)
+    keys = ("ensemble", "temporal_min", "temporal_mean", "mixed")
+    window = ts["angles"].where(ts["time"] >= scenario.settle_s, drop=True)  # as psi's
+    series = statistics.ecss_interpretations(window, xi)
+    check = statistics.ecss_from_histograms(ts["angle_histogram"], xi)
+    if members is None or "angle_histogram" not in members:
+        whole = check
+    else:
+        whole = statistics.ecss_from_histograms(members["angle_histogram"].load(), xi)
+    n_whole = int(whole.sizes["member"])
+    out = xr.Dataset()
+    for k in keys:
+        out[f"ecss_{k}"] = whole[k]
+        out[f"ecss_{k}"].attrs["long_name"] += f", all {n_whole} members"
+        out[f"ecss_series_{k}"] = series[k]
+        out[f"ecss_series_{k}"].attrs["long_name"] += (
+            f" (the first {int(n)} members, time series every {timeseries_s:g} s)"
+        )
+        out[f"ecss_check_{k}"] = check[k]
+        out[f"ecss_check_{k}"].attrs["long_name"] += f" (the same {int(n)} members)"
     out["xi"].attrs.update(units="deg", long_name="attitude requirement xi")
-    out.attrs = {"n_timeseries": int(n), "timeseries_s": float(timeseries_s)}
+    diff = max(float(np.max(np.abs(series[k].values - check[k].values))) for k in keys)
+    out.attrs = {
+        "n_ecss": n_whole,
+        "ecss_source": "histograms of the error at every RK4 step (angle_histogram)",
+        "n_timeseries": int(n),
+        "timeseries_s": float(timeseries_s),
+        "ecss_check_max_abs_diff": diff,
+    }
     return out, ts
 
 
@@ -361,6 +404,7 @@ def ensembles(
             seed,
             sizes.timeseries_s,
             xi_deg,
+            members=members[last],
             chunk=sizes.chunk,
             client=client,
             progress=progress,
