@@ -1,7 +1,17 @@
 """Every study notebook runs under papermill at profile "quick" and leaves a
-Dataset with units and, for ψ and the fit results, the very bits main 999be83 left
+Dataset with units and, for ψ and the fit results, what main 999be83 left
 (``tests/data/regression_notebooks_quick.json``: SHA-256 of each variable's float64
-bytes from ``make quick`` on that commit); notebooks in git carry no outputs."""
+bytes from ``make quick`` on that commit); notebooks in git carry no outputs.
+
+Since issue 14 / issue 11 the kernel's numbers differ from that commit by rounding: the
+right-hand side evaluates RK4 stages at the rotation of ``q/|q|`` (item 6), which moved
+every kernel number by at most 4e-11 relative (``tests/test_regression_main.py``). The
+kernel-computed variables of :data:`BY_VALUE` are therefore compared by value, to
+:data:`KERNEL_RTOL` of their largest magnitude, with the values of that commit
+(``regression_notebooks_quick_values.json``, checked against its hashes); decisions
+(the worst-case positions) and the BugSat-1 fits stay bit for bit. ``ensembles.nc``'s
+``ecss_mixed`` now covers the whole ensemble (from the per-member histograms); the old
+quantity, from the time-series members, is ``ecss_series_mixed`` (:data:`_NEW_NAME`)."""
 
 import hashlib
 import json
@@ -37,11 +47,37 @@ REGRESSION = {
 _STORED = json.loads((ROOT / "tests" / "data" / "regression_notebooks_quick.json").read_text())
 #: files renamed since main 999be83
 _STORED_NAME = {"worst_case.nc": "pso.nc"}
+#: kernel-computed results, compared by value (see the module docstring)
+BY_VALUE = {
+    "nominal.nc": ("psi",),
+    "corners.nc": ("psi", "psi_nominal", "main_effect"),
+    "ensembles.nc": ("psi_max", "psi_median", "table4_ours", "ecss_mixed", "sobol_total_order"),
+    "worst_case.nc": ("psi_worst", "restart_psi_worst"),
+}
+KERNEL_RTOL = 1e-9
+_VALUES = json.loads(
+    (ROOT / "tests" / "data" / "regression_notebooks_quick_values.json").read_text()
+)["values"]
+#: variables whose old meaning lives on under another name
+_NEW_NAME = {("ensembles.nc", "ecss_mixed"): "ecss_series_mixed"}
 
 
 def _sha(values) -> str:
     a = np.ascontiguousarray(np.asarray(values).astype(float))
     return hashlib.sha256(a.tobytes()).hexdigest()[:20]
+
+
+def _stored_values(key: str) -> np.ndarray:
+    e = _VALUES[key]
+    return np.array([float.fromhex(x) for x in e["data"]]).reshape(e["shape"])
+
+
+def test_stored_values_are_those_of_main_999be83():
+    for key in _VALUES:
+        name, var = key.split(":")
+        assert _sha(_stored_values(key)) == _STORED[f"{_STORED_NAME.get(name, name)}:{var}"][
+            "sha256"
+        ], key
 
 
 @pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.stem)
@@ -79,10 +115,22 @@ def test_notebook_runs_at_quick_profile(nb, tmp_path):
                 assert "units" in var.attrs and "long_name" in var.attrs, var.name
             for var in REGRESSION.get(name, ()):
                 want = _STORED[f"{_STORED_NAME.get(name, name)}:{var}"]
-                assert list(ds[var].dims) == want["dims"], f"{name}:{var} dims changed"
-                assert _sha(ds[var].values) == want["sha256"], (
-                    f"{name}:{var} differs from main 999be83 at profile quick"
-                )
+                have = ds[_NEW_NAME.get((name, var), var)]
+                assert list(have.dims) == want["dims"], f"{name}:{var} dims changed"
+                if var in BY_VALUE.get(name, ()):
+                    old = _stored_values(f"{name}:{var}")
+                    got = np.asarray(have.values, dtype=float)
+                    assert got.shape == old.shape, f"{name}:{var} shape changed"
+                    scale = np.nanmax(np.abs(old))
+                    assert np.array_equal(np.isnan(got), np.isnan(old)), f"{name}:{var} NaNs"
+                    assert np.nanmax(np.abs(got - old)) <= KERNEL_RTOL * scale, (
+                        f"{name}:{var} differs from main 999be83 at profile quick by "
+                        f"{np.nanmax(np.abs(got - old)):.3g}"
+                    )
+                else:
+                    assert _sha(have.values) == want["sha256"], (
+                        f"{name}:{var} differs from main 999be83 at profile quick"
+                    )
 
 
 def test_failing_notebook_names_the_cell(tmp_path):

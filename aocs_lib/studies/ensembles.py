@@ -226,8 +226,8 @@ def time_statistics(
 
     The whole ensemble's come from each member's histogram of its error over every RK4
     step (``angle_histogram``, stored by :func:`aocs_lib.methods.ensemble.run`; O(bins)
-    per member: 26 492 members at 0.5 deg bins take 38 MB, their time series would take
-    ~70 GB at 60 s). The check: the first ``n`` members of the same ensemble (same space
+    per member: 26 492 members at 0.5 deg bins take 38 MB, their time series at every 2 s
+    step ~70 GB). The check: the first ``n`` members of the same ensemble (same space
     and seed, so the same draws) are run again with time series decimated to
     ``timeseries_s``; the interpretations from those series after ``settle_s``
     (:func:`~aocs_lib.methods.statistics.ecss_interpretations`, the former method) and
