@@ -1,15 +1,20 @@
-"""Kernel benchmark (``make bench``): member-RK4-steps per second on the paper scenario.
+"""Kernel benchmark (``make bench``): member-RK4-steps and member-orbits per second on the
+paper scenario, the full ensemble, the scipy baseline.
 
 Measures, on this machine: JIT compile time (fresh cache) separately; wall time and
-throughput for 1, 64, 1024 and 26 492 members (IGRF truth, all perturbations,
-6 orbits, default step); thread scaling (1, 2); per-member cost against duration;
-the scipy ``solve_ivp`` reference (benchmarks/baseline_scipy.py) for a few members
-with psi agreement and the speed ratio; optionally the dask LocalCluster path.
-Writes ``reports/bench.json`` and prints a table.  Not a unit test.
+throughput for 1, 64, 1024 and 26 492 members (IGRF truth, all perturbations, 6 orbits)
+on 1 and 2 threads at the converged step (``--step``, default 10 s: aligned with the 10 s
+hold of the random torque, psi within 5e-4 deg of a 0.5 s reference, docs/convergence.md);
+the same at the scenario's default step (2 s) on all threads; the full 26 492-member
+ensemble with its error histograms, as ``ensembles`` stores it; per-member cost against
+duration; the scipy ``solve_ivp`` reference (benchmarks/baseline_scipy.py) for a few
+members with psi agreement and the speed ratio; optionally the dask LocalCluster path;
+the CUDA path when a GPU is present (``engine="cuda"``). Writes ``reports/bench.json``
+and prints a table.  Not a unit test.
 
-On a shared machine compare kernels by the minimum of several repeats after a
-warm-up, e.g. ``python benchmarks/bench.py --members 1024 --repeat 5 --kernel-only``
-once per checkout, in the same session.
+On a shared machine compare kernels by the minimum of several repeats after a warm-up,
+e.g. ``python benchmarks/bench.py --members 1024 --repeat 5 --kernel-only`` once per
+checkout, in the same session (``nice`` the other work).
 """
 
 from __future__ import annotations
@@ -46,13 +51,22 @@ def _cpu():
     return platform.processor()
 
 
-def _timed(scn, params, repeat=1):
+def _timed(scn, params, repeat=1, **kw):
     best = np.inf
     for _ in range(repeat):
         t0 = time.perf_counter()
-        ds = simulate(scn, params)
+        ds = simulate(scn, params, **kw)
         best = min(best, time.perf_counter() - t0)
     return best, ds
+
+
+def _row(scn, n, wall, ds, threads, repeat):
+    orbits = scn.duration_s / scn.orbital_period_s
+    return {"members": n, "threads": threads, "step_s": scn.step_s, "wall_s": round(wall, 3),
+            "repeat": repeat, "member_steps_per_s": n * scn.n_steps / wall,
+            "member_orbits_per_s": n * orbits / wall,
+            "psi_median_deg": float(ds.psi.median()),
+            "not_ok": int(np.count_nonzero(ds.status.values))}
 
 
 def compile_time():
@@ -73,32 +87,40 @@ def compile_time():
     return cold, warm
 
 
-def main(argv=None):
+def main(argv=None):  # noqa: C901 - one measurement after the other
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default="reports/bench.json")
     ap.add_argument("--members", type=int, nargs="*", default=[1, 64, 1024, 26492])
+    ap.add_argument("--step", type=float, default=10.0,
+                    help="the converged RK4 step of the member table [s] (docs/convergence.md)")
+    ap.add_argument("--threads", type=int, nargs="*", default=[1, 2])
     ap.add_argument("--scipy-members", type=int, default=2)
     ap.add_argument("--no-dask", action="store_true")
     ap.add_argument("--repeat", type=int, default=None,
-                    help="runs per member count, the minimum is kept (default 3 up to 64 "
+                    help="runs per member count, the minimum is kept (default 3 up to 1024 "
                          "members, else 1)")
     ap.add_argument("--kernel-only", action="store_true",
-                    help="only the member counts: no compile, threads, duration, scipy, dask")
+                    help="only the member table: no compile, default step, ensemble, "
+                         "duration, scipy, dask, GPU")
     a = ap.parse_args(argv)
 
-    scn = load_scenario("drobysheva2025")
+    base = load_scenario("drobysheva2025")
+    scn = base.replace(step_s=a.step)
     space = ParameterSpace.default()
+    max_threads = numba.config.NUMBA_NUM_THREADS
     res = {
         "machine": {"cpu": _cpu(), "cores": os.cpu_count(), "python": platform.python_version(),
                     "numba": numba.__version__, "numpy": np.__version__,
-                    "threads": numba.get_num_threads()},
-        "scenario": {"name": scn.name, "digest": scn.digest(), "step_s": scn.step_s,
-                     "n_steps": scn.n_steps, "duration_orbits": scn.duration_orbits,
-                     "truth_field": scn.truth_field, "reference": scn.reference},
+                    "threads": max_threads, "load_avg": os.getloadavg()},
+        "scenario": {"name": scn.name, "digest": base.digest(), "default_step_s": base.step_s,
+                     "converged_step_s": scn.step_s, "n_steps": scn.n_steps,
+                     "duration_orbits": scn.duration_orbits, "truth_field": scn.truth_field,
+                     "reference": scn.reference},
     }
     t0 = time.perf_counter()
     build_track(scn)
     res["track_build_s"] = round(time.perf_counter() - t0, 3)
+    build_track(base)
     if not a.kernel_only:
         cold, warm = compile_time()
         res["jit"] = {"compile_s": round(cold, 2), "cache_load_s": round(warm, 2)}
@@ -106,30 +128,41 @@ def main(argv=None):
     simulate(scn, space.sample(64, seed=1))  # warm-up: page in the track and the threads
 
     rows = []
-    for n in a.members:
-        p = space.sample(n, seed=1)
-        repeat = a.repeat or (3 if n <= 64 else 1)
-        wall, ds = _timed(scn, p, repeat=repeat)
-        rows.append({"members": n, "wall_s": round(wall, 3), "repeat": repeat,
-                     "member_steps_per_s": n * scn.n_steps / wall,
-                     "psi_median_deg": float(ds.psi.median()), "diverged": int(ds.status.sum())})
-        rate = n * scn.n_steps / wall / 1e6
-        print(f"{n:6d} members  {wall:8.2f} s  {rate:6.2f} M member-steps/s")
+    for th in a.threads:
+        numba.set_num_threads(min(th, max_threads))
+        for n in a.members:
+            p = space.sample(n, seed=1)
+            repeat = a.repeat or (3 if n <= 1024 else 1)
+            wall, ds = _timed(scn, p, repeat=repeat)
+            rows.append(_row(scn, n, wall, ds, th, repeat))
+            r = rows[-1]
+            print(f"step {scn.step_s:g} s, {th} thread(s), {n:6d} members  {wall:8.2f} s  "
+                  f"{r['member_steps_per_s'] / 1e6:6.2f} M member-steps/s  "
+                  f"{r['member_orbits_per_s']:9.0f} member-orbits/s")
+    numba.set_num_threads(max_threads)
     res["members"] = rows
     if a.kernel_only:
         _write(a.out, res)
         return
 
-    threads = []
-    p = space.sample(1024, seed=2)
-    for th in (1, 2):
-        numba.set_num_threads(min(th, numba.config.NUMBA_NUM_THREADS))
-        wall, _ = _timed(scn, p)
-        threads.append({"threads": th, "wall_s": round(wall, 3),
-                        "member_steps_per_s": 1024 * scn.n_steps / wall})
-        print(f"threads {th}: {wall:.2f} s for 1024 members")
-    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
-    res["threads"] = threads
+    default = []
+    for n in (1024, 26492):
+        p = space.sample(n, seed=1)
+        wall, ds = _timed(base, p, repeat=3 if n <= 1024 else 1)
+        default.append(_row(base, n, wall, ds, max_threads, 3 if n <= 1024 else 1))
+        print(f"default step {base.step_s:g} s, {max_threads} threads, {n} members: {wall:.2f} s")
+    res["default_step"] = default
+
+    p = space.sample(26492, seed=1)
+    wall, ds = _timed(scn, p, angle_histogram_deg=0.5)
+    res["full_ensemble"] = {
+        "members": 26492, "orbits": scn.duration_orbits, "step_s": scn.step_s,
+        "threads": max_threads, "wall_s": round(wall, 2), "with_histograms": True,
+        "psi_max_deg": float(ds.psi.max()), "not_ok": int(np.count_nonzero(ds.status.values)),
+        "criterion_s": 15.0,
+    }
+    print(f"full ensemble: 26 492 members x {scn.duration_orbits:g} orbits at {scn.step_s:g} s "
+          f"with histograms on {max_threads} threads: {wall:.2f} s (criterion 15 s)")
 
     durations = []
     p = space.sample(256, seed=3)
@@ -149,7 +182,10 @@ def main(argv=None):
         t0 = time.perf_counter()
         ref = [psi_scipy(scn, p, member=m) for m in range(a.scipy_members)]
         per_member = (time.perf_counter() - t0) / a.scipy_members
-        kernel_per_member = rows[-1]["wall_s"] / rows[-1]["members"]
+        full = [r for r in rows if r["members"] == max(a.members)
+                and r["threads"] == max(a.threads)]
+        kernel_per_member = (full[0]["wall_s"] / full[0]["members"] if full
+                             else res["full_ensemble"]["wall_s"] / 26492)
         res["scipy"] = {
             "members": a.scipy_members, "wall_per_member_s": round(per_member, 2),
             "psi_scipy_deg": ref, "psi_kernel_deg": ds.psi.values.tolist(),
@@ -159,6 +195,24 @@ def main(argv=None):
         print(f"scipy reference: {per_member:.1f} s/member, psi diff "
               f"{res['scipy']['max_abs_diff_deg']:.2e} deg, ratio "
               f"{res['scipy']['speed_ratio_per_member']:.0f}x")
+
+    try:
+        from aocs_lib.sim import gpu
+        has_gpu = gpu.available() and not numba.config.ENABLE_CUDASIM
+    except Exception:  # noqa: BLE001 - no CUDA target at all
+        has_gpu = False
+    if has_gpu:
+        gpu_rows = []
+        for n in a.members:
+            p = space.sample(n, seed=1)
+            simulate(scn, p.iloc[:1], engine="cuda")  # compile
+            wall, ds = _timed(scn, p, repeat=3, engine="cuda", angle_histogram_deg=0.5)
+            cpu = simulate(scn, p, angle_histogram_deg=0.5)
+            gpu_rows.append({**_row(scn, n, wall, ds, 0, 3),
+                             "max_abs_dpsi_vs_cpu_deg": float(np.nanmax(np.abs(
+                                 ds.psi.values - cpu.psi.values)))})
+            print(f"GPU {n} members: {wall:.3f} s")
+        res["gpu"] = gpu_rows
 
     if not a.no_dask:
         try:
@@ -180,7 +234,8 @@ def main(argv=None):
                     remote = ensemble.run(s, space, 2048, seed=5, store=Path(d) / "b.zarr",
                                           client=client, progress=False).load()
                     t_dask = time.perf_counter() - t0
-            res["dask"] = {"members": 2048, "orbits": 1.0, "threaded_s": round(t_threads, 2),
+            res["dask"] = {"members": 2048, "orbits": 1.0, "step_s": s.step_s,
+                           "threaded_s": round(t_threads, 2),
                            "localcluster_2workers_s": round(t_dask, 2),
                            "identical": bool(np.array_equal(local.psi.values,
                                                             remote.psi.values))}
