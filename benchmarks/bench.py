@@ -51,20 +51,30 @@ def _cpu():
     return platform.processor()
 
 
+_CPU = {}  # CPU seconds (all threads) of the fastest run of the last _timed call
+
+
 def _timed(scn, params, repeat=1, **kw):
+    """Minimum wall time of ``repeat`` runs; the CPU time of all threads of the fastest run
+    goes to ``_CPU["s"]`` (on a shared machine it moves far less with the load)."""
     best = np.inf
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         ds = simulate(scn, params, **kw)
-        best = min(best, time.perf_counter() - t0)
+        wall = time.perf_counter() - t0
+        if wall < best:
+            best, _CPU["s"] = wall, time.process_time() - c0
     return best, ds
 
 
 def _row(scn, n, wall, ds, threads, repeat):
     orbits = scn.duration_s / scn.orbital_period_s
+    cpu = _CPU["s"]
     return {"members": n, "threads": threads, "step_s": scn.step_s, "wall_s": round(wall, 3),
-            "repeat": repeat, "member_steps_per_s": n * scn.n_steps / wall,
+            "cpu_s": round(cpu, 3), "repeat": repeat, "load_avg_1min": os.getloadavg()[0],
+            "member_steps_per_s": n * scn.n_steps / wall,
             "member_orbits_per_s": n * orbits / wall,
+            "member_steps_per_cpu_s": n * scn.n_steps / cpu,
             "psi_median_deg": float(ds.psi.median()),
             "not_ok": int(np.count_nonzero(ds.status.values))}
 
@@ -138,7 +148,9 @@ def main(argv=None):  # noqa: C901 - one measurement after the other
             r = rows[-1]
             print(f"step {scn.step_s:g} s, {th} thread(s), {n:6d} members  {wall:8.2f} s  "
                   f"{r['member_steps_per_s'] / 1e6:6.2f} M member-steps/s  "
-                  f"{r['member_orbits_per_s']:9.0f} member-orbits/s")
+                  f"{r['member_orbits_per_s']:9.0f} member-orbits/s  (CPU {r['cpu_s']:.2f} s, "
+                  f"{r['member_steps_per_cpu_s'] / 1e6:.2f} M member-steps per CPU-s, "
+                  f"load {r['load_avg_1min']:.1f})")
     numba.set_num_threads(max_threads)
     res["members"] = rows
     if a.kernel_only:
@@ -150,19 +162,22 @@ def main(argv=None):  # noqa: C901 - one measurement after the other
         p = space.sample(n, seed=1)
         wall, ds = _timed(base, p, repeat=3 if n <= 1024 else 1)
         default.append(_row(base, n, wall, ds, max_threads, 3 if n <= 1024 else 1))
-        print(f"default step {base.step_s:g} s, {max_threads} threads, {n} members: {wall:.2f} s")
+        print(f"default step {base.step_s:g} s, {max_threads} threads, {n} members: {wall:.2f} s "
+              f"(CPU {_CPU['s']:.2f} s)")
     res["default_step"] = default
 
     p = space.sample(26492, seed=1)
-    wall, ds = _timed(scn, p, angle_histogram_deg=0.5)
+    wall, ds = _timed(scn, p, repeat=3, angle_histogram_deg=0.5)
     res["full_ensemble"] = {
         "members": 26492, "orbits": scn.duration_orbits, "step_s": scn.step_s,
-        "threads": max_threads, "wall_s": round(wall, 2), "with_histograms": True,
+        "threads": max_threads, "wall_s": round(wall, 2), "cpu_s": round(_CPU["s"], 2),
+        "load_avg_1min": os.getloadavg()[0], "with_histograms": True,
         "psi_max_deg": float(ds.psi.max()), "not_ok": int(np.count_nonzero(ds.status.values)),
         "criterion_s": 15.0,
     }
     print(f"full ensemble: 26 492 members x {scn.duration_orbits:g} orbits at {scn.step_s:g} s "
-          f"with histograms on {max_threads} threads: {wall:.2f} s (criterion 15 s)")
+          f"with histograms on {max_threads} threads: {wall:.2f} s, CPU {_CPU['s']:.2f} s "
+          "(criterion 15 s)")
 
     durations = []
     p = space.sample(256, seed=3)
