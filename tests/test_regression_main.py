@@ -21,7 +21,9 @@ compute (the reference-motion design, the BugSat-1 fits, time coordinates) stay 
 bit (:data:`EXACT`). One history changed by design: a gain pair whose members now lose
 tracking (status 2) scores ``DIVERGED_PENALTY`` instead of ``1 + min(|lambda|, 100)``, so
 the gain swarm moves differently from there (:func:`_check_gain_values`); the gains it
-returns are unchanged.
+returns are unchanged. And one name moved: main's ECSS interpretations came from the
+time-series members, which are now ``ecss_series_*`` (:data:`_NEW_NAME`); ``ecss_*``
+cover the whole ensemble.
 """
 
 from __future__ import annotations
@@ -117,6 +119,12 @@ def case_corners():
     return out
 
 
+#: quantities whose main-999be83 meaning lives on under another name: the ECSS
+#: interpretations of main came from the time-series members; ``ecss_*`` now cover the
+#: whole ensemble (from the per-member histograms) and the former ones are ``ecss_series_*``
+_NEW_NAME = {f"ecss_{k}": f"ecss_series_{k}" for k in ("mixed", "ensemble", "temporal_min")}
+
+
 def case_ensembles():
     from aocs_lib.papers import p1
     from aocs_lib.profiles import EnsembleSizes
@@ -136,7 +144,7 @@ def case_ensembles():
     for k in ("psi_median", "psi_max", "table4_ours", "probability", "ecdf", "ecss_mixed",
               "ecss_ensemble", "ecss_temporal_min", "sobol_first_order", "sobol_total_order",
               "wilks_quantile"):
-        out[k] = summary[k].values
+        out[k] = summary[_NEW_NAME.get(k, k)].values
     out["timeseries.psi"] = members["timeseries"]["psi"].values
     return out
 
