@@ -155,10 +155,12 @@ def test_the_shipped_scenarios_keep_their_digests_design_keys_and_store_names():
     # name) is a decision, not an accident. drobysheva2025 flies P1's methods since
     # issue 11; the beyond_p1 variant is the former default and keeps its design key
     # (ab1227ff..., the shipped design re-used), its digest records the variant name.
+    # Issue 14 added lost_tracking_deg (a status for lost tracking) and the error
+    # histogram to a store's identity: every digest and store name moved once.
     want = {
-        ("drobysheva2025", None): ("2c8195cb36ddd56e", "3dd41025d4c5bb38", "ensemble_all-63f3e607d5.zarr"),
-        ("drobysheva2025", "beyond_p1"): ("b04046f9464edc61", "ab1227ff3169e7ed", "ensemble_all-de02e4f1cc.zarr"),
-        ("cubesat3u", None): ("1f9572de8f7b87e8", "a4df984843aec827", "ensemble_all-50fa954f66.zarr"),
+        ("drobysheva2025", None): ("0d052bce1cf2ff99", "3dd41025d4c5bb38", "ensemble_all-eda4cd1085.zarr"),
+        ("drobysheva2025", "beyond_p1"): ("6075d1a1de648d21", "ab1227ff3169e7ed", "ensemble_all-b9f722f724.zarr"),
+        ("cubesat3u", None): ("4e52f8e040a0e592", "a4df984843aec827", "ensemble_all-4aabcdf1fb.zarr"),
     }
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
