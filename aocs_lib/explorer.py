@@ -75,6 +75,7 @@ class Explorer:
     _lines: list = field(default_factory=list, repr=False)
     _image: object = field(default=None, repr=False)
     _label: object = field(default=None, repr=False)
+    _values_text: object = field(default=None, repr=False)
 
     # ------------------------------------------------------------------ values
     def values(self) -> dict:
@@ -119,19 +120,46 @@ class Explorer:
         ax.set_xlim(0, max(t_orb[-1], 1e-9))
         lim = np.nanmax(np.abs(ang)) if np.isfinite(ang).any() else 1.0
         ax.set_ylim(-1.1 * lim - 1e-6, 1.1 * lim + 1e-6)
-        ax.set_title(f"ψ = {self.psi:.2f}°  (max |angle| over the run)")
+        status = "diverged" if int(ds["status"]) else "ok"
+        ax.set_title(
+            f"ψ = {self.psi:.2f}° ({status}) over {scn.duration_orbits:g} orbit(s)"
+            "  (ψ: max |angle| over the run)",
+            fontsize="medium",
+        )
+        self._values_text.set_text(self.values_text())
+        self._image.value = self.png(dpi=80)
+
+    def values_text(self) -> str:
+        """The slider values as the figure prints them (symbols and units of the
+        parameter registry): perturbations on the first line, gains on the second."""
+        v = self.values()
+
+        def one(p, x):
+            return f"{p.symbol} = {x:.3g}" + ("" if p.unit == "1" else f" {p.unit}")
+
+        first = ",  ".join(one(p, v[k]) for k, p in PARAMETERS.items())
+        gains = ",  ".join(one(CONTROL[k], v[k]) for k in ("k_omega", "k_d"))
+        return f"{first}\n{gains}"
+
+    def png(self, dpi: int = 110) -> bytes:
+        """The current figure as PNG bytes."""
         buf = io.BytesIO()
-        self._fig.savefig(buf, format="png", dpi=80)
-        self._image.value = buf.getvalue()
+        self._fig.savefig(buf, format="png", dpi=dpi)
+        return buf.getvalue()
 
-    def _ipython_display_(self):
-        from IPython.display import display
+    def _repr_mimebundle_(self, include=None, exclude=None):
+        # the live widget for JupyterLab, the picture and a line for static viewers
+        data = dict(self.widget._repr_mimebundle_() or {})
+        data["image/png"] = self.png()
+        data["text/plain"] = (
+            f"explorer: ψ = {self.psi:.2f}° over {self.scenario().duration_orbits:g} orbit(s); "
+            + self.values_text().replace("\n", "; ")
+        )
+        return data
 
-        display(self.widget)
-
-    def save_png(self, path) -> None:
+    def save_png(self, path, dpi: int = 110) -> None:
         """Write the current figure (for a static report)."""
-        self._fig.savefig(path, dpi=100)
+        self._fig.savefig(path, dpi=dpi)
 
 
 def explorer(scenario: Scenario | str | None = None, orbits: float = 1.0, update: bool = True):
@@ -172,9 +200,9 @@ def explorer(scenario: Scenario | str | None = None, orbits: float = 1.0, update
             style=style,
             layout=layout,
         )
-    for k, value, unit in (
-        ("log10_k_omega", base.k_omega_N_m_s, CONTROL["k_omega"].unit),
-        ("log10_k_d", base.k_d_N_m, CONTROL["k_d"].unit),
+    for k, value, gain in (
+        ("log10_k_omega", base.k_omega_N_m_s, CONTROL["k_omega"]),
+        ("log10_k_d", base.k_d_N_m, CONTROL["k_d"]),
     ):
         c = math.log10(value)
         ex.sliders[k] = w.FloatSlider(
@@ -182,7 +210,7 @@ def explorer(scenario: Scenario | str | None = None, orbits: float = 1.0, update
             min=c - GAIN_DECADES,
             max=c + GAIN_DECADES,
             step=0.05,
-            description=f"log10 {k[6:]} [{unit}]",
+            description=f"log₁₀ {gain.symbol} [{gain.unit}]",
             continuous_update=True,
             readout_format=".2f",
             style=style,
@@ -196,8 +224,12 @@ def explorer(scenario: Scenario | str | None = None, orbits: float = 1.0, update
         style=style,
     )
 
-    fig = Figure(figsize=(7.5, 3.6), layout="constrained")
-    ax = fig.add_subplot()
+    fig = Figure(figsize=(8.4, 4.4), layout="constrained")
+    ax_text, ax = fig.subplots(2, 1, height_ratios=(1, 7))
+    ax_text.set_axis_off()
+    ex._values_text = ax_text.text(
+        0.0, 0.5, "", transform=ax_text.transAxes, va="center", ha="left", fontsize="small"
+    )
     ex._lines = [ax.plot([], [], label=n)[0] for n in ("α", "β", "γ")]
     ax.set_xlabel("time [orbits]")
     ax.set_ylabel("angle of B relative to R [deg]")

@@ -34,10 +34,10 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 import zarr
-from tqdm.auto import tqdm
 
 from aocs_lib.io import provenance
 from aocs_lib.methods.sampling import ParameterSpace
+from aocs_lib.progress import tqdm
 from aocs_lib.sim.scenario import Scenario
 from aocs_lib.sim.simulate import simulate
 

@@ -26,7 +26,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import xarray as xr
-from tqdm.auto import tqdm
+
+from aocs_lib.progress import tqdm
 
 __all__ = ["PSOResult", "Schedule", "maximize", "minimize"]
 

@@ -26,11 +26,11 @@ from types import MappingProxyType
 import numpy as np
 import pandas as pd
 import xarray as xr
-from tqdm.auto import tqdm
 
 from aocs_lib.io import open_netcdf, provenance, write_netcdf
 from aocs_lib.papers import p1
 from aocs_lib.profiles import profile as library_profile
+from aocs_lib.progress import tqdm
 from aocs_lib.sim.scenario import apply_design, load_scenario
 from aocs_lib.studies.common import combine_cases
 from aocs_lib.studies.design import design

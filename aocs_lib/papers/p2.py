@@ -61,7 +61,7 @@ FIGURES = {
     "P2 fig. 4": "gyro telemetry over interval 1",
     **{f"P2 fig. {5 + i}": f"measured and modelled Sun vector, interval {i + 1}" for i in range(5)},
     "P2 fig. 10": "angular momentum K and the Sun on the unit sphere",
-    "P2 fig. 11": "hodographs of body Y and the Sun in O2",
+    "P2 fig. 11": "hodographs of body Y and the Sun in the orbital frame O₂ (Xo, Yo, Zo)",
 }
 
 

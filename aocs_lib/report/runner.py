@@ -6,7 +6,9 @@ Command line (``python -m aocs_lib``, used by the Makefile)::
     python -m aocs_lib index reports results reports/index.html
 
 ``run`` executes one notebook with ``profile``, ``results_dir`` and
-``figures_dir`` injected into its ``parameters`` cell and writes a sidecar
+``figures_dir`` (made absolute) injected into its ``parameters`` cell, with
+``AOCS_PROGRESS=text`` in the kernel's environment (progress as plain lines, see
+:mod:`aocs_lib.progress`), and writes a sidecar
 ``<output>.run.json`` (wall time, status, parameters).  A failing notebook
 stops with a message naming the notebook and the cell; its partial output is
 renamed ``*.failed.ipynb`` so it is never mistaken for a finished report.
@@ -16,8 +18,11 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
+import os
 import time
 from pathlib import Path
+
+from aocs_lib.progress import ENV as _PROGRESS_ENV
 
 __all__ = ["run_notebook"]
 
@@ -40,8 +45,9 @@ def run_notebook(notebook, output, *, profile="paper", parameters=None, kernel="
     notebook, output = Path(notebook), Path(output)
     output.parent.mkdir(parents=True, exist_ok=True)
     res, fig = _dirs_for(output, profile)
-    params = {"profile": profile, "results_dir": results_dir or res,
-              "figures_dir": figures_dir or fig}
+    # absolute, so the notebook writes where the caller means whatever its kernel's cwd
+    params = {"profile": profile, "results_dir": str(Path(results_dir or res).resolve()),
+              "figures_dir": str(Path(figures_dir or fig).resolve())}
     params.update(parameters or {})
     Path(params["results_dir"]).mkdir(parents=True, exist_ok=True)
     Path(params["figures_dir"]).mkdir(parents=True, exist_ok=True)
@@ -50,6 +56,9 @@ def run_notebook(notebook, output, *, profile="paper", parameters=None, kernel="
     for stale in (failed, sidecar):
         stale.unlink(missing_ok=True)
     t0 = time.perf_counter()
+    # the kernel inherits it: progress as text lines, never a widget frozen in the output
+    before = os.environ.get(_PROGRESS_ENV)
+    os.environ[_PROGRESS_ENV] = "text"
     try:
         pm.execute_notebook(
             str(notebook), str(output), parameters=params, kernel_name=kernel,
@@ -63,6 +72,11 @@ def run_notebook(notebook, output, *, profile="paper", parameters=None, kernel="
             f"{notebook}: cell {e.exec_count} failed with {e.ename}: {e.evalue}\n"
             f"partial output kept in {failed}"
         ) from None
+    finally:
+        if before is None:
+            os.environ.pop(_PROGRESS_ENV, None)
+        else:
+            os.environ[_PROGRESS_ENV] = before
     record = {
         "notebook": str(notebook),
         "output": str(output),

@@ -176,7 +176,7 @@ def reconstruct(
     tle_list = list(read_tles(tles) if isinstance(tles, (str, os.PathLike)) else tles)
     iterator = enumerate(ivs)
     if progress:
-        from tqdm.auto import tqdm
+        from aocs_lib.progress import tqdm
 
         iterator = tqdm(list(iterator), desc=f"reconstruct ({model})")
     results = []
