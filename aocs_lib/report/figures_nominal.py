@@ -10,7 +10,7 @@ import numpy as np
 import xarray as xr
 from matplotlib.figure import Figure
 
-__all__ = ["fig3_reference_motion", "fig4_relative_motion", "fig5_torques"]
+__all__ = ["fig3_reference_motion", "fig4_relative_motion", "fig5_torques", "relative_angles"]
 
 _ANGLE_LABEL = {"alpha": "α", "beta": "β", "gamma": "γ"}
 
@@ -69,4 +69,39 @@ def fig5_torques(ds: xr.Dataset, case: str = "unperturbed") -> Figure:
         ax.set(ylabel="torque [nN m]", title=f"{title} ({case}); max |component| = {peak:.3g} nN m")
         ax.legend(ncols=3, fontsize="small", loc="upper right")
     axes[-1].set_xlabel("time [h]")
+    return fig
+
+
+def relative_angles(runs, orbital_period_s: float) -> Figure:
+    """2-3-1 angles of B relative to R of several runs, one panel each, shared axes.
+
+    Parameters
+    ----------
+    runs : mapping of label to Dataset
+        One member each (``angles`` over ``time`` and ``angle``, ``psi``), e.g. from
+        :func:`aocs_lib.explorer.run_member`.
+    orbital_period_s : float
+        For the time axis in orbits [s].
+
+    Returns
+    -------
+    Figure
+        One axes per run, titled with its label and ψ [deg]; the largest |angle| of each
+        run marked by a dotted line at ±ψ.
+    """
+    labels = list(runs)
+    fig = Figure(figsize=(8, 1.2 + 2.1 * len(labels)), layout="constrained")
+    axes = fig.subplots(len(labels), 1, sharex=True, sharey=True, squeeze=False)[:, 0]
+    for ax, label in zip(axes, labels, strict=True):
+        ds = runs[label]
+        t = ds["time"].values / orbital_period_s
+        for a in ds["angle"].values:
+            ax.plot(t, ds["angles"].sel(angle=a), lw=1.0, label=_ANGLE_LABEL[str(a)])
+        psi = float(ds["psi"])
+        for s in (-1, 1):
+            ax.axhline(s * psi, color="0.5", ls=":", lw=0.8)
+        ax.set(ylabel="angle [deg]", title=f"{label}: ψ = {psi:.2f}°")
+        ax.grid(alpha=0.3)
+    axes[0].legend(ncols=3, fontsize="small", loc="upper left", title="B relative to R")
+    axes[-1].set_xlabel("time [orbits]")
     return fig
