@@ -238,3 +238,214 @@ def table4(ds):
         df["P2 mu"] = ds.p2_mu_mean.values
         df["P2 sigma_mu"] = ds.p2_mu_sigma.values
     return df
+
+
+# ------------------------------------------------------------------ the report's tables
+
+#: P2's figures the workbench does not reproduce, and why (the report says so)
+NOT_REPRODUCED = {
+    "P2 figs. 1–3": "a photograph of BugSat-1 and drawings of its body and orbital frames: "
+    "nothing to compute (the frames are written out in docs/conventions.md §1)",
+}
+
+#: what a reader should know beside each of P2's tables in the report
+NOTES = {
+    "P2 table 1": "Our intervals are P2's (start and length as printed); the number of Sun "
+    "vectors is what the frames give inside each interval.",
+    "P2 table 2": "The bounds of the search as P2 prints them, and the differential "
+    "evolution's settings; ours are the bounds the fit uses (aocs_lib.telemetry.fit). Beyond "
+    "P2 the Euler model fits the inertia ratios inside bounds around the P2-form solution.",
+    "P2 table 3": "P2's model (ω constant in body axes) is the like-for-like column. Errors "
+    "are ± one standard deviation from the Gauss–Newton covariance σ_J² (GᵀG)⁻¹: P2's eq. "
+    "(1.3) prints σ_J² (∂J/∂b)⁻¹, undefined at the optimum. A row whose interval has no "
+    "φ(t₀) = 0 solution with α in [0°, 90°] is marked †: its P2-form numbers are not a fit. "
+    "ψ differences are wrapped to ±180°.",
+    "P2 table 4": "Ours from the Euler model (beyond P2), which fits μ directly; P2 takes μ "
+    "from its formula μ = 1 − (ω_n/ω_y) ctg α_k, whose sign is that of −μ for I_x = I_z.",
+}
+
+
+def _pm(value, sigma=None, nd=3) -> str:
+    if value is None or not np.all(np.isfinite(value)):
+        return ""
+    text = f"{value:.{nd}f}"
+    if sigma is not None and np.isfinite(sigma):
+        text += f" ± {sigma:.{nd}f}"
+    return text
+
+
+def _vec(v, nd=3, sign=False) -> str:
+    v = np.asarray(v, dtype=float)
+    if not np.all(np.isfinite(v)):
+        return ""
+    f = f"{{:{'+' if sign else ''}.{nd}f}}"
+    return "(" + ", ".join(f.format(x) for x in v) + ")"
+
+
+def _by_model(ds):
+    """``{model: Dataset}`` of a stored reconstruction (``model`` dimension or one run)."""
+    if "model" in ds.dims:
+        return {str(m): ds.sel(model=m) for m in ds["model"].values}
+    return {str(ds.attrs.get("model", "constant_omega")): ds}
+
+
+def _diff(ours, printed, nd=3, angle=False) -> str:
+    """``ours - printed`` signed, in the column's unit; an angle's wrapped to (-180, 180]."""
+    if not (np.isfinite(ours) and np.isfinite(printed)):
+        return ""
+    d = ours - printed
+    if angle:
+        d = -((-d + 180.0) % 360.0 - 180.0)
+    return f"{round(d, nd) + 0.0:+.{nd}f}"
+
+
+def report_tables(results_dir) -> list:
+    """P2 tables 1-4 laid out as P2 prints them, ours beside P2's, from ``bugsat1.nc`` in
+    ``results_dir`` (table 2, the search ranges, from the fit's own bounds).
+
+    Rows are P2's intervals; each of P2's columns becomes a group ``P2 | ours | ours − P2``
+    in the column's unit (vectors as vectors, errors as ``±``); the constant-ω model is
+    P2's and the like-for-like column, the Euler model is shown beside it (beyond P2).
+    """
+    from pathlib import Path
+
+    from aocs_lib.io import open_netcdf
+    from aocs_lib.papers import LaidTable
+
+    tables = [LaidTable("P2 table 2", "the search: bounds and settings", _table2(),
+                        NOTES["P2 table 2"])]
+    path = Path(results_dir) / "bugsat1.nc"
+    if not path.is_file():
+        return tables
+    with open_netcdf(path) as stored:
+        models = {k: v.load() for k, v in _by_model(stored).items()}
+    const = models.get("constant_omega", next(iter(models.values())))
+    euler = models.get("euler")
+    kind = str(const.attrs.get("data_source", "unknown"))
+    data_note = (
+        " Ours are from the SYNTHETIC frame set (a documented truth, not BugSat-1's flight): "
+        "a difference from P2 measures that truth against the flight, not the method."
+        if kind == "synthetic"
+        else ""
+    )
+    ref = reference()
+    src = ("bugsat1.nc",)
+    tables.append(LaidTable("P2 table 1", f"the measurement intervals ({kind} data)",
+                            _table1(const, ref["table1"]), NOTES["P2 table 1"] + data_note, src))
+    tables.append(LaidTable("P2 table 3", f"the fitted rotation at t₀ ({kind} data)",
+                            _table3(const, euler, ref["table3"]),
+                            NOTES["P2 table 3"] + data_note, src))
+    if euler is not None:
+        tables.append(LaidTable("P2 table 4", f"regular precession and μ ({kind} data)",
+                                _table4(euler, ref["table4"]), NOTES["P2 table 4"] + data_note,
+                                src))
+    return tables
+
+
+def _group_frame(rows: dict) -> pd.DataFrame:
+    """``{interval: {(column, sub): value}}`` -> DataFrame with a column MultiIndex."""
+    frame = pd.DataFrame.from_dict(rows, orient="index")
+    frame.columns = pd.MultiIndex.from_tuples(frame.columns)
+    frame.index.name = ""
+    return frame
+
+
+def _table1(ds, printed) -> pd.DataFrame:
+    rows = {}
+    for i, p in enumerate(printed):
+        start = pd.Timestamp(ds["start"].values[i]).strftime("%Y-%m-%d %H:%M:%S")
+        dur, n = float(ds["duration_s"].values[i]), float(ds["n_vectors"].values[i])
+        rows[f"interval {i + 1}"] = {
+            ("start (UTC)", "P2"): p["start_utc"].replace("T", " ").rstrip("Z"),
+            ("start (UTC)", "ours"): start,
+            ("length [s]", "P2"): float(p["duration_s"]),
+            ("length [s]", "ours"): dur,
+            ("length [s]", "ours − P2"): dur - float(p["duration_s"]),
+            ("Sun vectors [1]", "P2"): float(p["n_vectors"]),
+            ("Sun vectors [1]", "ours"): n,
+            ("Sun vectors [1]", "ours − P2"): n - float(p["n_vectors"]),
+        }
+    return _group_frame(rows)
+
+
+def _table2() -> pd.DataFrame:
+    from aocs_lib.telemetry.fit import P2_BOUNDS
+
+    t2 = reference()["table2"]
+    rows = [
+        ("ω_x, ω_y, ω_z [deg/s]", t2["omega_deg_s"], P2_BOUNDS["omega_x"]),
+        ("ψ(t₀) [deg]", t2["psi_deg"], P2_BOUNDS["psi"]),
+        ("α(t₀) [deg]", t2["alpha_deg"], P2_BOUNDS["alpha"]),
+        ("differential evolution F [1]", t2["de_F"], 0.5),
+        ("differential evolution CR [1]", t2["de_CR"], 0.9),
+    ]
+
+    def text(v):
+        return f"[{v[0]:g}, {v[1]:g}]" if np.ndim(v) else f"{v:g}"
+
+    return pd.DataFrame(
+        [{"": name, "P2": text(p), "ours": text(o)} for name, p, o in rows]
+    ).set_index("")
+
+
+def _table3(ds, euler, printed) -> pd.DataFrame:
+    rows = {}
+    for i, p in enumerate(printed):
+        w, ws = ds["omega"].values[i], ds["omega_sigma"].values[i]
+        pw = np.asarray(p["omega_deg_s"], float)
+        pws = np.asarray(p["domega_1e-3_deg_s"], float) * 1e-3
+        ok = bool(ds["alpha_range_ok"].values[i]) if "alpha_range_ok" in ds else True
+        r = {
+            ("|ω| [deg/s]", "P2"): f"{p['omega_norm_deg_s']:.3f}",
+            ("|ω| [deg/s]", "ours"): _pm(float(ds["omega_norm"].values[i])),
+            ("|ω| [deg/s]", "ours − P2"): _diff(
+                float(ds["omega_norm"].values[i]), p["omega_norm_deg_s"]
+            ),
+            ("ω(t₀) [deg/s]", "P2"): _vec(pw),
+            ("ω(t₀) [deg/s]", "ours"): _vec(w),
+            ("ω(t₀) [deg/s]", "ours − P2"): _vec(w - pw, sign=True),
+            ("δω [10⁻³ deg/s]", "P2"): "(" + ", ".join(f"{x:g}" for x in pws * 1e3) + ")",
+            ("δω [10⁻³ deg/s]", "ours"): _vec(ws * 1e3, 3),
+        }
+        for col, key, sig, var, var_sig in (
+            ("ψ(t₀) [deg]", "psi_deg", "dpsi_deg", "psi", "psi_sigma"),
+            ("α(t₀) [deg]", "alpha_deg", "dalpha_deg", "alpha", "alpha_sigma"),
+        ):
+            o, os_ = float(ds[var].values[i]), float(ds[var_sig].values[i])
+            r[(col, "P2")] = f"{float(p[key]):g} ± {float(p[sig]):g}"
+            r[(col, "ours")] = _pm(o, os_, 1) + ("" if ok else " †")
+            r[(col, "ours − P2")] = _diff(o, float(p[key]), 1, angle=col.startswith("ψ"))
+        for col, key, var, nd in (
+            ("σ_J [1]", "sigma_J", "sigma_J", 3),
+            ("δ_S [deg]", "delta_S_deg", "delta_S", 2),
+        ):
+            o = float(ds[var].values[i])
+            r[(col, "P2")] = f"{float(p[key]):g}"
+            r[(col, "ours")] = _pm(o, None, nd)
+            r[(col, "ours − P2")] = _diff(o, float(p[key]), nd)
+            if euler is not None:
+                r[(col, "ours, Euler (beyond P2)")] = _pm(float(euler[var].values[i]), None, nd)
+        rows[f"interval {i + 1}"] = r
+    return _group_frame(rows)
+
+
+def _table4(ds, printed) -> pd.DataFrame:
+    rows = {}
+    for i, p in enumerate(printed):
+        r = {}
+        for col, key, var, nd in (
+            ("α_k [deg]", "alpha_k_deg", "alpha_k", 2),
+            ("precession rate [deg/s]", "precession_rate_deg_s", "precession_rate", 3),
+            ("ε, angle K–Sun [deg]", "epsilon_deg", "epsilon", 1),
+        ):
+            o = float(ds[var].values[i])
+            r[(col, "P2")] = f"{float(p[key]):g}"
+            r[(col, "ours")] = _pm(o, None, nd)
+            r[(col, "ours − P2")] = _diff(o, float(p[key]), nd)
+        mu = float(ds["mu"].values[i]) if "mu" in ds else float(ds["mu_p2_formula"].values[i])
+        mu_s = ds["mu_sigma"].values[i] if "mu_sigma" in ds else ds["mu_p2_formula_sigma"].values[i]
+        r[("μ [1]", "P2")] = _pm(float(p["mu_mean"]), float(p["mu_sigma"]), 3)
+        r[("μ [1]", "ours")] = _pm(mu, float(mu_s), 3)
+        r[("μ [1]", "ours − P2")] = _diff(mu, float(p["mu_mean"]), 3)
+        rows[f"interval {i + 1}"] = r
+    return _group_frame(rows)

@@ -462,7 +462,10 @@ th{background:#f2f2f2} td:first-child,th:first-child{text-align:left}
 .status-ok{color:#185c18}
 figure{margin:1em 0} figcaption{margin:.3em 0} .note{font-size:85%;color:#555}
 img{max-width:100%;border:1px solid #eee} .missing li{color:#8a1010}
-nav a{margin-right:1em} td.outside{color:#8a1010} td.inside{color:#185c18}
+nav.contents{background:#f7f7f7;padding:.5em 1em;border-radius:4px}
+nav.contents ol{margin:.2em 0} ol.labels{columns:3;font-size:90%}
+td.outside{color:#8a1010} td.inside{color:#185c18}
+figure.paper-table{overflow-x:auto} figure.paper-table td{white-space:nowrap}
 figure.paper-table th{text-align:left}
 """
 
@@ -695,11 +698,9 @@ def build_index(
             f'<p class="banner bad" id="incomplete">INCOMPLETE: {"; ".join(parts)}. '
             'See <a href="#missing">Missing or failed</a>.</p>'
         )
-    h.append(
-        '<nav><a href="#notebooks">Notebooks</a><a href="#results">Results</a>'
-        '<a href="#tables">Tables</a><a href="#figures">Figures</a>'
-        '<a href="#datasets">Datasets</a><a href="#missing">Missing or failed</a></nav>'
-    )
+    t_labels = _labels("table", expected, tables, ds_comps, laid)
+    f_labels = _labels("fig", expected, figures, ds_comps)
+    h.append(_contents(t_labels, f_labels, bool(other)))
 
     # notebooks and their provenance
     h.append(
@@ -757,7 +758,6 @@ def build_index(
     h.append('<h2 id="tables">Tables</h2>')
     if not expected and not tables and not ds_comps:
         h.append("<p>No paper table: this study has no paper (our tables are under Results).</p>")
-    t_labels = _labels("table", expected, tables, ds_comps, laid)
     for lab in t_labels:
         h.append(f'<section id="{_anchor(lab)}"><h3>{html.escape(lab)}</h3>')
         if lab not in tables and lab not in ds_comps and lab not in figures and lab not in laid:
@@ -780,7 +780,6 @@ def build_index(
     h.append('<h2 id="figures">Figures</h2>')
     if not expected and not figures:
         h.append("<p>No paper figure: this study's figures are under Other figures.</p>")
-    f_labels = _labels("fig", expected, figures, ds_comps)
     for lab in f_labels:
         h.append(f'<section id="{_anchor(lab)}"><h3>{html.escape(lab)}</h3>')
         if lab not in figures:
@@ -790,8 +789,18 @@ def build_index(
         if lab in ds_comps:
             h.append(_comparison_html(lab, ds_comps[lab]))
         h.append("</section>")
+    if expected:
+        from aocs_lib.papers import p2 as _p2
+
+        h.append('<p class="note" id="not-reproduced">Not reproduced: ')
+        h.append(
+            "; ".join(
+                f"<b>{html.escape(k)}</b> — {html.escape(v)}" for k, v in _p2.NOT_REPRODUCED.items()
+            )
+            + ".</p>"
+        )
     if other:
-        h.append("<h3>Other figures</h3>")
+        h.append('<h3 id="other-figures">Other figures</h3>')
         h.extend(_figure_html(png, base, None) for png in other)
 
     # datasets
@@ -845,6 +854,27 @@ def build_index(
     h.append("</body></html>")
     output_html.write_text("\n".join(h), encoding="utf-8")
     return output_html
+
+
+def _contents(t_labels, f_labels, other: bool) -> str:
+    """The contents: every section, and every table and figure, one link each."""
+
+    def items(labels):
+        return "".join(
+            f'<li><a href="#{_anchor(lab)}">{html.escape(lab)}</a></li>' for lab in labels
+        )
+
+    return (
+        '<nav class="contents" aria-label="contents"><b>Contents</b><ol>'
+        '<li><a href="#notebooks">Notebooks and provenance</a></li>'
+        '<li><a href="#results">Results</a></li>'
+        f'<li><a href="#tables">Tables</a><ol class="labels">{items(t_labels)}</ol></li>'
+        f'<li><a href="#figures">Figures</a><ol class="labels">{items(f_labels)}'
+        + ('<li><a href="#other-figures">Other figures</a></li>' if other else "")
+        + "</ol></li>"
+        '<li><a href="#datasets">Datasets</a></li>'
+        '<li><a href="#missing">Missing or failed</a></li></ol></nav>'
+    )
 
 
 def _figure_html(png: Path, base: Path, label: str | None) -> str:
