@@ -1,4 +1,4 @@
-"""Results as data (SPEC §7): provenance attrs and netCDF writing, for every study.
+"""Results as data (docs/conventions.md §5): provenance attrs and netCDF writing, for every study.
 
 Every Dataset the workbench writes goes through :func:`write_netcdf` (netCDF-4 via
 h5netcdf, whose HDF5 backend h5py is pinned in the lock) and carries the attrs of
@@ -51,7 +51,7 @@ def git_revision() -> str:
 
 
 def provenance(scenario=None, **extra) -> dict:
-    """Provenance attrs of SPEC §7: package version, git revision, created (UTC), and
+    """Provenance attrs of docs/conventions.md §5: package version, git revision, created (UTC), and
     the scenario (JSON and digest) when given a :class:`~aocs_lib.scenario.Scenario`
     (any other value, e.g. a JSON string, is stored as it is); ``extra`` (seed,
     sampler, ...) is added with non-numeric values as strings, ``None`` values left out.

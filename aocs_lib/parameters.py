@@ -170,7 +170,7 @@ INITIAL_STATE = _registry(
 
 #: optional per-member initial state in inertial terms, the form other engines use:
 #: the attitude quaternion q_BI (scalar first; ``v_body = A(q) v_inertial``, inertial =
-#: GCRS ~ J2000, SPEC §3) and the absolute body rate in body axes. A member gives all
+#: GCRS ~ J2000, docs/conventions.md §1) and the absolute body rate in body axes. A member gives all
 #: seven or none, and then none of INITIAL_STATE; the quaternion must be a unit one
 #: (it is used as given, not normalised). Missing (NaN): the relative form applies.
 INERTIAL_STATE = _registry(

@@ -48,7 +48,7 @@ def test_worst_member_table_reproduces_p1_table6_and_counts_diverged():
     assert t["n_diverged"] == 2 and t["n_members"] == 20
     cmp = compare_with_paper(t.to_dict(), p1.paper_worst_values(t6)).set_index("quantity")
     jp = [k for k in cmp.index if k.startswith("J_pert")]
-    assert len(jp) == 9 and cmp.loc[jp, "abs_diff"].abs().max() <= 2e-4  # SPEC §4.2
+    assert len(jp) == 9 and cmp.loc[jp, "abs_diff"].abs().max() <= 2e-4  # docs/conventions.md §2.2
     assert cmp.loc["psi_deg", "rel_diff"] == 0.0
     assert cmp.loc["n_members", "paper"] != cmp.loc["n_members", "paper"]  # NaN: not in P1
     bad = diverged_members(ds)

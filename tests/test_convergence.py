@@ -1,4 +1,4 @@
-"""The default RK4 step is converged on the paper scenario (SPEC §4.4):
+"""The default RK4 step is converged on the paper scenario (docs/conventions.md §2.4):
 psi changes by less than 0.01 deg against a step four times smaller."""
 
 

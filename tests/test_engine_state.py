@@ -81,7 +81,7 @@ def test_partial_or_non_unit_inertial_state_is_refused_naming_the_member(short):
 
 def test_quaternion_and_absolute_rate_series_are_the_state(short):
     """At every recorded step: angles = angles_231(A(q) A_RI^T), omega_rel = omega - D w_R
-    (SPEC §3-4), and the first sample is the given inertial state."""
+    (docs/conventions.md §1-2), and the first sample is the given inertial state."""
     inr = _as_inertial(short, RELATIVE)
     ds = simulate(short, inr, timeseries=60.0, timeseries_vars="all")
     q, w = ds.quaternion.values, ds.omega.values

@@ -1,4 +1,4 @@
-"""Rotation conventions of SPEC §3, against P1 eq. (3) and by property tests."""
+"""Rotation conventions of docs/conventions.md §1, against P1 eq. (3) and by property tests."""
 
 import numpy as np
 from hypothesis import given, settings
@@ -143,7 +143,7 @@ def test_jit_twins_are_the_numpy_rotations():
 
 
 def test_quaternion_rate_twin_is_half_q_times_omega():
-    """q' = 1/2 q (x) (0, w) (SPEC §3), against the Hamilton product."""
+    """q' = 1/2 q (x) (0, w) (docs/conventions.md §1), against the Hamilton product."""
     from aocs_lib.physics.rotations import quat_rate_jit
 
     rng = np.random.default_rng(6)

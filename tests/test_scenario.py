@@ -1,4 +1,4 @@
-"""Scenario loading and validation (SPEC §4.1, P1 tables 1-2)."""
+"""Scenario loading and validation (docs/conventions.md §2.1, P1 tables 1-2)."""
 
 import json
 import math

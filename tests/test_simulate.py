@@ -215,7 +215,7 @@ def test_velocity_relative_to_the_corotating_atmosphere_at_the_node(paper):
 
 
 def test_psi_counts_only_after_settle_s(short):
-    """psi is the max of |angles| over t >= settle_s (SPEC §4.2)."""
+    """psi is the max of |angles| over t >= settle_s (docs/conventions.md §2.2)."""
     p = PERTURBED.assign(init_alpha_deg=3.0)  # a start error the loop then reduces
     full = simulate(short, p, timeseries=short.step_s)
     settle = 0.5 * short.duration_s

@@ -18,7 +18,7 @@ BOX_6U = dict(size_m=(0.1, 0.2, 0.3), com_offset_m=tuple(REF["table1"]["com_offs
 
 
 def test_perturbed_inertia_matches_p1_table6_six_parameters():
-    # SPEC §4.2 test vector; P1 rounds its inputs to 0.001 and 0.01 deg, hence ±2e-4
+    # docs/conventions.md §2.2 test vector; P1 rounds its inputs to 0.001 and 0.01 deg, hence ±2e-4
     dJ, J_pert = perturbed_inertia(J, (0.049, -0.049, -0.049), (4.99, -3.11, -4.99))
     expected = [[0.1464, -0.0018, -0.0055], [-0.0018, 0.1186, -0.0027], [-0.0055, -0.0027, 0.0863]]
     np.testing.assert_allclose(J_pert, expected, rtol=0, atol=2e-4)
@@ -43,7 +43,8 @@ def test_perturbed_inertia_matches_p1_table4(case):
 
 
 def test_p1_table3_is_reproduced_only_with_angles_converted_to_radians_twice():
-    # SPEC §4.2 calls table 3's dJ a misprint. With the printed 5 deg misalignments our
+    # docs/conventions.md §2.2 calls table 3's dJ a misprint. With the printed 5 deg
+    # misalignments our
     # J_pert diagonal misses table 3 by up to 7.6e-4 (J33: 0.0863 vs 0.0855); with
     # dphi = 5 * pi/180 "deg" (a double deg->rad conversion, ~0.087 deg) both printed
     # matrices are reproduced to their rounding: P1's corner sweep evidently used that.

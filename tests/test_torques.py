@@ -1,4 +1,4 @@
-"""Torque models against closed-form cases (SPEC §4.2)."""
+"""Torque models against closed-form cases (docs/conventions.md §2.2)."""
 
 import numpy as np
 import pytest

@@ -4,7 +4,7 @@
 :func:`aocs_lib.simulate.simulate` and appends each finished chunk to a zarr store
 along ``member``. Because the sample is fixed before the first chunk and members are
 independent, neither the chunk size, nor an interruption and resume, nor running the
-chunks on dask workers changes a single bit of the result (SPEC §4.4, §7).
+chunks on dask workers changes a single bit of the result (docs/conventions.md §2.4, §5).
 
 Store layout (zarr format 3, written through xarray)
 ----------------------------------------------------

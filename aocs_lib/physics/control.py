@@ -120,7 +120,7 @@ def tracking_error_vector(D):
 
 
 def tracking_torque(omega, D, w_T, w_T_dot, J, k_omega, k_d, M_grav, M_aero):
-    """Lyapunov tracking law (P1 eq. 7 with omega_0 -> omega_T; SPEC §4.2).
+    """Lyapunov tracking law (P1 eq. 7 with omega_0 -> omega_T; docs/conventions.md §2.2).
 
     ``M = -k_w w_rel - k_d S_d + w x J w - J (w_rel x D w_T) + J D w_T' - M_grav - M_aero``
     with ``w_rel = w - D w_T``; with the exact model it gives
@@ -196,7 +196,7 @@ def tracking_torque_jit(omega, w_rel, Dw, Dw_dot, S_d, J, k_omega, k_d, M_grav, 
 def saturate_dipole(m, m_max, mode="scale"):
     """Limit a dipole to ``|m_i| <= m_max``.
 
-    ``mode="scale"`` scales the whole vector (direction kept, SPEC §4.2);
+    ``mode="scale"`` scales the whole vector (direction kept, docs/conventions.md §2.2);
     ``mode="clip"`` clips each axis.
     """
     m = np.asarray(m, dtype=float)

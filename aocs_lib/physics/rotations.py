@@ -1,6 +1,6 @@
 """Direction cosine matrices, Euler sequences 2-3-1 (P1) and 2-3-2 (P2), quaternions.
 
-Conventions (SPEC §3)
+Conventions (docs/conventions.md §1)
 ---------------------
 * A DCM ``A_XY`` maps components in frame Y to frame X: ``v_X = A_XY @ v_Y``.
 * ``R1, R2, R3`` are the elementary *frame* (passive) rotations about axes 1, 2, 3,
@@ -118,7 +118,7 @@ def dcm_231(alpha, beta, gamma):
 
     References
     ----------
-    P1 eq. (3); SPEC §3.
+    P1 eq. (3); docs/conventions.md §1.
     """
     a, b, g = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (alpha, beta, gamma)))
     ca, sa, cb, sb, cg, sg = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(g), np.sin(g)
@@ -169,7 +169,7 @@ def dcm_232(psi, alpha, phi):
 
     References
     ----------
-    P2 §1; SPEC §3.
+    P2 §1; docs/conventions.md §1.
     """
     return R2(phi) @ R3(alpha) @ R2(psi)
 
@@ -326,7 +326,8 @@ def angles_231_jit(D):
 
 @scalar_jit
 def quat_rate_jit(q, w):
-    """Quaternion kinematics ``q' = 1/2 q (x) (0, w)`` (SPEC §3) for 4-tuple ``q``, 3-tuple ``w``.
+    """Quaternion kinematics ``q' = 1/2 q (x) (0, w)`` (docs/conventions.md §1) for 4-tuple
+    ``q``, 3-tuple ``w``.
 
     ``w`` is the body rate in body axes [rad/s]; equal to
     ``0.5 * quat_multiply(q, (0, w))``.

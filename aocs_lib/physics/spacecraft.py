@@ -50,7 +50,7 @@ def perturbed_inertia(J, dJ_diag, dphi_deg):
     The diagonal factor is the square root so that, without rotation, ``J_pert_ii =
     (1 + dJ_ii) J_ii``: ``dJ_ii`` is the relative error of the moment itself. P1 prints
     the factor simply as "the diagonal matrix of the differences of the principal moments";
-    the square root is what reproduces P1 tables 4 and 6 (SPEC §4.2).
+    the square root is what reproduces P1 tables 4 and 6 (docs/conventions.md §2.2).
 
     References
     ----------
@@ -137,8 +137,8 @@ class BoxGeometry:
 
     Notes
     -----
-    Used by the aerodynamic torque (P1 eqs. 18-19, SPEC §4.2), which needs each face's
-    outward normal, area and centre relative to the centre of mass.
+    Used by the aerodynamic torque (P1 eqs. 18-19, docs/conventions.md §2.2), which needs
+    each face's outward normal, area and centre relative to the centre of mass.
     """
 
     size_m: tuple[float, float, float]

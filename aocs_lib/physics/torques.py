@@ -183,7 +183,7 @@ def magnetic_torque_jit(m, B_body):
 
 @scalar_jit
 def random_torque_jit(u, M_grav, on):
-    """Random disturbance torque ``M_dist = u |M_grav|`` (SPEC §4.1) for 3-tuples.
+    """Random disturbance torque ``M_dist = u |M_grav|`` (docs/conventions.md §2.1) for 3-tuples.
 
     ``u`` holds the held factors of :func:`noise_realisation` for the current hold
     interval, ``M_grav`` the truth gravity-gradient torque [N m]; ``on`` is 1.0 or 0.0
@@ -198,7 +198,7 @@ def noise_realisation(seed, realisation, n_hold, fraction, residual_A_m2):
 
     The residual dipole has components ``U(-d, d)`` [A m^2], constant over the run;
     the random torque is ``M_dist = u_k |M_grav(t)|`` on hold interval ``k`` with
-    ``u_k ~ U(-f, f)`` per component (SPEC §4.1).  The stream is keyed by
+    ``u_k ~ U(-f, f)`` per component (docs/conventions.md §2.1).  The stream is keyed by
     ``SeedSequence([seed, realisation])``, so every realisation is reproducible on
     its own, serially or in parallel.
 

@@ -10,7 +10,7 @@ report (:func:`build_index`) reads all three; it holds no numbers of its own:
   ``P1_fig7_<name>.png`` + ``.svg`` (the label is in the file name); every other PNG
   there is shown as well, under "other figures";
 - **Datasets** -- ``*.nc`` files and ``*.zarr`` stores in ``results_dir`` with the
-  provenance attrs of SPEC §7; a variable with attrs ``paper_label`` and
+  provenance attrs of docs/conventions.md §5; a variable with attrs ``paper_label`` and
   ``paper_value`` is compared with the paper in the report too.
 
 The conventions are written out in ``docs/results.md``.

@@ -96,7 +96,7 @@ def _tuple(x, n=None):
 
 @dataclass(frozen=True, kw_only=True)
 class Scenario:
-    """All inputs of a P1 simulation (SPEC §4.1).
+    """All inputs of a P1 simulation (docs/conventions.md §2.1).
 
     Attributes (units in names; angles in degrees only at this boundary)
     ----------

@@ -1,6 +1,6 @@
 """The batched simulator: a scenario and a table of parameter sets -> an xarray Dataset.
 
-Structure (SPEC §4.4)
+Structure (docs/conventions.md §2.4)
 ---------------------
 1. :func:`~aocs_lib.sim.track.build_track` computes, once per scenario and on the RK4
    half-step grid ``t_k = k h/2``, everything that is the same for every member: orbit,
@@ -217,7 +217,7 @@ def member_inputs(scn: Scenario, params: pd.DataFrame, track: Track, seed=None) 
 
     The initial state comes relative to R or in inertial terms (:func:`_initial_state`).
 
-    Noise (SPEC §4.4): realisation ``j`` is drawn from ``SeedSequence([seed, j])``;
+    Noise (docs/conventions.md §2.4): realisation ``j`` is drawn from ``SeedSequence([seed, j])``;
     by default every member uses realisation 0 (common random numbers), with
     ``noise="per_member"`` member ``i`` uses realisation ``noise_member`` (default
     its row number), so a member reruns alone from its stored parameters.
@@ -416,7 +416,7 @@ def simulate(
     -------
     xarray.Dataset
         Dimension ``member``; ``psi`` [deg] = max over ``t >= settle_s`` of
-        ``max(|alpha|, |beta|, |gamma|)`` (SPEC §4.2), per-axis maxima,
+        ``max(|alpha|, |beta|, |gamma|)`` (docs/conventions.md §2.2), per-axis maxima,
         ``status`` (0 ok, 1 diverged: non-finite or ``|omega_i| > 1 rad/s``; the
         angles then cover the run until divergence).
     """

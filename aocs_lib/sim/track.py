@@ -4,7 +4,7 @@
 half-step grid ``t_k = k h/2``: the orbit (Kepler + J2 or a Kepler circle, with the
 scenario's ``mu_m3_s2``), the velocity relative to the atmosphere, the truth and
 design fields (inertial), the reference frame ``A_RI`` with ``w_R`` and ``w_R'``, and
-the density (SPEC §4.4).
+the density (docs/conventions.md §2.4).
 """
 
 from __future__ import annotations

@@ -21,7 +21,7 @@ Choices P1 leaves open are written down in ``docs/design.md``.
 
 References
 ----------
-P1: Drobysheva & Tkachev (2025), §8, eqs. (15)-(17); SPEC §4.3.
+P1: Drobysheva & Tkachev (2025), §8, eqs. (15)-(17); docs/conventions.md §2.3.
 """
 
 from __future__ import annotations
@@ -142,8 +142,8 @@ def _reference_frame_batch(coeffs, u, u_dot, w_O, w_O_dot):
 def reference_torque(coeffs_deg, scenario: Scenario, n_grid: int = 720, n_orbits: float = 1.0):
     """Control torque that keeps the body exactly on the reference, and the field direction.
 
-    On the reference (``D = E``, ``omega_rel = 0``) the tracking law (SPEC §4.2) reduces to
-    ``M_ctrl = w_R x J w_R + J w_R' - M_grav(J) - M_aero(rho0)``, all in R axes.
+    On the reference (``D = E``, ``omega_rel = 0``) the tracking law (docs/conventions.md
+    §2.2) reduces to ``M_ctrl = w_R x J w_R + J w_R' - M_grav(J) - M_aero(rho0)``, all in R axes.
 
     Parameters
     ----------
@@ -165,7 +165,7 @@ def reference_torque(coeffs_deg, scenario: Scenario, n_grid: int = 720, n_orbits
 
     References
     ----------
-    P1 §8 (reference-motion control law), SPEC §4.2-4.3.
+    P1 §8 (reference-motion control law), docs/conventions.md §2.2-2.3.
     """
     c = np.atleast_2d(np.asarray(coeffs_deg, dtype=float))
     if c.shape[-1] != 12:
@@ -310,7 +310,7 @@ def reference_motion(
 
 # =========================================================================== eq. (17)
 def linearisation_scenario(scenario: Scenario) -> Scenario:
-    """The scenario the Floquet multipliers are computed in (P1 eq. 17, SPEC §4.3).
+    """The scenario the Floquet multipliers are computed in (P1 eq. 17, docs/conventions.md §2.3).
 
     One orbit, nominal spacecraft, design field acting and measured
     (``truth_field = "dipole"``, ``measured_field = "design"``), no random torque and

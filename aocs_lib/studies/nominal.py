@@ -27,7 +27,7 @@ def nominal_dataset(
     cases=tuple(NOMINAL_CASES),
     design_ds: xr.Dataset | None = None,
 ) -> xr.Dataset:
-    """The nominal study (SPEC §5 item 1): P1 figs. 3-5 and psi, as one Dataset.
+    """The nominal study (docs/conventions.md §3 item 1): P1 figs. 3-5 and psi, as one Dataset.
 
     Parameters
     ----------

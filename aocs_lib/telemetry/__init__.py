@@ -1,4 +1,5 @@
-"""Rotation reconstruction from Sun-sensor telemetry (P2's method, SPEC §6), any satellite.
+"""Rotation reconstruction from Sun-sensor telemetry (P2's method, docs/conventions.md §4),
+any satellite.
 
 telemetry (SatNOGS frames or a plain table) -> intervals -> models -> fit ->
 uncertainty -> precession -> magnetometer.  The one call a user needs is

@@ -2,7 +2,7 @@
 
 With the Sun alone the attitude is known up to a rotation about the Sun line.
 BugSat-1's beacon also carries a magnetometer; against IGRF-14 it is a second
-reference direction, which fixes that rotation (SPEC §6 step 8):
+reference direction, which fixes that rotation (docs/conventions.md §4 step 8):
 :func:`magnetometer_fit` does it for one fitted interval and returns a
 :class:`MagnetometerFit`.
 

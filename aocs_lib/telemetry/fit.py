@@ -1,4 +1,4 @@
-"""Fitting Sun-vector models to one interval (SPEC §6 steps 5-6, P2 §1-2).
+"""Fitting Sun-vector models to one interval (docs/conventions.md §4 steps 5-6, P2 §1-2).
 
 ``J(b) = sum_i |S_meas(t_i) - S_mod(b, t_i)|^2`` (P2 eq. 1.1) is minimised by
 ``scipy.optimize.differential_evolution`` (F = 0.5, CR = 0.9, seeded, whole
@@ -577,7 +577,7 @@ def _gyro_at_t0(data, max_dt_s=60.0):
 
 
 def fit_interval(data, model="constant_omega", *, seed=0, sizes="paper"):
-    """Fit one rotation model to one interval's Sun vectors (SPEC §6 steps 4-6).
+    """Fit one rotation model to one interval's Sun vectors (docs/conventions.md §4 steps 4-6).
 
     Parameters
     ----------

@@ -1,6 +1,6 @@
 """SatNOGS frames -> telemetry Dataset, for any satellite of the decoder registry.
 
-Two input shapes (SPEC §6 step 1):
+Two input shapes (docs/conventions.md §4 step 1):
 
 * SatNOGS DB API telemetry records (JSON): either a bare list (older servers)
   or the cursor-paginated object ``{"next", "previous", "results": [...]}``;

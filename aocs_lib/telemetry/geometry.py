@@ -1,4 +1,4 @@
-"""Orbit, Sun and the O2 frame at measurement times (SPEC §6 step 3)."""
+"""Orbit, Sun and the O2 frame at measurement times (docs/conventions.md §4 step 3)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Measurement intervals (SPEC §6 step 2): telemetry + TLE -> what a fit needs."""
+"""Measurement intervals (docs/conventions.md §4 step 2): telemetry + TLE -> what a fit needs."""
 
 from __future__ import annotations
 

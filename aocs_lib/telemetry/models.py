@@ -1,6 +1,6 @@
 """Rotational-motion models whose Sun vector in body axes is fitted to telemetry.
 
-Conventions (SPEC §3): ``A_BI`` maps inertial components to body components;
+Conventions (docs/conventions.md §1): ``A_BI`` maps inertial components to body components;
 ``omega`` is the absolute angular velocity in body axes [rad/s]; the Sun's
 inertial direction ``s_I`` is taken as known at every measurement time.
 

@@ -1,4 +1,4 @@
-"""Regular-precession analysis (P2 §2, table 4; SPEC §6 step 7).
+"""Regular-precession analysis (P2 §2, table 4; docs/conventions.md §4 step 7).
 
 P2 takes the cone swept by the body Y axis: its axis K (taken as the angular
 momentum direction), half-angle ``alpha_k``, the precession rate, the angle

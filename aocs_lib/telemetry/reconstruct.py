@@ -1,4 +1,4 @@
-"""Rotation from Sun-sensor telemetry in one call: :func:`reconstruct` (SPEC §6).
+"""Rotation from Sun-sensor telemetry in one call: :func:`reconstruct` (docs/conventions.md §4).
 
 Orchestration only; every step is a function that can be called alone on one
 interval:

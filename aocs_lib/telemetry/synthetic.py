@@ -1,4 +1,4 @@
-"""A synthetic BugSat-1 telemetry set with a documented truth (SPEC §6 "Data").
+"""A synthetic BugSat-1 telemetry set with a documented truth (docs/conventions.md §4 "Data").
 
 Real 2022 SatNOGS frames cannot be downloaded here, so the study ships frames
 made by this generator, in the exact BugSat-1 beacon layout (AX.25 UI frame,
