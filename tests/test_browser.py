@@ -1,0 +1,244 @@
+"""In a real browser: the report index and a JupyterLab session, as a reader meets them.
+
+Headless Chromium from the system packages (``apt-get install chromium``; the Chromium
+that playwright would download cannot be fetched here) is driven by ``playwright`` with
+``executable_path`` pointed at it: ``$AOCS_CHROMIUM`` or the first of ``chromium``,
+``chromium-browser``, ``google-chrome`` on the PATH. Without one these tests are skipped
+with a message saying how to get it; CI installs it and sets ``AOCS_REQUIRE_BROWSER=1``,
+which turns the skip into a failure.
+
+- the index: every image decodes, no console error, each section and each table and
+  figure reachable from the contents;
+- JupyterLab: each notebook, at quick profile (papermill writes the parameters, nothing
+  executed), runs all its cells from the Lab's "Run All Cells" without an error output;
+  in 00_overview the explorer shows 9 sliders, its picture and the ψ line, and moving
+  the δρ slider ten steps changes ψ and the picture.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9]*.ipynb"))
+HOW = (
+    "no Chromium for the browser tests: `sudo apt-get install chromium` (Debian/Ubuntu), "
+    "or point AOCS_CHROMIUM at a Chrome/Chromium binary"
+)
+
+
+def _chromium() -> str | None:
+    env = os.environ.get("AOCS_CHROMIUM")
+    if env:
+        return env if Path(env).is_file() else None
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        found = shutil.which(name)
+        if found:
+            return found
+    return None
+
+
+def _skip(reason: str):
+    if os.environ.get("AOCS_REQUIRE_BROWSER") == "1":
+        pytest.fail(f"AOCS_REQUIRE_BROWSER=1 but {reason}")
+    pytest.skip(reason)
+
+
+@pytest.fixture(scope="module")
+def browser():
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        _skip("playwright is not installed (it is in the lock: `make setup`)")
+    exe = _chromium()
+    if exe is None:
+        _skip(HOW)
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=exe, args=["--no-sandbox"])
+        yield b
+        b.close()
+
+
+def _page(browser, errors):
+    page = browser.new_page(viewport={"width": 1400, "height": 1000})
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    return page
+
+
+# ------------------------------------------------------------------------ the index
+@pytest.fixture(scope="module")
+def index_html(tmp_path_factory):
+    """The last run's index when there is one, else the small index test_index_html
+    builds (P1 tables 1-2, P2's tables from a stand-in, one figure)."""
+    for sub in ("reports", "reports/quick"):
+        if (ROOT / sub / "index.html").is_file():
+            return ROOT / sub / "index.html"
+    sys.path.insert(0, str(Path(__file__).parent))
+    import test_index_html
+
+    return test_index_html.small_index.__wrapped__(tmp_path_factory)
+
+
+def test_index_images_decode_no_console_error_every_section_reachable(browser, index_html):
+    errors: list[str] = []
+    page = _page(browser, errors)
+    page.goto(index_html.as_uri())
+    page.wait_for_load_state("load")
+    images = page.locator("img")
+    for i in range(images.count()):
+        img = images.nth(i)
+        img.scroll_into_view_if_needed()
+        img.evaluate("im => im.decode()")
+        assert img.evaluate("im => im.complete && im.naturalWidth > 0"), img.get_attribute("src")
+    links = page.locator("nav.contents a")
+    assert links.count() >= 8
+    for i in range(links.count()):
+        href = links.nth(i).get_attribute("href")
+        links.nth(i).click()
+        target = page.locator(f"[id='{href[1:]}']")
+        assert target.count() == 1, href
+        # in view after the click (the last sections may not reach the top of the window)
+        in_view = "el => { const r = el.getBoundingClientRect(); " \
+            "return r.bottom > 0 && r.top < window.innerHeight; }"
+        assert target.evaluate(in_view), f"{href} not scrolled into view"
+        page.evaluate("window.scrollTo(0, 0)")
+    assert errors == []
+
+
+# ------------------------------------------------------------------------ JupyterLab
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def lab(browser, tmp_path_factory):
+    """A JupyterLab server on localhost over a folder of the notebooks at quick profile."""
+    import papermill as pm
+
+    root = tmp_path_factory.mktemp("lab")
+    nb_dir = root / "notebooks"
+    nb_dir.mkdir()
+    for nb in NOTEBOOKS:
+        params = {
+            "profile": "quick",
+            "results_dir": str(root / "results" / nb.stem),
+            "figures_dir": str(root / "figures" / nb.stem),
+        }
+        nb_obj = pm.iorw.load_notebook_node(str(nb))
+        nb_obj = pm.parameterize.parameterize_notebook(nb_obj, params)
+        import nbformat
+
+        nbformat.write(nb_obj, nb_dir / nb.name)
+    port, token = _free_port(), "aocs-browser-test"
+    env = dict(
+        os.environ,
+        JUPYTER_CONFIG_DIR=str(root / "config"),
+        JUPYTER_RUNTIME_DIR=str(root / "runtime"),
+        JUPYTER_DATA_DIR=str(Path(sys.prefix) / "share" / "jupyter"),
+    )
+    env.pop("AOCS_PROGRESS", None)  # live bars in the Lab
+    env.pop("MPLBACKEND", None)
+    log = open(root / "lab.log", "w")  # noqa: SIM115 - closed at teardown
+    proc = subprocess.Popen(
+        [
+            sys.executable, "-m", "jupyterlab", "--no-browser", f"--port={port}",
+            "--ServerApp.ip=127.0.0.1", f"--ServerApp.token={token}",
+            f"--ServerApp.root_dir={nb_dir}", "--LabApp.news_url=",
+            f"--LabApp.workspaces_dir={root / 'workspaces'}",
+            "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate",
+            "--LabApp.extension_manager=readonly", "--allow-root",
+        ],
+        cwd=nb_dir, env=env, stdout=log, stderr=subprocess.STDOUT,
+    )
+    url = f"http://127.0.0.1:{port}"
+    deadline = time.monotonic() + 120
+    while True:
+        try:
+            urllib.request.urlopen(f"{url}/api/status?token={token}", timeout=2)
+            break
+        except OSError:
+            if proc.poll() is not None or time.monotonic() > deadline:
+                log.close()
+                text = (root / "lab.log").read_text()
+                raise RuntimeError("JupyterLab did not start:\n" + text) from None
+            time.sleep(0.5)
+    yield {"url": url, "token": token, "root": root}
+    proc.terminate()
+    try:
+        proc.wait(timeout=20)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+    log.close()
+
+
+def _open_and_run_all(browser, lab, name, errors, timeout_s=900):
+    page = _page(browser, errors)
+    page.set_default_timeout(float(os.environ.get("AOCS_BROWSER_TIMEOUT_S", 120)) * 1000)
+    page.goto(f"{lab['url']}/lab/tree/{name}?token={lab['token']}")
+    page.locator(".jp-NotebookPanel .jp-Notebook .jp-Cell").first.wait_for()
+    page.locator(".jp-Notebook-ExecutionIndicator[data-status='idle']").wait_for()
+    page.get_by_role("menuitem", name="Run", exact=True).click()
+    page.get_by_role("menuitem", name="Run All Cells", exact=True).click()
+    n_code = page.locator(".jp-Notebook .jp-CodeCell").count()
+    deadline = time.monotonic() + timeout_s
+    while True:  # done when every code cell shows its execution count and the kernel idles
+        prompts = page.locator(".jp-Notebook .jp-CodeCell .jp-InputPrompt").all_inner_texts()
+        done = sum(1 for t in prompts if t.strip().strip("[]:").strip().isdigit())
+        idle = page.locator(".jp-Notebook-ExecutionIndicator[data-status='idle']").count()
+        if done == n_code and idle:
+            break
+        errs = page.locator(".jp-OutputArea-output", has_text="Traceback (most recent call")
+        if errs.count():
+            break
+        assert time.monotonic() < deadline, f"{name}: {done}/{n_code} cells ran in {timeout_s} s"
+        time.sleep(1.0)
+    return page
+
+
+@pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.stem)
+def test_notebook_runs_all_cells_in_jupyterlab_without_an_error(browser, lab, nb):
+    errors: list[str] = []
+    page = _open_and_run_all(browser, lab, nb.name, errors)
+    tracebacks = page.locator(".jp-OutputArea-output", has_text="Traceback (most recent call")
+    assert tracebacks.count() == 0, tracebacks.first.inner_text()[:2000]
+    if nb.stem == "00_overview":
+        _explorer_moves(page)
+    page.close()
+
+
+def _explorer_moves(page):
+    if os.environ.get("AOCS_BROWSER_DEBUG"):
+        Path("/tmp/lab.html").write_text(page.content())
+        page.screenshot(path="/tmp/lab.png", full_page=True)
+    box = page.locator(".jp-OutputArea-output .widget-vbox").filter(
+        has=page.locator(".widget-slider")
+    ).first
+    box.scroll_into_view_if_needed()
+    sliders = box.locator(".widget-slider")
+    assert sliders.count() == 9
+    label = box.locator(".widget-html-content", has_text="ψ =").first
+    assert "(ok) over 1 orbit(s); update" in label.inner_text()
+    image = box.locator("img").first
+    before_text, before_img = label.inner_text(), image.get_attribute("src")
+    rho = box.locator(".widget-slider", has_text="δρ").first
+    rho.locator(".noUi-handle").first.focus()
+    for _ in range(10):
+        page.keyboard.press("ArrowRight")
+        time.sleep(0.2)
+    deadline = time.monotonic() + 60
+    while label.inner_text() == before_text and time.monotonic() < deadline:
+        time.sleep(0.5)
+    assert label.inner_text() != before_text, "moving δρ ten steps did not change ψ"
+    assert image.get_attribute("src") != before_img, "the explorer's picture did not change"
