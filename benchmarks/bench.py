@@ -84,7 +84,8 @@ def compile_time():
         "import time, warnings; warnings.simplefilter('ignore');"
         "from aocs_lib.sim.scenario import load_scenario;"
         " from aocs_lib.sim.simulate import simulate, build_track;"
-        "s = load_scenario('drobysheva2025', variant='beyond_p1', duration_orbits=0.05); build_track(s);"
+        "s = load_scenario('drobysheva2025', variant='beyond_p1', duration_orbits=0.05);"
+        " build_track(s);"
         "t0 = time.perf_counter(); simulate(s, None); t1 = time.perf_counter();"
         "simulate(s, None); t2 = time.perf_counter(); print(t1 - t0 - (t2 - t1))"
     )

@@ -1,4 +1,5 @@
-"""Step convergence of psi on the paper scenario (docs/convergence.md; SPEC §4.4).
+"""Step convergence of psi on the paper scenario (docs/convergence.md;
+docs/conventions.md §2.4).
 
 The convergence set: 24 random corners and 24 uniform interior points of P1 eq. (20)
 (seeded), 6 orbits, IGRF truth, all perturbations, designed reference and gains. For each

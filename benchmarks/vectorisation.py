@@ -22,7 +22,8 @@ from aocs_lib.sim.scenario import load_scenario
 from aocs_lib.sim.simulate import simulate
 from aocs_lib.sim import kernel
 
-simulate(load_scenario("drobysheva2025", variant="beyond_p1", duration_orbits=0.01), None, angle_histogram_deg=0.5)
+_SCN = load_scenario("drobysheva2025", variant="beyond_p1", duration_orbits=0.01)
+simulate(_SCN, None, angle_histogram_deg=0.5)
 ARITH = ("vmul", "vadd", "vsub", "vdiv", "vsqrt", "vmax", "vmin", "vcmp", "vand", "vblendv")
 for fn in (kernel.rhs_block, kernel._rk4_update, kernel.integrate):
     for sig, asm in fn.inspect_asm().items():

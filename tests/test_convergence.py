@@ -1,5 +1,5 @@
-"""The RK4 step is converged on the paper scenario (SPEC §4.4): psi changes by less than
-0.01 deg against a step four times smaller (docs/convergence.md).
+"""The RK4 step is converged on the paper scenario (docs/conventions.md §2.4): psi changes
+by less than 0.01 deg against a step four times smaller (docs/convergence.md).
 
 Two steps are kept converged: the scenario's default (2 s) and the step aligned with the
 10 s hold of the random torque (10 s), which the full-ensemble benchmark uses. Both runs of

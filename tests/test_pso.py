@@ -237,7 +237,8 @@ def test_velocity_clamp_limits_steps():
 def test_progress_bar_runs(capsys):
     result = minimize(sphere, [(-1, 1)] * 2, max_iter=3, progress=True)
     assert result.nit == 3
-    assert "PSO" in capsys.readouterr().err
+    out = capsys.readouterr()  # a live bar on stderr, or text lines on stdout (no terminal)
+    assert "PSO" in out.out + out.err
 
 
 def _ok(x):

@@ -78,13 +78,17 @@ SCENARIO_PROBES = {
         "altitude_km = 50; expected 120 to 2000 km",
     ),
     "a step that leaves 3 steps": (
-        [("^step_s = 2.0", "step_s = 100.0"),
-         ("^disturbance_hold_s = 10.0", "disturbance_hold_s = 100.0")],
+        [
+            ("^step_s = 2.0", "step_s = 100.0"),
+            ("^disturbance_hold_s = 10.0", "disturbance_hold_s = 100.0"),
+        ],
         r"step_s = 100 s leaves 3 RK4 step\(s\) in the run of 286.7 s",
     ),
     "a step that does not divide the run": (
-        [("^step_s = 2.0", "step_s = 20.0"),
-         ("^disturbance_hold_s = 10.0", "disturbance_hold_s = 20.0")],
+        [
+            ("^step_s = 2.0", "step_s = 20.0"),
+            ("^disturbance_hold_s = 10.0", "disturbance_hold_s = 20.0"),
+        ],
         r"step_s = 20 s does not divide the run of 286.7 s .*14 steps make 280.0 s, -2.3 %",
     ),
     "centre of mass outside the box": (
@@ -96,8 +100,12 @@ SCENARIO_PROBES = {
         "name = '../../elsewhere'; a name becomes a folder",
     ),
     "a dJ bound below -1": (
-        [("^design_gains = \"tuned\".*$",
-          'design_gains = "tuned"\n[uncertainty]\ndJ11 = [-1.5, 0.1]')],
+        [
+            (
+                '^design_gains = "tuned".*$',
+                'design_gains = "tuned"\n[uncertainty]\ndJ11 = [-1.5, 0.1]',
+            )
+        ],
         r"uncertainty.dJ11 = \[-1.5, 0.1\]; a moment's relative error must be > -1",
     ),
     "a syntax error": ([("^name = .*$", "name = ")], "not valid TOML"),
@@ -114,8 +122,10 @@ def test_a_bad_scenario_file_is_refused_naming_the_file_and_the_key(tmp_path, pr
 
 
 def test_a_bad_value_in_a_variant_names_the_variant(tmp_path):
-    p = _toml(tmp_path, [("^design_gains = \"tuned\".*$",
-                          'design_gains = "tuned"\n[variants.hot]\nj2 = "no"')])
+    p = _toml(
+        tmp_path,
+        [('^design_gains = "tuned".*$', 'design_gains = "tuned"\n[variants.hot]\nj2 = "no"')],
+    )
     load_scenario(p)  # the base is fine
     with pytest.raises(ValueError, match=r"mine.toml \[variants.hot\]: j2 = 'no' is a string"):
         load_scenario(p, variant="hot")
@@ -133,8 +143,11 @@ def test_a_moment_box_no_real_body_fits_is_refused_with_the_widest_allowed(tmp_p
     text = scenario_path("cubesat3u").read_text().replace("[-0.03, 0.03]", "[-0.10, 0.10]")
     p = tmp_path / "flat.toml"
     p.write_text(text)
-    with pytest.raises(ValueError, match=r"flat.toml: uncertainty.dJ11/dJ22/dJ33 .* 2 of 8 corners"
-                       r".* at most \+-0.0411"):
+    with pytest.raises(
+        ValueError,
+        match=r"flat.toml: uncertainty.dJ11/dJ22/dJ33 .* 2 of 8 corners"
+        r".* at most \+-0.0411",
+    ):
         load_scenario(p, design=False)
     p.write_text(text.replace("[-0.10, 0.10]", "[-0.04, 0.04]"))
     assert load_scenario(p, design=False).space.bounds[0] == (-0.04, 0.04)
@@ -158,9 +171,21 @@ def test_the_shipped_scenarios_keep_their_digests_design_keys_and_store_names():
     # Issue 14 added lost_tracking_deg (a status for lost tracking) and the error
     # histogram to a store's identity: every digest and store name moved once.
     want = {
-        ("drobysheva2025", None): ("0d052bce1cf2ff99", "3dd41025d4c5bb38", "ensemble_all-eda4cd1085.zarr"),
-        ("drobysheva2025", "beyond_p1"): ("6075d1a1de648d21", "ab1227ff3169e7ed", "ensemble_all-b9f722f724.zarr"),
-        ("cubesat3u", None): ("4e52f8e040a0e592", "a4df984843aec827", "ensemble_all-4aabcdf1fb.zarr"),
+        ("drobysheva2025", None): (
+            "0d052bce1cf2ff99",
+            "3dd41025d4c5bb38",
+            "ensemble_all-eda4cd1085.zarr",
+        ),
+        ("drobysheva2025", "beyond_p1"): (
+            "6075d1a1de648d21",
+            "ab1227ff3169e7ed",
+            "ensemble_all-b9f722f724.zarr",
+        ),
+        ("cubesat3u", None): (
+            "4e52f8e040a0e592",
+            "a4df984843aec827",
+            "ensemble_all-4aabcdf1fb.zarr",
+        ),
     }
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -275,8 +300,11 @@ def _fix(line):
 @pytest.mark.parametrize(
     "l1, l2, match",
     [
-        (_fix(L1[:20] + "1A" + L1[22:]), L2,
-         r"columns 19-32: epoch .* '221A0.35902778' is malformed"),
+        (
+            _fix(L1[:20] + "1A" + L1[22:]),
+            L2,
+            r"columns 19-32: epoch .* '221A0.35902778' is malformed",
+        ),
         (L1, _fix(L2[:26] + "00x1234" + L2[33:]), "columns 27-33: eccentricity .* is malformed"),
         (L1, _fix(L2[:52] + " 0.00000000" + L2[63:]), "mean motion 0.0 rev/day"),
         (L1, _fix(L2[:8] + "197.9000" + L2[16:]), r"inclination \[deg\] 197.9000 outside"),

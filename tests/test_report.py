@@ -196,8 +196,9 @@ def test_build_index_reports_tables_figures_provenance_failures_and_missing(fake
     assert "INCOMPLETE" in page and "Complete:" not in page
     missing = page.split('id="missing"')[1]
     for lab in EXPECTED:
-        # P1 fig. 4 has a Dataset value but no picture: still missing
-        expect = lab not in ("P1 table 1", "P1 table 2", "P1 table 3", "P1 fig. 7")
+        # P1 fig. 4 has a Dataset value but no picture: still missing; P1 tables 1-2 and
+        # P2 table 2 are the inputs (scenario, search bounds), there without any result
+        expect = lab not in ("P1 table 1", "P1 table 2", "P1 table 3", "P1 fig. 7", "P2 table 2")
         assert (f'data-missing="{lab}"' in missing) == expect, lab
 
 

@@ -6,7 +6,9 @@ Command line (``python -m aocs_lib``, used by the Makefile)::
     python -m aocs_lib index reports results reports/index.html
 
 ``run`` executes one notebook with ``profile``, ``results_dir`` and
-``figures_dir`` injected into its ``parameters`` cell and writes a sidecar
+``figures_dir`` (made absolute) injected into its ``parameters`` cell, with
+``AOCS_PROGRESS=text`` in the kernel's environment (progress as plain lines, see
+:mod:`aocs_lib.progress`), and writes a sidecar
 ``<output>.run.json`` (wall time, status, parameters).  A failing notebook
 stops with a message naming the notebook and the cell; its partial output is
 kept as ``*.failed.ipynb`` so it is never mistaken for a finished report.
@@ -32,6 +34,7 @@ import time
 from pathlib import Path
 
 from aocs_lib.io import atomic_write_text
+from aocs_lib.progress import ENV as _PROGRESS_ENV
 
 __all__ = ["run_notebook"]
 
@@ -148,13 +151,17 @@ def run_notebook(notebook, output, *, profile="paper", parameters=None, kernel="
     _folder(output.parent, f"cannot write output {output}")
     partial_dir = _folder(output.parent / PARTIAL_DIR, f"cannot write output {output}")
     res, fig = _dirs_for(output, profile)
-    params = {"profile": profile, "results_dir": results_dir or res,
-              "figures_dir": figures_dir or fig}
+    # absolute, so the notebook writes where the caller means whatever its kernel's cwd
+    params = {"profile": profile, "results_dir": str(Path(results_dir or res).resolve()),
+              "figures_dir": str(Path(figures_dir or fig).resolve())}
     params.update(parameters or {})
     _folder(params["results_dir"], f"results_dir {params['results_dir']}")
     _folder(params["figures_dir"], f"figures_dir {params['figures_dir']}")
     tmp = partial_dir / f"{os.getpid()}-{secrets.token_hex(3)}-{output.name}"
     t0 = time.perf_counter()
+    # the kernel inherits it: progress as text lines, never a widget frozen in the output
+    before = os.environ.get(_PROGRESS_ENV)
+    os.environ[_PROGRESS_ENV] = "text"
     try:
         try:
             pm.execute_notebook(
@@ -177,6 +184,10 @@ def run_notebook(notebook, output, *, profile="paper", parameters=None, kernel="
             tmp.unlink()  # any other failure (a kernel that died, Ctrl-C): ours to remove
         with contextlib.suppress(OSError):
             partial_dir.rmdir()  # only when empty (another run may be using it)
+        if before is None:
+            os.environ.pop(_PROGRESS_ENV, None)
+        else:
+            os.environ[_PROGRESS_ENV] = before
     failed.unlink(missing_ok=True)  # an older failure of this output (checked ours above)
     record = {
         "notebook": str(notebook),

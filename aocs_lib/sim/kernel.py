@@ -431,7 +431,8 @@ def _stage(buf, der, c):
 
 @_kernel_jit()
 def _rk4_update(buf, h6):
-    """``x += h/6 (k1 + 2 k2 + 2 k3 + k4)``, then ``q / |q|`` (SPEC §3), lane by lane.
+    """``x += h/6 (k1 + 2 k2 + 2 k3 + k4)``, then ``q / |q|`` (docs/conventions.md §1),
+    lane by lane.
 
     One loop over the lanes with the whole state in its body: large enough that LLVM
     vectorises it across lanes instead of unrolling it (the square root too).

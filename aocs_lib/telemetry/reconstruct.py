@@ -1,4 +1,4 @@
-"""Rotation from Sun-sensor telemetry in one call: :func:`reconstruct` (SPEC §6).
+"""Rotation from Sun-sensor telemetry in one call: :func:`reconstruct` (docs/conventions.md §4).
 
 Orchestration only; every step is a function that can be called alone on one
 interval:
@@ -189,7 +189,7 @@ def reconstruct(
         raise ValueError("tles is empty; give the TLE history of the satellite")
     iterator = enumerate(ivs)
     if progress:
-        from tqdm.auto import tqdm
+        from aocs_lib.progress import tqdm
 
         iterator = tqdm(list(iterator), desc=f"reconstruct ({model})")
     results = []
