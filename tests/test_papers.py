@@ -165,3 +165,13 @@ def test_p1_methods_worst_corner_sits_at_p1s_corner_sign_by_sign(p1_methods):
         found[name] = sign_match(p1.worst_values(c, "worst_corner"), printed)
     assert found["paper_bounds"] == "yes"
     assert found["p1_effective_0.0873deg"] == "no: δφ₃"
+
+
+def test_a_print_rounded_to_its_last_digit_is_inside_and_outside_names_its_reason():
+    from aocs_lib.papers import p1_report as R
+
+    # 0.95 x 0.125 = 0.11875 printed to four digits as 0.1187 (float 0.11875 rounds down)
+    assert R._verdict("P1 table 4", "J_pert[2,2]", 0.1187, 0.95 * 0.125, 0.13) == "inside"
+    out = R._verdict("P1 table 3", "dphi1_deg", 5.0, -0.0873, 0.0873)
+    assert out.startswith("outside: ") and "±0.0873°" in out
+    assert R._verdict("P1 table 9", "x", 2.0, 0.0, 1.0) == "outside: see docs/fidelity.md"

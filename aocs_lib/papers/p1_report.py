@@ -44,9 +44,32 @@ NOTES = {
     "best of several swarms (beyond P1).",
 }
 
-#: why a printed value lies outside the spread, by (table, quantity); filled from the
-#: measurements of docs/fidelity.md
-REASONS: dict[tuple[str, str], str] = {}
+#: why a printed value lies outside the spread, by (table, quantity): the measurements
+#: of docs/fidelity.md (the spread study at paper scale, 17 variants inside P1's criteria)
+_ANGLES = (
+    "P1 prints the box's ±5° as the angles, but its δJ and J̃ are those of ±0.0873° "
+    "(to 2e-4; at ±5° they differ by 0.09, tests/test_spacecraft.py): the spread is of the "
+    "±0.0873° sweep P1 computed with"
+)
+_MIXED = (
+    "an entry of the matrix of the row's δJ and δφ: those lie inside the spread one by one, "
+    "the combination P1's swarm stopped at is not one a variant reached (within 0.001 of it)"
+)
+REASONS: dict[tuple[str, str], str] = {
+    **{("P1 table 3", n): _ANGLES for n in MISALIGNMENTS},
+    ("P1 table 3", "J_pert[2,2]"): "ours 0.1187500 (0.95 × 0.125 kg m² at the bound "
+    "δJ22 = −0.05; the 0.0873° mixing moves it by 1e-8), P1's 0.11874 is 1e-5 below: a "
+    "last digit cut, not rounded",
+    ("P1 table 6", "dJ33"): "every variant's swarm ends on the bound −0.05, toward which ψ "
+    "grows; P1's stopped 0.001 inside it",
+    ("P1 table 6", "dJ[1,1]"): _MIXED,
+    ("P1 table 6", "dJ[1,3]"): _MIXED,
+    ("P1 table 6", "J_pert[2,2]"): _MIXED,
+    ("P1 table 4", "dJ22"): "the worst of 26 492 random members: its coordinates that ψ "
+    "depends on weakly are draws (17 variants, 17 draws between −0.047 and +0.044)",
+    ("P1 table 4", "dJ[2,3]"): _MIXED,
+    ("P1 table 4", "J_pert[2,2]"): _MIXED,
+}
 
 _MATRIX = ("dJ", "J_pert")
 
@@ -111,7 +134,8 @@ def _verdict(label, quantity, printed, lo, hi):
     "outside: <reason>"."""
     if not (np.isfinite(printed) and np.isfinite(lo) and np.isfinite(hi)):
         return ""
-    tol = _half_last_digit(printed)
+    # the print's rounding, and a float's: 0.11875 printed as 0.1187 is inside [0.11875, ..]
+    tol = _half_last_digit(printed) * (1.0 + 1e-9)
     if lo - tol <= printed <= hi + tol:
         return "inside"
     return "outside: " + REASONS.get((label, quantity), "see docs/fidelity.md")
