@@ -17,6 +17,7 @@ which turns the skip into a failure.
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import socket
@@ -78,15 +79,14 @@ def _page(browser, errors):
 # ------------------------------------------------------------------------ the index
 @pytest.fixture(scope="module")
 def index_html(tmp_path_factory):
-    """The last run's index when there is one, else the small index test_index_html
-    builds (P1 tables 1-2, P2's tables from a stand-in, one figure)."""
-    for sub in ("reports", "reports/quick"):
-        if (ROOT / sub / "index.html").is_file():
-            return ROOT / sub / "index.html"
+    """The last run's index when it is newer than the library, else the small index
+    test_index_html builds (P1 tables 1-2, P2's tables from a stand-in, one figure)."""
     sys.path.insert(0, str(Path(__file__).parent))
     import test_index_html
 
-    return test_index_html.small_index.__wrapped__(tmp_path_factory)
+    return test_index_html._last_run() or test_index_html.small_index.__wrapped__(
+        tmp_path_factory
+    )
 
 
 def test_index_images_decode_no_console_error_every_section_reachable(browser, index_html):
@@ -183,39 +183,84 @@ def lab(browser, tmp_path_factory):
     log.close()
 
 
-def _open_and_run_all(browser, lab, name, errors, timeout_s=900):
+def _saved(lab, name) -> list[dict]:
+    """The code cells of the notebook as the Lab last saved it."""
+    cells = json.loads((lab["root"] / "notebooks" / name).read_text())["cells"]
+    return [c for c in cells if c["cell_type"] == "code"]
+
+
+def _open_and_run_all(browser, lab, name, errors, timeout_s=None):
+    """Open ``name`` in the Lab, Run All Cells, and save until every code cell of the saved
+    file has its execution count (the Lab renders only the cells in view, so the file,
+    not the page, says how far it got). Returns the page and the saved code cells."""
+    timeout_s = timeout_s or float(os.environ.get("AOCS_BROWSER_NOTEBOOK_S", 900))
     page = _page(browser, errors)
     page.set_default_timeout(float(os.environ.get("AOCS_BROWSER_TIMEOUT_S", 120)) * 1000)
-    page.goto(f"{lab['url']}/lab/tree/{name}?token={lab['token']}")
+    # reset: a fresh workspace, not the tabs of the notebooks opened before
+    page.goto(f"{lab['url']}/lab/tree/{name}?reset&token={lab['token']}")
     page.locator(".jp-NotebookPanel .jp-Notebook .jp-Cell").first.wait_for()
+    choose = page.get_by_role("dialog").get_by_role("button", name="Select", exact=True)
+    t0 = time.monotonic()  # the Lab may ask which kernel, even for the notebook's own
+    while time.monotonic() - t0 < 15 and not page.locator(
+        ".jp-Notebook-ExecutionIndicator[data-status='idle']"
+    ).count():
+        if choose.count():
+            choose.click()
+        time.sleep(0.5)
     page.locator(".jp-Notebook-ExecutionIndicator[data-status='idle']").wait_for()
-    page.get_by_role("menuitem", name="Run", exact=True).click()
-    page.get_by_role("menuitem", name="Run All Cells", exact=True).click()
-    n_code = page.locator(".jp-Notebook .jp-CodeCell").count()
     deadline = time.monotonic() + timeout_s
-    while True:  # done when every code cell shows its execution count and the kernel idles
-        prompts = page.locator(".jp-Notebook .jp-CodeCell .jp-InputPrompt").all_inner_texts()
-        done = sum(1 for t in prompts if t.strip().strip("[]:").strip().isdigit())
+    started = None
+    while True:
+        if started is None or (
+            time.monotonic() - started > 30 and not any(
+                c.get("execution_count") is not None for c in _saved(lab, name)
+            )
+        ):  # Run All (again, if a click before the kernel was ready ran nothing)
+            page.get_by_role("menuitem", name="Run", exact=True).click()
+            page.get_by_role("menuitem", name="Run All Cells", exact=True).click()
+            started = time.monotonic()
+        time.sleep(2.0)
+        page.locator(".jp-NotebookPanel").first.click(position={"x": 5, "y": 5})
+        page.keyboard.press("Control+s")
+        time.sleep(0.5)
+        code = _saved(lab, name)
+        done = sum(c.get("execution_count") is not None for c in code)
+        failed = [o for c in code for o in c.get("outputs", []) if o["output_type"] == "error"]
         idle = page.locator(".jp-Notebook-ExecutionIndicator[data-status='idle']").count()
-        if done == n_code and idle:
-            break
-        errs = page.locator(".jp-OutputArea-output", has_text="Traceback (most recent call")
-        if errs.count():
-            break
-        assert time.monotonic() < deadline, f"{name}: {done}/{n_code} cells ran in {timeout_s} s"
-        time.sleep(1.0)
-    return page
+        if failed or (done == len(code) and idle):
+            return page, code
+        if time.monotonic() > deadline:
+            shot = lab["root"] / f"{name}.timeout.png"
+            page.screenshot(path=str(shot))
+            raise AssertionError(f"{name}: {done}/{len(code)} cells ran in {timeout_s} s ({shot})")
 
 
 @pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.stem)
 def test_notebook_runs_all_cells_in_jupyterlab_without_an_error(browser, lab, nb):
     errors: list[str] = []
-    page = _open_and_run_all(browser, lab, nb.name, errors)
+    page, code = _open_and_run_all(browser, lab, nb.name, errors)
+    failed = [o for c in code for o in c.get("outputs", []) if o["output_type"] == "error"]
+    assert not failed, "\n".join(failed[0]["traceback"])[-2000:]
     tracebacks = page.locator(".jp-OutputArea-output", has_text="Traceback (most recent call")
     assert tracebacks.count() == 0, tracebacks.first.inner_text()[:2000]
     if nb.stem == "00_overview":
         _explorer_moves(page)
     page.close()
+    _shut_down_kernels(lab)
+
+
+def _shut_down_kernels(lab):
+    """One kernel at a time on two cores: the next notebook does not share the CPU."""
+    auth = {"Authorization": f"token {lab['token']}"}
+    with urllib.request.urlopen(
+        urllib.request.Request(f"{lab['url']}/api/kernels", headers=auth), timeout=10
+    ) as r:
+        kernels = json.loads(r.read())
+    for k in kernels:
+        req = urllib.request.Request(
+            f"{lab['url']}/api/kernels/{k['id']}", headers=auth, method="DELETE"
+        )
+        urllib.request.urlopen(req, timeout=30).close()
 
 
 def _explorer_moves(page):

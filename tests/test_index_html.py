@@ -227,14 +227,19 @@ def test_an_empty_ours_cell_is_found():
 
 
 def _last_run():
+    """The index of the last ``make reproduce`` / ``make quick``, if it is newer than
+    every library source (an older one was built by other code: not this code's page)."""
+    newest = max(p.stat().st_mtime for p in (ROOT / "aocs_lib").rglob("*.py"))
     for sub in ("reports", "reports/quick"):
         index = ROOT / sub / "index.html"
-        if index.is_file():
+        if index.is_file() and index.stat().st_mtime >= newest:
             return index
     return None
 
 
-@pytest.mark.skipif(_last_run() is None, reason="no reports/index.html: run make quick first")
+@pytest.mark.skipif(
+    _last_run() is None, reason="no reports/index.html newer than the library: run make quick first"
+)
 def test_index_of_the_last_run():
     index = _last_run()
     check_index(index)
