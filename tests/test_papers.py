@@ -175,3 +175,28 @@ def test_a_print_rounded_to_its_last_digit_is_inside_and_outside_names_its_reaso
     out = R._verdict("P1 table 3", "dphi1_deg", 5.0, -0.0873, 0.0873)
     assert out.startswith("outside: ") and "±0.0873°" in out
     assert R._verdict("P1 table 9", "x", 2.0, 0.0, 1.0) == "outside: see docs/fidelity.md"
+
+
+def test_table5_takes_one_search_beside_p1s_swarms(tmp_path):
+    """Beyond P1 searches with one CMA-ES run (no restart dimension): P1 table 5 shows its
+    evaluations beside the swarms' sum instead of failing the whole index."""
+    import xarray as xr
+
+    from aocs_lib.io import write_netcdf
+    from aocs_lib.papers import p1_report as R
+
+    cases = list(p1.CASES)
+    common = {k: ("case", [v, v]) for k, v in {"max_iter": 200, "n_particles": 24}.items()}
+    swarm = xr.Dataset(
+        {**common, "n_iterations": ("case", [131, 140]),
+         "restart_n_evaluations": (("case", "restart"), [[3000, 144], [4000, 900]])},
+        coords={"case": cases},
+    )
+    search = xr.Dataset({**common, "n_iterations": ("case", [0, 0]),
+                         "n_evaluations": ("case", [300, 1000])}, coords={"case": cases})
+    write_netcdf(swarm, tmp_path / "worst_case.nc")
+    write_netcdf(search, tmp_path / "worst_case-beyond_p1.nc")
+    frame = R._table5(tmp_path).frame
+    row = frame.loc["evaluations (all swarms or the search)"]
+    assert row[(cases[0], p1.VARIANT_LABELS["p1_methods"])] == 3144
+    assert row[(cases[1], p1.VARIANT_LABELS["beyond_p1"])] == 1000

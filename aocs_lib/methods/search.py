@@ -41,9 +41,9 @@ import numpy as np
 import xarray as xr
 from scipy import optimize
 from scipy.stats import qmc
-from tqdm.auto import tqdm
 
 from aocs_lib.methods import pso
+from aocs_lib.progress import tqdm
 
 __all__ = [
     "OPTIMIZERS",

@@ -35,11 +35,11 @@ from types import MappingProxyType
 
 import numpy as np
 import xarray as xr
-from tqdm.auto import tqdm
 
 from aocs_lib.io import open_netcdf, provenance, write_netcdf
 from aocs_lib.methods import search as search_mod
 from aocs_lib.methods.sampling import ParameterSpace
+from aocs_lib.progress import tqdm
 
 __all__ = [
     "Configuration",

@@ -152,6 +152,7 @@ def _worst_table(label, caption, runs, printed, fid_prefix, fid_sel, fid) -> Lai
         first = next(iter(runs.values())) or {}
         row["P1 methods − P1"] = first.get(q, np.nan) - row["P1"]
         s = spread.get(q)
+        s = s[np.isfinite(s)] if s is not None else None  # a variant with no result: not a bound
         lo, hi = (float(np.min(s)), float(np.max(s))) if s is not None and s.size else (np.nan,) * 2
         row["spread lo"], row["spread hi"] = lo, hi
         row["verdict"] = _verdict(label, q, row["P1"], lo, hi)
@@ -343,7 +344,7 @@ def _table5(results_dir) -> LaidTable | None:
         ("iteration cap", "max_iter", "max_iter"),
         ("particles", "n_particles", "n_particles"),
         ("iterations at stop", "iterations_at_stop", "n_iterations"),
-        ("evaluations (all swarms)", "evaluations", "restart_n_evaluations"),
+        ("evaluations (all swarms or the search)", "evaluations", "restart_n_evaluations"),
     ]
     parts = {}
     for case in p1.CASES:
@@ -354,7 +355,11 @@ def _table5(results_dir) -> LaidTable | None:
                 if ds is None:
                     row[p1.VARIANT_LABELS[k]] = np.nan
                     continue
-                v = ds[var].sel(case=case)
+                if var not in ds and var == "restart_n_evaluations":
+                    var_k = "n_evaluations"  # one search (e.g. cmaes_edges), not swarms
+                else:
+                    var_k = var
+                v = ds[var_k].sel(case=case)
                 row[p1.VARIANT_LABELS[k]] = float(v.sum() if "restart" in v.dims else v)
             row["P1 methods − P1"] = row[p1.VARIANT_LABELS["p1_methods"]] - row["P1"]
             frame.append(row)
