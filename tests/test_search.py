@@ -177,7 +177,7 @@ def test_bad_input_names_what_is_allowed():
         search.search(
             edge, [(-0.05, 0.05), (-6, 5), (0.75, 1.25)], names="abc", limits={"b": (-5, 5)}
         )
-    with pytest.raises(ValueError, match="reversed or empty"):
+    with pytest.raises(ValueError, match=r"x0 bounds \(0.05, -0.05\) are reversed"):
         search.search(edge, [(0.05, -0.05), (-5, 5), (0.75, 1.25)])
     with pytest.raises(ValueError, match=r"budget = 0"):
         search.search(edge, BOX, budget=0)

@@ -21,7 +21,7 @@ Watson, IEEE Trans. Evol. Comput. 8 (2004) 240-255; Kennedy & Eberhart (1995)
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -29,7 +29,7 @@ import xarray as xr
 
 from aocs_lib.progress import tqdm
 
-__all__ = ["PSOResult", "Schedule", "maximize", "minimize"]
+__all__ = ["PSOResult", "Schedule", "check_box", "maximize", "minimize"]
 
 #: Largest velocity component, as a fraction of each parameter's range (the
 #: swarm may cross at most half the box in one step).
@@ -310,9 +310,28 @@ def maximize(
     return _swarm(fun, bounds, sign=-1.0, **kw)
 
 
-def _check_inputs(fun, bounds, n_particles, max_iter, tol, patience, radius, names):
-    if not callable(fun):
-        raise TypeError(f"fun must be callable, got {type(fun).__name__}")
+def check_box(bounds, names=None, limits: Mapping | None = None):
+    """Validate a box: ``(n_dim, 2)`` array of finite ``lo < hi``, inside ``limits``.
+
+    Parameters
+    ----------
+    bounds : sequence of (lo, hi)
+        One pair per parameter.
+    names : sequence of str, optional
+        Parameter names for the messages; default ``x0 ..``.
+    limits : mapping of name to (lo, hi), optional
+        Allowed range of each named parameter (e.g. the parameter registry's box);
+        a bound outside it raises.
+
+    Returns
+    -------
+    (bounds array, names list)
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter, its bounds and what is allowed.
+    """
     try:
         b = np.asarray(bounds, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -321,25 +340,35 @@ def _check_inputs(fun, bounds, n_particles, max_iter, tol, patience, radius, nam
         raise ValueError(
             f"bounds must be a sequence of (lo, hi) pairs, got an array of shape {b.shape}"
         )
-    n_dim = b.shape[0]
-    if names is None:
-        names = [f"x{k}" for k in range(n_dim)]
-    else:
-        names = [str(n) for n in names]
-        if len(names) != n_dim:
-            raise ValueError(f"names has {len(names)} entries; expected one per bound ({n_dim})")
-        if len(set(names)) != n_dim:
-            raise ValueError(f"names {names} are not unique")
-    for k, (lo, hi) in enumerate(b):
+    names = [f"x{k}" for k in range(b.shape[0])] if names is None else [str(n) for n in names]
+    if len(names) != b.shape[0]:
+        raise ValueError(f"names has {len(names)} entries; expected one per bound ({b.shape[0]})")
+    if len(set(names)) != len(names):
+        raise ValueError(f"names {names} are not unique")
+    for name, (lo, hi) in zip(names, b, strict=True):
         if not (np.isfinite(lo) and np.isfinite(hi)):
-            raise ValueError(f"{names[k]} bounds ({lo:g}, {hi:g}) are not finite")
+            raise ValueError(f"{name} bounds ({lo:g}, {hi:g}) are not finite")
         if lo > hi:
-            raise ValueError(f"{names[k]} bounds ({lo:g}, {hi:g}) are reversed; expected lo < hi")
+            raise ValueError(f"{name} bounds ({lo:g}, {hi:g}) are reversed; expected lo < hi")
         if lo == hi:
             raise ValueError(
-                f"{names[k]} bounds ({lo:g}, {hi:g}) are empty; expected lo < hi "
+                f"{name} bounds ({lo:g}, {hi:g}) are empty; expected lo < hi "
                 "(fix a parameter inside fun instead)"
             )
+        if limits is not None and name in limits:
+            llo, lhi = (float(v) for v in limits[name])
+            if lo < llo or hi > lhi:
+                raise ValueError(
+                    f"{name} bounds ({lo:g}, {hi:g}) lie outside its allowed range "
+                    f"[{llo:g}, {lhi:g}]; expected bounds within it"
+                )
+    return b, names
+
+
+def _check_inputs(fun, bounds, n_particles, max_iter, tol, patience, radius, names):
+    if not callable(fun):
+        raise TypeError(f"fun must be callable, got {type(fun).__name__}")
+    b, names = check_box(bounds, names)
     if int(n_particles) != n_particles or n_particles < 2:
         raise ValueError(f"n_particles = {n_particles!r}; expected an integer >= 2")
     if int(max_iter) != max_iter or max_iter < 1:

@@ -43,6 +43,7 @@ from scipy import optimize
 from scipy.stats import qmc
 
 from aocs_lib.methods import pso
+from aocs_lib.methods.pso import check_box
 from aocs_lib.progress import tqdm
 
 __all__ = [
@@ -201,59 +202,6 @@ class _Ledger:
 
 
 # ----------------------------------------------------------------------------- inputs
-def check_box(bounds, names=None, limits: Mapping | None = None):
-    """Validate a box: ``(n_dim, 2)`` array of finite ``lo < hi``, inside ``limits``.
-
-    Parameters
-    ----------
-    bounds : sequence of (lo, hi)
-        One pair per parameter.
-    names : sequence of str, optional
-        Parameter names for the messages; default ``x0 ..``.
-    limits : mapping of name to (lo, hi), optional
-        Allowed range of each named parameter (e.g. the parameter registry's box);
-        a bound outside it raises.
-
-    Returns
-    -------
-    (bounds array, names list)
-
-    Raises
-    ------
-    ValueError
-        Naming the parameter, its bounds and what is allowed.
-    """
-    try:
-        b = np.asarray(bounds, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"bounds must be a sequence of (lo, hi) pairs, got {bounds!r}") from exc
-    if b.ndim != 2 or b.shape[1] != 2 or b.shape[0] < 1:
-        raise ValueError(
-            f"bounds must be a sequence of (lo, hi) pairs, got an array of shape {b.shape}"
-        )
-    names = [f"x{k}" for k in range(b.shape[0])] if names is None else [str(n) for n in names]
-    if len(names) != b.shape[0]:
-        raise ValueError(f"names has {len(names)} entries; expected one per bound ({b.shape[0]})")
-    if len(set(names)) != len(names):
-        raise ValueError(f"names {names} are not unique")
-    for name, (lo, hi) in zip(names, b, strict=True):
-        if not (np.isfinite(lo) and np.isfinite(hi)):
-            raise ValueError(f"{name} bounds ({lo:g}, {hi:g}) are not finite")
-        if not lo < hi:
-            raise ValueError(
-                f"{name} bounds ({lo:g}, {hi:g}) are reversed or empty; "
-                "expected lo < hi (fix a parameter inside fun instead)"
-            )
-        if limits is not None and name in limits:
-            llo, lhi = (float(v) for v in limits[name])
-            if lo < llo or hi > lhi:
-                raise ValueError(
-                    f"{name} bounds ({lo:g}, {hi:g}) lie outside its allowed range "
-                    f"[{llo:g}, {lhi:g}]; expected bounds within it"
-                )
-    return b, names
-
-
 def corner_points(n_dim: int) -> np.ndarray:
     """The ``2**n_dim`` corners of the unit cube, ``(2**n_dim, n_dim)``, first coordinate
     slowest, lower bound first (the order of
