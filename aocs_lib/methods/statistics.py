@@ -361,6 +361,22 @@ def box_stats(values) -> pd.Series:
 
 
 # ---------------------------------------------------------------------- ECSS
+def _ecss_dataset(ensemble, frac, xi, member_dim, member_coord, **attrs) -> xr.Dataset:
+    """The three ECSS interpretations from P(psi <= xi) and each member's fraction of time
+    within xi (``frac``: member x xi); the mixed one is the mean of the temporal ones."""
+    return xr.Dataset(
+        {
+            "ensemble": ("xi", ensemble),
+            "temporal_fraction": ((member_dim, "xi"), frac),
+            "temporal_min": ("xi", frac.min(axis=0)),
+            "temporal_mean": ("xi", frac.mean(axis=0)),
+            "mixed": ("xi", frac.mean(axis=0)),
+        },
+        coords={"xi": xi, member_dim: member_coord},
+        attrs={"references": "P1 §7; ECSS-E-ST-60-10C; ECSS-E-HB-60-10A", **attrs},
+    )
+
+
 def ecss_interpretations(angles_deg, xi_deg) -> xr.Dataset:
     """The three statistical interpretations of ECSS-E-ST-60-10C used in P1 §7.
 
@@ -432,17 +448,7 @@ def ecss_interpretations(angles_deg, xi_deg) -> xr.Dataset:
     ensemble = np.array([(psi <= x).mean() for x in xi])
     if member_coord is None:
         member_coord = np.arange(err.shape[0])
-    ds = xr.Dataset(
-        {
-            "ensemble": ("xi", ensemble),
-            "temporal_fraction": ((member_dim, "xi"), frac),
-            "temporal_min": ("xi", frac.min(axis=0)),
-            "temporal_mean": ("xi", frac.mean(axis=0)),
-            "mixed": ("xi", frac.mean(axis=0)),
-        },
-        coords={"xi": xi, member_dim: member_coord},
-        attrs={"references": "P1 §7; ECSS-E-ST-60-10C; ECSS-E-HB-60-10A"},
-    )
+    ds = _ecss_dataset(ensemble, frac, xi, member_dim, member_coord)
     long = {
         "ensemble": "ensemble interpretation: fraction of members within xi over the whole run",
         "temporal_fraction": "temporal interpretation: fraction of time within xi, per member",
@@ -519,17 +525,7 @@ def ecss_from_histograms(histogram, xi_deg, n_samples: int | None = None) -> xr.
     ensemble = (within[:, cut] == n).mean(axis=0)
     coord = (histogram[member_dim].to_numpy() if member_dim in histogram.coords
              else np.arange(counts.shape[0]))
-    ds = xr.Dataset(
-        {
-            "ensemble": ("xi", ensemble),
-            "temporal_fraction": ((member_dim, "xi"), frac),
-            "temporal_min": ("xi", frac.min(axis=0)),
-            "temporal_mean": ("xi", frac.mean(axis=0)),
-            "mixed": ("xi", frac.mean(axis=0)),
-        },
-        coords={"xi": xi, member_dim: coord},
-        attrs={"references": "P1 §7; ECSS-E-ST-60-10C; ECSS-E-HB-60-10A", "n_samples": n},
-    )
+    ds = _ecss_dataset(ensemble, frac, xi, member_dim, coord, n_samples=n)
     long = {
         "ensemble": "ensemble interpretation: fraction of members within xi over the whole run",
         "temporal_fraction": "temporal interpretation: fraction of time within xi, per member",

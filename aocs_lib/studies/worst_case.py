@@ -64,6 +64,22 @@ def swarm_history(res: pso.PSOResult) -> tuple[xr.Dataset, dict]:
     return hist, attrs
 
 
+def _with_worst_point(out: xr.Dataset, res, space, free) -> xr.Dataset:
+    """``psi_worst``, ``x_worst`` and ``parameter_units`` of a search result ``res``."""
+    out["psi_worst"] = ((), float(res.fun), {"units": "deg", "long_name": "worst psi found"})
+    out["x_worst"] = (
+        "parameter",
+        np.asarray(res.x, dtype=float),
+        {"units": "see parameter_units", "long_name": "parameters of the worst psi"},
+    )
+    out["parameter_units"] = (
+        "parameter",
+        np.array([space.units_of(k) for k in free], dtype=object),
+        {"units": "1", "long_name": "unit of each parameter"},
+    )
+    return out
+
+
 def worst_case(
     scenario: Scenario,
     space: ParameterSpace | None = None,
@@ -204,17 +220,7 @@ def worst_case(
     worst = statistics.worst_member(simulate(scenario, space.frame(res.x)), scenario.inertia)
     hist, hist_attrs = swarm_history(res)
     out = xr.merge([hist, worst.drop_vars("worst_member")], combine_attrs="override")  # one point
-    out["psi_worst"] = ((), float(res.fun), {"units": "deg", "long_name": "worst psi found"})
-    out["x_worst"] = (
-        "parameter",
-        np.asarray(res.x, dtype=float),
-        {"units": "see parameter_units", "long_name": "parameters of the worst psi"},
-    )
-    out["parameter_units"] = (
-        "parameter",
-        np.array([space.units_of(k) for k in free], dtype=object),
-        {"units": "1", "long_name": "unit of each parameter"},
-    )
+    out = _with_worst_point(out, res, space, free)
     for k, v, ln in (
         ("n_particles", n_particles, "particles per swarm"),
         ("max_iter", max_iter, "iteration cap"),
@@ -297,17 +303,7 @@ def _search_worst_case(scenario, space, method, budget, options, seed, bound_tol
     out = xr.merge([h, worst.drop_vars("worst_member")], combine_attrs="override")
     opt = search.OPTIMIZERS[method]
     pop = int(opt.population(len(free), **dict(options or {})))
-    out["psi_worst"] = ((), float(res.fun), {"units": "deg", "long_name": "worst psi found"})
-    out["x_worst"] = (
-        "parameter",
-        np.asarray(res.x, dtype=float),
-        {"units": "see parameter_units", "long_name": "parameters of the worst psi"},
-    )
-    out["parameter_units"] = (
-        "parameter",
-        np.array([space.units_of(k) for k in free], dtype=object),
-        {"units": "1", "long_name": "unit of each parameter"},
-    )
+    out = _with_worst_point(out, res, space, free)
     n_calls = int(hist["batch"].values.max()) + 1 if res.n_simulations else 0
     for k, v, ln in (
         ("n_particles", pop, "population of the method's first objective call"),
