@@ -8,7 +8,18 @@ after the first orbit).
 
 import pytest
 
-from aocs_lib.sim.scenario import load_scenario
+from aocs_lib.sim.scenario import load_scenario, scenario_path
+
+#: the shipped P1 file as text, flying the zero reference (no design file), 0.05 orbit,
+#: no settling: a complete, valid scenario the input tests edit key by key
+SHORT_P1_TEXT = (
+    scenario_path("drobysheva2025")
+    .read_text()
+    .replace('reference = "design"', 'reference = "zero"')
+    .replace('design_file = "../designs/drobysheva2025.nc"', "")
+    .replace("duration_orbits = 6.0", "duration_orbits = 0.05")
+    .replace("settle_orbits = 1.0 ", "settle_orbits = 0.0 ")
+)
 
 
 @pytest.fixture(scope="session")

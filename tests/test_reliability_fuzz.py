@@ -11,11 +11,12 @@ import re
 import warnings
 
 import pytest
+from conftest import SHORT_P1_TEXT
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from aocs_lib.io import data_path
-from aocs_lib.sim.scenario import Scenario, load_scenario, scenario_path
+from aocs_lib.sim.scenario import Scenario, load_scenario
 from aocs_lib.telemetry.frames import read_frames
 from aocs_lib.telemetry.tle import read_tles, tle_checksum
 
@@ -79,15 +80,7 @@ values = st.recursive(
 )
 FIELDS = sorted(f for f in Scenario.__dataclass_fields__ if f != "source")
 
-#: a complete, valid scenario (the shipped P1 file without its design, one short run)
-VALID = (
-    scenario_path("drobysheva2025")
-    .read_text()
-    .replace('reference = "design"', 'reference = "zero"')
-    .replace('design_file = "../designs/drobysheva2025.nc"', "")
-    .replace("duration_orbits = 6.0", "duration_orbits = 0.05")
-    .replace("settle_orbits = 1.0 ", "settle_orbits = 0.0 ")
-)
+VALID = SHORT_P1_TEXT  # conftest: the shipped P1 file, zero reference, 0.05 orbit
 
 
 def _with(key, value) -> str:

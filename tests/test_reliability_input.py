@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import xarray as xr
+from conftest import SHORT_P1_TEXT
 
 from aocs_lib.io import data_path
 from aocs_lib.sim.scenario import load_scenario, scenario_path
@@ -23,15 +24,7 @@ from aocs_lib.telemetry.tle import TLEAgeWarning, TLEError, read_tles, select_tl
 R = importlib.import_module("aocs_lib.telemetry.reconstruct")  # the module, not the function
 
 # ------------------------------------------------------------------------- scenario
-#: the shipped P1 file, flying the zero reference (no design file), 0.05 orbit, no settling
-BASE = (
-    scenario_path("drobysheva2025")
-    .read_text()
-    .replace('reference = "design"', 'reference = "zero"')
-    .replace('design_file = "../designs/drobysheva2025.nc"', "")
-    .replace("duration_orbits = 6.0", "duration_orbits = 0.05")
-    .replace("settle_orbits = 1.0 ", "settle_orbits = 0.0 ")
-)
+BASE = SHORT_P1_TEXT  # conftest: the shipped P1 file, zero reference, 0.05 orbit
 
 
 def _toml(tmp_path, subs, name="mine.toml"):

@@ -361,10 +361,21 @@ def box_stats(values) -> pd.Series:
 
 
 # ---------------------------------------------------------------------- ECSS
-def _ecss_dataset(ensemble, frac, xi, member_dim, member_coord, **attrs) -> xr.Dataset:
+#: long names of the ECSS interpretations' variables
+_ECSS_LONG = {
+    "ensemble": "ensemble interpretation: fraction of members within xi over the whole run",
+    "temporal_fraction": "temporal interpretation: fraction of time within xi, per member",
+    "temporal_min": "temporal interpretation: time fraction within xi met by all members",
+    "temporal_mean": "temporal interpretation: mean over members of the time fraction",
+    "mixed": "mixed interpretation: fraction of member-time samples within xi",
+}
+
+
+def _ecss_dataset(ensemble, frac, xi, member_dim, member_coord, source, **attrs):
     """The three ECSS interpretations from P(psi <= xi) and each member's fraction of time
-    within xi (``frac``: member x xi); the mixed one is the mean of the temporal ones."""
-    return xr.Dataset(
+    within xi (``frac``: member x xi); the mixed one is the mean of the temporal ones.
+    ``source`` ends every long name (how the errors were sampled)."""
+    ds = xr.Dataset(
         {
             "ensemble": ("xi", ensemble),
             "temporal_fraction": ((member_dim, "xi"), frac),
@@ -375,6 +386,9 @@ def _ecss_dataset(ensemble, frac, xi, member_dim, member_coord, **attrs) -> xr.D
         coords={"xi": xi, member_dim: member_coord},
         attrs={"references": "P1 §7; ECSS-E-ST-60-10C; ECSS-E-HB-60-10A", **attrs},
     )
+    for k, ln in _ECSS_LONG.items():
+        ds[k].attrs.update(units="1", long_name=ln + source)
+    return ds
 
 
 def ecss_interpretations(angles_deg, xi_deg) -> xr.Dataset:
@@ -448,16 +462,7 @@ def ecss_interpretations(angles_deg, xi_deg) -> xr.Dataset:
     ensemble = np.array([(psi <= x).mean() for x in xi])
     if member_coord is None:
         member_coord = np.arange(err.shape[0])
-    ds = _ecss_dataset(ensemble, frac, xi, member_dim, member_coord)
-    long = {
-        "ensemble": "ensemble interpretation: fraction of members within xi over the whole run",
-        "temporal_fraction": "temporal interpretation: fraction of time within xi, per member",
-        "temporal_min": "temporal interpretation: time fraction within xi met by all members",
-        "temporal_mean": "temporal interpretation: mean over members of the time fraction",
-        "mixed": "mixed interpretation: fraction of member-time samples within xi",
-    }
-    for k, ln in long.items():
-        ds[k].attrs.update(units="1", long_name=ln)
+    ds = _ecss_dataset(ensemble, frac, xi, member_dim, member_coord, "")
     ds["xi"].attrs.update(units="deg", long_name="attitude requirement xi")
     ds[member_dim].attrs.update(units="1", long_name=f"{member_dim} index")
     return ds.squeeze("xi") if scalar else ds
@@ -525,16 +530,9 @@ def ecss_from_histograms(histogram, xi_deg, n_samples: int | None = None) -> xr.
     ensemble = (within[:, cut] == n).mean(axis=0)
     coord = (histogram[member_dim].to_numpy() if member_dim in histogram.coords
              else np.arange(counts.shape[0]))
-    ds = _ecss_dataset(ensemble, frac, xi, member_dim, coord, n_samples=n)
-    long = {
-        "ensemble": "ensemble interpretation: fraction of members within xi over the whole run",
-        "temporal_fraction": "temporal interpretation: fraction of time within xi, per member",
-        "temporal_min": "temporal interpretation: time fraction within xi met by all members",
-        "temporal_mean": "temporal interpretation: mean over members of the time fraction",
-        "mixed": "mixed interpretation: fraction of member-time samples within xi",
-    }
-    for k, ln in long.items():
-        ds[k].attrs.update(units="1", long_name=ln + " (from histograms of every RK4 step)")
+    ds = _ecss_dataset(
+        ensemble, frac, xi, member_dim, coord, " (from histograms of every RK4 step)", n_samples=n
+    )
     ds["xi"].attrs.update(units="deg", long_name="attitude requirement xi")
     ds[member_dim].attrs.update(units="1", long_name=f"{member_dim} index")
     return ds.squeeze("xi") if scalar else ds
