@@ -2,7 +2,8 @@
 by less than 0.01 deg against a step four times smaller (docs/convergence.md).
 
 Two steps are kept converged: the scenario's default (2 s) and the step aligned with the
-10 s hold of the random torque (10 s), which the full-ensemble benchmark uses. Both runs of
+10 s hold of the random torque (10 s), which the full-ensemble benchmark, the spread over
+P1's open inputs and the search benchmark use (p1.hold_aligned). Both runs of
 a comparison end at the same time (a duration that is a multiple of both steps), so only
 the integration and the sampling of psi differ."""
 
@@ -11,6 +12,8 @@ import pandas as pd
 import pytest
 
 from aocs_lib.methods.sampling import ParameterSpace
+from aocs_lib.papers import p1
+from aocs_lib.sim.scenario import load_scenario
 from aocs_lib.sim.simulate import simulate
 
 # nominal, 7 corners and 8 interior points of P1's space (eq. 20)
@@ -31,9 +34,19 @@ def _psi(scn, step):
     return ds.psi.values
 
 
-@pytest.mark.parametrize("step", [None, 10.0], ids=["default_step", "hold_aligned_10s"])
-def test_step_changes_psi_by_less_than_0p01_deg_against_step_over_4(paper, step):
-    h = paper.step_s if step is None else step
+@pytest.mark.parametrize("hold", [False, True], ids=["default_step", "hold_aligned"])
+@pytest.mark.parametrize("variant", ["beyond_p1", None], ids=["beyond_p1", "p1_methods"])
+def test_step_changes_psi_by_less_than_0p01_deg_against_step_over_4(variant, hold):
+    """Both steps the studies run at: the file's, and p1.hold_aligned's (spread, benchmark),
+    on both runs of P1's scenario."""
+    paper = load_scenario(p1.SCENARIO, variant=variant)
+    h = p1.hold_aligned(paper).step_s if hold else paper.step_s
     coarse = _psi(paper, h)
     fine = _psi(paper, h / 4)
     assert np.max(np.abs(coarse - fine)) < 0.01
+
+
+def test_hold_aligned_changes_only_the_step_and_the_step_is_the_hold(paper):
+    s = p1.hold_aligned(paper)
+    assert s.step_s == paper.disturbance_hold_s > paper.step_s
+    assert s.replace(step_s=paper.step_s).digest() == paper.digest()

@@ -39,6 +39,7 @@ __all__ = [
     "add_tables",
     "cases",
     "corner_cases",
+    "hold_aligned",
     "nominal_psi_deg",
     "profile",
     "reference",
@@ -112,6 +113,18 @@ def corner_cases() -> dict[str, ParameterSpace]:
 def case_of(space_: ParameterSpace) -> str:
     """``"six_params"`` when δρ is fixed, else ``"seven_params"``."""
     return "six_params" if "drho" in space_.fixed_values else "seven_params"
+
+
+def hold_aligned(scenario):
+    """``scenario`` at the RK4 step of its random-torque hold (``disturbance_hold_s``).
+
+    On P1's scenario this step converges ψ to 0.01° like the file's step (docs/convergence.md:
+    max |Δψ| 4.8e-4° against a 0.5 s step over 48 corners and interior points, 6 orbits) at
+    a fifth of the steps. The studies of several hundred thousand runs (the spread over P1's
+    open inputs, the search benchmark) use it; their runs say so (``step_s`` in every
+    scenario attribute they write).
+    """
+    return scenario.replace(step_s=scenario.disturbance_hold_s)
 
 
 def profile(name, variant: str | None = None) -> Profile:
