@@ -14,6 +14,7 @@ from aocs_lib.methods import search_benchmark as bench
 from aocs_lib.methods.sampling import ParameterSpace
 from aocs_lib.papers import p1
 from aocs_lib.profiles import WorstCaseSizes
+from aocs_lib.report import figures_studies
 from aocs_lib.studies.corners import corner_sweep
 from aocs_lib.studies.worst_case import bound_location, statement, worst_case
 
@@ -328,6 +329,9 @@ def test_benchmark_runs_end_to_end_with_units_and_rejects_unknown_optimisers(tin
     for var in ds.data_vars.values():
         assert "units" in var.attrs and "long_name" in var.attrs, var.name
     assert "git_revision" in ds.attrs and (tmp_path / "parts" / "six_params.nc").exists()
+    fig = figures_studies.search_benchmark(ds, highlight="cmaes_corners", budget=64)
+    titles = [ax.get_title() for ax in fig.axes]  # readable: the count, not the case key
+    assert titles[0].startswith("6 free parameters: median") and "six_params" not in str(titles)
     with pytest.raises(ValueError, match=r"unknown optimiser\(s\) \['cma'\]"):
         bench.run_benchmark(tiny, cases, budgets=[100], seeds=1, optimizers=["cma"])
     with pytest.raises(ValueError, match="smaller than one population of 'cmaes_corners'"):

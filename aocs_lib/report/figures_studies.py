@@ -188,6 +188,7 @@ def search_benchmark(ds: xr.Dataset, highlight: str | None = None, budget: int =
     for col, case in enumerate(cases):
         sub = ds.sel(case=case)
         star = float(sub["psi_star"])
+        name = f"{int(sub['n_free'])} free parameters" if "n_free" in sub else case
         ax_b, ax_f = axes[0, col], axes[1, col]
         for opt in sub["optimizer"].values:
             curve = sub["best_so_far"].sel(optimizer=opt)
@@ -206,7 +207,7 @@ def search_benchmark(ds: xr.Dataset, highlight: str | None = None, budget: int =
             xscale="log",
             xlabel="simulations",
             ylabel="best ψ so far [deg]",
-            title=f"{case}: median and quartiles over {sub.sizes['seed']} seeds; ψ* = {star:.2f}°",
+            title=f"{name}: median and quartiles over {sub.sizes['seed']} seeds; ψ* = {star:.2f}°",
         )
         ax_f.axhline(0.95, color="0.5", lw=0.8)
         ax_f.set(
@@ -214,7 +215,7 @@ def search_benchmark(ds: xr.Dataset, highlight: str | None = None, budget: int =
             xlabel="simulations",
             ylim=(-0.02, 1.02),
             ylabel=f"fraction of seeds within {100 * tol:g} % of ψ*",
-            title=f"{case}: found the worst case",
+            title=f"{name}: found the worst case",
         )
         for ax in (ax_b, ax_f):
             if sims[0] <= budget <= sims[-1]:
