@@ -2,6 +2,7 @@
 file the workbench writes appears whole or not at all (issue 13)."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -145,3 +146,16 @@ def test_an_interrupted_write_leaves_the_old_file_whole(tmp_path, monkeypatch):
     assert _files(tmp_path) == ["r.nc"]
     atomic_write_text(tmp_path / "t.txt", json.dumps({"ok": 1}))
     assert json.loads((tmp_path / "t.txt").read_text()) == {"ok": 1}
+
+
+@pytest.mark.skipif(os.name != "posix", reason="IPC transport: POSIX only")
+def test_a_batch_run_talks_to_its_kernel_over_ipc_not_open_tcp(tmp_path, dirs, capfd):
+    src = _notebook(tmp_path / "nb.ipynb")
+    nb = nbformat.read(src, 4)
+    nb.cells.append(nbformat.v4.new_code_cell(
+        "from ipykernel.kernelapp import IPKernelApp\nprint(IPKernelApp.instance().transport)"))
+    nbformat.write(nb, src)
+    run_notebook(src, tmp_path / "out" / "nb.ipynb", **dirs)
+    out = nbformat.read(tmp_path / "out" / "nb.ipynb", 4).cells[-1].outputs[0]["text"]
+    assert out.strip() == "ipc"
+    assert "without encryption" not in capfd.readouterr().err

@@ -42,6 +42,23 @@ __all__ = ["run_notebook"]
 PARTIAL_DIR = ".partial"
 
 
+def _kernel_manager_class():
+    """The kernel manager of a batch run: on POSIX one that talks to its kernel over IPC
+    (Unix sockets in the Jupyter runtime folder, readable by this user only) instead of
+    unencrypted TCP on localhost, which any local process can listen to (and which the
+    kernel warns about on every run); elsewhere jupyter_client's own."""
+    from jupyter_client.manager import KernelManager
+
+    if os.name != "posix":
+        return KernelManager
+    from traitlets import CaselessStrEnum
+
+    class IPCKernelManager(KernelManager):
+        transport = CaselessStrEnum(["tcp", "ipc"], default_value="ipc", config=True)
+
+    return IPCKernelManager
+
+
 def _dirs_for(output: Path, profile: str):
     root = output.parent
     results = Path("results") / ("quick" if profile == "quick" else "")
@@ -167,6 +184,7 @@ def run_notebook(notebook, output, *, profile="paper", parameters=None, kernel="
             pm.execute_notebook(
                 str(notebook), str(tmp), parameters=params, kernel_name=kernel,
                 cwd=str(cwd) if cwd else None, progress_bar=False, log_output=log_output,
+                kernel_manager_class=_kernel_manager_class(),
             )
         except pm.PapermillExecutionError as e:
             if tmp.exists():
