@@ -2,6 +2,7 @@
 every adapter against analytic maxima in a box with mixed units, the exact budget, the
 history, seeds, bad input, and the statement a user can sign."""
 
+import json
 import warnings
 
 import numpy as np
@@ -9,6 +10,7 @@ import pytest
 import xarray as xr
 
 import aocs_lib
+from aocs_lib.io import open_netcdf
 from aocs_lib.methods import search
 from aocs_lib.methods import search_benchmark as bench
 from aocs_lib.methods.sampling import ParameterSpace
@@ -357,3 +359,15 @@ def test_combined_benchmarks_recompute_the_best_known_worst_case_over_all_runs()
     assert float(both["frac_within"].sel(case="c", optimizer="a", budget=4)) == 0.0
     with pytest.raises(ValueError, match="appear more than once"):
         bench.combine([parts[0], parts[0]])
+
+
+def test_benchmark_command_runs_p1s_scenario_at_its_hold_step_unless_told(tmp_path, capsys):
+    args = ["--duration-orbits", "1.1", "--budgets", "50", "--seeds", "1", "--optimizers",
+            "random", "--cases", "six_params", "--no-progress"]
+    assert bench.main([*args, "--out", str(tmp_path / "a.nc")]) == 0
+    assert bench.main([*args, "--file-step", "--out", str(tmp_path / "b.nc")]) == 0
+    steps = [json.loads(open_netcdf(tmp_path / f).attrs["scenario"])["step_s"]
+             for f in ("a.nc", "b.nc")]
+    scn = aocs_lib.load_scenario(p1.SCENARIO)
+    assert steps == [scn.disturbance_hold_s, scn.step_s]
+    assert f"RK4 step {scn.disturbance_hold_s:g} s" in capsys.readouterr().out
