@@ -103,6 +103,9 @@ def test_committed_notebook_has_no_outputs_and_a_parameters_cell(nb):
     src = "".join(tagged[0]["source"])
     for name in ("profile", "results_dir", "figures_dir"):
         assert name in src
+    # run from JupyterLab (cwd notebooks/), relative folders still mean the project's
+    body = "".join("".join(c["source"]) for c in code)
+    assert "output_dirs(results_dir, figures_dir)" in body, "folders not resolved by output_dirs"
 
 
 @pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.stem)
