@@ -3,6 +3,7 @@
 
 import numpy as np
 import pandas as pd
+import xarray as xr
 from matplotlib.figure import Figure
 
 from aocs_lib.report import figures_studies
@@ -25,3 +26,47 @@ def test_spread_strips_draws_every_variant_and_every_mark():
     xs = np.concatenate([c.get_offsets()[:, 0] for c in ax.collections])
     for v in (*values["value"], 2.5, 12.0):  # five kept, one hollow, two marks
         assert np.isclose(xs, v).any(), v
+
+
+def _corners():
+    rng = np.random.default_rng(0)
+    names = ["dJ11", "dphi1_deg", "drho"]
+    signs = np.array(np.meshgrid(*[[-1, 1]] * 3, indexing="ij")).reshape(3, -1).T
+    psi = 20 + signs @ np.array([2.0, -1.0, 5.0]) + rng.normal(0, 0.1, 8)
+    ds = xr.Dataset({n: ("corner", 1.0 + 0.25 * signs[:, i]) for i, n in enumerate(names)})
+    ds["psi"] = ("corner", psi)
+    ds["main_effect"] = ("parameter", [4.0, -2.0, 10.0])
+    ds["interaction"] = (("parameter", "parameter_2"), np.eye(3))
+    return ds.assign_coords(parameter=names, parameter_2=names)
+
+
+def test_corner_effects_names_parameters_by_their_registry_symbols():
+    fig = figures_studies.corner_effects(_corners())
+    axes = {ax.get_label(): ax for ax in fig.axes}
+    ticks = [t.get_text() for t in axes["main effects"].get_yticklabels()]
+    assert ticks == ["δJ₁₁", "δφ₁", "δρ"]
+    assert [t.get_text() for t in axes["interactions"].get_xticklabels()] == ticks
+    legend = [t.get_text() for t in axes["corners"].get_legend().get_texts()]
+    assert legend == ["δρ at its lower bound", "δρ at its upper bound"]
+    heights = sorted(p.get_height() for p in axes["corners"].patches if p.get_height() > 0)
+    np.testing.assert_allclose(heights, np.sort(_corners()["psi"].values))
+
+
+def test_pso_convergence_marks_a_papers_swarm():
+    ds = xr.Dataset(
+        {"best_so_far": ("simulation", [1.0, 2.0, 2.0]), "method": ((), "cmaes_edges")}
+    )
+    fig = figures_studies.pso_convergence({"ours": ds}, marks={"P1, 7 parameters": (4900, 49.18)})
+    ax = next(a for a in fig.axes if a.get_label() == "best")
+    assert np.allclose(ax.collections[0].get_offsets(), [[4900, 49.18]])
+    texts = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "P1, 7 parameters: 49.18° in 4900" in texts and "ours (cmaes_edges)" in texts
+
+
+def test_a_space_titles_itself_by_free_count_and_fixed_symbols():
+    from aocs_lib.papers import p1
+
+    assert {c: s.title for c, s in p1.cases().items()} == {
+        "six_params": "6 parameters, δρ = 1.25",
+        "seven_params": "7 parameters",
+    }

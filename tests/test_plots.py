@@ -9,7 +9,12 @@ import pytest  # noqa: E402
 import xarray as xr  # noqa: E402
 
 from aocs_lib.methods.statistics import histogram_probabilities  # noqa: E402
-from aocs_lib.report.figures import ensemble_boxplots, fig7_histograms, savefig  # noqa: E402
+from aocs_lib.report.figures import (  # noqa: E402
+    ensemble_boxplots,
+    fig7_histograms,
+    savefig,
+    tidy_members,
+)
 
 
 def fake_ensemble(n, seed, drho=None):
@@ -60,3 +65,23 @@ def test_fig7_has_one_bar_per_half_degree_bin():
         assert heights.sum() == pytest.approx(np.count_nonzero(ok) / ds.sizes["member"], rel=1e-12)
         widths = {round(p.get_width(), 12) for p in ax.patches}
         assert widths == {0.5}
+
+
+def test_fig7_panels_share_the_psi_axis_and_mark_the_papers_maximum():
+    dss = [fake_ensemble(300, 2, drho=1.25), fake_ensemble(400, 3)]
+    fig = fig7_histograms(dss, ["a", "b"], paper_max_deg=[45.7, None])
+    h = axes_by_label(fig, "histogram")
+    assert h[0].get_xlim() == h[1].get_xlim()  # one ψ axis for both ensembles
+    dashed = [ln.get_xdata()[0] for ln in h[0].lines if ln.get_linestyle() == "--"]
+    assert dashed == [45.7] and not [ln for ln in h[1].lines if ln.get_linestyle() == "--"]
+    assert "P1 max 45.70°" in [t.get_text() for t in h[0].get_legend().get_texts()]
+    with pytest.raises(ValueError, match="2 datasets but 1 paper_max_deg"):
+        fig7_histograms(dss, ["a", "b"], paper_max_deg=[45.7])
+
+
+def test_tidy_members_weights_count_diverged_members_in_n():
+    ds = fake_ensemble(100, 4)
+    frame = tidy_members({"x": ds})
+    assert list(frame.columns[:4]) == ["ensemble", "psi", "ok", "weight"] and "drho" in frame
+    assert frame["weight"].sum() == pytest.approx(1.0)
+    assert int((~frame["ok"]).sum()) == 3  # two NaN psi inside the three non-zero status

@@ -202,6 +202,14 @@ class ParameterSpace:
         """Number of free parameters."""
         return len(self.free_names)
 
+    @property
+    def title(self) -> str:
+        """A heading for tables and figures: ``"6 parameters, δρ = 1.25"`` (the free count
+        and each fixed parameter by its registry symbol)."""
+        fixed = [f"{PARAMETERS[n].symbol if n in PARAMETERS else n} = {v:g}"
+                 for n, v in self.fixed_values.items()]
+        return ", ".join([f"{self.dim} parameter{'s' if self.dim != 1 else ''}", *fixed])
+
     def bounds_of(self, name: str) -> tuple[float, float]:
         """``(lo, hi)`` of one parameter."""
         return self.bounds[self._index(name)]

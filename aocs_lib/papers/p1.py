@@ -39,6 +39,7 @@ __all__ = [
     "add_tables",
     "cases",
     "corner_cases",
+    "ensemble_max_deg",
     "hold_aligned",
     "nominal_psi_deg",
     "profile",
@@ -49,6 +50,7 @@ __all__ = [
     "table4",
     "table5",
     "table6",
+    "worst_case_found",
     "worst_values",
 ]
 
@@ -108,6 +110,18 @@ def corner_cases() -> dict[str, ParameterSpace]:
     """The two corner sweeps: P1's box as printed (``paper_bounds``) and with the
     misalignment its table 3 actually used (:data:`TABLE3_ANGLE_BOUND_DEG`)."""
     return {"paper_bounds": space(), "p1_effective_0.0873deg": space(TABLE3_ANGLE_BOUND_DEG)}
+
+
+def ensemble_max_deg() -> dict[str, float]:
+    """P1 table 4: the largest ψ of each case's ensemble [deg], by case."""
+    return {c: float(reference()["table4"][c]["psi_deg"]) for c in CASES}
+
+
+def worst_case_found() -> dict[str, tuple[int, float]]:
+    """P1 tables 5–6: (simulations of its swarm, worst ψ found [deg]), by case."""
+    r = reference()
+    return {c: (int(r["table5"][c]["evaluations"]), float(r["table6"][c]["psi_deg"]))
+            for c in CASES}
 
 
 def case_of(space_: ParameterSpace) -> str:

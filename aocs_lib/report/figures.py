@@ -8,6 +8,7 @@ statistics and their number is written on the axes.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -15,12 +16,14 @@ import numpy as np
 import pandas as pd
 import seaborn as sns
 import xarray as xr
+from matplotlib import MatplotlibDeprecationWarning
 from matplotlib.figure import Figure
 
 from aocs_lib.methods.statistics import histogram_probabilities
+from aocs_lib.parameters import PARAMETERS
 from aocs_lib.parameters import label as param_label
 
-__all__ = ["ensemble_boxplots", "fig7_histograms", "savefig"]
+__all__ = ["ensemble_boxplots", "fig7_histograms", "savefig", "tidy_members"]
 
 _FLIERS = {"marker": "+", "markeredgecolor": "tab:red", "markersize": 5}
 
@@ -31,6 +34,28 @@ def _ok_psi(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray]:
     if "status" in ds:
         ok &= ds["status"].to_numpy() == 0
     return psi, ok
+
+
+def tidy_members(members: Mapping[str, xr.Dataset]) -> pd.DataFrame:
+    """One row per member of every ensemble: the tidy frame the statistical figures draw.
+
+    Columns: ``ensemble`` (the mapping's key, ordered as given), ``psi`` [deg], ``ok``
+    (status 0 and finite ψ), ``weight`` (``1 / n`` of its ensemble, diverged members
+    counted in ``n``: the bars of P1 eq. 12 sum to the share that did not diverge) and every
+    registered input the Dataset carries, under its name.
+    """
+    frames = []
+    for label, ds in members.items():
+        psi, ok = _ok_psi(ds)
+        cols = {"ensemble": label, "psi": psi, "ok": ok, "weight": 1.0 / max(psi.size, 1)}
+        dim = ds["psi"].dims[0] if ds["psi"].dims else None
+        for name in PARAMETERS:
+            if name in ds and ds[name].dims == ds["psi"].dims and dim is not None:
+                cols[name] = ds[name].to_numpy().astype(float)
+        frames.append(pd.DataFrame(cols))
+    out = pd.concat(frames, ignore_index=True)
+    out["ensemble"] = pd.Categorical(out["ensemble"], categories=list(members), ordered=True)
+    return out
 
 
 def _diverged_note(ax, n_bad: int, what: str = "not shown") -> None:
@@ -47,12 +72,38 @@ def _diverged_note(ax, n_bad: int, what: str = "not shown") -> None:
         )
 
 
+def _boxes(ax, data, x, order):
+    """P1 fig. 6's boxes: quartiles, median (red), whiskers at 1.5 IQR, outliers red ``+``."""
+    with warnings.catch_warnings():  # seaborn 0.13.2 passes matplotlib 3.11's deprecated vert=
+        warnings.simplefilter("ignore", MatplotlibDeprecationWarning)
+        _sns_boxplot(data, x, order, ax)
+
+
+def _sns_boxplot(data, x, order, ax):
+    sns.boxplot(
+        data=data,
+        x=x,
+        y="psi",
+        order=order,
+        whis=1.5,
+        color="tab:blue",
+        fill=True,
+        boxprops={"facecolor": "none", "edgecolor": "tab:blue"},
+        whiskerprops={"color": "k"},
+        capprops={"color": "k"},
+        medianprops={"color": "tab:red"},
+        flierprops=_FLIERS,
+        ax=ax,
+    )
+
+
 def ensemble_boxplots(
     members: Mapping[str, xr.Dataset],
     group_edges: Sequence[float] | None = None,
     group_by: str = "drho",
 ) -> Figure:
-    """Box plots of the worst relative angle ψ of ensembles (P1 fig. 6).
+    """Box plots of the worst relative angle ψ of ensembles (P1 fig. 6), drawn with
+    seaborn from :func:`tidy_members`.
 
     Parameters
     ----------
@@ -76,43 +127,31 @@ def ensemble_boxplots(
     P1 fig. 6 and §8.
     """
     labels = list(members)
-    groups_case, n_bad = [], 0
-    for ds in members.values():
-        psi, ok = _ok_psi(ds)
-        groups_case.append(psi[ok])
-        n_bad += int((~ok).sum())
-
-    last = members[labels[-1]]
-    psi7, ok7 = _ok_psi(last)
-    drho = last[group_by].to_numpy().astype(float)
+    frame = tidy_members(members)
+    ok = frame[frame["ok"]]
+    last = ok[ok["ensemble"] == labels[-1]]
+    drho = frame.loc[frame["ensemble"] == labels[-1], group_by].to_numpy()
     if group_edges is None:
         group_edges = np.linspace(np.nanmin(drho), np.nanmax(drho), 6)
     edges = np.asarray(group_edges, dtype=float)
-    codes = pd.cut(drho[ok7], edges, include_lowest=True).codes
     names = [f"{a:.2f}–{b:.2f}" for a, b in zip(edges[:-1], edges[1:], strict=True)]
-    groups_rho = [psi7[ok7][codes == k] for k in range(len(names))]
+    binned = last.assign(
+        group=pd.cut(last[group_by], edges, include_lowest=True, labels=names)
+    )
 
     fig = Figure(figsize=(11, 4.5), layout="constrained")
     with sns.axes_style("whitegrid"):
         ax_case, ax_rho = fig.subplots(1, 2, width_ratios=(len(labels), len(names)), sharey=True)
-    for ax, groups, ticks in ((ax_case, groups_case, labels), (ax_rho, groups_rho, names)):
-        ax.boxplot(
-            groups,
-            tick_labels=ticks,
-            whis=1.5,
-            patch_artist=True,
-            flierprops=_FLIERS,
-            boxprops={"facecolor": "none", "edgecolor": "tab:blue"},
-            medianprops={"color": "tab:red"},
-        )
+    _boxes(ax_case, ok, "ensemble", labels)
+    _boxes(ax_rho, binned, "group", names)
     symbol = param_label(group_by).split(" [")[0]
     ax_case.set(xlabel="", ylabel="ψ [deg]", title="by case")
     ax_rho.set(xlabel=param_label(group_by), ylabel="", title=f"{labels[-1]}, grouped by {symbol}")
     ax_case.set_label("by case")
     ax_rho.set_label("by drho")
     ax_rho.tick_params(axis="x", labelrotation=30)
-    _diverged_note(ax_case, n_bad)
-    _diverged_note(ax_rho, int((~ok7).sum()))
+    _diverged_note(ax_case, int((~frame["ok"]).sum()))
+    _diverged_note(ax_rho, int((~frame.loc[frame["ensemble"] == labels[-1], "ok"]).sum()))
     return fig
 
 
@@ -121,8 +160,11 @@ def fig7_histograms(
     labels: Sequence[str],
     bin_deg: float = 0.5,
     p: float = 0.01,
+    paper_max_deg: Sequence[float | None] | None = None,
+    paper_label: str = "P1",
 ) -> Figure:
-    """Probability of ψ per bin with the DKW band, one panel per ensemble (P1 fig. 7).
+    """Probability of ψ per bin with the DKW band, one panel per ensemble (P1 fig. 7),
+    on a common ψ axis; the bars drawn with seaborn from :func:`tidy_members`.
 
     Parameters
     ----------
@@ -134,6 +176,10 @@ def fig7_histograms(
         Bin width [deg] (P1: 0.5°).
     p : float
         One minus the confidence of the DKW band (P1: 0.01).
+    paper_max_deg : sequence of float or None, optional
+        A paper's largest ψ of each ensemble (P1 table 4), drawn as a dashed line.
+    paper_label : str
+        Whose value that is, for the legend.
 
     Returns
     -------
@@ -143,7 +189,8 @@ def fig7_histograms(
         its DKW band (``± eps``, holding for all ψ at once with confidence ``1 - p``:
         what makes P1's histograms "correct with probability 99 %"). The per-bin band
         ``± 2 eps`` is in :func:`aocs_lib.analysis.histogram_probabilities`; drawn as
-        error bars it would hide the bars.
+        error bars it would hide the bars. Every panel shares the ψ axis, and a dotted
+        line marks our largest ψ.
         Diverged members count in ``n`` (as ψ = +inf), see
         :func:`aocs_lib.analysis.histogram_probabilities`.
 
@@ -155,32 +202,44 @@ def fig7_histograms(
         raise ValueError(f"{len(ds_list)} datasets but {len(labels)} labels")
     if not ds_list:
         raise ValueError("ds_list is empty")
+    marks = list(paper_max_deg) if paper_max_deg is not None else [None] * len(ds_list)
+    if len(marks) != len(ds_list):
+        raise ValueError(f"{len(ds_list)} datasets but {len(marks)} paper_max_deg values")
+    frame = tidy_members(dict(zip(labels, ds_list, strict=True)))
     fig = Figure(figsize=(8, 3.2 * len(ds_list)), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(len(ds_list), 1, squeeze=False)[:, 0])
-    for ax, ds, label in zip(axes, ds_list, labels, strict=True):
+    axes = np.atleast_1d(fig.subplots(len(ds_list), 1, squeeze=False, sharex=True)[:, 0])
+    for ax, ds, label, mark in zip(axes, ds_list, labels, marks, strict=True):
         psi, ok = _ok_psi(ds)
         h = histogram_probabilities(np.where(ok, psi, np.nan), bin_deg=bin_deg, p=p)
         lo, hi = h["bin_lo"].to_numpy(), h["bin_hi"].to_numpy()
-        prob = h["probability"].to_numpy()
-        ax.bar(
-            lo,
-            prob,
-            width=hi - lo,
-            align="edge",
+        edges = np.concatenate([lo[:1], hi])
+        rows = frame[(frame["ensemble"] == label) & frame["ok"]]
+        sns.histplot(
+            data=rows,
+            x="psi",
+            weights="weight",
+            bins=edges.tolist(),  # a list: seaborn 0.13 compares an array bins with "auto"
+            stat="count",
             color="tab:blue",
             alpha=0.7,
             edgecolor="white",
             linewidth=0.5,
             label="p = n_Δ / n per bin",
+            ax=ax,
         )
+        worst = float(np.nanmax(np.where(ok, psi, np.nan))) if ok.any() else np.nan
+        if np.isfinite(worst):
+            ax.axvline(worst, color="tab:blue", ls=":", lw=1.2, label=f"ours max {worst:.2f}°")
+        if mark is not None and np.isfinite(mark):
+            ax.axvline(mark, color="k", ls="--", lw=1.2, label=f"{paper_label} max {mark:.2f}°")
         ax.set(
             xlabel="ψ [deg]",
             ylabel="probability per bin",
             title=f"{label} (n = {h.attrs['n']}, ε = {h.attrs['epsilon']:.4f})",
         )
+        ax.xaxis.set_tick_params(labelbottom=True)
         ax.set_label("histogram")
         twin = ax.twinx()
-        edges = np.concatenate([lo[:1], hi])
         ecdf = np.concatenate([[0.0], h["ecdf"].to_numpy()])
         eps = h.attrs["epsilon"]
         twin.step(edges, ecdf, where="post", color="tab:orange", label="empirical CDF")

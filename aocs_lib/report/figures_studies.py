@@ -6,55 +6,100 @@ Built on ``matplotlib.figure.Figure`` (no pyplot state), like :mod:`aocs_lib.plo
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 
 import numpy as np
+import pandas as pd
+import seaborn as sns
 import xarray as xr
 from matplotlib.figure import Figure
+
+from aocs_lib.parameters import PARAMETERS
 
 __all__ = ["corner_effects", "pso_convergence", "search_benchmark", "spread_strips"]
 
 
-def corner_effects(ds: xr.Dataset) -> Figure:
-    """ψ of every corner (sorted) and the factorial main effects and interactions.
+def _symbol(name: str) -> str:
+    p = PARAMETERS.get(name)
+    return p.symbol if p is not None else name
+
+
+def _heatmap(inter: pd.DataFrame, lim: float, ax) -> None:
+    """The interaction matrix [deg], annotated, on a colour scale symmetric about 0."""
+    sns.heatmap(
+        inter,
+        cmap="RdBu_r",
+        vmin=-lim,
+        vmax=lim,
+        center=0.0,
+        annot=True,
+        fmt=".1f",
+        annot_kws={"fontsize": "x-small"},
+        square=True,
+        cbar_kws={"label": "ψ [deg]", "shrink": 0.8},
+        ax=ax,
+    )
+
+
+def corner_effects(ds: xr.Dataset, upper_of: str = "drho") -> Figure:
+    """ψ of every corner (sorted) and the factorial main effects and interactions, drawn
+    with seaborn from tidy frames of the corner Dataset, parameters by registry symbol.
 
     Parameters
     ----------
     ds : Dataset
         Output of :func:`aocs_lib.studies.corner_sweep` (``psi``, ``status`` over
         ``corner``; ``main_effect``, ``interaction`` if no corner diverged).
+    upper_of : str
+        The parameter whose upper bound colours the corners (P1: the density factor).
 
     Returns
     -------
     Figure
-        Axes ``"corners"`` (ψ sorted, δρ = upper bound in red), ``"main effects"``
-        (bar per parameter [deg]) and ``"interactions"`` (heat map [deg]).
+        Axes ``"corners"`` (ψ sorted, ``upper_of`` at its upper bound in red), ``"main
+        effects"`` (bar per parameter [deg]: mean ψ at +1 minus mean at −1) and
+        ``"interactions"`` (heat map [deg]).
     """
-    fig = Figure(figsize=(13, 4), layout="constrained")
-    ax_c, ax_m, ax_i = fig.subplots(1, 3, width_ratios=(2.2, 1.2, 1.4))
-    psi = ds["psi"].values
-    order = np.argsort(psi)
-    top = ds["drho"].values[order] == ds["drho"].max().item()
-    ax_c.bar(np.arange(psi.size), psi[order], color=np.where(top, "tab:red", "tab:blue"))
-    ax_c.set(
-        xlabel="corner (sorted by ψ)", ylabel="ψ [deg]", title="corners; red: δρ at its upper bound"
+    fig = Figure(figsize=(13, 4.2), layout="constrained")
+    ax_c, ax_m, ax_i = fig.subplots(1, 3, width_ratios=(2.2, 1.2, 1.5))
+    sym = _symbol(upper_of)
+    lower, upper = f"{sym} at its lower bound", f"{sym} at its upper bound"
+    top = ds[upper_of].values == ds[upper_of].max().item()
+    corners = pd.DataFrame(
+        {"psi": ds["psi"].values, "where": np.where(top, upper, lower)}
+    ).sort_values("psi", ignore_index=True)
+    corners["rank"] = np.arange(len(corners))
+    sns.barplot(
+        data=corners,
+        x="rank",
+        y="psi",
+        hue="where",
+        hue_order=[lower, upper],
+        palette={lower: "tab:blue", upper: "tab:red"},
+        dodge=False,
+        width=0.9,
+        native_scale=True,
+        ax=ax_c,
     )
+    ax_c.set(xlabel="corner (sorted by ψ)", ylabel="ψ [deg]", title=f"{len(corners)} corners")
+    ax_c.legend(title=None, fontsize="small", loc="upper left")
     ax_c.set_label("corners")
     if "main_effect" in ds:
         names = [str(x) for x in ds["parameter"].values]
-        ax_m.barh(names, ds["main_effect"].values, color="tab:green")
+        symbols = [_symbol(n) for n in names]
+        effects = pd.DataFrame({"parameter": symbols, "effect": ds["main_effect"].values})
+        sns.barplot(data=effects, x="effect", y="parameter", color="tab:green", ax=ax_m)
         ax_m.axvline(0, color="k", lw=0.8)
-        ax_m.set(xlabel="main effect on ψ [deg]", title="mean(+1) − mean(−1)")
-        im = ax_i.imshow(
-            ds["interaction"].values,
-            cmap="RdBu_r",
-            vmin=-np.nanmax(np.abs(ds["interaction"].values)),
-            vmax=np.nanmax(np.abs(ds["interaction"].values)),
-        )
-        ax_i.set_xticks(range(len(names)), names, rotation=60, fontsize="small")
-        ax_i.set_yticks(range(len(names)), names, fontsize="small")
+        ax_m.set(xlabel="main effect on ψ [deg]", ylabel="", title="mean(+1) − mean(−1)")
+        inter = pd.DataFrame(ds["interaction"].values, index=symbols, columns=symbols)
+        lim = float(np.nanmax(np.abs(inter.values)))
+        with warnings.catch_warnings():  # seaborn 0.13.2 calls matplotlib 3.11's set_bad
+            warnings.simplefilter("ignore", PendingDeprecationWarning)
+            _heatmap(inter, lim, ax_i)
         ax_i.set_title("two-factor interactions [deg]")
-        fig.colorbar(im, ax=ax_i, shrink=0.8)
+        ax_i.tick_params(axis="x", labelrotation=0)
+        ax_i.tick_params(axis="y", labelrotation=0)
     else:
         for ax in (ax_m, ax_i):
             ax.text(0.5, 0.5, "no effects: a corner diverged", ha="center", transform=ax.transAxes)
@@ -63,7 +108,9 @@ def corner_effects(ds: xr.Dataset) -> Figure:
     return fig
 
 
-def pso_convergence(results: Mapping[str, xr.Dataset]) -> Figure:
+def pso_convergence(
+    results: Mapping[str, xr.Dataset], marks: Mapping[str, tuple[float, float]] | None = None
+) -> Figure:
     """Best ψ so far against the simulations spent, one line per search, and for the
     particle swarms the spread of the swarm per iteration.
 
@@ -72,9 +119,15 @@ def pso_convergence(results: Mapping[str, xr.Dataset]) -> Figure:
     results : mapping of label to Dataset
         Outputs of :func:`aocs_lib.studies.worst_case.worst_case`, by any method (a
         swarm's iteration ``i`` has spent ``n_particles * (i + 1)`` simulations).
+    marks : mapping of label to (simulations, ψ [deg]), optional
+        Reference results drawn as stars, e.g. a paper's swarm (P1 tables 5–6).
     """
-    fig = Figure(figsize=(11, 4), layout="constrained")
+    fig = Figure(figsize=(11, 5.2), layout="constrained")
     ax_b, ax_s = fig.subplots(1, 2)
+    for (label, (n_sim, psi)), marker in zip((marks or {}).items(), ("*", "P", "X"),
+                                             strict=False):
+        ax_b.scatter([n_sim], [psi], marker=marker, s=140, color="k", zorder=5,
+                     label=f"{label}: {psi:.2f}° in {n_sim:.0f}")
     for label, ds in results.items():
         if "simulation" in ds.dims:  # a search method: every simulation in order
             n = np.arange(1, ds.sizes["simulation"] + 1)
@@ -93,9 +146,11 @@ def pso_convergence(results: Mapping[str, xr.Dataset]) -> Figure:
         ylabel="largest normalised spread",
         title="swarm diameter (1 = whole box)",
     )
-    for ax in (ax_b, ax_s):
-        if ax.lines:
-            ax.legend(fontsize="small")
+    if ax_b.lines or ax_b.collections:  # below both axes: the curves fill the box
+        fig.legend(*ax_b.get_legend_handles_labels(), loc="outside lower center", ncols=2,
+                   fontsize="small", markerscale=0.6)
+    if ax_s.lines:
+        ax_s.legend(fontsize="small")
     ax_b.set_label("best")
     ax_s.set_label("spread")
     return fig
@@ -113,8 +168,6 @@ def spread_strips(values, marks=None, x_label="ψ [deg]") -> Figure:
     marks : mapping of label to mapping of quantity to value, optional
         Markers per row (``{"P1": {...}, "ours, as loaded": {...}}``).
     """
-    import seaborn as sns
-
     quantities = list(dict.fromkeys(values["quantity"]))
     fig = Figure(figsize=(9, 0.55 * len(quantities) + 1.6), layout="constrained")
     ax = fig.subplots()
