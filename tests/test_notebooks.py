@@ -129,6 +129,12 @@ def test_notebook_runs_at_quick_profile(nb, tmp_path):
             assert "git_revision" in ds.attrs and "created" in ds.attrs
             for var in ds.data_vars.values():
                 assert "units" in var.attrs and "long_name" in var.attrs, var.name
+    for path in (tmp_path / "res").glob("*.nc"):  # coordinates labelled too, none scalar
+        with xr.open_dataset(path, engine="h5netcdf") as ds:
+            for c in ds.coords:
+                units = ds[c].attrs.get("units", ds[c].encoding.get("units"))  # CF datetimes
+                assert units and "long_name" in ds[c].attrs, f"{path.name}: coordinate {c}"
+                assert ds[c].ndim > 0, f"{path.name}: scalar coordinate {c}"
     for now, (then, variables) in REGRESSION.items():
         path = tmp_path / "res" / now
         if not path.exists():

@@ -234,3 +234,12 @@ def test_combined_cases_keep_a_top_level_created_stamp():
     out = combine_cases({"six": a, "seven": b})
     assert out.attrs["created"] == "2026-01-01T00:00:07+00:00"
     assert out.attrs["k"] == 1 and out.attrs["six:created"] == "2026-01-01T00:00:00+00:00"
+
+
+def test_nominal_dataset_has_no_stray_scalar_coordinate_and_labelled_coordinates(tiny):
+    from aocs_lib.studies.nominal import nominal_dataset
+
+    ds = nominal_dataset(tiny, timeseries_s=60.0)
+    assert not [c for c in ds.coords if ds[c].ndim == 0]  # no scalar `member` in every plot
+    for c in ("case", "time", "u_time"):
+        assert {"units", "long_name"} <= set(ds[c].attrs), c

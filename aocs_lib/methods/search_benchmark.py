@@ -256,6 +256,9 @@ def run_case(
     return ds
 
 
+_BUDGET_ATTRS = {"units": "1", "long_name": "budget [simulations]"}
+
+
 def summarize(ds: xr.Dataset, budgets: Sequence[int], tol: float = 0.01) -> xr.Dataset:
     """The benchmark's table: per case, configuration and budget.
 
@@ -313,7 +316,7 @@ def summarize(ds: xr.Dataset, budgets: Sequence[int], tol: float = 0.01) -> xr.D
         coords={
             "case": ds["case"],
             "optimizer": ds["optimizer"],
-            "budget": ("budget", budgets, {"units": "1", "long_name": "budget [simulations]"}),
+            "budget": ("budget", budgets, _BUDGET_ATTRS),
             "parameter": ds["parameter"],
         }
     )
@@ -365,6 +368,7 @@ def summarize(ds: xr.Dataset, budgets: Sequence[int], tol: float = 0.01) -> xr.D
             "(seeds that reached it within the budget)",
         )
     )
+    out["budget"].attrs.update(_BUDGET_ATTRS)  # the variables above carried bare budgets
     out["n_seeds"] = ((), int(ds.sizes["seed"]), {"units": "1", "long_name": "seeds per cell"})
     out["tol"] = (
         (),

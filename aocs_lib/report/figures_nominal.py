@@ -10,6 +10,8 @@ import numpy as np
 import xarray as xr
 from matplotlib.figure import Figure
 
+from aocs_lib.studies.nominal import NOMINAL_TITLES
+
 __all__ = ["fig3_reference_motion", "fig4_relative_motion", "fig5_torques", "relative_angles"]
 
 _ANGLE_LABEL = {"alpha": "α", "beta": "β", "gamma": "γ"}
@@ -40,13 +42,17 @@ def fig4_relative_motion(ds: xr.Dataset, cases=None, paper_psi_deg: float | None
         sub = ds.sel(case=c)
         for a in ds["angle"].values:
             ax.plot(t_h, sub["angles"].sel(angle=a), lw=0.8, label=_ANGLE_LABEL[str(a)])
-        title = f"{c}: ψ = {float(sub['psi']):.2f}°"
+        title = f"{NOMINAL_TITLES.get(str(c), c)}: ψ = {float(sub['psi']):.2f}°"
         if paper_psi_deg is not None:
             title += f" (paper ≈ {paper_psi_deg:g}°)"
             for s in (-1, 1):
                 ax.axhline(s * paper_psi_deg, color="0.5", ls=":", lw=0.8)
         ax.set(ylabel="angle [deg]", title=title)
-        ax.legend(ncols=3, fontsize="small", loc="upper right")
+    handles, names = axes[0].get_legend_handles_labels()
+    if paper_psi_deg is not None:
+        handles.append(axes[0].lines[-1])
+        names.append(f"± paper's ψ ({paper_psi_deg:g}°)")
+    fig.legend(handles, names, loc="outside lower center", ncols=4, fontsize="small")
     axes[-1].set_xlabel("time [h]")
     return fig
 
@@ -64,10 +70,15 @@ def fig5_torques(ds: xr.Dataset, case: str = "unperturbed") -> Figure:
     )
     for ax, (v, title) in zip(axes, panels, strict=True):
         for i, a in enumerate(ds["axis"].values):
-            ax.plot(t_h, 1e9 * sub[v].isel(axis=i), lw=0.7, label=f"axis {a}")
+            ax.plot(t_h, 1e9 * sub[v].isel(axis=i), lw=0.7, label=str(a))
         peak = 1e9 * np.nanmax(np.abs(sub[v].values))
-        ax.set(ylabel="torque [nN m]", title=f"{title} ({case}); max |component| = {peak:.3g} nN m")
-        ax.legend(ncols=3, fontsize="small", loc="upper right")
+        ax.set(
+            ylabel="torque [nN m]",
+            title=f"{title} ({NOMINAL_TITLES.get(case, case)}); max |component| = {peak:.3g} nN m",
+        )
+    # one legend below the panels: inside, it covered the peaks of axis 3
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", ncols=3,
+               fontsize="small", title="body axis")
     axes[-1].set_xlabel("time [h]")
     return fig
 

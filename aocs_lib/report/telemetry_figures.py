@@ -227,7 +227,7 @@ def combine_models(ds_const, ds_euler):
         compat="override",
         combine_attrs="override",
     )
-    both["model"].attrs["long_name"] = "rotation model"
+    both["model"].attrs.update(units="1", long_name="rotation model")
     # provenance of the later run; the per-model settings and times kept under their names
     attrs = dict(ds_euler.attrs)
     for key in ("model", "de_settings", "scenario", "created", "git_revision"):

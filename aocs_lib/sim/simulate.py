@@ -95,9 +95,9 @@ STATUS_LONG_NAME = (
     "angle of B relative to R beyond the scenario's lost_tracking_deg)"
 )
 _AXIS_LABELS = {
-    "axis": ["1", "2", "3"],
-    "angle": ["alpha", "beta", "gamma"],
-    "quat": ["q0", "q1", "q2", "q3"],
+    "axis": (["1", "2", "3"], "body axis"),
+    "angle": (["alpha", "beta", "gamma"], "2-3-1 angle of B relative to R"),
+    "quat": (["q0", "q1", "q2", "q3"], "quaternion component, scalar first"),
 }
 
 
@@ -600,7 +600,9 @@ def simulate(
     M = len(p)
     deg = np.degrees(out.max_angles)
     seed_used = scn.seed if seed is None else int(seed)
-    ds = xr.Dataset(coords={"member": np.arange(M)})
+    ds = xr.Dataset(
+        coords={"member": ("member", np.arange(M), {"units": "1", "long_name": "member index"})}
+    )
     for k, par in PARAMETERS.items():
         ds[k] = ("member", p[k].to_numpy(float), {"units": par.unit, "long_name": par.long_name})
     for k, v in (("k_omega", mi.k_omega), ("k_d", mi.k_d)):
@@ -661,7 +663,13 @@ def simulate(
                 np.degrees(values) if var.degrees else values,
                 {"units": var.units, "long_name": var.long_name},
             )
-    ds = ds.assign_coords({d: (d, lab) for d, lab in _AXIS_LABELS.items() if d in ds.dims})
+    ds = ds.assign_coords(
+        {
+            d: (d, lab, {"units": "1", "long_name": name})
+            for d, (lab, name) in _AXIS_LABELS.items()
+            if d in ds.dims
+        }
+    )
     ds.attrs.update(provenance(scn, seed=seed_used, noise=scn.noise, step_s=scn.step_s,
                                engine=engine))
     return ds

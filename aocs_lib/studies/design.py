@@ -458,13 +458,21 @@ def _multiplier_vars(lam):
     }
 
 
+#: the ``multiplier`` coordinate of every design Dataset
+MULTIPLIER_ATTRS = {"units": "1", "long_name": "Floquet multiplier, largest modulus first"}
+
+
 def _multiplier_dataset(scn, lam, Mono, ok, nonlin, psi0, delta):
     ds = xr.Dataset(
         _multiplier_vars(lam),
         coords={
-            "multiplier": ("multiplier", np.arange(6), {"long_name": "largest modulus first"}),
-            "state": ("state", _STATES),
-            "state_in": ("state_in", _STATES),
+            "multiplier": ("multiplier", np.arange(6), MULTIPLIER_ATTRS),
+            "state": ("state", _STATES, {"units": "1", "long_name": "linearised state"}),
+            "state_in": (
+                "state_in",
+                _STATES,
+                {"units": "1", "long_name": "linearised state perturbed at t = 0"},
+            ),
         },
     )
     ds["monodromy"] = (

@@ -9,13 +9,20 @@ import xarray as xr
 from aocs_lib.io import provenance
 from aocs_lib.sim.scenario import Scenario
 from aocs_lib.sim.simulate import simulate
-from aocs_lib.studies.design import nominal_scenario, reference_objective
+from aocs_lib.studies.design import MULTIPLIER_ATTRS, nominal_scenario, reference_objective
 
 NOMINAL_CASES = {
     "unperturbed": "design field = truth (tilted dipole), no random torque or residual dipole "
     "(only the magnetic implementation error)",
     "dipole": "tilted-dipole truth, all disturbances",
     "igrf": "IGRF truth, all disturbances (the scenario as loaded)",
+}
+
+#: a figure title per case (the descriptions above are for tables)
+NOMINAL_TITLES = {
+    "unperturbed": "unperturbed",
+    "dipole": "all disturbances, dipole truth",
+    "igrf": "all disturbances, IGRF truth",
 }
 
 
@@ -59,13 +66,18 @@ def nominal_dataset(
         "dipole": lambda s: s.replace(truth_field="dipole"),
         "igrf": lambda s: s.replace(truth_field="igrf"),
     }
-    runs = [simulate(build[c](scenario), timeseries=timeseries_s).isel(member=0) for c in cases]
+    runs = [
+        simulate(build[c](scenario), timeseries=timeseries_s).isel(member=0, drop=True)
+        for c in cases
+    ]
     sim = xr.concat(runs, dim="case", coords="minimal", compat="override", join="override")
-    sim = sim.assign_coords(case=("case", list(cases), {"long_name": "simulated case"}))
+    sim = sim.assign_coords(
+        case=("case", list(cases), {"units": "1", "long_name": "simulated case"})
+    )
     ds = xr.Dataset(
         coords={
             "u_time": ("u_time", t_ref, {"units": "s", "long_name": "time over one orbit"}),
-            "angle": ("angle", ["alpha", "beta", "gamma"]),
+            "angle": sim["angle"],
             "time": sim["time"],
             "axis": sim["axis"],
             "case": sim["case"],
@@ -108,6 +120,8 @@ def nominal_dataset(
         for v in ("multiplier_abs", "tuned_multiplier_abs"):
             if v in design_ds:
                 ds[f"design_{v}"] = design_ds[v].assign_attrs(design_ds[v].attrs)
+        if "multiplier" in ds.coords:  # a design file written before the attrs were set
+            ds["multiplier"].attrs.update(MULTIPLIER_ATTRS)
         extra["design_gain_choice"] = design_ds.attrs.get("gain_choice", "unknown")
     ds.attrs = provenance(
         scenario,
