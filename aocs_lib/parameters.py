@@ -37,6 +37,7 @@ __all__ = [
     "PARAMETERS",
     "Parameter",
     "label",
+    "symbol",
 ]
 
 
@@ -203,3 +204,9 @@ def label(name: str) -> str:
     for anything else (so a figure never fails on a new column)."""
     p = INPUTS.get(name)
     return p.label if p is not None else name
+
+
+def symbol(name: str) -> str:
+    """Short symbol of a registered input (``"δφ₁"``); the name itself for anything else."""
+    p = INPUTS.get(name)
+    return p.symbol if p is not None else name

@@ -24,7 +24,7 @@ import pandas as pd
 import xarray as xr
 from scipy.stats import qmc
 
-from aocs_lib.parameters import PARAMETERS
+from aocs_lib.parameters import PARAMETERS, symbol
 
 __all__ = [
     "PARAMETER_NAMES",
@@ -206,8 +206,7 @@ class ParameterSpace:
     def title(self) -> str:
         """A heading for tables and figures: ``"6 parameters, δρ = 1.25"`` (the free count
         and each fixed parameter by its registry symbol)."""
-        fixed = [f"{PARAMETERS[n].symbol if n in PARAMETERS else n} = {v:g}"
-                 for n, v in self.fixed_values.items()]
+        fixed = [f"{symbol(n)} = {v:g}" for n, v in self.fixed_values.items()]
         return ", ".join([f"{self.dim} parameter{'s' if self.dim != 1 else ''}", *fixed])
 
     def bounds_of(self, name: str) -> tuple[float, float]:

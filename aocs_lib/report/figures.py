@@ -22,6 +22,7 @@ from matplotlib.figure import Figure
 from aocs_lib.methods.statistics import histogram_probabilities
 from aocs_lib.parameters import PARAMETERS
 from aocs_lib.parameters import label as param_label
+from aocs_lib.parameters import symbol as param_symbol
 
 __all__ = ["ensemble_boxplots", "fig7_histograms", "savefig", "tidy_members"]
 
@@ -48,9 +49,8 @@ def tidy_members(members: Mapping[str, xr.Dataset]) -> pd.DataFrame:
     for label, ds in members.items():
         psi, ok = _ok_psi(ds)
         cols = {"ensemble": label, "psi": psi, "ok": ok, "weight": 1.0 / max(psi.size, 1)}
-        dim = ds["psi"].dims[0] if ds["psi"].dims else None
         for name in PARAMETERS:
-            if name in ds and ds[name].dims == ds["psi"].dims and dim is not None:
+            if name in ds and ds[name].dims == ds["psi"].dims:
                 cols[name] = ds[name].to_numpy().astype(float)
         frames.append(pd.DataFrame(cols))
     out = pd.concat(frames, ignore_index=True)
@@ -76,25 +76,21 @@ def _boxes(ax, data, x, order):
     """P1 fig. 6's boxes: quartiles, median (red), whiskers at 1.5 IQR, outliers red ``+``."""
     with warnings.catch_warnings():  # seaborn 0.13.2 passes matplotlib 3.11's deprecated vert=
         warnings.simplefilter("ignore", MatplotlibDeprecationWarning)
-        _sns_boxplot(data, x, order, ax)
-
-
-def _sns_boxplot(data, x, order, ax):
-    sns.boxplot(
-        data=data,
-        x=x,
-        y="psi",
-        order=order,
-        whis=1.5,
-        color="tab:blue",
-        fill=True,
-        boxprops={"facecolor": "none", "edgecolor": "tab:blue"},
-        whiskerprops={"color": "k"},
-        capprops={"color": "k"},
-        medianprops={"color": "tab:red"},
-        flierprops=_FLIERS,
-        ax=ax,
-    )
+        sns.boxplot(
+            data=data,
+            x=x,
+            y="psi",
+            order=order,
+            whis=1.5,
+            color="tab:blue",
+            fill=True,
+            boxprops={"facecolor": "none", "edgecolor": "tab:blue"},
+            whiskerprops={"color": "k"},
+            capprops={"color": "k"},
+            medianprops={"color": "tab:red"},
+            flierprops=_FLIERS,
+            ax=ax,
+        )
 
 
 def ensemble_boxplots(
@@ -144,9 +140,12 @@ def ensemble_boxplots(
         ax_case, ax_rho = fig.subplots(1, 2, width_ratios=(len(labels), len(names)), sharey=True)
     _boxes(ax_case, ok, "ensemble", labels)
     _boxes(ax_rho, binned, "group", names)
-    symbol = param_label(group_by).split(" [")[0]
     ax_case.set(xlabel="", ylabel="ψ [deg]", title="by case")
-    ax_rho.set(xlabel=param_label(group_by), ylabel="", title=f"{labels[-1]}, grouped by {symbol}")
+    ax_rho.set(
+        xlabel=param_label(group_by),
+        ylabel="",
+        title=f"{labels[-1]}, grouped by {param_symbol(group_by)}",
+    )
     ax_case.set_label("by case")
     ax_rho.set_label("by drho")
     ax_rho.tick_params(axis="x", labelrotation=30)

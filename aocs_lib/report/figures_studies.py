@@ -15,14 +15,9 @@ import seaborn as sns
 import xarray as xr
 from matplotlib.figure import Figure
 
-from aocs_lib.parameters import PARAMETERS
+from aocs_lib.parameters import symbol
 
 __all__ = ["corner_effects", "pso_convergence", "search_benchmark", "spread_strips"]
-
-
-def _symbol(name: str) -> str:
-    p = PARAMETERS.get(name)
-    return p.symbol if p is not None else name
 
 
 def _heatmap(inter: pd.DataFrame, lim: float, ax) -> None:
@@ -63,7 +58,7 @@ def corner_effects(ds: xr.Dataset, upper_of: str = "drho") -> Figure:
     """
     fig = Figure(figsize=(13, 4.2), layout="constrained")
     ax_c, ax_m, ax_i = fig.subplots(1, 3, width_ratios=(2.2, 1.2, 1.5))
-    sym = _symbol(upper_of)
+    sym = symbol(upper_of)
     lower, upper = f"{sym} at its lower bound", f"{sym} at its upper bound"
     top = ds[upper_of].values == ds[upper_of].max().item()
     corners = pd.DataFrame(
@@ -87,7 +82,7 @@ def corner_effects(ds: xr.Dataset, upper_of: str = "drho") -> Figure:
     ax_c.set_label("corners")
     if "main_effect" in ds:
         names = [str(x) for x in ds["parameter"].values]
-        symbols = [_symbol(n) for n in names]
+        symbols = [symbol(n) for n in names]
         effects = pd.DataFrame({"parameter": symbols, "effect": ds["main_effect"].values})
         sns.barplot(data=effects, x="effect", y="parameter", color="tab:green", ax=ax_m)
         ax_m.axvline(0, color="k", lw=0.8)
