@@ -19,9 +19,11 @@ import io
 import math
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
+from aocs_lib.io import atomic_path, atomic_write_text
 from aocs_lib.parameters import CONTROL, PARAMETERS
 from aocs_lib.sim.scenario import Scenario, load_scenario
 from aocs_lib.sim.simulate import simulate
@@ -157,9 +159,14 @@ class Explorer:
         )
         return data
 
-    def save_png(self, path, dpi: int = 110) -> None:
-        """Write the current figure (for a static report)."""
-        self._fig.savefig(path, dpi=dpi)
+    def save_png(self, path, dpi: int = 110, caption: str = "") -> None:
+        """Write the current figure (for a static report); ``caption`` goes beside it as
+        ``<stem>.caption.txt``, which the report shows under the picture."""
+        path = Path(path)
+        with atomic_path(path) as tmp:
+            self._fig.savefig(tmp, dpi=dpi, format="png")
+        if caption:
+            atomic_write_text(path.with_suffix(".caption.txt"), caption.strip() + "\n")
 
 
 def explorer(scenario: Scenario | str | None = None, orbits: float = 1.0, update: bool = True):

@@ -193,10 +193,16 @@ def test_table5_takes_one_search_beside_p1s_swarms(tmp_path):
         coords={"case": cases},
     )
     search = xr.Dataset({**common, "n_iterations": ("case", [0, 0]),
-                         "n_evaluations": ("case", [300, 1000])}, coords={"case": cases})
+                         "n_evaluations": ("case", [300, 1000]),
+                         "best_so_far": (("case", "simulation"), [[1.0, 2.0], [1.0, 3.0]])},
+                        coords={"case": cases})
     write_netcdf(swarm, tmp_path / "worst_case.nc")
     write_netcdf(search, tmp_path / "worst_case-beyond_p1.nc")
     frame = R._table5(tmp_path).frame
+    six, seven = (p1.cases()[c].title for c in cases)  # columns by the cases' titles
     row = frame.loc["evaluations (all swarms or the search)"]
-    assert row[(cases[0], p1.VARIANT_LABELS["p1_methods"])] == 3144
-    assert row[(cases[1], p1.VARIANT_LABELS["beyond_p1"])] == 1000
+    assert row[(six, p1.VARIANT_LABELS["p1_methods"])] == 3144
+    assert row[(seven, p1.VARIANT_LABELS["beyond_p1"])] == 1000
+    # a search has no particles or iterations: blank, not the first population's size
+    assert frame.loc["particles", (six, p1.VARIANT_LABELS["beyond_p1"])] == R._NOT_A_SWARM
+    assert frame.loc["particles", (six, p1.VARIANT_LABELS["p1_methods"])] == 24

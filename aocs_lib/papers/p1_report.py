@@ -39,9 +39,11 @@ NOTES = {
     "draws for both cases. P1's δJ matrices here are those of real ±5° rotations.",
     "P1 table 5": "P1 counts evaluations as particles × iterations; ours include the initial "
     "swarm, particles × (iterations + 1). P1's methods run one swarm, as P1 did; beyond P1 "
-    "runs independent swarms and keeps the best.",
+    f"runs one search of {p1.profile('paper', 'beyond_p1').worst_case.method} under its budget "
+    "(docs/worst_case.md), which has no particles or iterations: only its simulations count.",
     "P1 table 6": "The worst case of one swarm with P1's settings (P1 methods) and of the "
-    "best of several swarms (beyond P1).",
+    f"budgeted {p1.profile('paper', 'beyond_p1').worst_case.method} search (beyond P1; its "
+    "best-known value over 20 seeds of every optimiser is in docs/worst_case.md).",
 }
 
 #: why a printed value lies outside the spread, by (table, quantity): the measurements
@@ -72,6 +74,9 @@ REASONS: dict[tuple[str, str], str] = {
 }
 
 _MATRIX = ("dJ", "J_pert")
+
+#: P1 table 5's swarm rows for a run that searched by another method
+_NOT_A_SWARM = "— (not a swarm)"
 
 
 def _rows() -> list[tuple[str, str, str]]:
@@ -266,7 +271,7 @@ def report_tables(results_dir) -> list[LaidTable]:
                 {"case": case},
                 fid,
             )
-        frame = pd.concat(parts, axis=1, names=["case", ""])
+        frame = pd.concat(_titled(parts), axis=1, names=["case", ""])
         tables.append(
             LaidTable(label, what, frame, NOTES[label], (f"{stem}.nc", f"{stem}-beyond_p1.nc"))
         )
@@ -275,6 +280,12 @@ def report_tables(results_dir) -> list[LaidTable]:
             if t5 is not None:
                 tables.append(t5)
     return sorted(tables, key=lambda t: int(t.label.split()[-1]))
+
+
+def _titled(parts: dict) -> dict:
+    """P1's cases by their titles ("6 parameters, δρ = 1.25"), not their keys."""
+    titles = {c: sp.title for c, sp in p1.cases().items()}
+    return {titles.get(c, c): frame for c, frame in parts.items()}
 
 
 def _table1() -> LaidTable:
@@ -359,6 +370,9 @@ def _table5(results_dir) -> LaidTable | None:
                     var_k = "n_evaluations"  # one search (e.g. cmaes_edges), not swarms
                 else:
                     var_k = var
+                if "simulation" in ds.dims and var_k != "n_evaluations":
+                    row[p1.VARIANT_LABELS[k]] = _NOT_A_SWARM  # no particles, no iterations
+                    continue
                 v = ds[var_k].sel(case=case)
                 row[p1.VARIANT_LABELS[k]] = float(v.sum() if "restart" in v.dims else v)
             row["P1 methods − P1"] = row[p1.VARIANT_LABELS["p1_methods"]] - row["P1"]
@@ -367,7 +381,7 @@ def _table5(results_dir) -> LaidTable | None:
     return LaidTable(
         "P1 table 5",
         "the swarm searches",
-        pd.concat(parts, axis=1),
+        pd.concat(_titled(parts), axis=1),
         NOTES["P1 table 5"],
         ("worst_case.nc", "worst_case-beyond_p1.nc"),
     )

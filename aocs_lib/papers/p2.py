@@ -403,7 +403,12 @@ NOTES = {
     "φ(t₀) = 0 solution with α in [0°, 90°] is marked †: its P2-form numbers are not a fit. "
     "ψ differences are wrapped to ±180°.",
     "P2 table 4": "Ours from the Euler model (beyond P2), which fits μ directly; P2 takes μ "
-    "from its formula μ = 1 − (ω_n/ω_y) ctg α_k, whose sign is that of −μ for I_x = I_z.",
+    "from its formula μ = 1 − (ω_n/ω_y) ctg α_k, whose sign is that of −μ for I_x = I_z. "
+    "P2's precession rate is the body rate |ω| = √(ω_x² + ω_y² + ω_z²) of its table 3 (the "
+    "rate at which Y circles ω in the body frame; on P2's printed ω it matches P2's rate to "
+    "0.01 °/s in four intervals of five, docs/fidelity.md), compared like for like; beside "
+    "it the rate of body Y about the angular momentum K in inertial space, |K|/I_x = "
+    "√(ω_n² + ((1 + μ) ω_y)²), about (1 + μ) times the body rate.",
 }
 
 
@@ -575,15 +580,24 @@ def _table4(ds, printed) -> pd.DataFrame:
     rows = {}
     for i, p in enumerate(printed):
         r = {}
+        # P2's rate is |ω| (precession_rate_candidates): compared like for like; ours, the
+        # inertial rate of Y about K, beside it
+        rate = (
+            "precession_rate_p2_definition"
+            if "precession_rate_p2_definition" in ds
+            else "precession_rate"
+        )
         for col, key, var, nd in (
             ("α_k [deg]", "alpha_k_deg", "alpha_k", 2),
-            ("precession rate [deg/s]", "precession_rate_deg_s", "precession_rate", 3),
+            ("precession rate, P2's |ω| [deg/s]", "precession_rate_deg_s", rate, 3),
             ("ε, angle K–Sun [deg]", "epsilon_deg", "epsilon", 1),
         ):
             o = float(ds[var].values[i])
             r[(col, "P2")] = f"{float(p[key]):g}"
             r[(col, "ours")] = _pm(o, None, nd)
             r[(col, "ours − P2")] = _diff(o, float(p[key]), nd)
+            if var == rate and rate != "precession_rate":
+                r[(col, "ours, Y about K")] = _pm(float(ds["precession_rate"].values[i]), None, nd)
         mu = float(ds["mu"].values[i]) if "mu" in ds else float(ds["mu_p2_formula"].values[i])
         mu_s = ds["mu_sigma"].values[i] if "mu_sigma" in ds else ds["mu_p2_formula_sigma"].values[i]
         r[("μ [1]", "P2")] = _pm(float(p["mu_mean"]), float(p["mu_sigma"]), 3)

@@ -19,6 +19,7 @@ import xarray as xr
 from matplotlib import MatplotlibDeprecationWarning
 from matplotlib.figure import Figure
 
+from aocs_lib.io import atomic_path
 from aocs_lib.methods.statistics import histogram_probabilities
 from aocs_lib.parameters import PARAMETERS
 from aocs_lib.parameters import label as param_label
@@ -277,6 +278,7 @@ def savefig(fig: Figure, path_stem: str | Path, dpi: int = 150) -> list[Path]:
     paths = []
     for ext in ("png", "svg"):
         path = stem.parent / f"{stem.name}.{ext}"
-        fig.savefig(path, dpi=dpi, metadata=None if ext == "png" else {"Date": None})
+        with atomic_path(path) as tmp:  # a reader never sees half a picture
+            fig.savefig(tmp, dpi=dpi, format=ext, metadata=None if ext == "png" else {"Date": None})
         paths.append(path)
     return paths
