@@ -129,6 +129,7 @@ def test_notebook_runs_at_quick_profile(nb, tmp_path):
             assert "git_revision" in ds.attrs and "created" in ds.attrs
             for var in ds.data_vars.values():
                 assert "units" in var.attrs and "long_name" in var.attrs, var.name
+                assert var.attrs["units"] != "mixed", f"{var.name}: a unit per parameter"
     for path in (tmp_path / "res").glob("*.nc"):  # coordinates labelled too, none scalar
         with xr.open_dataset(path, engine="h5netcdf") as ds:
             for c in ds.coords:

@@ -11,6 +11,8 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from aocs_lib.telemetry.fit import UNITS
+
 __all__ = [
     "frame_counts",
     "truth_table",
@@ -228,6 +230,14 @@ def combine_models(ds_const, ds_euler):
         combine_attrs="override",
     )
     both["model"].attrs.update(units="1", long_name="rotation model")
+    if "parameter_units" in both.coords:  # over the union of both models' parameters
+        both = both.assign_coords(
+            parameter_units=(
+                "parameter",
+                [UNITS[str(n)] for n in both["parameter"].values],
+                ds_euler["parameter_units"].attrs,
+            )
+        )
     # provenance of the later run; the per-model settings and times kept under their names
     attrs = dict(ds_euler.attrs)
     for key in ("model", "de_settings", "scenario", "created", "git_revision"):

@@ -32,7 +32,7 @@ import numpy as np
 import xarray as xr
 
 from aocs_lib.io import provenance
-from aocs_lib.telemetry.fit import DE_MUTATION, DE_RECOMBINATION
+from aocs_lib.telemetry.fit import DE_MUTATION, DE_RECOMBINATION, UNITS
 
 __all__ = [
     "IntervalResult",
@@ -114,9 +114,15 @@ def _index(n):
 
 
 def _parameters(names):
+    """The ``parameter`` coordinates, each parameter's unit beside it (``parameter_units``)."""
     return {
         "parameter": ("parameter", names, {"units": "1", "long_name": "parameter"}),
         "parameter_2": ("parameter_2", names, {"units": "1", "long_name": "parameter 2"}),
+        "parameter_units": (
+            "parameter",
+            [UNITS[n] for n in names],
+            {"units": "1", "long_name": "unit of each fitted parameter"},
+        ),
     }
 
 
@@ -219,12 +225,15 @@ def fit_variables(fits):
             "params": (
                 ("interval", "parameter"),
                 np.array([r.x for r in R]),
-                _a("mixed", "fitted b (deg/s, deg, 1)"),
+                _a("see parameter_units", "fitted b, each in its unit (parameter_units)"),
             ),
             "params_cov": (
                 ("interval", "parameter", "parameter_2"),
                 np.array([r.cov for r in R]),
-                _a("mixed", "Gauss-Newton covariance of params"),
+                _a(
+                    "see parameter_units",
+                    "Gauss-Newton covariance of params (the units of its row and column)",
+                ),
             ),
         },
         coords={**_index(len(fits)), "axis": AXES, **_parameters(names)},
