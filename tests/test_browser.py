@@ -189,6 +189,21 @@ def _saved(lab, name) -> list[dict]:
     return [c for c in cells if c["cell_type"] == "code"]
 
 
+def _answer_dialogs(page, seen: list[str]) -> None:
+    """Answer a modal dialog of the Lab with its default button (the kernel question:
+    "Select" the notebook's own kernel), recording its text in ``seen``; a modal left open
+    would swallow every click of the test."""
+    dialog = page.locator(".jp-Dialog")
+    if not dialog.count():
+        return
+    seen.append(" ".join(dialog.first.inner_text().split())[:200])
+    accept = dialog.first.locator("button.jp-mod-accept")
+    if accept.count():
+        accept.first.click()
+    else:
+        page.keyboard.press("Escape")
+
+
 def _open_and_run_all(browser, lab, name, errors, timeout_s=None):
     """Open ``name`` in the Lab, Run All Cells, and save until every code cell of the saved
     file has its execution count (the Lab renders only the cells in view, so the file,
@@ -199,13 +214,12 @@ def _open_and_run_all(browser, lab, name, errors, timeout_s=None):
     # reset: a fresh workspace, not the tabs of the notebooks opened before
     page.goto(f"{lab['url']}/lab/tree/{name}?reset&token={lab['token']}")
     page.locator(".jp-NotebookPanel .jp-Notebook .jp-Cell").first.wait_for()
-    choose = page.get_by_role("dialog").get_by_role("button", name="Select", exact=True)
+    dialogs: list[str] = []  # every dialog the Lab raised, for the failure message
     t0 = time.monotonic()  # the Lab may ask which kernel, even for the notebook's own
     while time.monotonic() - t0 < 15 and not page.locator(
         ".jp-Notebook-ExecutionIndicator[data-status='idle']"
     ).count():
-        if choose.count():
-            choose.click()
+        _answer_dialogs(page, dialogs)
         time.sleep(0.5)
     page.locator(".jp-Notebook-ExecutionIndicator[data-status='idle']").wait_for()
     deadline = time.monotonic() + timeout_s
@@ -220,6 +234,7 @@ def _open_and_run_all(browser, lab, name, errors, timeout_s=None):
             page.get_by_role("menuitem", name="Run All Cells", exact=True).click()
             started = time.monotonic()
         time.sleep(2.0)
+        _answer_dialogs(page, dialogs)  # under load the kernel question can come late
         page.locator(".jp-NotebookPanel").first.click(position={"x": 5, "y": 5})
         page.keyboard.press("Control+s")
         time.sleep(0.5)
@@ -232,7 +247,10 @@ def _open_and_run_all(browser, lab, name, errors, timeout_s=None):
         if time.monotonic() > deadline:
             shot = lab["root"] / f"{name}.timeout.png"
             page.screenshot(path=str(shot))
-            raise AssertionError(f"{name}: {done}/{len(code)} cells ran in {timeout_s} s ({shot})")
+            raise AssertionError(
+                f"{name}: {done}/{len(code)} cells ran in {timeout_s} s ({shot}); "
+                f"dialogs: {dialogs}"
+            )
 
 
 @pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.stem)
