@@ -5,11 +5,13 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import nbformat
 import numpy as np
 import pytest
 import xarray as xr
+from jupyter_core.paths import jupyter_runtime_dir
 
 from aocs_lib.io import atomic_path, atomic_write_text, open_netcdf, write_netcdf
 from aocs_lib.report.index import build_index, is_workbench_index
@@ -153,9 +155,13 @@ def test_a_batch_run_talks_to_its_kernel_over_ipc_not_open_tcp(tmp_path, dirs, c
     src = _notebook(tmp_path / "nb.ipynb")
     nb = nbformat.read(src, 4)
     nb.cells.append(nbformat.v4.new_code_cell(
-        "from ipykernel.kernelapp import IPKernelApp\nprint(IPKernelApp.instance().transport)"))
+        "from ipykernel.kernelapp import IPKernelApp\n"
+        "print(IPKernelApp.instance().transport, IPKernelApp.instance().ip)"))
     nbformat.write(nb, src)
     run_notebook(src, tmp_path / "out" / "nb.ipynb", **dirs)
     out = nbformat.read(tmp_path / "out" / "nb.ipynb", 4).cells[-1].outputs[0]["text"]
-    assert out.strip() == "ipc"
+    transport, ip = out.split()
+    assert transport == "ipc"
+    assert ip.startswith(jupyter_runtime_dir())  # the user's 0700 folder, not the cwd
+    assert not list(Path(jupyter_runtime_dir()).glob(Path(ip).name + "*"))  # removed after
     assert "without encryption" not in capfd.readouterr().err

@@ -44,17 +44,26 @@ PARTIAL_DIR = ".partial"
 
 def _kernel_manager_class():
     """The kernel manager of a batch run: on POSIX one that talks to its kernel over IPC
-    (Unix sockets in the Jupyter runtime folder, readable by this user only) instead of
-    unencrypted TCP on localhost, which any local process can listen to (and which the
-    kernel warns about on every run); elsewhere jupyter_client's own."""
+    (Unix sockets in the user's Jupyter runtime folder, mode 0700) instead of unencrypted
+    TCP on localhost, which any local process can listen to (and which the kernel warns
+    about on every run); elsewhere jupyter_client's own."""
     from jupyter_client.manager import KernelManager
 
     if os.name != "posix":
         return KernelManager
-    from traitlets import CaselessStrEnum
+    from jupyter_core.paths import jupyter_runtime_dir
+    from traitlets import CaselessStrEnum, default
 
     class IPCKernelManager(KernelManager):
         transport = CaselessStrEnum(["tcp", "ipc"], default_value="ipc", config=True)
+
+        @default("ip")
+        def _ip_default(self):
+            # sockets <ip>-1 .. -5, removed by the manager at shutdown; not in the cwd
+            folder = Path(jupyter_runtime_dir())
+            folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+            path = folder / f"aocs-kernel-{secrets.token_hex(6)}-ipc"
+            return str(path) if len(str(path)) < 100 else "kernel-ipc"  # AF_UNIX limit
 
     return IPCKernelManager
 
