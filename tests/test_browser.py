@@ -197,11 +197,27 @@ def _answer_dialogs(page, seen: list[str]) -> None:
     if not dialog.count():
         return
     seen.append(" ".join(dialog.first.inner_text().split())[:200])
+    print("JupyterLab dialog:", seen[-1])  # in the test's captured output
     accept = dialog.first.locator("button.jp-mod-accept")
     if accept.count():
         accept.first.click()
     else:
         page.keyboard.press("Escape")
+
+
+def _click_past_dialogs(page, target, seen: list[str], tries: int = 24) -> None:
+    """Click ``target``, answering any dialog the Lab raises meanwhile (it can come at any
+    moment: the kernel question late under load); a click a modal blocks is retried."""
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
+    for _ in range(tries):
+        _answer_dialogs(page, seen)
+        try:
+            target.click(position={"x": 5, "y": 5}, timeout=5000)
+            return
+        except PlaywrightTimeout:
+            continue
+    raise AssertionError(f"a dialog kept blocking the page: {seen}")
 
 
 def _open_and_run_all(browser, lab, name, errors, timeout_s=None):
@@ -234,8 +250,7 @@ def _open_and_run_all(browser, lab, name, errors, timeout_s=None):
             page.get_by_role("menuitem", name="Run All Cells", exact=True).click()
             started = time.monotonic()
         time.sleep(2.0)
-        _answer_dialogs(page, dialogs)  # under load the kernel question can come late
-        page.locator(".jp-NotebookPanel").first.click(position={"x": 5, "y": 5})
+        _click_past_dialogs(page, page.locator(".jp-NotebookPanel").first, dialogs)
         page.keyboard.press("Control+s")
         time.sleep(0.5)
         code = _saved(lab, name)
