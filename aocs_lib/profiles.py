@@ -42,14 +42,14 @@ class EnsembleSizes:
     """Statistical ensembles.
 
     ``n = None``: the Hoeffding/DKW size from the study's ``eps`` and ``p``;
-    ``n_timeseries`` members keep decimated time series (every ``timeseries_s``);
+    ``n_timeseries`` members are rerun with their time series at every RK4 step (the
+    check of the ECSS interpretations, :func:`aocs_lib.studies.ensembles.time_statistics`);
     ``sobol_n`` is the base size of the Sobol' design (``sobol_n * (d + 2)`` runs);
     ``chunk`` members per simulator call and per zarr chunk.
     """
 
     n: int | None
     n_timeseries: int
-    timeseries_s: float
     sobol_n: int
     chunk: int = 2048
 
@@ -137,7 +137,7 @@ PROFILES = MappingProxyType(
             nominal_duration_orbits=None,
             nominal_timeseries_s=20.0,
             design=DesignSizes(n_particles=24, max_iter=150),
-            ensemble=EnsembleSizes(n=None, n_timeseries=256, timeseries_s=60.0, sobol_n=512),
+            ensemble=EnsembleSizes(n=None, n_timeseries=256, sobol_n=512),
             worst_case=WorstCaseSizes(
                 MappingProxyType({}), max_iter=150, restarts=4, method="cmaes_edges", budget=1000
             ),
@@ -153,7 +153,7 @@ PROFILES = MappingProxyType(
             nominal_duration_orbits=2.0,
             nominal_timeseries_s=60.0,
             design=DesignSizes(n_particles=6, max_iter=5),
-            ensemble=EnsembleSizes(n=256, n_timeseries=32, timeseries_s=60.0, sobol_n=16),
+            ensemble=EnsembleSizes(n=256, n_timeseries=32, sobol_n=16),
             worst_case=WorstCaseSizes(
                 MappingProxyType({6: 8, 7: 8}),
                 max_iter=5,

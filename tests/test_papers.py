@@ -78,7 +78,7 @@ def test_table3_with_p1s_double_radian_angles_has_p1s_small_off_diagonals(tiny):
 
 def test_table4_per_case_beside_p1(tiny):
     summary, members = ensembles(
-        tiny, p1.cases(), sizes=EnsembleSizes(24, 0, 60.0, 0), seed=3, progress=False
+        tiny, p1.cases(), sizes=EnsembleSizes(24, 0, 0), seed=3, progress=False
     )
     summary = summary.merge(p1.table4(summary))
     for case in p1.CASES:

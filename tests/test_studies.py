@@ -22,8 +22,8 @@ TWO_CASES = {
     "face": ParameterSpace.default().fix(drho=1.25),
     "box": ParameterSpace.default(),
 }
-SMALL = EnsembleSizes(n=24, n_timeseries=8, timeseries_s=60.0, sobol_n=4)
-BARE = EnsembleSizes(n=4, n_timeseries=0, timeseries_s=60.0, sobol_n=0)
+SMALL = EnsembleSizes(n=24, n_timeseries=8, sobol_n=4)
+BARE = EnsembleSizes(n=4, n_timeseries=0, sobol_n=0)
 
 
 @pytest.fixture(scope="module")
@@ -117,7 +117,7 @@ def test_each_ensemble_statistic_can_be_called_alone(ens, tiny):
     for k in ("psi_median", "worst_psi", "probability", "wilks_quantile"):
         xr.testing.assert_equal(alone[k], summary[k])
     ecss, ts = ens_mod.time_statistics(
-        tiny, TWO_CASES["box"], 8, 3, 60.0, (5.0, 10.0, 20.0, 30.0, 40.0), progress=False
+        tiny, TWO_CASES["box"], 8, 3, (5.0, 10.0, 20.0, 30.0, 40.0), progress=False
     )
     xr.testing.assert_equal(ecss["ecss_mixed"], summary["ecss_mixed"])
     np.testing.assert_array_equal(ts["psi"].values, members["timeseries"]["psi"].values)
@@ -131,7 +131,7 @@ def test_ensembles_pass_eps_and_p_checks_through(tiny, kw):
 
 @pytest.mark.parametrize("n", [0, -1])
 def test_ensembles_refuse_sample_size_below_one(tiny, n):
-    sizes = EnsembleSizes(n=n, n_timeseries=0, timeseries_s=60.0, sobol_n=0)
+    sizes = EnsembleSizes(n=n, n_timeseries=0, sobol_n=0)
     with pytest.raises(ValueError, match="n = "):
         ensembles(tiny, sizes=sizes, progress=False)
 
@@ -166,7 +166,7 @@ def test_diverged_members_are_flagged_counted_and_shown(tiny):
     summary, members = ensembles(
         wild.replace(density_kg_m3=1e-3),
         TWO_CASES,
-        sizes=EnsembleSizes(6, 0, 60.0, 0),
+        sizes=EnsembleSizes(6, 0, 0),
         progress=False,
     )
     assert members["box"].sizes["member"] == 6

@@ -2,15 +2,16 @@
 
 Input: the simulator's ``xarray.Dataset`` with dimension ``member`` (or ``corner``), the
 parameter variables of :data:`aocs_lib.perturbations.PARAMETER_NAMES`, ``psi`` [deg]
-(worst relative attitude angle of a run), ``status`` (0 ok, 1 diverged, 2 lost tracking;
-:func:`aocs_lib.sim.simulate.simulate`) and optionally ``angles`` (member, time, axis)
-[deg] or ``angle_histogram`` (member, angle_bin).
+(worst relative attitude angle of a run), ``status`` (0 ok, 1 diverged, 2 lost tracking,
+3 step too coarse; :func:`aocs_lib.sim.simulate.simulate`) and optionally ``angles``
+(member, time, axis) [deg] or ``angle_histogram`` (member, angle_bin).
 
 Members that did not finish are never dropped silently. The rule used throughout:
 
 - tables (:func:`worst_member_table`) pick the maximum among ``status == 0`` members and
-  report ``n_diverged`` (status 1, or a non-finite ψ) and ``n_lost`` (status 2: the
-  attitude ran away from the reference) beside it; :func:`diverged_members` lists both;
+  report ``n_diverged`` (status 1, or a non-finite ψ), ``n_lost`` (status 2: the
+  attitude ran away from the reference) and ``n_coarse`` (status 3: the RK4 step is too
+  coarse for the member's loop) beside it; :func:`diverged_members` lists both;
 - probabilities (:func:`histogram_probabilities`, :func:`ecss_interpretations`,
   :func:`ecss_from_histograms`) divide by the total number of members and count a member
   that did not finish as *not* meeting any bound from where it stopped, i.e. as
@@ -39,6 +40,7 @@ from aocs_lib.methods.sampling import (
 )
 from aocs_lib.parameters import INERTIA_ERRORS, MISALIGNMENTS, PARAMETERS
 from aocs_lib.physics.spacecraft import perturbed_inertia
+from aocs_lib.sim.kernel import STATUS_COARSE, STATUS_LOST
 
 __all__ = [
     "box_stats",
@@ -73,15 +75,20 @@ def _ok_mask(ds: xr.Dataset) -> np.ndarray:
     return ok
 
 
-#: the status code of a member that lost tracking (:data:`aocs_lib.sim.kernel.STATUS_LOST`)
-STATUS_LOST = 2
+def _status_mask(ds: xr.Dataset, code: int) -> np.ndarray:
+    if "status" not in ds:
+        return np.zeros(ds["psi"].shape, dtype=bool)
+    return ds["status"].to_numpy() == code
 
 
 def _lost_mask(ds: xr.Dataset) -> np.ndarray:
     """True for members that lost tracking (``status == 2``)."""
-    if "status" not in ds:
-        return np.zeros(ds["psi"].shape, dtype=bool)
-    return ds["status"].to_numpy() == STATUS_LOST
+    return _status_mask(ds, STATUS_LOST)
+
+
+def _coarse_mask(ds: xr.Dataset) -> np.ndarray:
+    """True for members whose RK4 step is too coarse for their loop (``status == 3``)."""
+    return _status_mask(ds, STATUS_COARSE)
 
 
 def _require(ds: xr.Dataset, names) -> None:
@@ -107,9 +114,10 @@ def worst_member_table(ds: xr.Dataset, J_nominal) -> pd.Series:
         Index (quantity): ``member`` (the index along the member dimension), ``psi_deg``,
         ``drho``, ``dphi1_deg..dphi3_deg``, ``dJ11..dJ33``, ``dJ[i,j]`` (perturbation
         matrix, i, j = 1..3), ``J_pert[i,j]`` [kg m²], ``n_members``, ``n_diverged``,
-        ``n_lost``. The worst member is the argmax of ψ over members with
-        ``status == 0`` and finite ψ; members that diverged (status 1 or non-finite ψ)
-        or lost tracking (status 2) are counted in ``n_diverged`` and ``n_lost``
+        ``n_lost``, ``n_coarse``. The worst member is the argmax of ψ over members with
+        ``status == 0`` and finite ψ; members that diverged (status 1 or non-finite ψ),
+        lost tracking (status 2) or had too coarse a step (status 3) are counted in
+        ``n_diverged``, ``n_lost`` and ``n_coarse``
         (listed by :func:`diverged_members`) and never silently treated as the worst or
         dropped.
 
@@ -138,10 +146,11 @@ def worst_member_table(ds: xr.Dataset, J_nominal) -> pd.Series:
     out.update({n: values[n] for n in _DJ})
     out.update(_matrix_items("dJ", dJ))
     out.update(_matrix_items("J_pert", J_pert))
-    lost = _lost_mask(ds)
+    lost, coarse = _lost_mask(ds), _coarse_mask(ds)
     out["n_members"] = int(ok.size)
-    out["n_diverged"] = int((~ok & ~lost).sum())
+    out["n_diverged"] = int((~ok & ~lost & ~coarse).sum())
     out["n_lost"] = int(lost.sum())
+    out["n_coarse"] = int(coarse.sum())
     s = pd.Series(out, name="ours", dtype=object)
     s.index.name = "quantity"
     return s
@@ -153,7 +162,8 @@ def worst_member(ds: xr.Dataset, J_nominal) -> xr.Dataset:
     ``worst_member`` (index along the member dimension; -1 when no member converged),
     ``worst_psi`` [deg], ``worst_<parameter>`` for every registered parameter,
     ``worst_dJ`` and ``worst_J_pert`` [kg m^2] over (``axis``, ``axis_2``),
-    ``n_members``, ``n_diverged``, ``n_lost``. All NaN when no member converged.
+    ``n_members``, ``n_diverged``, ``n_lost``, ``n_coarse``. All NaN when no member
+    converged.
     """
     try:
         s = worst_member_table(ds, J_nominal)
@@ -192,16 +202,21 @@ def worst_member(ds: xr.Dataset, J_nominal) -> xr.Dataset:
             {"units": unit, "long_name": f"{what} of the worst member"},
         )
     out["n_members"] = ((), n, {"units": "1", "long_name": "members"})
-    lost = _lost_mask(ds)
+    lost, coarse = _lost_mask(ds), _coarse_mask(ds)
     out["n_diverged"] = (
         (),
-        int((~_ok_mask(ds) & ~lost).sum()),
+        int((~_ok_mask(ds) & ~lost & ~coarse).sum()),
         {"units": "1", "long_name": "members that diverged (kept; status 1 or non-finite psi)"},
     )
     out["n_lost"] = (
         (),
         int(lost.sum()),
         {"units": "1", "long_name": "members that lost tracking (kept; status 2)"},
+    )
+    out["n_coarse"] = (
+        (),
+        int(coarse.sum()),
+        {"units": "1", "long_name": "members whose RK4 step is too coarse (kept; status 3)"},
     )
     return out
 
@@ -213,7 +228,7 @@ def _matrix_items(prefix: str, m) -> dict[str, float]:
 
 def diverged_members(ds: xr.Dataset) -> pd.DataFrame:
     """Parameters, ψ and status of the members that did not converge: diverged (status 1
-    or ψ not finite) or lost tracking (status 2)."""
+    or ψ not finite), lost tracking (status 2) or too coarse a step (status 3)."""
     dim = _member_dim(ds)
     bad = ~_ok_mask(ds)
     cols = [n for n in (*PARAMETER_NAMES, "psi", "status") if n in ds]

@@ -221,6 +221,10 @@ def worst_values(ds: xr.Dataset, index: str | None = "worst_member") -> dict:
     out.update(_matrix_items("J_pert", ds["worst_J_pert"].values))
     out["n_members"] = int(ds["n_members"])
     out["n_diverged"] = int(ds["n_diverged"])
+    # rows after main 999be83's: members lost or with too coarse a step, where counted
+    for k in ("n_lost", "n_coarse"):
+        if k in ds:
+            out[k] = int(ds[k])
     if index is not None and out["member"] < 0:  # nothing converged: no worst member
         out = {k: (np.nan if k in paper_worst_values(_ANY) else v) for k, v in out.items()}
     return out

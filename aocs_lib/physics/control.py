@@ -16,6 +16,7 @@ from aocs_lib.physics.rotations import R1, R3, dcm_231, skew
 __all__ = [
     "allocate_dipole",
     "allocate_dipole_jit",
+    "closed_loop_eigenvalues",
     "reference_angles",
     "reference_frame",
     "saturate_dipole",
@@ -151,6 +152,39 @@ def tracking_torque(omega, D, w_T, w_T_dot, J, k_omega, k_d, M_grav, M_aero):
         - M_aero
     )
     return M, w_rel
+
+
+def closed_loop_eigenvalues(J, k_omega, k_d):
+    """Eigenvalues of the tracking loop linearised about the reference [1/s].
+
+    With the exact model the tracking law gives ``J w_rel' = -k_w w_rel - k_d S_d``
+    (:func:`tracking_torque`); for small angles ``theta`` of B relative to the tracked
+    frame, ``S_d = 2 theta`` and ``w_rel = theta'`` up to terms of the order of the
+    tracked frame's rate, so on the principal axes of ``J`` (moments ``J_i``) each axis is
+    ``J_i theta'' + k_w theta' + 2 k_d theta = 0``, with the roots
+    ``s = (-k_w +- sqrt(k_w^2 - 8 k_d J_i)) / (2 J_i)``.
+
+    Parameters
+    ----------
+    J : (..., 3, 3) array
+        Inertia the loop acts on (the truth J~) [kg m^2], symmetric positive definite.
+    k_omega, k_d : (...) arrays
+        Rate gain [N m s] and attitude gain [N m], >= 0.
+
+    Returns
+    -------
+    (..., 3, 2) complex array
+        Both roots for each principal axis [1/s].
+
+    References
+    ----------
+    P1 eq. (7) and the closed loop after it; docs/convergence.md ("Step too coarse").
+    """
+    moments = np.linalg.eigvalsh(np.asarray(J, dtype=float))  # (..., 3)
+    kw = np.asarray(k_omega, dtype=float)[..., None]
+    kd = np.asarray(k_d, dtype=float)[..., None]
+    root = np.sqrt((kw * kw - 8.0 * kd * moments).astype(complex))
+    return np.stack([(-kw + root) / (2.0 * moments), (-kw - root) / (2.0 * moments)], axis=-1)
 
 
 @scalar_jit

@@ -90,8 +90,9 @@ __all__ = [
 
 LANES = 8
 DIVERGED_RATE = 1.0  # [rad/s]; far beyond anything a 1 A m^2 torquer can spin up
-#: member status codes (``out.status``)
-STATUS_OK, STATUS_DIVERGED, STATUS_LOST = 0, 1, 2
+#: member status codes (``out.status``); the kernel sets 0-2, :func:`aocs_lib.sim.simulate.simulate`
+#: sets 3 for a member whose step is too coarse for its closed loop (:mod:`aocs_lib.sim.stability`)
+STATUS_OK, STATUS_DIVERGED, STATUS_LOST, STATUS_COARSE = 0, 1, 2, 3
 
 
 def _offsets(name, fields, start=0):

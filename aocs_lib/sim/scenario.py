@@ -511,6 +511,18 @@ class Scenario:
         return self.settle_s + self.settle_orbits * self.orbital_period_s
 
     @property
+    def settle_step(self) -> int:
+        """First RK4 step whose sample counts in ψ: ``ceil(settle_time_s / step_s)`` (a
+        window start on a step boundary counts that step)."""
+        return int(math.ceil(self.settle_time_s / self.step_s - 1e-9))
+
+    @property
+    def psi_samples(self) -> int:
+        """Samples of the error a full run counts in ψ (and in its histogram): the steps
+        ``settle_step .. n_steps``."""
+        return self.n_steps + 1 - self.settle_step
+
+    @property
     def inertia(self) -> np.ndarray:
         """Nominal inertia tensor (3, 3) [kg m^2]."""
         return np.array(self.inertia_kg_m2).reshape(3, 3)

@@ -43,6 +43,7 @@ from aocs_lib.physics.spacecraft import perturbed_inertia
 from aocs_lib.physics.torques import noise_realisation
 from aocs_lib.sim import kernel
 from aocs_lib.sim.scenario import Scenario
+from aocs_lib.sim.stability import step_too_coarse
 from aocs_lib.sim.track import Track, _scenario_key, build_track
 
 __all__ = [
@@ -92,7 +93,8 @@ DEFAULT_TIMESERIES = ("angles", "torque_ideal", "torque_magnetic", "omega_rel")
 #: what the ``status`` codes of :func:`simulate` mean
 STATUS_LONG_NAME = (
     "0 ok, 1 diverged (non-finite or |omega_i| >= 1 rad/s), 2 lost tracking (principal "
-    "angle of B relative to R beyond the scenario's lost_tracking_deg)"
+    "angle of B relative to R beyond the scenario's lost_tracking_deg), 3 RK4 step too "
+    "coarse for the member's closed loop (its psi is the integrator's, not the spacecraft's)"
 )
 _AXIS_LABELS = {
     "axis": (["1", "2", "3"], "body axis"),
@@ -452,7 +454,7 @@ def _run_kernel(
     stepping = kernel.Stepping(
         h=float(h),
         n_steps=int(scn.n_steps),
-        settle_step=int(math.ceil(scn.settle_time_s / h - 1e-9)),
+        settle_step=scn.settle_step,
         decimate=int(dec),
         hold=int(round(scn.disturbance_hold_s / h)),
         trace_lost=1.0 + 2.0 * math.cos(math.radians(scn.lost_tracking_deg)),
@@ -559,10 +561,12 @@ def simulate(
         samples of the error ``e(t) = max(|alpha|, |beta|, |gamma|)`` (2-3-1 angles of B
         relative to R) fell in each bin of this width [deg] (P1: 0.5), bins
         ``[lo, lo + w)`` from 0 to 180 deg (the last closed). The samples are those of
-        ``psi``: every RK4 step with ``t >= settle_s`` while the member is alive; a full
-        run has ``angle_histogram_samples`` of them (attr), a member that stopped
-        (status != 0) fewer. O(bins) memory per member, whatever the duration: the ECSS
-        temporal and mixed interpretations of a whole ensemble come from these
+        ``psi``: every RK4 step from :attr:`Scenario.settle_step` on (``t >=
+        settle_time_s``, i.e. ``settle_s`` plus ``settle_orbits`` periods) while the
+        member is alive; a full run has ``angle_histogram_samples`` of them (attr), a
+        member that stopped (status 1 or 2) fewer, one whose step is too coarse (status
+        3) none. O(bins) memory per member, whatever the duration: the ECSS temporal and
+        mixed interpretations of a whole ensemble come from these
         (:func:`aocs_lib.methods.statistics.ecss_from_histograms`).
     engine : {"cpu", "cuda"}
         ``"cpu"``: the numba kernel on the CPU cores (:mod:`aocs_lib.sim.kernel`);
@@ -573,14 +577,17 @@ def simulate(
     Returns
     -------
     xarray.Dataset
-        Dimension ``member``; ``psi`` [deg] = max over ``t >= settle_s`` of
-        ``max(|alpha|, |beta|, |gamma|)`` (docs/conventions.md §2.2) at every RK4 step,
-        per-axis maxima,
+        Dimension ``member``; ``psi`` [deg] = max over ``t >= settle_time_s``
+        (``settle_s`` + ``settle_orbits``) of ``max(|alpha|, |beta|, |gamma|)``
+        (docs/conventions.md §2.2) at every RK4 step, per-axis maxima,
         ``status``: 0 ok; 1 diverged (a non-finite state or ``|omega_i| >= 1 rad/s``; the
         sample where it is found is not counted); 2 lost tracking (the principal angle
         of B relative to R exceeded the scenario's ``lost_tracking_deg``, default 90:
         past it the tracking law's restoring torque ``2 k_d sin(theta)`` weakens as
-        the error grows, and a member there goes on to tumble). The angles cover the
+        the error grows, and a member there goes on to tumble); 3 step too coarse (the
+        RK4 step lies beyond the stability region of the member's closed loop, so its
+        integration is not to be trusted whatever it gave: :mod:`aocs_lib.sim.stability`;
+        its numbers are kept as computed). The angles cover the
         run until the member stopped (for status 2 including the sample of the loss);
         ``psi`` is NaN when no sample was counted (e.g. diverged at ``t = 0``). Treat
         only status 0 as a result (:func:`aocs_lib.studies.common.psi_or_nan`).
@@ -597,6 +604,9 @@ def simulate(
     mi = member_inputs(scn, p, track, seed)
     bins_deg = None if angle_histogram_deg is None else histogram_bins(angle_histogram_deg)
     out, dec = _run_kernel(scn, track, mi, timeseries, bins_deg, engine)
+    coarse = step_too_coarse(mi.J, mi.k_omega, mi.k_d, scn.step_s, scn.actuator)
+    out.status[coarse] = kernel.STATUS_COARSE  # whatever the kernel made of it: not physics
+    out.histogram[coarse] = 0  # no sample of such a member is within any bound
     M = len(p)
     deg = np.degrees(out.max_angles)
     seed_used = scn.seed if seed is None else int(seed)
@@ -626,16 +636,15 @@ def simulate(
             angle_bin=("angle_bin", bins_deg, {"units": "deg", "long_name": "lower bin edge"}),
             angle_bin_hi=("angle_bin", hi, {"units": "deg", "long_name": "upper bin edge"}),
         )
-        n_samples = scn.n_steps + 1 - int(math.ceil(scn.settle_s / scn.step_s - 1e-9))
         ds["angle_histogram"] = (
             ("member", "angle_bin"),
             out.histogram,
             {
                 "units": "1",
-                "long_name": "RK4 steps (t >= settle_s, member alive) with max(|alpha|, "
+                "long_name": "RK4 steps (t >= settle_time_s, member alive) with max(|alpha|, "
                 "|beta|, |gamma|) of B relative to R in [angle_bin, angle_bin_hi)",
                 "angle_histogram_deg": w,
-                "angle_histogram_samples": int(n_samples),
+                "angle_histogram_samples": int(scn.psi_samples),
             },
         )
     if return_final:

@@ -28,8 +28,9 @@ def psi_or_nan(ds: xr.Dataset) -> np.ndarray:
 
     A member that diverged (status 1) or lost tracking (status 2: its attitude ran away
     from the reference, see :func:`aocs_lib.sim.simulate.simulate`) has a ψ that covers
-    the run only up to where it stopped; tables, histograms and the particle swarm take
-    it as NaN and count it (``n_diverged``, ``n_lost`` of
+    the run only up to where it stopped, and one whose RK4 step is too coarse for its loop
+    (status 3) a ψ of the integrator; tables, histograms and every search take it as NaN
+    and count it (``n_diverged``, ``n_lost``, ``n_coarse`` of
     :func:`aocs_lib.methods.statistics.worst_member`; the swarm's ``n_nonfinite``).
     """
     return np.where(ds["status"].values == 0, ds["psi"].values, np.nan)

@@ -320,6 +320,7 @@ def linearisation_scenario(scenario: Scenario) -> Scenario:
     return scenario.replace(
         duration_orbits=1.0,
         settle_s=0.0,
+        settle_orbits=0.0,  # psi_unperturbed over the whole orbit the monodromy covers
         truth_field="dipole",
         measured_field="design",
         random_torque=False,

@@ -27,12 +27,14 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from aocs_lib.checks import agree
 from aocs_lib.io import provenance
 from aocs_lib.methods import ensemble, statistics
 from aocs_lib.methods.sampling import ParameterSpace, hoeffding_sample_size
 from aocs_lib.parameters import PARAMETERS
 from aocs_lib.profiles import EnsembleSizes
 from aocs_lib.profiles import profile as get_profile
+from aocs_lib.sim.kernel import STATUS_COARSE
 from aocs_lib.sim.scenario import Scenario
 from aocs_lib.sim.simulate import simulate
 from aocs_lib.studies.common import psi_or_nan
@@ -209,12 +211,56 @@ def summarize(
     return summary
 
 
+#: the series form counts ``e <= xi``, the histogram form ``e < xi``, and they compute the
+#: error differently (atan2 of a sample, against a cross product with a bin edge): on the
+#: same samples they may differ only by samples within this of a bound xi [deg]
+ECSS_EDGE_DEG = 1e-9
+#: the time-series members' series, kernel buffer included, stay below this per chunk
+#: [bytes] (a 6-orbit run at a 2 s step is 2.6 MB per member)
+SERIES_CHUNK_BYTES = 512 * 2**20
+
+
+def _series_chunk(scenario: Scenario, chunk: int) -> int:
+    """Members per simulator call for series at every RK4 step, bounded in memory."""
+    from aocs_lib.sim import kernel
+
+    per_member = (scenario.n_steps + 1) * (kernel.N_SERIES + 12) * 8
+    lanes = kernel.LANES
+    return int(max(lanes, min(chunk, SERIES_CHUNK_BYTES // per_member // lanes * lanes)))
+
+
+def _check_ecss_forms(series, check, err, status, xi, n_samples) -> float:
+    """Assert the series and histogram forms of the same samples agree (see
+    :func:`time_statistics`); returns the largest difference."""
+    from aocs_lib.sim.kernel import STATUS_DIVERGED
+
+    # per member and xi: samples the two forms may count differently
+    near = (np.abs(err[:, :, None] - xi[None, None, :]) <= ECSS_EDGE_DEG).sum(axis=1)
+    near = near + (status == STATUS_DIVERGED)[:, None]  # the sample where it diverged
+    per_member = near / n_samples
+    allowed = {
+        "temporal_fraction": per_member,
+        "temporal_min": per_member.max(axis=0),
+        "temporal_mean": per_member.mean(axis=0),
+        "mixed": per_member.mean(axis=0),
+        "ensemble": (near > 0).mean(axis=0),
+    }
+    why = (
+        f"samples within {ECSS_EDGE_DEG:g} deg of xi, or where a member diverged, may count "
+        "differently"
+    )
+    return max(
+        agree(f"ECSS {k} at xi = {xi.tolist()} deg, time series vs histograms of the same "
+              "samples", series[k].values, check[k].values, tol + 1e-12, why=why)
+        for k, tol in allowed.items()
+    )
+
+
 def time_statistics(
     scenario: Scenario,
     space: ParameterSpace,
     n: int,
     seed: int,
-    timeseries_s: float,
     xi_deg: Sequence[float],
     *,
     members: xr.Dataset | None = None,
@@ -228,12 +274,14 @@ def time_statistics(
     step (``angle_histogram``, stored by :func:`aocs_lib.methods.ensemble.run`; O(bins)
     per member: 26 492 members at 0.5 deg bins take 38 MB, their time series at every 2 s
     step ~70 GB). The check: the first ``n`` members of the same ensemble (same space
-    and seed, so the same draws) are run again with time series decimated to
-    ``timeseries_s``; the interpretations from those series after ``settle_s``
-    (:func:`~aocs_lib.methods.statistics.ecss_interpretations`, the former method) and
-    from the same members' histograms
-    (:func:`~aocs_lib.methods.statistics.ecss_from_histograms`) must agree to the
-    sampling of the series.
+    and seed, so the same draws) are run again with their time series at every RK4 step;
+    the interpretations from those series inside the ψ window (every step from
+    :attr:`~aocs_lib.sim.scenario.Scenario.settle_step` on;
+    :func:`~aocs_lib.methods.statistics.ecss_interpretations`) and from the same members'
+    histograms (:func:`~aocs_lib.methods.statistics.ecss_from_histograms`) count the same
+    samples, so they must be equal up to samples within :data:`ECSS_EDGE_DEG` of a ξ and
+    the sample at which a member diverged; anything more raises
+    :class:`~aocs_lib.checks.CrossCheckError`.
 
     Parameters
     ----------
@@ -247,25 +295,38 @@ def time_statistics(
         ``ecss_temporal_mean``, ``ecss_mixed`` (the whole ensemble, from histograms);
         ``ecss_series_*`` (the ``n`` members from their series) and ``ecss_check_*`` (the
         same members from their histograms); attrs ``n_ecss`` (members behind
-        ``ecss_*``), ``n_timeseries``, ``timeseries_s``, ``ecss_check_max_abs_diff``
-        (largest difference between ``ecss_series_*`` and ``ecss_check_*``).
+        ``ecss_*``), ``n_timeseries``, ``ecss_check_max_abs_diff`` (largest difference
+        between ``ecss_series_*`` and ``ecss_check_*``, asserted).
     members : the time-series members (``angles`` over member, time, angle)
+
+    Raises
+    ------
+    CrossCheckError
+        The two forms differ by more than the samples on a bound explain.
     """
+    h = scenario.step_s
     ts = ensemble.run(
         scenario,
         space,
         n,
         seed,
-        timeseries=timeseries_s,
-        chunk=chunk,
+        timeseries=h,
+        chunk=_series_chunk(scenario, chunk),
         client=client,
         progress=progress,
     ).load()
     xi = np.asarray(xi_deg, dtype=float)
     keys = ("ensemble", "temporal_min", "temporal_mean", "mixed")
-    window = ts["angles"].where(ts["time"] >= scenario.settle_s, drop=True)  # as psi's
+    status = ts["status"].values
+    window = ts["angles"].isel(time=slice(scenario.settle_step, None))  # psi's samples
+    # a member whose step is too coarse meets no bound (its histogram is empty)
+    window = window.where(xr.DataArray(status != STATUS_COARSE, dims="member"))
     series = statistics.ecss_interpretations(window, xi)
     check = statistics.ecss_from_histograms(ts["angle_histogram"], xi)
+    err = np.abs(window).max("angle", skipna=False).transpose("member", "time").values
+    diff = _check_ecss_forms(
+        series, check, np.where(np.isfinite(err), err, np.inf), status, xi, scenario.psi_samples
+    )
     if members is None or "angle_histogram" not in members:
         whole = check
     else:
@@ -277,17 +338,16 @@ def time_statistics(
         out[f"ecss_{k}"].attrs["long_name"] += f", all {n_whole} members"
         out[f"ecss_series_{k}"] = series[k]
         out[f"ecss_series_{k}"].attrs["long_name"] += (
-            f" (the first {int(n)} members, time series every {timeseries_s:g} s)"
+            f" (the first {int(n)} members, time series at every {h:g} s RK4 step)"
         )
         out[f"ecss_check_{k}"] = check[k]
         out[f"ecss_check_{k}"].attrs["long_name"] += f" (the same {int(n)} members)"
     out["xi"].attrs.update(units="deg", long_name="attitude requirement xi")
-    diff = max(float(np.max(np.abs(series[k].values - check[k].values))) for k in keys)
     out.attrs = {
         "n_ecss": n_whole,
         "ecss_source": "histograms of the error at every RK4 step (angle_histogram)",
         "n_timeseries": int(n),
-        "timeseries_s": float(timeseries_s),
+        "timeseries_s": float(h),
         "ecss_check_max_abs_diff": diff,
     }
     return out, ts
@@ -402,7 +462,6 @@ def ensembles(
             cases[last],
             sizes.n_timeseries,
             seed,
-            sizes.timeseries_s,
             xi_deg,
             members=members[last],
             chunk=sizes.chunk,
@@ -411,10 +470,12 @@ def ensembles(
         )
         members["timeseries"] = ts
         summary = xr.merge([summary, ecss], combine_attrs="override")
-        check = np.array_equal(
-            ts["psi"].values, members[last]["psi"].values[: min(sizes.n_timeseries, n)]
-        )
-        attrs.update(ecss.attrs, timeseries_case=last, timeseries_psi_matches_ensemble=int(check))
+        # the same members, the same kernel, in this process: the same bits
+        m = min(sizes.n_timeseries, n)
+        agree("psi of the time-series members against the same members of the ensemble",
+              ts["psi"].values[:m], members[last]["psi"].values[:m], 0.0,
+              why="one process recomputing the same members")
+        attrs.update(ecss.attrs, timeseries_case=last, timeseries_psi_matches_ensemble=1)
     if sizes.sobol_n:
         sob = sensitivity(scenario, cases[last], sizes.sobol_n, sobol_seed)
         summary = xr.merge([summary, sob], combine_attrs="override")
