@@ -12,7 +12,8 @@ it may move)::
 
 Scenario and simulation
     :class:`Scenario`, :func:`load_scenario`, :func:`apply_design`, :func:`simulate`,
-    :data:`PARAMETERS` (the registry of uncertain parameters), :func:`profile`.
+    :data:`PARAMETERS` (the registry of uncertain parameters), :func:`profile`,
+    :func:`resolve_step` (the converged RK4 step of a scenario with ``step_s = "auto"``).
 Sampling and sizes
     :class:`ParameterSpace`, :func:`hoeffding_sample_size`, :func:`dkw_epsilon`,
     :func:`run_ensemble`, :mod:`pso` (``pso.minimize``, ``pso.maximize``).
@@ -37,6 +38,7 @@ from aocs_lib.parameters import PARAMETERS
 from aocs_lib.physics.rotations import angles_231, dcm_231
 from aocs_lib.physics.spacecraft import perturbed_inertia
 from aocs_lib.profiles import profile
+from aocs_lib.sim.convergence import resolve_step
 from aocs_lib.sim.scenario import Scenario, apply_design, load_scenario
 from aocs_lib.sim.simulate import simulate
 from aocs_lib.studies.corners import corner_sweep
@@ -68,6 +70,7 @@ __all__ = [
     "read_frames",
     "read_tles",
     "reconstruct",
+    "resolve_step",
     "run_ensemble",
     "simulate",
     "worst_case",

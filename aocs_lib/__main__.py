@@ -113,6 +113,11 @@ def cmd_study(a) -> int:
         expected=expected,
         title=f"{_run_name(scn)}: aocs-workbench study ({a.profile} profile)",
     )
+    from aocs_lib.report.index import results_summary
+
+    print("headline results (each psi with its estimated RK4 step error):")
+    for line in results_summary(results_dir):
+        print("  " + line)
     print(f"report written to {out} ({time.perf_counter() - t0:.0f} s in all)")
     return 0
 

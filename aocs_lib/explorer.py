@@ -25,6 +25,7 @@ import numpy as np
 
 from aocs_lib.io import atomic_path, atomic_write_text
 from aocs_lib.parameters import CONTROL, PARAMETERS
+from aocs_lib.sim.convergence import resolve_step
 from aocs_lib.sim.scenario import Scenario, load_scenario
 from aocs_lib.sim.simulate import simulate
 
@@ -56,6 +57,7 @@ def run_member(scenario: Scenario, values: dict):
     ``k_d``) and return ``(psi_deg, dataset)``; the Dataset has ``angles`` (time, angle).
     """
     params = {k: [float(v)] for k, v in values.items()} or None  # None: nominal member
+    scenario = resolve_step(scenario)  # an "auto" step: the converged one (cached)
     ds = simulate(scenario, params, timeseries=_timeseries_step(scenario))
     return float(ds["psi"][0]), ds.isel(member=0)
 

@@ -76,7 +76,8 @@ def git_revision() -> str:
 
 def provenance(scenario=None, **extra) -> dict:
     """Provenance attrs of docs/conventions.md §5: package version, git revision, created (UTC), and
-    the scenario (JSON and digest) when given a :class:`~aocs_lib.scenario.Scenario`
+    the scenario (JSON, digest, and how an ``"auto"`` step was chosen) when given a
+    :class:`~aocs_lib.scenario.Scenario`
     (any other value, e.g. a JSON string, is stored as it is); ``extra`` (seed,
     sampler, ...) is added with non-numeric values as strings, ``None`` values left out.
     """
@@ -91,6 +92,8 @@ def provenance(scenario=None, **extra) -> dict:
     if hasattr(scenario, "to_json"):
         attrs["scenario"] = scenario.to_json()
         attrs["scenario_digest"] = scenario.digest()
+        if getattr(scenario, "step_origin", ""):  # how an "auto" step was chosen
+            attrs["step_origin"] = scenario.step_origin
     elif scenario is not None:
         attrs["scenario"] = str(scenario)
     attrs.update(

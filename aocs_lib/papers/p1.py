@@ -40,7 +40,6 @@ __all__ = [
     "cases",
     "corner_cases",
     "ensemble_max_deg",
-    "hold_aligned",
     "nominal_psi_deg",
     "profile",
     "reference",
@@ -73,7 +72,9 @@ TABLE3_ANGLE_BOUND_DEG = 0.0873
 TABLES = tuple(f"P1 table {i}" for i in (1, 2, 3, 4, 5, 6))
 FIGURES = tuple(f"P1 fig. {i}" for i in (3, 4, 5, 6, 7))
 
-_TABLE_UNITS = "per row: psi_deg, dphi*_deg in deg; J_pert[i,j] in kg m^2; others 1"
+_TABLE_UNITS = (
+    "per row: psi_deg, psi_step_error_deg, dphi*_deg in deg; J_pert[i,j] in kg m^2; others 1"
+)
 
 
 def reference() -> dict:
@@ -127,18 +128,6 @@ def worst_case_found() -> dict[str, tuple[int, float]]:
 def case_of(space_: ParameterSpace) -> str:
     """``"six_params"`` when δρ is fixed, else ``"seven_params"``."""
     return "six_params" if "drho" in space_.fixed_values else "seven_params"
-
-
-def hold_aligned(scenario):
-    """``scenario`` at the RK4 step of its random-torque hold (``disturbance_hold_s``).
-
-    On P1's scenario this step converges ψ to 0.01° like the file's step (docs/convergence.md:
-    max |Δψ| 4.8e-4° against a 0.5 s step over 48 corners and interior points, 6 orbits) at
-    a fifth of the steps. The studies of several hundred thousand runs (the spread over P1's
-    open inputs, the search benchmark) use it; their runs say so (``step_s`` in every
-    scenario attribute they write).
-    """
-    return scenario.replace(step_s=scenario.disturbance_hold_s)
 
 
 def profile(name, variant: str | None = None) -> Profile:
@@ -225,6 +214,8 @@ def worst_values(ds: xr.Dataset, index: str | None = "worst_member") -> dict:
     for k in ("n_lost", "n_coarse"):
         if k in ds:
             out[k] = int(ds[k])
+    if "worst_psi_step_error_deg" in ds:  # the worst psi's own integration error
+        out["psi_step_error_deg"] = float(ds["worst_psi_step_error_deg"])
     if index is not None and out["member"] < 0:  # nothing converged: no worst member
         out = {k: (np.nan if k in paper_worst_values(_ANY) else v) for k, v in out.items()}
     return out

@@ -349,7 +349,7 @@ class DatasetInfo:
     comparisons: list  # (label, variable, ours, paper)
     complete: bool = True
     detail: str = ""
-    headlines: list = field(default_factory=list)  # (variable, long_name, units, {coord: value})
+    headlines: list = field(default_factory=list)  # Headline rows
 
 
 #: the results a reader looks for first, where a Dataset has them
@@ -358,27 +358,81 @@ HEADLINES = (
     "k_d",
     "phi",
     "max_abs_multiplier",
+    "psi",
     "psi_nominal",
     "worst_psi",
     "psi_median",
     "psi_max",
     "psi_worst",
 )
+#: the variable holding a psi headline's estimated RK4 step error (the studies write them,
+#: :func:`aocs_lib.studies.common.step_check`)
+STEP_ERROR_OF = {
+    "psi": "psi_step_error_deg",
+    "psi_nominal": "psi_nominal_step_error_deg",
+    "worst_psi": "worst_psi_step_error_deg",
+    "psi_max": "worst_psi_step_error_deg",
+    "psi_median": "median_psi_step_error_deg",
+    "psi_worst": "worst_psi_step_error_deg",
+}
 
 
-def _headlines(ds) -> list:
+@dataclass(frozen=True)
+class Headline:
+    """One headline value of a results Dataset, with its step error where it has one."""
+
+    variable: str
+    long_name: str
+    units: str
+    case: str
+    value: float
+    step_error: float | None = None  # [deg], estimated RK4 step error
+    tolerance: float | None = None  # [deg], the scenario's psi_tolerance_deg
+
+    def text(self) -> str:
+        """``worst psi (seven_params): 49.65 deg, RK4 step error 3.1e-04 deg``."""
+        case = f" ({self.case})" if self.case else ""
+        out = f"{self.long_name or self.variable}{case}: {_fmt(self.value)} {self.units}"
+        if self.step_error is not None:
+            out += f", RK4 step error {self.step_error:.2g} deg"
+            if self.tolerance is not None and self.step_error > self.tolerance:
+                out += f" (ABOVE the tolerance {self.tolerance:g} deg)"
+        return out
+
+
+def headline_rows(ds) -> list[Headline]:
+    """The :data:`HEADLINES` of ``ds`` (scalars or small 1-D variables), each with its step
+    error (:data:`STEP_ERROR_OF`) where the Dataset has one."""
     out = []
+    tol = ds.attrs.get("psi_tolerance_deg")
     for k in HEADLINES:
         if k not in ds.data_vars or ds[k].ndim > 1 or ds[k].size > 16:
             continue
         v = ds[k]
-        if v.ndim == 0:
-            values = {"": float(v.values)}
-        else:
-            dim = v.dims[0]
-            values = {str(c): float(x) for c, x in zip(ds[dim].values, v.values, strict=True)}
-        out.append((k, v.attrs.get("long_name", ""), v.attrs.get("units", ""), values))
+        e = STEP_ERROR_OF.get(k)
+        err = ds[e] if e in ds.data_vars and ds[e].dims == v.dims else None
+        cases = [""] if v.ndim == 0 else [str(c) for c in ds[v.dims[0]].values]
+        values = np.ravel(v.values)
+        errs = np.ravel(err.values) if err is not None else [None] * len(cases)
+        for case, x, ex in zip(cases, values, errs, strict=True):
+            out.append(Headline(
+                k, v.attrs.get("long_name", ""), v.attrs.get("units", ""), case, float(x),
+                None if ex is None or not np.isfinite(ex) else float(ex),
+                None if tol is None else float(tol),
+            ))
     return out
+
+
+def results_summary(results_dir) -> list[str]:
+    """One line per headline of every results Dataset in ``results_dir`` (what
+    ``python -m aocs_lib study`` prints)."""
+    lines = []
+    for d in _collect_datasets(Path(results_dir)):
+        if not d.complete or not d.headlines:
+            continue
+        lines.append(f"{d.name}:")
+        lines += [f"  {h.text()}" for h in d.headlines]
+    return lines
 
 
 def _as_list(x):
@@ -439,7 +493,7 @@ def _dataset_info(path: Path) -> DatasetInfo:
                         _as_list(v.attrs["paper_value"]),
                     )
                 )
-        heads = _headlines(ds) if path.suffix == ".nc" else []
+        heads = headline_rows(ds) if path.suffix == ".nc" else []
         return DatasetInfo(
             path.name, dict(ds.attrs), dict(ds.sizes), variables, comps, complete, detail, heads
         )
@@ -752,15 +806,21 @@ def build_index(
     else:
         h.append(
             "<table><tr><th>Dataset</th><th>quantity</th><th>case</th><th>value</th>"
-            "<th>units</th></tr>"
+            "<th>units</th><th>RK4 step error [deg]</th></tr>"
         )
-        for d, (k, long_name, units, values) in heads:
-            for case, value in values.items():
-                h.append(
-                    f"<tr><td>{html.escape(d.name)}</td><td title='{html.escape(k)}'>"
-                    f"{html.escape(long_name or k)}</td><td>{html.escape(case)}</td>"
-                    f"<td>{_fmt(value)}</td><td>{html.escape(units)}</td></tr>"
+        for d, r in heads:
+            if r.step_error is None:
+                err = ""
+            else:
+                above = r.tolerance is not None and r.step_error > r.tolerance
+                err = f"{r.step_error:.2g}" + (
+                    f" <b>(above the tolerance {r.tolerance:g})</b>" if above else ""
                 )
+            h.append(
+                f"<tr><td>{html.escape(d.name)}</td><td title='{html.escape(r.variable)}'>"
+                f"{html.escape(r.long_name or r.variable)}</td><td>{html.escape(r.case)}</td>"
+                f"<td>{_fmt(r.value)}</td><td>{html.escape(r.units)}</td><td>{err}</td></tr>"
+            )
         h.append("</table>")
 
     # tables

@@ -31,10 +31,12 @@ from aocs_lib.io import data_path
 from aocs_lib.physics.orbit import EPS_J2_EARTH, MU_EARTH, R_EARTH
 
 __all__ = [
+    "AUTO_STEP",
     "DESIGN_INDEPENDENT",
     "DesignMissingError",
     "REQUIRED",
     "Scenario",
+    "StepUnresolvedError",
     "apply_design",
     "design_path",
     "load_scenario",
@@ -61,6 +63,7 @@ DESIGN_INDEPENDENT = frozenset(
         "variant",
         "duration_orbits",
         "step_s",
+        "psi_tolerance_deg",
         "settle_s",
         "settle_orbits",
         "truth_field",
@@ -87,6 +90,16 @@ DESIGN_INDEPENDENT = frozenset(
 
 class DesignMissingError(RuntimeError):
     """A scenario that flies a design (``reference = "design"``) has none applied."""
+
+
+#: ``step_s = "auto"``: the step is the largest that meets ``psi_tolerance_deg``
+#: (:func:`aocs_lib.sim.convergence.resolve_step`, which :func:`~aocs_lib.sim.simulate.simulate`
+#: and the studies call)
+AUTO_STEP = "auto"
+
+
+class StepUnresolvedError(ValueError):
+    """A quantity that needs the step was asked of a scenario with ``step_s = "auto"``."""
 
 
 #: switches: TOML booleans (``true``/``false``), never strings or numbers
@@ -159,7 +172,9 @@ def _checked_types(scn) -> None:
         if not isinstance(v, str):
             quoted = f' (write {k} = "{v.isoformat()}")' if hasattr(v, "isoformat") else ""
             raise ValueError(f"{k} = {v!r} is {_kind(v)}; expected a string{quoted}")
-    skip = {*BOOL_FIELDS, *INT_FIELDS, *STR_FIELDS, *_CHOICES, "source"}
+    skip = {*BOOL_FIELDS, *INT_FIELDS, *STR_FIELDS, *_CHOICES, "source", "step_origin"}
+    if scn.step_s == AUTO_STEP:
+        skip.add("step_s")
     for f in dataclasses.fields(scn):
         v = getattr(scn, f.name)
         if f.name in skip or isinstance(f.default, tuple) or f.name in _TUPLE_FIELDS:
@@ -246,7 +261,13 @@ class Scenario:
     mu_m3_s2, earth_radius_m : gravitational parameter and equatorial radius of the Earth
         (default WGS-84), used by the orbit, the gravity gradient (truth and the
         controller's model) and the altitude; ``eps_j2_m5_s2`` is given on its own.
-    duration_orbits, step_s : run length [orbital periods], RK4 step [s].
+    duration_orbits, step_s : run length [orbital periods], RK4 step [s] or ``"auto"``: the
+        largest of ``disturbance_hold_s / 2**k`` whose ψ step error on the nominal member
+        and the worst corners is at most ``psi_tolerance_deg``
+        (:func:`aocs_lib.sim.convergence.converged_step`; the default).
+    psi_tolerance_deg : the integration error of ψ a study accepts [deg] (default 0.01, the
+        criterion of docs/convergence.md): every study estimates the step error of the ψ
+        it reports and warns, naming a step that meets it, when above.
     settle_s, settle_orbits : start of the psi window [s] and [orbital periods]; they
         add (:attr:`settle_time_s`). ψ is the worst angle after it (the steady state).
     inertia_kg_m2 : principal (nominal) inertia, 3 values or a 3x3 tensor (row-major 9).
@@ -306,7 +327,8 @@ class Scenario:
     mu_m3_s2: float = MU_EARTH
     earth_radius_m: float = R_EARTH
     duration_orbits: float = 1.0
-    step_s: float = 2.0
+    step_s: float | str = AUTO_STEP
+    psi_tolerance_deg: float = 0.01
     settle_s: float = 0.0
     settle_orbits: float = 0.0
     mass_kg: float = 8.0
@@ -346,6 +368,9 @@ class Scenario:
     lost_tracking_deg: float = 90.0
     #: where the scenario was read from (not part of its identity)
     source: str = field(default="", compare=False, repr=False)
+    #: how an ``"auto"`` step was chosen (:func:`aocs_lib.sim.convergence.resolve_step`;
+    #: not part of the identity, dropped when ``step_s`` is replaced)
+    step_origin: str = field(default="", compare=False, repr=False)
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
@@ -397,10 +422,13 @@ class Scenario:
         for k, allowed in _CHOICES.items():
             if getattr(self, k) not in allowed:
                 raise ValueError(f"{k} = {getattr(self, k)!r}; expected one of {allowed}")
+        if isinstance(self.step_s, str) and self.step_s != AUTO_STEP:
+            raise ValueError(f"step_s = {self.step_s!r}; expected a step [s] > 0 or 'auto'")
         positive = (
             "altitude_km",
             "duration_orbits",
-            "step_s",
+            *(() if self.step_s == AUTO_STEP else ("step_s",)),
+            "psi_tolerance_deg",
             "mass_kg",
             "dipole_limit_A_m2",
             "scale_height_km",
@@ -442,6 +470,22 @@ class Scenario:
         if not 0 <= self.seed <= SEED_MAX:
             raise ValueError(f"seed = {self.seed}; expected an integer 0 <= seed < 2**63")
         run_s = self.duration_orbits * self.orbital_period_s
+        if self.step_s == AUTO_STEP:
+            self._check_settle(run_s)
+        else:
+            self._check_step(run_s)
+        if self.aero_torque_sign not in (1, -1):
+            raise ValueError(f"aero_torque_sign = {self.aero_torque_sign!r}; expected 1 or -1")
+        if not 1 <= self.igrf_degree <= 13:
+            raise ValueError(f"igrf_degree = {self.igrf_degree}; expected 1..13")
+        # ---- kernel status criterion (issue 11, item 5)
+        if not (math.isfinite(self.lost_tracking_deg) and 0 < self.lost_tracking_deg <= 180):
+            raise ValueError(
+                f"lost_tracking_deg = {self.lost_tracking_deg}; expected 0 < value <= 180 [deg]"
+            )
+
+    def _check_step(self, run_s: float) -> None:
+        """A numeric step: enough of them, a whole number in the run, on the hold grid."""
         if self.n_steps < MIN_STEPS:
             raise ValueError(
                 f"step_s = {self.step_s:g} s leaves {self.n_steps} RK4 step(s) in the run of "
@@ -464,21 +508,16 @@ class Scenario:
                 f"step_s = {self.step_s} does not divide disturbance_hold_s = "
                 f"{self.disturbance_hold_s}; the random torque must switch on step boundaries"
             )
+        self._check_settle(self.duration_s)
+
+    def _check_settle(self, end_s: float) -> None:
+        """The psi window starts before the end of the run (``end_s``)."""
         if not (math.isfinite(self.settle_orbits) and self.settle_orbits >= 0):
             raise ValueError(f"settle_orbits = {self.settle_orbits}; expected a finite value >= 0")
-        if self.settle_time_s >= self.duration_s:
+        if self.settle_time_s >= end_s:
             raise ValueError(
                 f"settle_s + settle_orbits = {self.settle_time_s:.1f} s is not before the end "
-                f"of the run ({self.duration_s:.1f} s)"
-            )
-        if self.aero_torque_sign not in (1, -1):
-            raise ValueError(f"aero_torque_sign = {self.aero_torque_sign!r}; expected 1 or -1")
-        if not 1 <= self.igrf_degree <= 13:
-            raise ValueError(f"igrf_degree = {self.igrf_degree}; expected 1..13")
-        # ---- kernel status criterion (issue 11, item 5)
-        if not (math.isfinite(self.lost_tracking_deg) and 0 < self.lost_tracking_deg <= 180):
-            raise ValueError(
-                f"lost_tracking_deg = {self.lost_tracking_deg}; expected 0 < value <= 180 [deg]"
+                f"of the run ({end_s:.1f} s)"
             )
 
     # ------------------------------------------------------------------ derived
@@ -499,6 +538,12 @@ class Scenario:
     @property
     def n_steps(self) -> int:
         """Number of RK4 steps covering ``duration_orbits``."""
+        if self.step_s == AUTO_STEP:
+            raise StepUnresolvedError(
+                f"scenario {self.name!r} has step_s = 'auto', which the run needs as a number: "
+                "aocs_lib.sim.convergence.resolve_step(scenario) chooses it (simulate and the "
+                "studies do so themselves)"
+            )
         return int(round(self.duration_orbits * self.orbital_period_s / self.step_s))
 
     @property
@@ -586,24 +631,34 @@ class Scenario:
             ref = f"reference coefficients [deg] {np.round(self.reference_coeffs_deg, 3).tolist()}"
         return (
             f"scenario {name}: {self.duration_orbits:g} orbits of {self.orbital_period_s:.0f} s, "
-            f"RK4 step {self.step_s:g} s, truth field {self.truth_field}, noise {self.noise!r} "
+            f"RK4 step {self._step_text()}, truth field {self.truth_field}, noise {self.noise!r} "
             f"(seed {self.seed})\n"
             f"  flies {ref}\n"
             f"  gains k_omega = {self.k_omega_N_m_s:.3g} N m s, k_d = {self.k_d_N_m:.3g} N m; "
             f"design key {self.design_key()}"
         )
 
+    def _step_text(self) -> str:
+        if self.step_s == AUTO_STEP:
+            return f"'auto' (psi within {self.psi_tolerance_deg:g} deg)"
+        return f"{self.step_s:g} s" + (f" ({self.step_origin})" if self.step_origin else "")
+
     def replace(self, **changes) -> Scenario:
-        """Validated copy with ``changes`` applied; unknown names raise ``ValueError``."""
+        """Validated copy with ``changes`` applied; unknown names raise ``ValueError``.
+
+        A new ``step_s`` drops the record of how an ``"auto"`` step was chosen."""
         unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
         if unknown:
             raise ValueError(f"unknown scenario field(s) {sorted(unknown)}")
+        if "step_s" in changes and "step_origin" not in changes:
+            changes["step_origin"] = ""
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:
         """Every field that identifies the scenario (``source`` is not one)."""
         out = dataclasses.asdict(self)
         out.pop("source")
+        out.pop("step_origin")
         return out
 
     def to_json(self) -> str:
@@ -753,7 +808,7 @@ def load_scenario(name_or_path="drobysheva2025", *, variant=None, design=None, *
         where = f"{p} [variants.{variant}]"
         flat.update(_flatten(variants[variant], where))
         flat["variant"] = str(variant)
-    known = {f.name for f in dataclasses.fields(Scenario)} - {"source", "variant"}
+    known = {f.name for f in dataclasses.fields(Scenario)} - {"source", "variant", "step_origin"}
     unknown = set(flat) - known - {"variant"}
     if unknown:
         raise ValueError(f"{p}: unknown scenario key(s) {sorted(unknown)}")

@@ -42,7 +42,7 @@ from aocs_lib.physics.rotations import angle_bound_jit, dcm_231, quat_from_dcm
 from aocs_lib.physics.spacecraft import perturbed_inertia
 from aocs_lib.physics.torques import noise_realisation
 from aocs_lib.sim import kernel
-from aocs_lib.sim.scenario import Scenario
+from aocs_lib.sim.scenario import AUTO_STEP, Scenario
 from aocs_lib.sim.stability import step_too_coarse
 from aocs_lib.sim.track import Track, _scenario_key, build_track
 
@@ -593,6 +593,10 @@ def simulate(
         only status 0 as a result (:func:`aocs_lib.studies.common.psi_or_nan`).
     """
     scn = scenario
+    if scn.step_s == AUTO_STEP:  # the converged step (cached per scenario)
+        from aocs_lib.sim.convergence import resolve_step
+
+        scn = resolve_step(scn)
     if engine not in ENGINES:
         raise ValueError(f"engine = {engine!r}; expected one of {ENGINES}")
     if engine == "cuda" and timeseries is not None:

@@ -1,5 +1,5 @@
-"""Small pieces every study shares: the space as attrs, the ψ of converged members,
-and stacking the Datasets of several cases."""
+"""Small pieces every study shares: the space as attrs, the ψ of converged members, the
+step error of the ψ a study reports, and stacking the Datasets of several cases."""
 
 from __future__ import annotations
 
@@ -10,8 +10,13 @@ import xarray as xr
 
 from aocs_lib.methods import ensemble
 from aocs_lib.methods.sampling import ParameterSpace
+from aocs_lib.sim.convergence import step_error, warn_if_above
 
-__all__ = ["combine_cases", "psi_or_nan", "space_attrs"]
+__all__ = ["STEP_ATTRS", "combine_cases", "psi_or_nan", "space_attrs", "step_check"]
+
+#: the attrs of :func:`aocs_lib.sim.convergence.step_error` a study carries
+STEP_ATTRS = ("psi_tolerance_deg", "step_error_max_deg", "step_for_tolerance_s",
+              "step_error_method")
 
 
 def space_attrs(space: ParameterSpace) -> dict:
@@ -66,3 +71,27 @@ def combine_cases(datasets: Mapping[str, xr.Dataset], dim: str = "case") -> xr.D
         attrs["created"] = max(created)
     out.attrs = attrs
     return out
+
+
+def step_check(scenario, params, *, what: str, dim: str = "checked") -> xr.Dataset:
+    """The RK4 step error of ψ for the members that make a study's headline.
+
+    Reruns ``params`` at half and a quarter of the scenario's step over the same run
+    (:func:`aocs_lib.sim.convergence.step_error`) and warns
+    (:class:`~aocs_lib.sim.convergence.StepErrorWarning`, naming ``what`` and a step
+    that meets it) when the estimate exceeds ``scenario.psi_tolerance_deg``.
+
+    Returns
+    -------
+    Dataset
+        Over ``dim``: ``psi_step_error_deg`` [deg], ``step_error_order``, and over
+        (``dim``, ``step_check``): ``step_check_psi`` [deg], ``step_check_status``; attrs
+        :data:`STEP_ATTRS`.
+    """
+    chk = step_error(scenario, params, label=dim)
+    warn_if_above(chk, what)
+    chk = chk.rename(step="step_check", psi_step="step_check_psi",
+                     status_step="step_check_status")
+    chk.attrs = {k: chk.attrs[k] for k in STEP_ATTRS}
+    return chk
+

@@ -4,14 +4,19 @@ the two-level factorial effects the corners give for free."""
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import xarray as xr
 
 from aocs_lib.io import provenance
 from aocs_lib.methods import statistics
 from aocs_lib.methods.sampling import ParameterSpace
+from aocs_lib.sim.convergence import resolve_step
 from aocs_lib.sim.scenario import Scenario
 from aocs_lib.sim.simulate import simulate
-from aocs_lib.studies.common import space_attrs
+from aocs_lib.studies.common import STEP_ATTRS, space_attrs, step_check
+
+#: corners besides the nominal whose ψ is rerun at finer steps (the step error of the sweep)
+CHECKED_CORNERS = 3
 
 __all__ = ["corner_sweep"]
 
@@ -35,13 +40,18 @@ def corner_sweep(scenario: Scenario, space: ParameterSpace | None = None) -> xr.
         factorial effects ``main_effect`` (parameter) and ``interaction`` (parameter,
         parameter_2) of ψ [deg] and ``psi_corner_mean`` — absent, with attr
         ``factorial_note``, if a corner diverged (an incomplete factorial has no
-        effects).
+        effects); the step error of the sweep's ψ (:func:`~aocs_lib.studies.common.
+        step_check`) over ``checked``: the nominal member and the
+        :data:`CHECKED_CORNERS` worst corners (``checked_corner``, -1 for the nominal),
+        ``psi_step_error_deg`` [deg], ``psi_nominal_step_error_deg`` and
+        ``worst_psi_step_error_deg``, the worst corner's.
 
     References
     ----------
     P1 §8 and table 3; Box, Hunter & Hunter (2005) ch. 5 (factorial effects).
     """
     space = ParameterSpace.default() if space is None else space
+    scenario = resolve_step(scenario)
     corners = space.corners()
     sim = simulate(scenario, corners).rename(member="corner")
     sim = sim.assign_coords(corner=np.arange(len(corners)))
@@ -67,6 +77,25 @@ def corner_sweep(scenario: Scenario, space: ParameterSpace | None = None) -> xr.
         n_corners=len(corners),
         **space_attrs(space),
     )
+    psi = np.where(sim["status"].values == 0, sim["psi"].values, -np.inf)
+    top = np.argsort(-psi, kind="stable")[:CHECKED_CORNERS]
+    top = top[np.isfinite(psi[top])]
+    checked = pd.concat([space.nominal(), corners.iloc[top]], ignore_index=True)
+    chk = step_check(scenario, checked, what=f"corner sweep of {scenario.name!r}")
+    chk = chk.assign_coords(checked_corner=("checked", np.concatenate([[-1], top]),
+                                            {"units": "1", "long_name": "corner (-1: nominal)"}))
+    out = xr.merge([out, chk], combine_attrs="override")
+    out["psi_nominal_step_error_deg"] = (
+        (),
+        float(chk["psi_step_error_deg"].values[0]),
+        {"units": "deg", "long_name": "estimated RK4 step error of psi_nominal"},
+    )
+    out["worst_psi_step_error_deg"] = (
+        (),
+        float(chk["psi_step_error_deg"].values[1]) if top.size else np.nan,
+        {"units": "deg", "long_name": "estimated RK4 step error of the worst corner's psi"},
+    )
+    attrs.update({k: chk.attrs[k] for k in STEP_ATTRS}, step_s=float(scenario.step_s))
     try:
         fe = statistics.factorial_effects(sim, response="psi")
     except ValueError as exc:  # a diverged corner: keep the sweep, say why effects are absent

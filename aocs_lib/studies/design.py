@@ -39,7 +39,8 @@ from aocs_lib.parameters import INITIAL_STATE
 from aocs_lib.physics.rotations import angles_231, dcm_231, dcm_from_quat
 from aocs_lib.physics.torques import aerodynamic_torque, gravity_gradient_torque
 from aocs_lib.profiles import profile as get_profile
-from aocs_lib.sim.scenario import Scenario, apply_design, design_path, load_scenario
+from aocs_lib.sim.convergence import design_step, resolve_step
+from aocs_lib.sim.scenario import AUTO_STEP, Scenario, apply_design, design_path, load_scenario
 from aocs_lib.sim.simulate import build_track, simulate
 
 __all__ = [
@@ -713,7 +714,9 @@ def design(
     ----------
     scenario : Scenario
         Spacecraft, orbit and the design's settings (its own reference and gains are
-        ignored; it need not have a design).
+        ignored; it need not have a design). With ``step_s = "auto"`` the design's runs
+        take :func:`aocs_lib.sim.convergence.design_step` (the largest hold fraction at
+        which the top of the gain box is stable for RK4), recorded in ``design_step_s``.
     profile : str or Profile
         Swarm sizes (``profile.design``): ``"paper"`` or ``"quick"``.
     seed : int
@@ -733,6 +736,8 @@ def design(
         provenance. Write it with :func:`aocs_lib.io.write_netcdf`.
     """
     gain_sets = tuple(g for g in GAIN_CHOICES if g in gain_sets)
+    if scenario.step_s == AUTO_STEP:  # no gains yet to check a step on: the gain box's top
+        scenario = scenario.replace(step_s=design_step(scenario))
     if scenario.design_gains not in gain_sets:
         raise ValueError(
             f"gain_sets = {gain_sets} lacks the pair the scenario flies ({scenario.design_gains!r})"
@@ -803,6 +808,7 @@ def design(
         seed=seed,
         title=f"reference motion (eq. 16) and gains (eq. 17) of scenario {scenario.name!r}",
         design_key=scenario.design_key(),
+        design_step_s=float(scenario.step_s),
         gain_choice=choice,
         profile=get_profile(profile).name,
         **keep,
@@ -849,6 +855,8 @@ def load_designed(
     Returns
     -------
     scenario : Scenario
+        With a numeric step: an ``"auto"`` one is resolved for the run it flies
+        (:func:`aocs_lib.sim.convergence.resolve_step`), unless it has no design yet.
     design : xarray.Dataset or None
     """
     base = load_scenario(source, variant=variant, design=False)
@@ -860,11 +868,12 @@ def load_designed(
     if design is None and base.reference == "design":
         design = design_path(base)
     if design is None or base.reference != "design":
-        return base.replace(**changes), None
+        scn = base.replace(**changes)  # undesigned (reference "design"): nothing flies yet
+        return (scn if scn.reference == "design" else resolve_step(scn)), None
     if not isinstance(design, xr.Dataset):
         with open_netcdf(design) as ds:
             design = ds.load()
-    return apply_design(base, design).replace(**changes), design
+    return resolve_step(apply_design(base, design).replace(**changes)), design
 
 
 def rekey(design_ds: xr.Dataset, scenario: Scenario) -> xr.Dataset:

@@ -34,12 +34,14 @@ from aocs_lib.methods.sampling import ParameterSpace, hoeffding_sample_size
 from aocs_lib.parameters import PARAMETERS
 from aocs_lib.profiles import EnsembleSizes
 from aocs_lib.profiles import profile as get_profile
+from aocs_lib.sim.convergence import resolve_step
 from aocs_lib.sim.kernel import STATUS_COARSE
 from aocs_lib.sim.scenario import Scenario
 from aocs_lib.sim.simulate import simulate
-from aocs_lib.studies.common import psi_or_nan
+from aocs_lib.studies.common import STEP_ATTRS, psi_or_nan, step_check
 
 __all__ = [
+    "CHECKED_MEMBERS",
     "ensembles",
     "histogram_of",
     "run_cases",
@@ -48,6 +50,10 @@ __all__ = [
     "summarize",
     "time_statistics",
 ]
+
+#: members of each case whose ψ is rerun at finer steps (the step error of the ensemble's
+#: headline): the worst few, then the one at the median
+CHECKED_MEMBERS = 3
 
 _STATS = {
     "mean": "mean",
@@ -304,6 +310,7 @@ def time_statistics(
     CrossCheckError
         The two forms differ by more than the samples on a bound explain.
     """
+    scenario = resolve_step(scenario)
     h = scenario.step_s
     ts = ensemble.run(
         scenario,
@@ -351,6 +358,62 @@ def time_statistics(
         "ecss_check_max_abs_diff": diff,
     }
     return out, ts
+
+
+def step_checks(scenario: Scenario, members: Mapping[str, xr.Dataset]) -> xr.Dataset:
+    """The step error of each case's headline ψ: its :data:`CHECKED_MEMBERS` worst
+    converged members and the member at its median, rerun at half and a quarter of the
+    step (:func:`~aocs_lib.studies.common.step_check`).
+
+    Returns
+    -------
+    Dataset
+        Over (``case``, ``checked``): ``psi_step_error_deg`` [deg], ``checked_member``
+        (the member index; -1 where a case has fewer), ``step_check_psi`` (with
+        ``step_check``); over ``case``: ``worst_psi_step_error_deg`` (the worst member's)
+        and ``median_psi_step_error_deg``; attrs the largest error and the tolerance.
+    """
+    per_case, index = [], []
+    for case, ds in members.items():
+        psi = psi_or_nan(ds)
+        order = np.argsort(-np.where(np.isfinite(psi), psi, -np.inf), kind="stable")
+        top = [int(i) for i in order[:CHECKED_MEMBERS] if np.isfinite(psi[i])]
+        if np.isfinite(psi).any():
+            med = float(np.nanmedian(psi))
+            top.append(int(np.nanargmin(np.abs(psi - med))))
+        params = ds[list(PARAMETERS)].isel(member=top).to_dataframe()[list(PARAMETERS)]
+        for k in ("k_omega", "k_d", "noise_member"):  # the member reruns as it ran
+            if k in ds:
+                params[k] = ds[k].isel(member=top).values
+        chk = step_check(scenario, params.reset_index(drop=True),
+                         what=f"ensemble case {case!r} of {scenario.name!r}")
+        per_case.append(chk)
+        index.append(top)
+    width = CHECKED_MEMBERS + 1
+    pad = lambda c: c.reindex(checked=np.arange(width))  # noqa: E731
+    out = xr.concat([pad(c) for c in per_case], dim="case", combine_attrs="override")
+    out["case"] = np.array(list(members), dtype=object)
+    out["case"].attrs.update(units="1", long_name="ensemble case")
+    out["checked_member"] = (
+        ("case", "checked"),
+        np.array([t + [-1] * (width - len(t)) for t in index], dtype=np.int64),
+        {"units": "1", "long_name": "member rerun at finer steps (the worst, then the median)"},
+    )
+    err = out["psi_step_error_deg"].values
+    n_top = [min(CHECKED_MEMBERS, max(len(t) - 1, 0)) for t in index]
+    out["worst_psi_step_error_deg"] = (
+        "case", err[:, 0],
+        {"units": "deg", "long_name": "estimated RK4 step error of the worst member's psi"},
+    )
+    out["median_psi_step_error_deg"] = (
+        "case", [err[i, n] if len(index[i]) else np.nan for i, n in enumerate(n_top)],
+        {"units": "deg", "long_name": "estimated RK4 step error of the median member's psi"},
+    )
+    attrs = dict(per_case[0].attrs)
+    attrs["step_error_max_deg"] = max(c.attrs["step_error_max_deg"] for c in per_case)
+    attrs["step_for_tolerance_s"] = min(c.attrs["step_for_tolerance_s"] for c in per_case)
+    out.attrs = attrs
+    return out
 
 
 def sensitivity(scenario: Scenario, space: ParameterSpace, n: int, seed: int) -> xr.Dataset:
@@ -424,6 +487,7 @@ def ensembles(
         size that is not a power of two.
     """
     sizes = get_profile(profile).ensemble if sizes is None else sizes
+    scenario = resolve_step(scenario)
     cases = {"all": ParameterSpace.default()} if cases is None else dict(cases)
     n_hoeffding = hoeffding_sample_size(eps, p)
     n = n_hoeffding if sizes.n is None else sizes.n
@@ -440,6 +504,8 @@ def ensembles(
     summary = summarize(
         members, scenario.inertia, bin_deg=bin_deg, p=p, wilks_confidence=wilks_confidence
     )
+    steps = step_checks(scenario, members)
+    summary = xr.merge([summary, steps], combine_attrs="override")
     last = list(cases)[-1]
     attrs = provenance(
         scenario,
@@ -455,6 +521,8 @@ def ensembles(
         cases=",".join(cases),
         **{f"space_{c}": ensemble.space_json(s) for c, s in cases.items()},
         **summary.attrs,
+        step_s=float(scenario.step_s),
+        **{k: steps.attrs[k] for k in STEP_ATTRS},
     )
     if sizes.n_timeseries:
         ecss, ts = time_statistics(

@@ -18,8 +18,10 @@ import xarray as xr
 from aocs_lib.io import provenance
 from aocs_lib.methods.sampling import ParameterSpace
 from aocs_lib.profiles import profile as get_profile
+from aocs_lib.sim.convergence import resolve_step
 from aocs_lib.sim.scenario import Scenario
 from aocs_lib.sim.simulate import simulate
+from aocs_lib.studies.common import step_check
 from aocs_lib.studies.corners import corner_sweep
 from aocs_lib.studies.design import nominal_scenario
 from aocs_lib.studies.ensembles import ensembles
@@ -68,15 +70,23 @@ def headlines(
         ``ensemble_max_psi``, ``ensemble_median_psi`` [deg], the ensemble's worst member's
         parameters ``ensemble_worst_<name>``, ``worst_case_psi`` [deg],
         ``worst_case_evaluations``, the worst case's parameters ``worst_case_<name>``,
-        ``n_lost`` (members whose status is not 0, over the ensemble); ``wall_s``.
+        ``n_lost`` (members whose status is not 0, over the ensemble); ``wall_s``. Each
+        ψ headline ``X`` has its estimated RK4 step error ``X_step_error`` [deg] beside
+        it (:func:`~aocs_lib.studies.common.step_check`); attrs ``step_s``,
+        ``psi_tolerance_deg``.
     """
     t0 = time.perf_counter()
+    scenario = resolve_step(scenario)
     prof = get_profile(profile)
     sizes = dataclasses.replace(prof.ensemble, n_timeseries=0, sobol_n=0)
     out = xr.Dataset()
     nom = simulate(nominal_scenario(scenario))
     out["psi_nominal"] = _scalar(
         nom["psi"].values[0], "deg", "psi of the unperturbed case (design field = truth, no noise)"
+    )
+    chk = step_check(nominal_scenario(scenario), None, what=f"nominal psi of {scenario.name!r}")
+    out["psi_nominal_step_error"] = _scalar(
+        chk["psi_step_error_deg"].values[0], "deg", "estimated RK4 step error of psi_nominal"
     )
     names = list(next(iter(corner_spaces.values())).names)
     cw = {k: corner_sweep(scenario, s) for k, s in corner_spaces.items()}
@@ -87,6 +97,11 @@ def headlines(
         "corner_box",
         [float(d["worst_psi"]) for d in cw.values()],
         {"units": "deg", "long_name": "worst psi over the corners"},
+    )
+    out["corner_worst_psi_step_error"] = (
+        "corner_box",
+        [float(d["worst_psi_step_error_deg"]) for d in cw.values()],
+        {"units": "deg", "long_name": "estimated RK4 step error of corner_worst_psi"},
     )
     for n in names:
         out[f"corner_worst_{n}"] = (
@@ -111,6 +126,12 @@ def headlines(
         summary["psi_median"].values,
         {"units": "deg", "long_name": "ensemble median of psi"},
     )
+    for k, v in (("max", "worst"), ("median", "median")):
+        out[f"ensemble_{k}_psi_step_error"] = (
+            "case",
+            summary[f"{v}_psi_step_error_deg"].values,
+            {"units": "deg", "long_name": f"estimated RK4 step error of ensemble_{k}_psi"},
+        )
     for n in names:
         out[f"ensemble_worst_{n}"] = (
             "case",
@@ -139,9 +160,15 @@ def headlines(
         [float(r["psi_worst"]) for r in wc.values()],
         {"units": "deg", "long_name": "worst psi found by the swarm"},
     )
+    out["worst_case_psi_step_error"] = (
+        "case",
+        [float(r["worst_psi_step_error_deg"]) for r in wc.values()],
+        {"units": "deg", "long_name": "estimated RK4 step error of worst_case_psi"},
+    )
     out["worst_case_evaluations"] = (
         "case",
-        [int(r["restart_n_evaluations"].sum()) for r in wc.values()],
+        [int(r["restart_n_evaluations"].sum() if "restart_n_evaluations" in r
+             else r["n_evaluations"]) for r in wc.values()],
         {"units": "1", "long_name": "simulations of the search (all swarms)"},
     )
     for n in names:
@@ -154,5 +181,7 @@ def headlines(
             },
         )
     out["wall_s"] = _scalar(time.perf_counter() - t0, "s", "wall time of these numbers")
-    out.attrs = provenance(scenario, study="headline numbers", seed=int(seed), profile=prof.name)
+    out.attrs = provenance(scenario, study="headline numbers", seed=int(seed), profile=prof.name,
+                           step_s=float(scenario.step_s),
+                           psi_tolerance_deg=float(scenario.psi_tolerance_deg))
     return out

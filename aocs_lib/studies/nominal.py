@@ -7,8 +7,10 @@ import numpy as np
 import xarray as xr
 
 from aocs_lib.io import provenance
+from aocs_lib.sim.convergence import resolve_step
 from aocs_lib.sim.scenario import Scenario
 from aocs_lib.sim.simulate import simulate
+from aocs_lib.studies.common import STEP_ATTRS, step_check
 from aocs_lib.studies.design import MULTIPLIER_ATTRS, nominal_scenario, reference_objective
 
 NOMINAL_CASES = {
@@ -54,10 +56,13 @@ def nominal_dataset(
     xarray.Dataset
         ``reference_angles`` (u_time, angle) [deg]; ``angles`` (case, time, angle) [deg];
         ``torque_ideal``, ``torque_magnetic``, ``torque_difference`` (case, time, axis)
-        [N m]; ``psi`` (case) [deg]; ``phi``, ``phi_zero`` [N m]; P1's psi as attr.
+        [N m]; ``psi`` (case) [deg] with its estimated step error ``psi_step_error_deg``
+        (case) [deg] (:func:`~aocs_lib.studies.common.step_check`); ``phi``, ``phi_zero``
+        [N m]; P1's psi as attr.
     """
     from aocs_lib.physics.control import reference_angles
 
+    scenario = resolve_step(scenario)
     n = scenario.orbital_rate
     t_ref = np.linspace(0.0, scenario.orbital_period_s, int(n_reference))
     ang, _, _ = reference_angles(scenario.reference_coeffs, n * t_ref, n)
@@ -70,6 +75,18 @@ def nominal_dataset(
         simulate(build[c](scenario), timeseries=timeseries_s).isel(member=0, drop=True)
         for c in cases
     ]
+    checks = [
+        step_check(build[c](scenario), None, what=f"nominal case {c!r} of {scenario.name!r}")
+        .isel(checked=0, drop=True)
+        for c in cases
+    ]
+    chk = xr.concat(checks, dim="case", combine_attrs="override")
+    step_attrs = {
+        "psi_tolerance_deg": checks[0].attrs["psi_tolerance_deg"],
+        "step_error_max_deg": float(chk["psi_step_error_deg"].max()),
+        "step_for_tolerance_s": min(c.attrs["step_for_tolerance_s"] for c in checks),
+        "step_error_method": checks[0].attrs["step_error_method"],
+    }
     sim = xr.concat(runs, dim="case", coords="minimal", compat="override", join="override")
     sim = sim.assign_coords(
         case=("case", list(cases), {"units": "1", "long_name": "simulated case"})
@@ -102,6 +119,9 @@ def nominal_dataset(
     )
     ds["psi"] = sim["psi"].assign_attrs(units="deg", long_name="worst relative angle psi")
     ds["status"] = sim["status"].assign_attrs(units="1", long_name="0 ok, 1 diverged")
+    for k in ("psi_step_error_deg", "step_error_order", "step_check_psi", "step_check_status"):
+        ds[k] = chk[k]
+    ds = ds.assign_coords(step_check=chk["step_check"])
     ds["case_description"] = (
         "case",
         [NOMINAL_CASES[c] for c in cases],
@@ -128,6 +148,8 @@ def nominal_dataset(
         title="P1 nominal case: reference motion, relative motion, ideal vs magnetic torque",
         phi_grid="whole run, 720 points per orbit",
         timeseries_s=float(timeseries_s),
+        step_s=float(scenario.step_s),
+        **{k: step_attrs[k] for k in STEP_ATTRS},
         **extra,
     )
     return ds

@@ -12,9 +12,10 @@ from aocs_lib.methods import pso, search, statistics
 from aocs_lib.methods.sampling import ParameterSpace, dkw_epsilon
 from aocs_lib.profiles import PROFILES, WorstCaseSizes
 from aocs_lib.profiles import profile as get_profile
+from aocs_lib.sim.convergence import resolve_step
 from aocs_lib.sim.scenario import Scenario
 from aocs_lib.sim.simulate import simulate
-from aocs_lib.studies.common import psi_or_nan, space_attrs
+from aocs_lib.studies.common import STEP_ATTRS, psi_or_nan, space_attrs, step_check
 
 __all__ = [
     "DEFAULT_BUDGET",
@@ -36,6 +37,8 @@ DEFAULT_BUDGET = PROFILES["paper"].worst_case.budget
 METHODS = ("pso", *search.OPTIMIZERS)
 #: a parameter within this fraction of its range of a bound counts as at that bound
 BOUND_TOL = 0.01
+#: points whose ψ is rerun at finer steps: the worst found and the next best ones
+CHECKED_POINTS = 3
 
 _HISTORY_UNITS = {
     "position": "per parameter (see parameter_units)",
@@ -78,6 +81,21 @@ def _with_worst_point(out: xr.Dataset, res, space, free) -> xr.Dataset:
         {"units": "1", "long_name": "unit of each parameter"},
     )
     return out
+
+
+def _with_step_check(out, scenario, space, points, what) -> tuple[xr.Dataset, dict]:
+    """The step error of the worst point found and the next best ``points`` (rows)."""
+    pts = np.asarray(points, dtype=float).reshape(-1, len(space.free_names))[:CHECKED_POINTS]
+    chk = step_check(scenario, space.frame(pts).reset_index(drop=True), what=what)
+    out = xr.merge([out, chk], combine_attrs="override")
+    out["worst_psi_step_error_deg"] = (
+        (),
+        float(chk["psi_step_error_deg"].values[0]),
+        {"units": "deg", "long_name": "estimated RK4 step error of the worst psi found"},
+    )
+    attrs = {k: chk.attrs[k] for k in STEP_ATTRS}
+    attrs["step_s"] = float(scenario.step_s)
+    return out, attrs
 
 
 def worst_case(
@@ -168,6 +186,7 @@ def worst_case(
     and the ensemble maximum.
     """
     space = ParameterSpace.default() if space is None else space
+    scenario = resolve_step(scenario)
     if sizes is None and profile is not None:
         sizes = get_profile(profile).worst_case
     if method is None:
@@ -249,6 +268,11 @@ def worst_case(
     out["best_restart"] = ((), best_r, {"units": "1", "long_name": "swarm kept"})
     out["stop_reason"] = ((), str(res.stop_reason), {"units": "1", "long_name": "why it stopped"})
     out = out.merge(bound_location(res.x, bounds, free, bound_tol))
+    order = np.argsort([-r.fun if np.isfinite(r.fun) else np.inf for r in results])
+    out, step_attrs = _with_step_check(
+        out, scenario, space, [results[i].x for i in order],
+        f"worst case of {scenario.name!r} by particle swarm",
+    )
     attrs = provenance(
         scenario,
         study="worst case by particle swarm",
@@ -258,6 +282,7 @@ def worst_case(
         restarts=int(restarts),
         **space_attrs(space),
         **{f"pso_{k}": v for k, v in hist_attrs.items() if k not in ("seed",)},
+        **step_attrs,
     )
     out.attrs = {k: (v if isinstance(v, int | float | str) else str(v)) for k, v in attrs.items()}
     return out
@@ -321,6 +346,17 @@ def _search_worst_case(scenario, space, method, budget, options, seed, bound_tol
     out["method"] = ((), method, {"units": "1", "long_name": opt.description})
     out["stop_reason"] = ((), res.stop_reason, {"units": "1", "long_name": "why it stopped"})
     out = out.merge(bound_location(res.x, bounds, free, bound_tol))
+    pos = np.stack([hist[k].values for k in free], axis=1)
+    psi_h = np.where(np.isfinite(hist["psi"].values), hist["psi"].values, -np.inf)
+    ranked = pos[np.argsort(-psi_h, kind="stable")]
+    _, first = np.unique(ranked, axis=0, return_index=True)  # distinct points, best first
+    best = ranked[np.sort(first)]
+    x = np.asarray(res.x, dtype=float)
+    best = best[~np.all(best == x, axis=1)]
+    out, step_attrs = _with_step_check(
+        out, scenario, space, np.vstack([x[None], best]),
+        f"worst case of {scenario.name!r} by {method}",
+    )
     attrs = provenance(
         scenario,
         study=f"worst case by {method}",
@@ -329,6 +365,7 @@ def _search_worst_case(scenario, space, method, budget, options, seed, bound_tol
         sampler=method,
         **space_attrs(space),
         **{f"search_{k}": v for k, v in hist_attrs.items() if k not in ("seed",)},
+        **step_attrs,
     )
     out.attrs = {k: (v if isinstance(v, int | float | str) else str(v)) for k, v in attrs.items()}
     return out
