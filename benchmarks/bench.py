@@ -3,10 +3,12 @@ paper scenario, the full ensemble, the scipy baseline.
 
 Measures, on this machine: JIT compile time (fresh cache) separately; wall time and
 throughput for 1, 64, 1024 and 26 492 members (IGRF truth, all perturbations, 6 orbits)
-on 1 and 2 threads at the converged step (``--step``, default 10 s: aligned with the 10 s
-hold of the random torque, psi within 5e-4 deg of a 0.5 s reference, docs/convergence.md);
-the same at the scenario's default step (2 s) on all threads; the full 26 492-member
-ensemble with its error histograms, as ``ensembles`` stores it; per-member cost against
+on 1 and 2 threads at the scenario's shipped step (``--step`` to change it; the shipped
+10 s is the converged step ``step_s = "auto"`` finds, aligned with the 10 s hold of the
+random torque, docs/convergence.md); the same at main's former default step (2 s, before
+issue 19) on all threads; the full 26 492-member ensemble with its error histograms, as
+``ensembles`` stores it, of both runs of P1's scenario at the shipped step (criterion 15 s
+on two cores); per-member cost against
 duration; the scipy ``solve_ivp`` reference (benchmarks/baseline_scipy.py) for a few
 members with psi agreement and the speed ratio; optionally the dask LocalCluster path;
 the CUDA path when a GPU is present (``engine="cuda"``). Writes ``reports/bench.json``
@@ -39,6 +41,9 @@ warnings.simplefilter("ignore", UserWarning)
 from aocs_lib.methods.sampling import ParameterSpace  # noqa: E402
 from aocs_lib.sim.scenario import load_scenario  # noqa: E402
 from aocs_lib.sim.simulate import build_track, simulate  # noqa: E402
+
+#: the scenario's default step before issue 19 made the converged step the default [s]
+FORMER_DEFAULT_STEP_S = 2.0
 
 
 def _cpu():
@@ -102,8 +107,9 @@ def main(argv=None):  # noqa: C901 - one measurement after the other
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default="reports/bench.json")
     ap.add_argument("--members", type=int, nargs="*", default=[1, 64, 1024, 26492])
-    ap.add_argument("--step", type=float, default=10.0,
-                    help="the converged RK4 step of the member table [s] (docs/convergence.md)")
+    ap.add_argument("--step", type=float, default=None,
+                    help="RK4 step of the member table [s] (default: the scenario's, the "
+                         "converged one, docs/convergence.md)")
     ap.add_argument("--threads", type=int, nargs="*", default=[1, 2])
     ap.add_argument("--scipy-members", type=int, default=2)
     ap.add_argument("--no-dask", action="store_true")
@@ -116,7 +122,8 @@ def main(argv=None):  # noqa: C901 - one measurement after the other
     a = ap.parse_args(argv)
 
     base = load_scenario("drobysheva2025", variant="beyond_p1")  # = main 999be83 scenario
-    scn = base.replace(step_s=a.step)
+    scn = base if a.step is None else base.replace(step_s=a.step)
+    former = base.replace(step_s=FORMER_DEFAULT_STEP_S)
     space = ParameterSpace.default()
     max_threads = numba.config.NUMBA_NUM_THREADS
     res = {
@@ -124,14 +131,14 @@ def main(argv=None):  # noqa: C901 - one measurement after the other
                     "numba": numba.__version__, "numpy": np.__version__,
                     "threads": max_threads, "load_avg": os.getloadavg()},
         "scenario": {"name": scn.name, "digest": base.digest(), "default_step_s": base.step_s,
-                     "converged_step_s": scn.step_s, "n_steps": scn.n_steps,
+                     "step_s": scn.step_s, "former_default_step_s": FORMER_DEFAULT_STEP_S,
+                     "n_steps": scn.n_steps,
                      "duration_orbits": scn.duration_orbits, "truth_field": scn.truth_field,
                      "reference": scn.reference},
     }
     t0 = time.perf_counter()
     build_track(scn)
     res["track_build_s"] = round(time.perf_counter() - t0, 3)
-    build_track(base)
     if not a.kernel_only:
         cold, warm = compile_time()
         res["jit"] = {"compile_s": round(cold, 2), "cache_load_s": round(warm, 2)}
@@ -158,27 +165,31 @@ def main(argv=None):  # noqa: C901 - one measurement after the other
         _write(a.out, res)
         return
 
+    build_track(former)
     default = []
     for n in (1024, 26492):
         p = space.sample(n, seed=1)
-        wall, ds = _timed(base, p, repeat=3 if n <= 1024 else 1)
-        default.append(_row(base, n, wall, ds, max_threads, 3 if n <= 1024 else 1))
-        print(f"default step {base.step_s:g} s, {max_threads} threads, {n} members: {wall:.2f} s "
-              f"(CPU {_CPU['s']:.2f} s)")
-    res["default_step"] = default
+        wall, ds = _timed(former, p, repeat=3 if n <= 1024 else 1)
+        default.append(_row(former, n, wall, ds, max_threads, 3 if n <= 1024 else 1))
+        print(f"former default step {former.step_s:g} s, {max_threads} threads, {n} members: "
+              f"{wall:.2f} s (CPU {_CPU['s']:.2f} s)")
+    res["former_default_step"] = default
 
     p = space.sample(26492, seed=1)
-    wall, ds = _timed(scn, p, repeat=3, angle_histogram_deg=0.5)
-    res["full_ensemble"] = {
-        "members": 26492, "orbits": scn.duration_orbits, "step_s": scn.step_s,
-        "threads": max_threads, "wall_s": round(wall, 2), "cpu_s": round(_CPU["s"], 2),
-        "load_avg_1min": os.getloadavg()[0], "with_histograms": True,
-        "psi_max_deg": float(ds.psi.max()), "not_ok": int(np.count_nonzero(ds.status.values)),
-        "criterion_s": 15.0,
-    }
-    print(f"full ensemble: 26 492 members x {scn.duration_orbits:g} orbits at {scn.step_s:g} s "
-          f"with histograms on {max_threads} threads: {wall:.2f} s, CPU {_CPU['s']:.2f} s "
-          "(criterion 15 s)")
+    p1_methods = load_scenario("drobysheva2025")
+    for key, s in (("full_ensemble", scn), ("full_ensemble_p1_methods", p1_methods)):
+        wall, ds = _timed(s, p, repeat=3, angle_histogram_deg=0.5)
+        res[key] = {
+            "scenario": s.name + (f" [{s.variant}]" if s.variant else " (P1's methods)"),
+            "members": 26492, "orbits": s.duration_orbits, "step_s": s.step_s,
+            "threads": max_threads, "wall_s": round(wall, 2), "cpu_s": round(_CPU["s"], 2),
+            "load_avg_1min": os.getloadavg()[0], "with_histograms": True,
+            "psi_max_deg": float(ds.psi.max()),
+            "not_ok": int(np.count_nonzero(ds.status.values)), "criterion_s": 15.0,
+        }
+        print(f"full ensemble, {res[key]['scenario']}: 26 492 members x {s.duration_orbits:g} "
+              f"orbits at {s.step_s:g} s with histograms on {max_threads} threads: {wall:.2f} s, "
+              f"CPU {_CPU['s']:.2f} s (criterion 15 s)")
 
     durations = []
     p = space.sample(256, seed=3)

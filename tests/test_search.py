@@ -361,13 +361,11 @@ def test_combined_benchmarks_recompute_the_best_known_worst_case_over_all_runs()
         bench.combine([parts[0], parts[0]])
 
 
-def test_benchmark_command_runs_p1s_scenario_at_its_hold_step_unless_told(tmp_path, capsys):
+def test_benchmark_command_runs_p1s_scenario_at_its_converged_step(tmp_path, capsys):
     args = ["--duration-orbits", "1.1", "--budgets", "50", "--seeds", "1", "--optimizers",
             "random", "--cases", "six_params", "--no-progress"]
     assert bench.main([*args, "--out", str(tmp_path / "a.nc")]) == 0
-    assert bench.main([*args, "--file-step", "--out", str(tmp_path / "b.nc")]) == 0
-    steps = [json.loads(open_netcdf(tmp_path / f).attrs["scenario"])["step_s"]
-             for f in ("a.nc", "b.nc")]
+    step = json.loads(open_netcdf(tmp_path / "a.nc").attrs["scenario"])["step_s"]
     scn = aocs_lib.load_scenario(p1.SCENARIO)
-    assert steps == [scn.disturbance_hold_s, scn.step_s]
-    assert f"RK4 step {scn.disturbance_hold_s:g} s" in capsys.readouterr().out
+    assert step == scn.step_s == scn.disturbance_hold_s  # the file's step is the converged one
+    assert f"RK4 step {scn.step_s:g} s" in capsys.readouterr().out

@@ -380,7 +380,7 @@ def summarize(ds: xr.Dataset, budgets: Sequence[int], tol: float = 0.01) -> xr.D
     return out
 
 
-def _cases_and_paper(scenario_name, variant, changes, hold_step=True):
+def _cases_and_paper(scenario_name, variant, changes):
     from aocs_lib import papers
     from aocs_lib.sim.scenario import load_scenario
 
@@ -389,8 +389,6 @@ def _cases_and_paper(scenario_name, variant, changes, hold_step=True):
         warnings.simplefilter("ignore")
         scn = load_scenario(scenario_name, **kw, **changes)
     paper = papers.of(scenario_name)
-    if hold_step and hasattr(paper, "hold_aligned"):  # as notebook 06 runs it
-        scn = paper.hold_aligned(scn)
     cases = paper.cases() if paper else {"all": scn.space}
     sizes = paper.profile("paper").worst_case if paper else None
     return scn, cases, sizes
@@ -594,12 +592,6 @@ def main(argv=None) -> int:
         default=None,
         help="shorten every run (development; not comparable)",
     )
-    p.add_argument(
-        "--file-step",
-        action="store_true",
-        help="keep the scenario file's RK4 step (default for a paper's scenario: the step "
-        "of its random-torque hold, as notebook 06; docs/convergence.md)",
-    )
     p.add_argument("--budgets", type=int, nargs="+", default=[100, 300, 1000, 3000])
     p.add_argument("--seeds", type=int, default=20)
     p.add_argument("--optimizers", nargs="+", default=None)
@@ -622,7 +614,10 @@ def main(argv=None) -> int:
         print(f"wrote {a.out}")
         return 0
     changes = {} if a.duration_orbits is None else {"duration_orbits": a.duration_orbits}
-    scn, cases, sizes = _cases_and_paper(a.scenario, a.variant, changes, not a.file_step)
+    scn, cases, sizes = _cases_and_paper(a.scenario, a.variant, changes)
+    from aocs_lib.sim.convergence import resolve_step
+
+    scn = resolve_step(scn)
     print(f"{scn.name}: RK4 step {scn.step_s:g} s, {scn.duration_orbits:g} orbits")
     if a.cases is not None:
         unknown = [c for c in a.cases if c not in cases]

@@ -181,7 +181,6 @@ def run_spread(
     cache_dir=None,
     progress=True,
     seed: int = 2025,
-    hold_step: bool = True,
 ) -> xr.Dataset:
     """Headline numbers of every variant, over the dimension ``variant``.
 
@@ -197,10 +196,6 @@ def run_spread(
     seed : int
         Seed of the ensembles and of the swarms (the same for every variant: common
         random numbers, so variants differ by their input only).
-    hold_step : bool
-        Run every variant at the step of its random-torque hold
-        (:func:`aocs_lib.papers.p1.hold_aligned`, converged to 0.01° like the file's 2 s
-        and five times cheaper); ``False`` keeps the scenario's step.
 
     Returns
     -------
@@ -218,8 +213,6 @@ def run_spread(
             with open_netcdf(p1_design_path()) as ds:
                 d = ds.load()
         scn = scn.replace(**prof.scenario_changes(scn))
-        if hold_step:
-            scn = p1.hold_aligned(scn)
         done = None
         if cache_dir is not None:  # a killed spread resumes at the variant it was in
             done = Path(cache_dir) / f"headlines-{scn.digest()}-{prof.name}-seed{seed}.nc"
