@@ -52,7 +52,7 @@ def test_largest_stable_step_of_a_rate_loop_is_the_real_axis_limit():
 def test_both_gains_x_1e4_is_status_3_not_a_result(p1_methods):
     """The issue-19 case: P1's scenario, both gains x 1e4 (k_omega h / J ~ 45 at 2 s): it
     used to come back with status 0 and psi 48 deg (86.7 deg at 1 s, 88.3 at 0.5 s)."""
-    scn = p1_methods.replace(duration_orbits=1.2)
+    scn = p1_methods.replace(duration_orbits=1.2, step_s=2.0)  # the step of the report
     m = pd.DataFrame({"k_omega": [scn.k_omega_N_m_s, 1e4 * scn.k_omega_N_m_s],
                       "k_d": [scn.k_d_N_m, 1e4 * scn.k_d_N_m]})
     ds = simulate(scn, m)

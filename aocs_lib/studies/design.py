@@ -81,7 +81,9 @@ def _design_grid(scn: Scenario, n_grid: int, n_orbits: float):
     Kepler + J2 orbit, tilted dipole rotating with the Earth), so the design
     sees exactly the orbit and design field the simulation uses.
     """
-    track = build_track(scn.replace(duration_orbits=n_orbits, reference="zero", settle_s=0.0))
+    track = build_track(
+        scn.replace(duration_orbits=n_orbits, reference="zero", settle_s=0.0, settle_orbits=0.0)
+    )
     K = track.t.size
     w_O_dot = np.gradient(track.w_O, track.t, axis=0, edge_order=2)
     idx = np.unique(np.round(np.linspace(0, K - 1, int(n_grid))).astype(int))
