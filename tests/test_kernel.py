@@ -73,3 +73,56 @@ def test_kernel_cache_is_keyed_on_the_physics_sources():
         assert isinstance(stamp, tuple) and stamp[1] == _jit._DIGEST, fn
     assert {p.name for p in _jit.COMPILED_SOURCES} >= {"rotations.py", "torques.py",
                                                        "control.py"}
+
+
+#: a small run in a fresh process; argv: the .npz to write
+_RUN = """
+import sys
+import numba
+import numpy as np
+import aocs_lib
+from aocs_lib.methods.sampling import ParameterSpace
+
+scn = aocs_lib.load_scenario("drobysheva2025", variant="beyond_p1", duration_orbits=0.05)
+ds = aocs_lib.simulate(scn, ParameterSpace.default().sample(4, seed=1), return_final=True)
+np.savez(sys.argv[1], cpu=str(numba.config.CPU_NAME), psi=ds.psi.values,
+         status=ds.status.values, q_final=ds.q_final.values)
+"""
+
+
+def test_kernel_rounds_alike_for_the_host_and_a_generic_cpu_target(tmp_path):
+    """The kernel's bits do not depend on the CPU it is compiled for (FMA contraction
+    off, docs/speed.md): the same run compiled for ``NUMBA_CPU_NAME=generic`` (the
+    architecture's baseline, no AVX on x86-64, into a fresh cache so that nothing
+    compiled for the host is reused) and for the host gives psi, status and q_final bit
+    for bit. Both processes compute the kernel's NumPy inputs (the track) on this machine
+    alike, so what is compared is the kernel. Between machines those inputs round
+    differently too: results are compared with stored values to the tolerances of
+    conftest.py. ~30 s, the generic compile."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_CPU")}
+    targets = {
+        "host": {},
+        "generic": {"NUMBA_CPU_NAME": "generic", "NUMBA_CACHE_DIR": str(tmp_path / "cache")},
+    }
+    runs = {
+        name: subprocess.Popen(
+            [sys.executable, "-c", _RUN, str(tmp_path / f"{name}.npz")],
+            env=env | extra,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
+        for name, extra in targets.items()
+    }
+    for name, p in runs.items():  # both at once: the generic one compiles from scratch
+        out, _ = p.communicate(timeout=600)
+        assert p.returncode == 0, f"{name}: {out}"
+    host, generic = (np.load(tmp_path / f"{n}.npz") for n in targets)
+    assert str(host["cpu"]) == "None" and str(generic["cpu"]) == "generic"
+    for k in ("psi", "status", "q_final"):
+        np.testing.assert_array_equal(generic[k], host[k], err_msg=k)
+    assert np.all(host["status"] == 0) and np.all(np.isfinite(host["psi"]))
