@@ -2,28 +2,42 @@
 
 Every case below calls the library the way the notebooks do and compares the numbers with
 ``tests/data/regression_main.json``, which was written by running this very module on
-that commit (``python tests/test_regression_main.py --write``).
+that commit (``python tests/test_regression_main.py --write``), at the 2 s step of that
+commit's scenario (:data:`STORED_STEP_S`, pinned here, whatever the shipped file says).
 
-What the kernel of issue 14 / issue 11 changed, and how it is compared
-------------------------------------------------------------------------
-The right-hand side now evaluates the attitude of an RK4 stage as the rotation of
-``q/|q|`` (``A(q)/|q|^2``, issue 11 item 6; before, ``A(q)`` of the non-unit stage
-quaternion, off by ``O((h |w|)^2) ~ 1e-6`` in its length). Every number the kernel
-computes moved by that alone: measured over every quantity below, at most 1.4e-11 deg in
-psi (simulate.init) and 4e-11 relative anywhere (design.floquet.abs 3.6e-11, Sobol'
-indices 1.7e-12). psi is now watched without asin/atan2, from the same samples
-(the same atan2 of the same sample: no change of its own). So the kernel's numbers are
-compared to :data:`KERNEL_RTOL` of each quantity's largest magnitude, 1e-9: 25 times
-what item 6 moved at most, and ten million times below the 0.01 deg of the convergence
-study (``docs/convergence.md``). Statuses, every decision taken from psi (PSO positions,
-the chosen gains, histogram bins and ECSS fractions) and everything the kernel does not
-compute (the reference-motion design, the BugSat-1 fits, time coordinates) stay bit for
-bit (:data:`EXACT`). One history changed by design: a gain pair whose members now lose
-tracking (status 2) scores ``DIVERGED_PENALTY`` instead of ``1 + min(|lambda|, 100)``, so
-the gain swarm moves differently from there (:func:`_check_gain_values`); the gains it
-returns are unchanged. And one name moved: main's ECSS interpretations came from the
-time-series members, which are now ``ecss_series_*`` (:data:`_NEW_NAME`); ``ecss_*``
-cover the whole ensemble.
+How each quantity is compared (:data:`RULES`, tolerances of ``tests/conftest.py``)
+-----------------------------------------------------------------------------------
+The stored values were made on another CPU, and two things moved them since:
+
+* the kernel of issue 14 / issue 11: the right-hand side evaluates the attitude of an RK4
+  stage as the rotation of ``q/|q|`` (``A(q)/|q|^2``, issue 11 item 6; before, ``A(q)``
+  of the non-unit stage quaternion, off by ``O((h |w|)^2) ~ 1e-6`` in its length). Every
+  number the kernel computes moved by that alone: at most 1.4e-11 deg in psi
+  (simulate.init) and 4e-11 relative anywhere (design.floquet.abs 3.6e-11, Sobol'
+  indices 1.7e-12). psi is now watched without asin/atan2, from the same samples. The
+  kernel's numbers are compared to ``KERNEL_RTOL`` (1e-9) of each quantity's largest
+  magnitude;
+* the CPU: NumPy's SIMD loops and OpenBLAS's kernels round differently on another CPU
+  (on an AMD EPYC the design's Phi moved 2.8e-14, the BugSat-1 fits up to 2.4e-10), so
+  what the kernel does not compute is compared to a tolerance too: the design's Phi and
+  reference angles to ``LINALG_RTOL``, the BugSat-1 fits to ``FIT_RTOL``.
+
+Discrete results stay exact: statuses, the time coordinate, the histogram bins and ECSS
+fractions, Wilks' quantile (a function of the member count), the positions the swarms
+found (PSO worst case, reference coefficients, gains). Each is exact only because it is
+robust, which :func:`test_stored_discrete_results_are_robust` asserts on the stored
+values: every decision the swarms took compared values further apart than the
+tolerance, no member's psi lies within it of a bin edge or an ECSS level. The worst
+corner / member of P1's tables 3 and 4 is compared by :func:`conftest.assert_same_choice`
+(if the top two are within the tolerance, either is accepted); the tables' other rows
+each to the tolerance of their own scale (:func:`_check_table`).
+
+One history changed by design: a gain pair whose members now lose tracking (status 2)
+scores ``DIVERGED_PENALTY`` instead of ``1 + min(|lambda|, 100)``, so the gain swarm
+moves differently from there (:func:`_check_gain_values`); the gains it returns are
+unchanged. And one name moved: main's ECSS interpretations came from the time-series
+members, which are now ``ecss_series_*`` (:data:`_NEW_NAME`); ``ecss_*`` cover the whole
+ensemble.
 """
 
 from __future__ import annotations
@@ -36,8 +50,19 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import (
+    FIT_RTOL,
+    KERNEL_RTOL,
+    LINALG_RTOL,
+    assert_close_to_stored,
+    assert_same_choice,
+    decision_margin,
+)
 
 DATA = Path(__file__).resolve().parent / "data" / "regression_main.json"
+
+#: the integration step [s] main 999be83's values were made at (its scenario's)
+STORED_STEP_S = 2.0
 
 
 def _scenario(**changes):
@@ -46,7 +71,9 @@ def _scenario(**changes):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         # main 999be83's scenario is today's variant beyond_p1 (IGRF truth, tuned gains, ...)
-        return load_scenario("drobysheva2025", variant="beyond_p1", **changes)
+        return load_scenario(
+            "drobysheva2025", variant="beyond_p1", **({"step_s": STORED_STEP_S} | changes)
+        )
 
 
 def _members():
@@ -112,7 +139,7 @@ def case_corners():
     out = {"psi": c["psi"].values, "status": c["status"].values}
     out["psi_nominal"] = c["psi_nominal"].values
     out["main_effect"] = c["main_effect"].values
-    out["table3_ours"] = p1.table3(c)["table3_ours"].values
+    out["table3_ours"] = p1.table3(c)["table3_ours"]  # rows named: _check_table
     c2 = corner_sweep(
         _scenario(duration_orbits=0.5), p1.cases(p1.TABLE3_ANGLE_BOUND_DEG)["six_params"]
     )
@@ -145,7 +172,9 @@ def case_ensembles():
     for k in ("psi_median", "psi_max", "table4_ours", "probability", "ecdf", "ecss_mixed",
               "ecss_ensemble", "ecss_temporal_min", "sobol_first_order", "sobol_total_order",
               "wilks_quantile"):
-        out[k] = summary[_NEW_NAME.get(k, k)].values
+        out[k] = summary[_NEW_NAME.get(k, k)]
+        if not k.startswith("table"):  # a table keeps its row names: _check_table
+            out[k] = out[k].values
     out["timeseries.psi"] = members["timeseries"]["psi"].values
     return out
 
@@ -168,7 +197,7 @@ def case_pso():
         out[f"{case}.psi_worst"] = r["psi_worst"].values
         out[f"{case}.x_worst"] = r["x_worst"].values
         out[f"{case}.value"] = r["value"].values
-        out[f"{case}.table6_ours"] = p1.table6(r, name)["table6_ours"].values
+        out[f"{case}.table6_ours"] = p1.table6(r, name)["table6_ours"]
         out[f"{case}.restart_psi_worst"] = r["restart_psi_worst"].values
     return out
 
@@ -247,45 +276,103 @@ def _stored():
     return json.loads(DATA.read_text())
 
 
-#: relative tolerance of the kernel's numbers (see the module docstring)
-KERNEL_RTOL = 1e-9
-#: quantities that stay bit-identical: statuses, decisions, and what the kernel does not compute
-EXACT = (
-    "simulate.*.status",
-    "simulate.timeseries.time",
-    "corners.status",
-    "ensembles.probability",
-    "ensembles.ecdf",
-    "ensembles.ecss_*",
-    "ensembles.wilks_quantile",
-    "pso.*.x_worst",
-    "design.ref.*",
-    "design.phi_designed",
-    "design.gains.k",
-    "design.nominal.reference_angles",
-    "design.nominal.phi",
-    "bugsat.*",
+EXACT = "exact"
+#: how each quantity is compared with main 999be83's, first match wins: exactly, or to a
+#: tolerance of tests/conftest.py relative to its largest stored magnitude (or to
+#: :data:`SCALE`). Tables (``*.table*_ours``) row by row: :func:`_check_table`
+RULES = (
+    # discrete: statuses, the time axis, histogram bins and ECSS fractions (robust:
+    # test_stored_discrete_results_are_robust), Wilks' quantile (of the member count alone)
+    ("simulate.*.status", EXACT),
+    ("simulate.timeseries.time", EXACT),
+    ("corners.status", EXACT),
+    ("ensembles.probability", EXACT),
+    ("ensembles.ecdf", EXACT),
+    ("ensembles.ecss_*", EXACT),
+    ("ensembles.wilks_quantile", EXACT),
+    # the positions swarms found, whose every decision is robust (same test)
+    ("pso.*.x_worst", EXACT),
+    ("design.ref.coeffs", EXACT),
+    ("design.gains.k", EXACT),
+    # NumPy/LAPACK without the kernel: the design objective Phi and the reference angles
+    ("design.ref.phi", LINALG_RTOL),
+    ("design.ref.value", LINALG_RTOL),
+    ("design.phi_designed", LINALG_RTOL),
+    ("design.nominal.phi", LINALG_RTOL),
+    ("design.nominal.reference_angles", LINALG_RTOL),
+    # DE + least squares
+    ("bugsat.*", FIT_RTOL),
+    # everything else is the kernel's
+    ("*", KERNEL_RTOL),
 )
+#: quantities that are zero but for rounding (constant omega: the precession rate is
+#: |omega| exactly, so these estimates of mu are 0), compared on mu's own scale, 1
+SCALE = {
+    "bugsat.constant_omega.mu_p2_formula": 1.0,
+    "bugsat.constant_omega.mu_precession": 1.0,
+}
+#: rows of P1's tables 3, 4 and 6 that are counts, compared exactly
+TABLE_COUNTS = ("n_members", "n_diverged")
 
 
-def _exact(key: str) -> bool:
+def _rule(key: str):
     from fnmatch import fnmatchcase
 
-    return any(fnmatchcase(key, pat) for pat in EXACT)
+    return next(r for pat, r in RULES if fnmatchcase(key, pat))
 
 
 def _check_gain_values(have, want):
     """design.gains.value (iteration, particle): the first iteration scores the same
     pairs; a pair the old kernel found unstable (value > 1) may now be a pair whose
     members lose tracking (DIVERGED_PENALTY). Later iterations follow other personal
-    bests and are not compared."""
+    bests and are not compared. The swarm's gains (design.gains.k) stay exact: its
+    decisions on today's values are robust."""
     from aocs_lib.studies.design import DIVERGED_PENALTY
 
     h, w = have[0], want[0]
     lost = (w > 1.0) & (h == DIVERGED_PENALTY)
     assert lost.any(), "expected a runaway gain pair in the first iteration"
-    scale = np.max(np.abs(w[~lost]))
-    assert np.all(np.abs(h[~lost] - w[~lost]) <= KERNEL_RTOL * scale), (h, w)
+    assert_close_to_stored("design.gains.value[0]", h[~lost], w[~lost], KERNEL_RTOL)
+    assert decision_margin(have) > KERNEL_RTOL, "gain swarm: a rounding tie"
+
+
+def _check_table(key, have, want, rows, choice=None):
+    """One of P1's tables 3, 4, 6 (``rows``: their names): the worst member's index
+    ``member`` by :func:`conftest.assert_same_choice` over ``choice`` (the stored psi of
+    the candidates), counts exactly, every other row to ``KERNEL_RTOL`` of its own scale
+    (a matrix's rows together): psi is the kernel's, the rest the worst member's inputs
+    and the matrices NumPy makes of them. Were the worst member another within the
+    tolerance, its inputs are not compared."""
+    rows = [str(r) for r in rows]
+    assert len(rows) == want.shape[-1], f"{key}: {len(rows)} rows, stored {want.shape[-1]}"
+    same_member = True
+    if "member" in rows:
+        j = rows.index("member")
+        assert_same_choice(f"{key}: worst member", have[j], want[j], choice, KERNEL_RTOL)
+        same_member = have[j] == want[j]
+    groups = {}
+    for j, r in enumerate(rows):
+        groups.setdefault(r.split("[")[0] + ("[]" if "[" in r else ""), []).append(j)
+    for group, idx in groups.items():
+        name = f"{key}: {group}"
+        if group == "member":
+            continue
+        if group in TABLE_COUNTS:
+            assert np.array_equal(have[idx], want[idx], equal_nan=True), name
+        elif group == "psi_deg" or same_member:
+            assert_close_to_stored(name, have[idx], want[idx], KERNEL_RTOL)
+
+
+def _tables(key, have, want, rows, stored):
+    """:func:`_check_table` for each case of ``key`` (table 4 has one per case)."""
+    if key.startswith("corners."):
+        _check_table(key, have, want, rows, _decode(stored["psi"]))
+    elif key.startswith("ensembles."):
+        for i, case in enumerate(("six_params", "seven_params")):
+            _check_table(f"{key}[{case}]", have[i], want[i], rows,
+                         _decode(stored[f"{case}.psi"]))
+    else:
+        _check_table(key, have, want, rows)
 
 
 @pytest.mark.parametrize("name", list(CASES))
@@ -308,20 +395,50 @@ def test_against_main_999be83(name):
             have = have.astype(complex if have.dtype.kind == "c" else float)
         assert have.shape == want.shape, f"{name}.{k}: shape {have.shape} != {want.shape}"
         key = f"{name}.{k}"
+        rule = _rule(key)
         if key == "design.gains.value":
             _check_gain_values(have, want)
-        elif have.dtype.kind == "M" or _exact(key):
+        elif "table" in k:
+            _tables(key, have, want, v[v.dims[-1]].values, stored)
+        elif have.dtype.kind == "M" or rule == EXACT:
             assert np.array_equal(have, want, equal_nan=True), (
                 f"{key} differs from main 999be83: max |diff| = "
                 f"{np.nanmax(np.abs(have - want)) if have.dtype.kind != 'M' else 'n/a'}"
             )
         else:
-            assert np.array_equal(np.isnan(have), np.isnan(want)), f"{key}: NaN pattern"
-            scale = np.nanmax(np.abs(want)) if np.isfinite(want).any() else 0.0
-            diff = np.nanmax(np.abs(have - want)) if np.isfinite(want).any() else 0.0
-            assert diff <= KERNEL_RTOL * scale, (
-                f"{key} differs from main 999be83 by {diff:.3g} (> {KERNEL_RTOL:g} x {scale:.3g})"
-            )
+            assert_close_to_stored(key, have, want, rule, scale=SCALE.get(key))
+
+
+def test_stored_discrete_results_are_robust():
+    """What test_against_main_999be83 compares exactly lies further than the tolerance
+    from where rounding could change it, in the stored values themselves: every decision
+    of the swarms (personal and swarm bests, the best restart) compared values further
+    apart than the tolerance; no member's psi lies within it of a 0.5 deg histogram edge;
+    the time-series members' psi lie below every ECSS level xi (fractions 1, by a margin)."""
+    import inspect
+
+    from aocs_lib.studies.ensembles import ensembles
+
+    cases = _stored()["cases"]
+
+    def stored(case, k):
+        return _decode(cases[case][k])
+
+    assert decision_margin(stored("design", "ref.value")) > LINALG_RTOL, "reference swarm"
+    for c in ("six", "seven"):
+        value = stored("pso", f"{c}.value")  # maximised
+        assert decision_margin(value, sign=-1.0) > KERNEL_RTOL, f"{c}: worst-case swarm"
+        top = np.sort(stored("pso", f"{c}.restart_psi_worst"))
+        assert top[-1] - top[-2] > KERNEL_RTOL * top[-1], f"{c}: best restart"
+    for c in ("six_params", "seven_params"):
+        psi = stored("ensembles", f"{c}.psi")
+        edge = 0.5 * np.round(psi / 0.5)
+        assert np.nanmin(np.abs(psi - edge)) > KERNEL_RTOL * np.nanmax(psi), f"{c}: a bin edge"
+    xi = inspect.signature(ensembles).parameters["xi_deg"].default
+    psi = stored("ensembles", "timeseries.psi")
+    for k in ("ecss_mixed", "ecss_ensemble", "ecss_temporal_min"):
+        assert np.all(stored("ensembles", k) == 1.0), f"{k}: a fraction needs its samples"
+    assert min(xi) - psi.max() > KERNEL_RTOL * psi.max(), "an ECSS level"
 
 
 if __name__ == "__main__" and "--write" in sys.argv:
