@@ -1,17 +1,25 @@
 """Every study notebook runs under papermill at profile "quick" and leaves a
-Dataset with units and, for ψ and the fit results, what main 999be83 left
-(``tests/data/regression_notebooks_quick.json``: SHA-256 of each variable's float64
-bytes from ``make quick`` on that commit); notebooks in git carry no outputs.
+Dataset with units and, for psi and the fit results, what main 999be83 left; notebooks
+in git carry no outputs.
 
-Since issue 14 / issue 11 the kernel's numbers differ from that commit by rounding: the
-right-hand side evaluates RK4 stages at the rotation of ``q/|q|`` (item 6), which moved
-every kernel number by at most 4e-11 relative (``tests/test_regression_main.py``). The
-kernel-computed variables of :data:`BY_VALUE` are therefore compared by value, to
-:data:`KERNEL_RTOL` of their largest magnitude, with the values of that commit
-(``regression_notebooks_quick_values.json``, checked against its hashes); decisions
-(the worst-case positions) and the BugSat-1 fits stay bit for bit. ``ensembles.nc``'s
-``ecss_mixed`` now covers the whole ensemble (from the per-member histograms); the old
-quantity, from the time-series members, is ``ecss_series_mixed`` (:data:`_NEW_NAME`)."""
+What main 999be83 left at profile quick is stored as values
+(``tests/data/regression_notebooks_quick_values.json``, float.hex), which
+:func:`test_stored_values_are_those_of_main_999be83` checks against the SHA-256 of each
+variable's float64 bytes from ``make quick`` on that commit
+(``tests/data/regression_notebooks_quick.json``): a check of stored data against stored
+data, the same bytes on any machine. A notebook's variables are compared with those
+values to a tolerance relative to their largest stored magnitude, looked up per
+variable in :data:`REGRESSION` (constants of ``tests/conftest.py``): the kernel's
+results (psi and what is made of it) to ``KERNEL_RTOL``, since issue 14 / issue 11
+moved them by rounding (the right-hand side evaluates RK4 stages at the rotation of
+``q/|q|``, item 6: at most 4e-11 relative, ``tests/test_regression_main.py``); the
+BugSat-1 fits to ``FIT_RTOL``, since differential evolution and least squares amplify
+what NumPy's and OpenBLAS's CPU-chosen kernels round differently (up to 2.7e-9 between
+two CPUs' kernels). The notebooks run the shipped scenario, at its step; should its step
+change, a psi-like variable [deg] is given the integration error of that step here, in
+the one table. ``ensembles.nc``'s ``ecss_mixed`` now covers the whole ensemble (from the
+per-member histograms); the old quantity, from the time-series members, is
+``ecss_series_mixed`` (:data:`_NEW_NAME`)."""
 
 import hashlib
 import json
@@ -20,6 +28,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import xarray as xr
+from conftest import FIT_RTOL, KERNEL_RTOL, assert_close_to_stored
 
 from aocs_lib.report.runner import run_notebook
 
@@ -41,33 +50,43 @@ PRODUCTS = {
 }
 
 
-#: results that must stay bit-identical to main 999be83 at profile quick: that main's
-#: scenario is today's variant beyond_p1, whose Datasets are <study>-beyond_p1.nc. Its
-#: worst case is no longer compared: beyond P1 now searches with cmaes_edges (issue 15,
-#: docs/worst_case.md), not main's restarted swarm
+#: psi-like results [deg]: the notebooks run the shipped scenario at its step, main
+#: 999be83's 2 s; were the shipped step another, the integration error of that step
+#: (docs/convergence.md) would be their tolerance, here
+PSI_RTOL = KERNEL_RTOL
+
+#: results compared with main 999be83's at profile quick, and the relative tolerance of
+#: each: that main's scenario is today's variant beyond_p1, whose Datasets are
+#: <study>-beyond_p1.nc. Its worst case is no longer compared: beyond P1 now searches
+#: with cmaes_edges (issue 15, docs/worst_case.md), not main's restarted swarm. A table
+#: (``*_ours``, P1's rows) is compared row by row, each to its own scale
 REGRESSION = {
-    "nominal-beyond_p1.nc": ("nominal.nc", ("psi",)),
-    "corners-beyond_p1.nc": ("corners.nc", ("psi", "psi_nominal", "main_effect")),
+    "nominal-beyond_p1.nc": ("nominal.nc", {"psi": PSI_RTOL}),
+    "corners-beyond_p1.nc": (
+        "corners.nc",
+        {"psi": PSI_RTOL, "psi_nominal": PSI_RTOL, "main_effect": PSI_RTOL},
+    ),
     "ensembles-beyond_p1.nc": (
         "ensembles.nc",
-        ("psi_max", "psi_median", "table4_ours", "ecss_mixed", "sobol_total_order"),
+        {
+            "psi_max": PSI_RTOL,
+            "psi_median": PSI_RTOL,
+            "table4_ours": PSI_RTOL,  # psi, the worst member's inputs, counts
+            "ecss_mixed": KERNEL_RTOL,  # fractions of the kernel's samples
+            "sobol_total_order": KERNEL_RTOL,
+        },
     ),
     "bugsat1.nc": (
         "bugsat1.nc",
-        ("omega", "psi", "alpha", "sigma_J", "delta_S", "mu", "mu_sigma", "alpha_k"),
+        {
+            v: FIT_RTOL
+            for v in ("omega", "psi", "alpha", "sigma_J", "delta_S", "mu", "mu_sigma", "alpha_k")
+        },
     ),
 }
 _STORED = json.loads((ROOT / "tests" / "data" / "regression_notebooks_quick.json").read_text())
 #: files renamed since main 999be83
 _STORED_NAME = {"worst_case.nc": "pso.nc"}
-#: kernel-computed results, compared by value (see the module docstring)
-BY_VALUE = {
-    "nominal.nc": ("psi",),
-    "corners.nc": ("psi", "psi_nominal", "main_effect"),
-    "ensembles.nc": ("psi_max", "psi_median", "table4_ours", "ecss_mixed", "sobol_total_order"),
-    "worst_case.nc": ("psi_worst", "restart_psi_worst"),
-}
-KERNEL_RTOL = 1e-9
 _VALUES = json.loads(
     (ROOT / "tests" / "data" / "regression_notebooks_quick_values.json").read_text()
 )["values"]
@@ -86,6 +105,8 @@ def _stored_values(key: str) -> np.ndarray:
 
 
 def test_stored_values_are_those_of_main_999be83():
+    compared = {f"{then}:{var}" for then, variables in REGRESSION.values() for var in variables}
+    assert compared <= set(_VALUES), "a compared variable without stored values"
     for key in _VALUES:
         name, var = key.split(":")
         assert _sha(_stored_values(key)) == _STORED[f"{_STORED_NAME.get(name, name)}:{var}"][
@@ -141,24 +162,17 @@ def test_notebook_runs_at_quick_profile(nb, tmp_path):
         if not path.exists():
             continue
         with xr.open_dataset(path, engine="h5netcdf") as ds:
-            for var in variables:
-                want = _STORED[f"{_STORED_NAME.get(then, then)}:{var}"]
+            for var, rtol in variables.items():
                 have = ds[_NEW_NAME.get((then, var), var)]
-                assert list(have.dims) == want["dims"], f"{now}:{var} dims changed"
-                if var in BY_VALUE.get(then, ()):
-                    old = _stored_values(f"{then}:{var}")
-                    got = np.asarray(have.values, dtype=float)
-                    assert got.shape == old.shape, f"{now}:{var} shape changed"
-                    scale = np.nanmax(np.abs(old))
-                    assert np.array_equal(np.isnan(got), np.isnan(old)), f"{now}:{var} NaNs"
-                    assert np.nanmax(np.abs(got - old)) <= KERNEL_RTOL * scale, (
-                        f"{now}:{var} differs from main 999be83's {then} at profile quick by "
-                        f"{np.nanmax(np.abs(got - old)):.3g}"
-                    )
+                assert list(have.dims) == _VALUES[f"{then}:{var}"]["dims"], f"{now}:{var} dims"
+                got, old = np.asarray(have.values, dtype=float), _stored_values(f"{then}:{var}")
+                what = f"{now}:{var} (main 999be83's {then} at profile quick)"
+                if var.endswith("_ours"):  # P1's table: rows of other quantities, last axis
+                    assert got.shape == old.shape, what
+                    for j, row in enumerate(have[have.dims[-1]].values):
+                        assert_close_to_stored(f"{what} {row}", got[..., j], old[..., j], rtol)
                 else:
-                    assert _sha(have.values) == want["sha256"], (
-                        f"{now}:{var} differs from main 999be83's {then} at profile quick"
-                    )
+                    assert_close_to_stored(what, got, old, rtol)
 
 
 def test_failing_notebook_names_the_cell(tmp_path):
