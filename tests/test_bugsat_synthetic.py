@@ -1,9 +1,16 @@
-"""The shipped synthetic set: labelled synthetic, P2 table 1 counts, truth beside the frames."""
+"""The shipped synthetic set: labelled synthetic, P2 table 1 counts, truth beside the frames.
+
+Regenerated, it is compared with the shipped files by parsed values: the frames,
+timestamps, ids and TLEs are integers and fixed-column text, exact; the truth's floats
+(torque-free motion by solve_ivp, IGRF by NumPy, both round by CPU) to ``TRUTH_RTOL``
+(tests/conftest.py, sized in tests/test_tolerances.py). The frames' integers are robust
+to that tolerance: the Sun vectors they quantise lie further from a rounding boundary."""
 
 import json
 
 import numpy as np
 import xarray as xr
+from conftest import TRUTH_RTOL, assert_close_to_stored
 
 from aocs_lib.io import data_path
 from aocs_lib.papers import p2
@@ -36,18 +43,37 @@ def test_each_interval_has_p2_counts_eclipse_gaps_and_starts_near_its_start():
     assert np.abs(norms - 1).max() < 3e-4
 
 
+def _no_floats(x):
+    if isinstance(x, dict):
+        return all(_no_floats(v) for v in x.values())
+    if isinstance(x, list):
+        return all(_no_floats(v) for v in x)
+    return not isinstance(x, float)
+
+
 def test_regenerating_the_shipped_set_gives_the_same_files(tmp_path):
     # the generator is the documentation of the synthetic set: it must still make it
     write_dataset(tmp_path)
     shipped = data_path("bugsat1")
-    for name in (
-        "bugsat1_synthetic_frames.json",
-        "bugsat1_synthetic_frames.csv",
-        "bugsat1_synthetic_tle.txt",
-    ):
-        assert (tmp_path / name).read_bytes() == (shipped / name).read_bytes(), name
+    name = "bugsat1_synthetic_frames.json"
+    page = json.loads((shipped / name).read_text())
+    assert _no_floats(page), "the frames page holds a float: compare it to a tolerance"
+    assert json.loads((tmp_path / name).read_text()) == page, name
+    for name in ("bugsat1_synthetic_frames.csv", "bugsat1_synthetic_tle.txt"):
+        assert (tmp_path / name).read_text() == (shipped / name).read_text(), name
     with (
         xr.open_dataset(tmp_path / "bugsat1_synthetic_truth.nc") as new,
         xr.open_dataset(shipped / "bugsat1_synthetic_truth.nc") as old,
     ):
-        xr.testing.assert_identical(new, old)
+        assert new.attrs == old.attrs and list(new.variables) == list(old.variables)
+        for v in old.variables:
+            assert new[v].dims == old[v].dims and new[v].attrs == old[v].attrs, v
+            if old[v].dtype.kind == "f":
+                assert_close_to_stored(f"truth {v}", new[v].values, old[v].values, TRUTH_RTOL)
+            else:
+                assert np.array_equal(new[v].values, old[v].values), v
+        # the frames hold round(16384 s) of each sunlit truth Sun vector s: no s lies
+        # within the tolerance of a rounding boundary, so the frames' integers are exact
+        s = 16384.0 * old["beacon_sun_body"].values[~old["beacon_eclipse"].values]
+        margin = np.abs(s - np.floor(s) - 0.5).min()
+        assert margin > 16384.0 * TRUTH_RTOL, margin
