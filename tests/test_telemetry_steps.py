@@ -3,8 +3,8 @@ groups built from them, run sizes from the profiles, and the real-data path with
 the synthetic generator.
 
 Authority: :func:`aocs_lib.telemetry.reconstruct` itself - the steps called one by one
-must give its numbers bit for bit (its numbers are pinned against main 999be83 in
-tests/test_regression_main.py)."""
+must give its numbers bit for bit (the same computation in one process; its numbers are
+compared with main 999be83's, to FIT_RTOL, in tests/test_regression_main.py)."""
 
 import ast
 import dataclasses
