@@ -3,9 +3,11 @@ few ulps (rounding-size, what another CPU's kernels do to them) move the result 
 than the tolerance; a change of 1e-6 relative in an input moves it by more, so a
 comparison to the tolerance still sees a physical change. Quick sizes, seconds each.
 
-The third rounding-size perturbation, another BLAS thread count, cannot be set from a
-test (OpenBLAS reads it once, at load); measured by hand: the quantities of these tests
-are bit-identical with ``OPENBLAS_NUM_THREADS`` 1 and 2 (matrices too small to thread).
+The third rounding-size perturbation, another BLAS thread count, is not set from a test
+(OpenBLAS reads it once, when it is loaded, and the suite leaves it as it finds it);
+measured by hand: the design, BugSat-1 and synthetic-set quantities of the regression
+tests are bit-identical with ``OPENBLAS_NUM_THREADS`` 1 and 2 (small matrices, which
+OpenBLAS does not split).
 """
 
 import numpy as np
@@ -22,7 +24,7 @@ from conftest import (
     max_rel_diff,
 )
 
-#: a few ulps: x (1 +- 4 eps) is x moved by 2 to 4 of its ulps
+#: a few ulps: x (1 +- 4 eps) is x moved by 4 to 8 of its ulps
 ULPS = 4 * np.finfo(float).eps
 #: a change of an input that is physics, not rounding
 PHYSICAL = 1e-6
