@@ -48,7 +48,8 @@ def _made_at(ds) -> dict:
 
 def _phi_loop(scn, coeffs_deg):
     """eq. (16) by a plain loop over the simulator's track (one orbit), torque by torque."""
-    s1 = scn.replace(reference="given", reference_coeffs_deg=tuple(coeffs_deg), duration_orbits=1.0)
+    s1 = scn.replace(reference="given", reference_coeffs_deg=tuple(coeffs_deg), duration_orbits=1.0,
+                     settle_orbits=0.0)
     tr = build_track(s1)
     J = s1.inertia
     worst = 0.0
@@ -178,7 +179,8 @@ def test_designed_phi_below_zero_reference_phi(design_ds, scn):
     n_orbits = float(design_ds.attrs["ref_n_orbits"])
     n_grid = int(design_ds.attrs["ref_n_grid"])
     c = design_ds["reference_coeffs"].values
-    phi = d.reference_objective(np.vstack([c, np.zeros(12)]), scn, n_grid, n_orbits)
+    made = scn.replace(**_made_at(design_ds))  # the grid is the track's, at the design's step
+    phi = d.reference_objective(np.vstack([c, np.zeros(12)]), made, n_grid, n_orbits)
     assert_close_to_stored("phi", phi[0], float(design_ds["phi"]), LINALG_RTOL)
     assert_close_to_stored("phi_zero", phi[1], float(design_ds["phi_zero"]), LINALG_RTOL)
     assert phi[0] < 0.5 * phi[1]

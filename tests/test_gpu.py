@@ -20,7 +20,8 @@ import numpy as np, pandas as pd
 from aocs_lib.sim.scenario import load_scenario
 from aocs_lib.sim.simulate import simulate
 
-scn = load_scenario("drobysheva2025", variant="beyond_p1", duration_orbits=0.01, settle_s=10.0)
+scn = load_scenario("drobysheva2025", variant="beyond_p1", duration_orbits=0.01, settle_s=10.0,
+                    step_s=2.0)
 p = pd.DataFrame({
     "dJ11": [0.0, 0.05, -0.03, 0.0, 0.01], "dphi2_deg": [0.0, -5.0, 3.0, 0.0, 1.0],
     "drho": [1.0, 1.25, 0.8, 1.0, 1.1], "init_wx": [0.0, 0.0, 0.0, 2.0, 0.0],

@@ -161,7 +161,7 @@ def case_ensembles():
     summary, members = ensembles(
         _scenario(duration_orbits=0.25),
         p1.cases(),
-        sizes=EnsembleSizes(n=64, n_timeseries=8, timeseries_s=60.0, sobol_n=8),
+        sizes=EnsembleSizes(n=64, n_timeseries=8, sobol_n=8),
         seed=2025,
         progress=False,
     )
@@ -182,6 +182,10 @@ def case_ensembles():
 #: main 999be83 listed the member index (always 0) in table 6 as the first row after
 #: P1's own; the worst point of a swarm has no member index, so it is no longer a row
 TABLE6_DROPPED_ROW = "member"
+#: rows of tables 3, 4 and 6 after main 999be83's (issue 19): counts of members lost or
+#: flown with too coarse a step, and the worst psi's own step error; not in the stored
+#: values, checked on their own by :func:`_check_new_rows`
+NEW_TABLE_ROWS = ("n_lost", "n_coarse", "psi_step_error_deg")
 
 
 def case_pso():
@@ -363,6 +367,21 @@ def _check_table(key, have, want, rows, choice=None):
             assert_close_to_stored(name, have[idx], want[idx], KERNEL_RTOL)
 
 
+def _check_new_rows(key, have, rows):
+    """The rows of a table after main 999be83's: exactly :data:`NEW_TABLE_ROWS` where
+    the study counts them; at these healthy 2 s runs no member is lost or too coarse,
+    and the worst psi's step error is small (0.01 deg, the scenario's tolerance)."""
+    rows = [str(r) for r in rows]
+    assert set(rows) <= set(NEW_TABLE_ROWS), f"{key}: unexpected rows {rows}"
+    assert "psi_step_error_deg" in rows, f"{key}: no step error row"
+    for j, r in enumerate(rows):
+        val = np.asarray(have)[..., j]
+        if r == "psi_step_error_deg":
+            assert np.all((val >= 0) & (val < 0.01)), f"{key}: {r} = {val}"
+        else:
+            assert np.all(val == 0), f"{key}: {r} = {val}"
+
+
 def _tables(key, have, want, rows, stored):
     """:func:`_check_table` for each case of ``key`` (table 4 has one per case)."""
     if key.startswith("corners."):
@@ -393,13 +412,19 @@ def test_against_main_999be83(name):
             have = have.astype("datetime64[ns]")
         else:
             have = have.astype(complex if have.dtype.kind == "c" else float)
-        assert have.shape == want.shape, f"{name}.{k}: shape {have.shape} != {want.shape}"
+        if "table" in k:  # rows added since main 999be83 come last
+            assert have.shape[:-1] == want.shape[:-1], f"{name}.{k}: shape {have.shape}"
+        else:
+            assert have.shape == want.shape, f"{name}.{k}: shape {have.shape} != {want.shape}"
         key = f"{name}.{k}"
         rule = _rule(key)
         if key == "design.gains.value":
             _check_gain_values(have, want)
         elif "table" in k:
-            _tables(key, have, want, v[v.dims[-1]].values, stored)
+            rows = v[v.dims[-1]].values
+            n = want.shape[-1]
+            _check_new_rows(key, have[..., n:], rows[n:])
+            _tables(key, have[..., :n], want, rows[:n], stored)
         elif have.dtype.kind == "M" or rule == EXACT:
             assert np.array_equal(have, want, equal_nan=True), (
                 f"{key} differs from main 999be83: max |diff| = "

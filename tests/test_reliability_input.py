@@ -72,14 +72,14 @@ SCENARIO_PROBES = {
     ),
     "a step that leaves 3 steps": (
         [
-            ("^step_s = 2.0", "step_s = 100.0"),
+            ("^step_s = 10.0", "step_s = 100.0"),
             ("^disturbance_hold_s = 10.0", "disturbance_hold_s = 100.0"),
         ],
         r"step_s = 100 s leaves 3 RK4 step\(s\) in the run of 286.7 s",
     ),
     "a step that does not divide the run": (
         [
-            ("^step_s = 2.0", "step_s = 20.0"),
+            ("^step_s = 10.0", "step_s = 20.0"),
             ("^disturbance_hold_s = 10.0", "disturbance_hold_s = 20.0"),
         ],
         r"step_s = 20 s does not divide the run of 286.7 s .*14 steps make 280.0 s, -2.3 %",
@@ -163,21 +163,23 @@ def test_the_shipped_scenarios_keep_their_digests_design_keys_and_store_names():
     # (ab1227ff..., the shipped design re-used), its digest records the variant name.
     # Issue 14 added lost_tracking_deg (a status for lost tracking) and the error
     # histogram to a store's identity: every digest and store name moved once.
+    # Issue 19 moved them again (P1's converged 10 s step, psi_tolerance_deg, and
+    # cubesat3u's step_s = "auto"); the design keys stayed (the step is not a design input).
     want = {
         ("drobysheva2025", None): (
-            "0d052bce1cf2ff99",
+            "c24fd684cb756cac",
             "3dd41025d4c5bb38",
-            "ensemble_all-eda4cd1085.zarr",
+            "ensemble_all-950f769d34.zarr",
         ),
         ("drobysheva2025", "beyond_p1"): (
-            "6075d1a1de648d21",
+            "b6813b09bc84d9f7",
             "ab1227ff3169e7ed",
-            "ensemble_all-b9f722f724.zarr",
+            "ensemble_all-e4308508f8.zarr",
         ),
         ("cubesat3u", None): (
-            "4e52f8e040a0e592",
+            "7418b8ee3cbfe4d1",
             "a4df984843aec827",
-            "ensemble_all-4aabcdf1fb.zarr",
+            "ensemble_all-363ae29380.zarr",
         ),
     }
     with warnings.catch_warnings():

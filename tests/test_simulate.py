@@ -208,7 +208,7 @@ def test_velocity_relative_to_the_corotating_atmosphere_at_the_node(paper):
     |v_rel|^2 = v^2 + (w_E r)^2 - 2 v w_E r cos i (law of cosines)."""
     from aocs_lib.physics.environment import EARTH_ROTATION_RATE
 
-    scn = paper.replace(j2=False, duration_orbits=0.01)
+    scn = paper.replace(j2=False, duration_orbits=0.01, step_s=2.0)
     track = build_track(scn)
     v, r = np.linalg.norm(track.v[0]), np.linalg.norm(track.r[0])
     u = EARTH_ROTATION_RATE * r
