@@ -15,9 +15,12 @@ moved them by rounding (the right-hand side evaluates RK4 stages at the rotation
 ``q/|q|``, item 6: at most 4e-11 relative, ``tests/test_regression_main.py``); the
 BugSat-1 fits to ``FIT_RTOL``, since differential evolution and least squares amplify
 what NumPy's and OpenBLAS's CPU-chosen kernels round differently (up to 2.7e-9 between
-two CPUs' kernels). The notebooks run the shipped scenario, at its step; should its step
-change, a psi-like variable [deg] is given the integration error of that step here, in
-the one table. ``ensembles.nc``'s ``ecss_mixed`` now covers the whole ensemble (from the
+two CPUs' kernels). The notebooks run the shipped scenario, at its step: when issue 19
+made that P1's converged 10 s (from 2 s), the kernel's values (nominal, corners,
+ensembles) were stored again from that change's notebooks, and what they moved by is
+in the values file's "about" (at most 0.043 deg, a corner's psi over a run 4 s shorter);
+the kernel itself is still compared with main 999be83 at 2 s by
+``tests/test_regression_main.py``. ``ensembles.nc``'s ``ecss_mixed`` now covers the whole ensemble (from the
 per-member histograms); the old quantity, from the time-series members, is
 ``ecss_series_mixed`` (:data:`_NEW_NAME`)."""
 
@@ -50,9 +53,8 @@ PRODUCTS = {
 }
 
 
-#: psi-like results [deg]: the notebooks run the shipped scenario at its step, main
-#: 999be83's 2 s; were the shipped step another, the integration error of that step
-#: (docs/convergence.md) would be their tolerance, here
+#: psi-like results [deg]: the notebooks run the shipped scenario at its step, and the
+#: stored values were made at the same step (the module docstring), so rounding is all
 PSI_RTOL = KERNEL_RTOL
 
 #: results compared with main 999be83's at profile quick, and the relative tolerance of
