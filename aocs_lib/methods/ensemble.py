@@ -63,6 +63,7 @@ import pandas as pd
 import xarray as xr
 import zarr
 
+from aocs_lib import limits
 from aocs_lib.io import LockHeldError, exclusive_lock, provenance
 from aocs_lib.methods.sampling import ParameterSpace
 from aocs_lib.progress import tqdm
@@ -168,6 +169,17 @@ def _check_args(n, chunk, timeseries, angle_histogram_deg=None):
         raise ValueError(f"chunk = {chunk} must be an integer >= 1 (members per chunk)")
     if timeseries is not None and not (np.isfinite(timeseries) and timeseries > 0):
         raise ValueError(f"timeseries = {timeseries} must be None or a positive interval [s]")
+
+
+def _check_sizes(scenario, n, held, timeseries, angle_histogram_deg) -> None:
+    """Refuse an ensemble too large for memory before its sample is drawn
+    (:mod:`aocs_lib.limits`); ``held``: members in memory at once (a chunk with a store)."""
+    bins = 0
+    if angle_histogram_deg is not None:
+        bins = limits.check_histogram_bins(angle_histogram_deg, min(n, held))
+    limits.check_members(n, bins)
+    if timeseries is not None:
+        limits.check_timeseries(timeseries, scenario.step_s, scenario.n_steps, min(n, held))
 
 
 class StoreDamagedError(ValueError):
@@ -746,6 +758,7 @@ def run(
     """
     _check_args(n, chunk, timeseries, angle_histogram_deg)
     n, chunk = int(n), int(chunk)
+    _check_sizes(scenario, n, chunk if store is not None else n, timeseries, angle_histogram_deg)
     params = space.sample(n, seed, method=method)
     if scenario.noise == "per_member":
         params["noise_member"] = np.arange(n, dtype=np.int64)

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from aocs_lib.io import data_path
+from aocs_lib.limits import check_steps
 from aocs_lib.physics.orbit import EPS_J2_EARTH, MU_EARTH, R_EARTH
 
 __all__ = [
@@ -441,6 +442,7 @@ class Scenario:
             raise ValueError(f"inclination_deg = {self.inclination_deg}; expected 0 to 180 deg")
         if not 0 <= self.seed <= SEED_MAX:
             raise ValueError(f"seed = {self.seed}; expected an integer 0 <= seed < 2**63")
+        check_steps(self.duration_orbits, self.orbital_period_s, self.step_s)  # memory
         run_s = self.duration_orbits * self.orbital_period_s
         if self.n_steps < MIN_STEPS:
             raise ValueError(

@@ -28,6 +28,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from aocs_lib import limits
 from aocs_lib.io import provenance
 from aocs_lib.parameters import (
     CONTROL,
@@ -428,8 +429,15 @@ def histogram_bins(bin_deg: float) -> np.ndarray:
     """
     if not (math.isfinite(bin_deg) and 0 < bin_deg <= 180):
         raise ValueError(f"angle_histogram_deg = {bin_deg}; expected 0 < width <= 180 [deg]")
-    n = max(1, math.ceil(180.0 / bin_deg - 1e-9))
-    return bin_deg * np.arange(n)
+    return bin_deg * np.arange(limits.check_histogram_bins(bin_deg))
+
+
+def _check_sizes(scn: Scenario, members: int, timeseries, angle_histogram_deg) -> None:
+    """Refuse outputs too large for memory before anything is built (aocs_lib.limits)."""
+    if timeseries is not None:
+        limits.check_timeseries(timeseries, scn.step_s, scn.n_steps, members)
+    if angle_histogram_deg is not None:
+        histogram_bins(angle_histogram_deg)
 
 
 #: where :func:`simulate` integrates: numba on the CPU cores, or a CUDA GPU
@@ -593,6 +601,7 @@ def simulate(
                          f"timeseries={timeseries}")
     names = _timeseries_names(timeseries_vars) if timeseries is not None else ()
     p = _params_frame(params, scn)
+    _check_sizes(scn, len(p), timeseries, angle_histogram_deg)
     track = build_track(scn)
     mi = member_inputs(scn, p, track, seed)
     bins_deg = None if angle_histogram_deg is None else histogram_bins(angle_histogram_deg)
