@@ -12,6 +12,12 @@ Every file the workbench produces is written atomically (:func:`atomic_path`,
 then renamed over it, so a reader (or a crash) sees the old file or the new one, never
 half of one. A store that a run appends to is held with :func:`exclusive_lock` (see
 ``docs/reliability.md``).
+
+No file is written through a symbolic link (a shared results folder is writable by
+others, who could plant one): the temporary file is created exclusively and without
+following links, the rename replaces a link at the target rather than the file it names,
+a lock file that is a link is refused (:class:`UnsafePathError`), and a lock is named
+after the resolved path of its store, so two names of one store share one lock.
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ import json
 import os
 import secrets
 import socket
+import stat
 import subprocess
 from pathlib import Path
 
@@ -33,6 +40,7 @@ import xarray as xr
 
 __all__ = [
     "LockHeldError",
+    "UnsafePathError",
     "atomic_path",
     "atomic_write_text",
     "data_path",
@@ -40,6 +48,8 @@ __all__ = [
     "git_revision",
     "open_netcdf",
     "provenance",
+    "refuse_link",
+    "resolved",
     "write_netcdf",
 ]
 
@@ -123,6 +133,7 @@ def open_netcdf(path) -> xr.Dataset:
     return xr.open_dataset(path, engine="h5netcdf")
 
 
+
 # --------------------------------------------------------------------------- atomic files
 def _parent_dir(path: Path) -> Path:
     """The folder of ``path``, created if missing; a clear error if a file is in the way."""
@@ -151,6 +162,35 @@ def _fsync_dir(folder: Path) -> None:
         os.close(fd)
 
 
+#: ``open`` flag that refuses a symbolic link as the last component (POSIX)
+_NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
+
+
+class UnsafePathError(ValueError):
+    """A path the workbench would write through is a symbolic link (or not a plain
+    file); the message names it and where it points."""
+
+
+def refuse_link(path, what: str) -> None:
+    """Raise :class:`UnsafePathError` if ``path`` is a symbolic link (dangling or not);
+    ``what`` says what the path is for and what to do."""
+    path = Path(path)
+    if path.is_symlink():
+        try:
+            target = os.readlink(path)
+        except OSError:  # pragma: no cover - removed between the two calls
+            target = "?"
+        dangling = "" if path.exists() else ", which does not exist"
+        raise UnsafePathError(
+            f"{path} is a symbolic link (to {target}{dangling}); {what}"
+        )
+
+
+def resolved(path) -> Path:
+    """``path`` with every link resolved (the folders above it and ``path`` itself)."""
+    return Path(os.path.realpath(os.fspath(path)))
+
+
 @contextlib.contextmanager
 def atomic_path(path):
     """Write a file atomically: yield a temporary path beside ``path``, then rename it.
@@ -162,18 +202,31 @@ def atomic_path(path):
     temporary name starts with ``.`` and ends with ``.tmp``, so no ``*.nc`` /
     ``*.ipynb`` / ``*.json`` glob of a reader picks it up.
 
+    Links: the temporary file is created here, exclusively and without following a
+    link (``O_EXCL | O_NOFOLLOW``), so the writer writes into a file of ours; it must
+    still be a plain file when the body is done; a link at ``path`` is replaced by the
+    file, the file it points to is never written.
+
     Raises
     ------
     NotADirectoryError
         A file stands where a folder of ``path`` should be (the path named).
+    UnsafePathError
+        The temporary file was replaced by something else while it was written.
     """
     path = Path(path)
     parent = _parent_dir(path)
     tmp = parent / f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
     try:
+        os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW, 0o666))
         yield tmp
-        with open(tmp, "rb") as f:
-            os.fsync(f.fileno())
+        if not stat.S_ISREG(os.lstat(tmp).st_mode):
+            raise UnsafePathError(f"{tmp} was replaced while it was written; {path} kept")
+        fd = os.open(tmp, os.O_RDONLY | _NOFOLLOW)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
@@ -185,8 +238,10 @@ def atomic_path(path):
 def atomic_write_text(path, text: str, encoding: str = "utf-8") -> Path:
     """``Path(path).write_text(text)``, atomically (:func:`atomic_path`)."""
     path = Path(path)
-    with atomic_path(path) as tmp, open(tmp, "x", encoding=encoding) as f:
-        f.write(text)
+    with atomic_path(path) as tmp:
+        with os.fdopen(os.open(tmp, os.O_WRONLY | os.O_TRUNC | _NOFOLLOW), "w",
+                       encoding=encoding) as f:
+            f.write(text)
     return path
 
 
@@ -237,6 +292,28 @@ def _pid_alive(pid) -> bool:
     return True
 
 
+def _open_lock(lock: Path, target) -> int:
+    """Open (or create) a lock file, never through a link, never another file's name."""
+    what = (
+        f"refusing to use it as the lock of {target} (the lock's record would overwrite "
+        "the file it names); remove the link and rerun"
+    )
+    refuse_link(lock, what)
+    try:
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_NONBLOCK | _NOFOLLOW, 0o644)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:  # planted between the check and the open
+            refuse_link(lock, what)
+        raise
+    st = os.fstat(fd)
+    if not stat.S_ISREG(st.st_mode) or st.st_nlink != 1:
+        os.close(fd)
+        kind = "not a plain file" if not stat.S_ISREG(st.st_mode) else (
+            f"a file with {st.st_nlink} names (hard links)")
+        raise UnsafePathError(f"lock file {lock} is {kind}; {what}")
+    return fd
+
+
 @contextlib.contextmanager
 def exclusive_lock(target, what: str = "", warn=None):
     """Hold an exclusive lock on ``target`` (a store) for the duration of the block.
@@ -250,20 +327,26 @@ def exclusive_lock(target, what: str = "", warn=None):
     on *another* host is refused (file locks may not reach across hosts on a shared
     file system); the message says to delete the file once that run is over.
 
-    The lock file is removed on release.
+    The lock file is removed on release. It is named after the resolved path of
+    ``target`` (two names of one store, through a linked folder, share one lock) and
+    opened without following a link: a lock file that is a link, or not a plain file of
+    one name, is refused (it could be a file of someone's that the lock's record would
+    overwrite).
 
     Raises
     ------
     LockHeldError
         The store is in use (or its lock names another host).
+    UnsafePathError
+        The lock file is a symbolic link, or not a plain file with one name.
     """
     import warnings
 
     warn = warnings.warn if warn is None else warn
-    lock = Path(str(target) + ".lock")
+    lock = Path(str(resolved(target)) + ".lock")  # one lock for every name of the store
     _parent_dir(lock)
     while True:
-        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        fd = _open_lock(lock, target)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError as exc:
@@ -277,7 +360,7 @@ def exclusive_lock(target, what: str = "", warn=None):
             ) from None
         # the holder may have released (and unlinked) the file between our open and flock
         try:
-            same = os.stat(lock).st_ino == os.fstat(fd).st_ino
+            same = os.lstat(lock).st_ino == os.fstat(fd).st_ino
         except FileNotFoundError:
             same = False
         if same:
@@ -308,7 +391,7 @@ def exclusive_lock(target, what: str = "", warn=None):
         yield lock
     finally:
         try:
-            if os.stat(lock).st_ino == os.fstat(fd).st_ino:
+            if os.lstat(lock).st_ino == os.fstat(fd).st_ino:
                 os.unlink(lock)
         except OSError:
             pass

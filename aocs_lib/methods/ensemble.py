@@ -64,7 +64,7 @@ import xarray as xr
 import zarr
 
 from aocs_lib import limits
-from aocs_lib.io import LockHeldError, exclusive_lock, provenance
+from aocs_lib.io import LockHeldError, exclusive_lock, provenance, refuse_link, resolved
 from aocs_lib.methods.sampling import ParameterSpace
 from aocs_lib.progress import tqdm
 from aocs_lib.sim.scenario import Scenario
@@ -235,6 +235,19 @@ class StoreCheck:
             return f"{head}: sound ({self.members_done}{of} members committed{state})"
         lines = "\n  - ".join(self.problems)
         return f"{head} is damaged:\n  - {lines}"
+
+
+def _store_path(store) -> Path:
+    """The store with the folders above it resolved; a store that is itself a link is
+    refused (:class:`~aocs_lib.io.UnsafePathError`): a run clears and rewrites it, which
+    through a link would happen to whatever it points to."""
+    store = Path(store)
+    refuse_link(
+        store,
+        "an ensemble store must be a folder of its own, not a link (a run clears and "
+        "rewrites it): give the path of the store itself",
+    )
+    return resolved(store.parent) / store.name
 
 
 def _open_group(store: Path, mode="r"):
@@ -586,7 +599,7 @@ def repair_store(store, identity: dict | None = None) -> StoreCheck:
     LockHeldError
         Another process is using the store.
     """
-    store = Path(store)
+    store = _store_path(store)
     with exclusive_lock(store, what="ensemble repair"):
         return _repair_locked(store, identity)
 
@@ -777,7 +790,7 @@ def run(
         return _run_in_memory(
             scenario, params, timeseries, n, chunk, client, attrs, progress, angle_histogram_deg
         )
-    store = Path(store)
+    store = _store_path(store)
     with exclusive_lock(store, what=f"ensemble run (n = {n}, seed = {seed})"):
         done, digests = 0, []
         if store.exists() and not store.is_dir():

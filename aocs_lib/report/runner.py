@@ -33,7 +33,7 @@ import secrets
 import time
 from pathlib import Path
 
-from aocs_lib.io import atomic_write_text
+from aocs_lib.io import atomic_write_text, refuse_link
 from aocs_lib.progress import ENV as _PROGRESS_ENV
 
 __all__ = ["run_notebook"]
@@ -175,6 +175,8 @@ def run_notebook(notebook, output, *, profile="paper", parameters=None, kernel="
     _refuse_foreign(sidecar, _our_sidecar, "not a run record")
     _check_kernel(kernel)
     _folder(output.parent, f"cannot write output {output}")
+    refuse_link(output.parent / PARTIAL_DIR, "the notebook would execute where it points: "
+                "remove the link and rerun")
     partial_dir = _folder(output.parent / PARTIAL_DIR, f"cannot write output {output}")
     res, fig = _dirs_for(output, profile)
     # absolute, so the notebook writes where the caller means whatever its kernel's cwd

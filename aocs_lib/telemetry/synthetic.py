@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from aocs_lib.io import write_netcdf
+from aocs_lib.io import atomic_write_text, write_netcdf
 from aocs_lib.papers import p2
 from aocs_lib.physics.environment import eci_to_ecef, igrf_field_eci, sun_position_eci
 from aocs_lib.physics.rotations import R2, R3, quat_from_dcm
@@ -627,14 +627,14 @@ def write_dataset(directory=None, seed=20220110):
     d.mkdir(parents=True, exist_ok=True)
     records, truth, tles = generate(seed)
     page = {"next": None, "previous": None, "results": records}
-    (d / "bugsat1_synthetic_frames.json").write_text(json.dumps(page, indent=1) + "\n")
+    atomic_write_text(d / "bugsat1_synthetic_frames.json", json.dumps(page, indent=1) + "\n")
     lines = []
     for r in records:
         t = r["timestamp"][:19].replace("T", " ")
         lines.append(f"{t}|{r['frame']}|{r['observation_id']}|{r['observer']}")
-    (d / "bugsat1_synthetic_frames.csv").write_text("\n".join(lines) + "\n")
+    atomic_write_text(d / "bugsat1_synthetic_frames.csv", "\n".join(lines) + "\n")
     tle_text = "\n".join(f"{n}\n{a}\n{b}" for n, a, b in tles) + "\n"
-    (d / "bugsat1_synthetic_tle.txt").write_text(tle_text)
+    atomic_write_text(d / "bugsat1_synthetic_tle.txt", tle_text)
     read_tles(d / "bugsat1_synthetic_tle.txt")  # the shipped file must validate
     write_netcdf(truth, d / "bugsat1_synthetic_truth.nc")
     return d
