@@ -9,8 +9,10 @@ API host and never be printed; a good download must never be replaced by a worse
 
 import datetime as dt
 import json
+import re
 import threading
 import time
+import zlib
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import pytest
@@ -191,3 +193,106 @@ def test_a_page_linking_to_itself_stops(servers):
     with pytest.raises(FetchError, match="links back to an earlier page"):
         _fetch(api)
     assert len(seen) == 2
+
+
+# --------------------------------------------------------------------------- round 3
+# (issue 20) a server that never finishes its answer, or answers with far too much
+
+
+def _drip_body(h):
+    """A 200 whose body comes one byte every 0.4 s: each read returns within any
+    per-read timeout, so only a deadline on the whole request ends it."""
+    h.send_response(200)
+    h.send_header("Content-Type", "application/json")
+    h.send_header("Content-Length", "200")
+    h.end_headers()
+    _drip(h, b" " * 200)
+
+
+def _drip_headers(h):
+    """The status line, then one header line every 0.4 s (http.client reads 100)."""
+    _drip(h, b"HTTP/1.1 200 OK\r\n", each=len(b"HTTP/1.1 200 OK\r\n"))
+    _drip(h, b"X-Slow: 1\r\n" * 100, each=len(b"X-Slow: 1\r\n"))
+
+
+def _drip(h, data, each=1):
+    try:
+        for i in range(0, len(data), each):
+            h.wfile.write(data[i : i + each])
+            h.wfile.flush()
+            time.sleep(0.4)
+    except OSError:  # the client hung up: what it should do
+        pass
+
+
+def _in_thread(call, limit_s):
+    result = {}
+
+    def target():
+        try:
+            call()
+        except FetchError as exc:
+            result["error"] = str(exc)
+
+    th = threading.Thread(target=target, daemon=True)
+    t0 = time.monotonic()
+    th.start()
+    th.join(timeout=limit_s)
+    return th.is_alive(), time.monotonic() - t0, result
+
+
+@pytest.mark.parametrize("answer", [_drip_body, _drip_headers], ids=["body", "headers"])
+def test_an_answer_that_never_ends_is_cut_at_the_timeout(servers, answer):
+    api, _ = servers(answer)
+    alive, wall, result = _in_thread(lambda: _fetch(api, timeout=2.0), 12.0)
+    assert not alive, "the fetch was still reading 12 s into a --timeout 2 s"
+    assert wall < 6.0
+    assert re.search(r"127\.0\.0\.1.*no complete answer within --timeout 2 s", result["error"])
+
+
+def _gzip_bomb(inflated_mib):
+    co = zlib.compressobj(9, zlib.DEFLATED, 31)  # wbits 31: the gzip format
+    parts = [co.compress(b'{"next": null, "results": [')]
+    block = b" " * (1 << 20)
+    parts += [co.compress(block) for _ in range(inflated_mib)]
+    parts += [co.compress(b"]}"), co.flush()]
+    return b"".join(parts)
+
+
+def test_a_small_answer_that_inflates_past_the_limit_is_refused(servers):
+    from aocs_lib.limits import LIMITS
+
+    bomb = _gzip_bomb(4 * LIMITS.download_bytes >> 20)
+    assert len(bomb) < LIMITS.download_bytes // 16
+    api, _ = servers(
+        lambda h: h.send(200, None, [("Content-Encoding", "gzip")], raw=bomb)
+    )
+    with pytest.raises(FetchError, match=r"127\.0\.0\.1.*inflates past .* MiB, the limit"):
+        _fetch(api)
+
+
+def test_an_answer_announcing_more_than_the_limit_is_refused_before_reading(servers):
+    def answer(h):
+        h.send_response(200)
+        h.send_header("Content-Length", str(10 << 30))
+        h.end_headers()
+        _drip(h, b"{" * 50)
+
+    api, _ = servers(answer)
+    alive, wall, result = _in_thread(lambda: _fetch(api, timeout=20.0), 10.0)
+    assert not alive and wall < 5.0
+    assert re.search(r"announces 10240 MiB, more than .* MiB, the limit", result["error"])
+
+
+def test_a_plain_answer_longer_than_the_limit_is_cut(servers, monkeypatch):
+    from aocs_lib import limits
+
+    monkeypatch.setattr(limits, "LIMITS", limits.LIMITS.__class__(download_bytes=1 << 20))
+    def answer(h):  # no Content-Length: the answer ends when the server closes
+        h.send_response(200)
+        h.end_headers()
+        h.wfile.write(b" " * (3 << 20))
+
+    api, _ = servers(answer)
+    with pytest.raises(FetchError, match=r"answer is more than 1 MiB, the limit of one answer"):
+        _fetch(api)

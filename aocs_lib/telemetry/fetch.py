@@ -13,11 +13,13 @@ cursor-paginated pages (a bare-list answer from an older server is one page;
 an RFC 5988 ``Link: <...>; rel="next"`` header is followed too), waits
 ``--min-interval-s`` between requests and honours ``429`` / ``503`` with
 ``Retry-After`` as long as the wait fits in ``--timeout`` (the most seconds one
-request may take, retries and waits included).  Plain ``requests`` is used: the
-generated SatNOGS API client drops the ``timestamp`` field.  Each interval is saved
-as one page object ``{"next": null, "previous": null, "results": [...]}`` in
-``frames_<start>_<end>.json``, which :func:`aocs_lib.telemetry.frames.read_frames`
-reads.
+request may take, retries, waits and reading the answer included: a wall-clock
+deadline, not a bound on each read). No answer may be longer than
+``aocs_lib.limits.LIMITS.download_bytes`` (32 MiB), compressed or inflated.  Plain
+``requests`` is used: the generated SatNOGS API client drops the ``timestamp`` field.
+Each interval is saved as one page object ``{"next": null, "previous": null,
+"results": [...]}`` in ``frames_<start>_<end>.json``, which
+:func:`aocs_lib.telemetry.frames.read_frames` reads.
 
 The token (``docs/reliability.md``): it is sent only to the origin (scheme, host,
 port) of ``--base-url``, only over https (loopback excepted, for tests); a ``next``
@@ -42,11 +44,14 @@ import ipaddress
 import json
 import os
 import re
+import socket
 import sys
+import threading
 import time
 from pathlib import Path
 from urllib.parse import quote, urljoin, urlsplit
 
+from aocs_lib import limits
 from aocs_lib.io import atomic_write_text
 from aocs_lib.telemetry.decoders import DECODERS, decoder
 
@@ -107,7 +112,116 @@ def _session():
     s.headers["Accept"] = "application/json"
     s.headers["User-Agent"] = "aocs-workbench bugsat fetch"
     s.trust_env = False  # no .netrc credentials or proxies picked up behind our back
+    s.watchdog = _Watchdog()
+    adapter = _watched_adapter(s.watchdog)
+    s.mount("http://", adapter)
+    s.mount("https://", adapter)
     return s
+
+
+class _Watchdog:
+    """Shuts down every socket of a session when the running request's deadline passes.
+
+    requests' ``timeout`` bounds each read, so a server sending one byte every few
+    seconds (in its headers or its body) is never cut by it; shutting the socket down
+    from a timer wakes the blocked read at once, whatever it was reading.
+    """
+
+    def __init__(self):
+        self._socks = []
+        self._timer = None
+        self.expired = False
+
+    def add(self, sock) -> None:
+        self._socks = [s for s in self._socks if s.fileno() != -1] + [sock]
+
+    def start(self, seconds: float) -> None:
+        self.expired = False
+        self._timer = threading.Timer(max(0.0, seconds), self._expire)
+        self._timer.daemon = True
+        self._timer.start()
+
+    def stop(self) -> None:
+        if self._timer is not None:
+            self._timer.cancel()
+
+    def _expire(self) -> None:
+        self.expired = True
+        for s in self._socks:
+            try:
+                s.shutdown(socket.SHUT_RDWR)
+            except OSError:
+                pass
+
+
+def _watched_adapter(watchdog):
+    """A requests adapter whose connections hand their sockets to ``watchdog``."""
+    from requests.adapters import HTTPAdapter
+    from urllib3.connection import HTTPConnection, HTTPSConnection
+    from urllib3.connectionpool import HTTPConnectionPool, HTTPSConnectionPool
+
+    class Watched:
+        def _new_conn(self):
+            sock = super()._new_conn()
+            watchdog.add(sock)
+            return sock
+
+    class Conn(Watched, HTTPConnection):
+        pass
+
+    class TLSConn(Watched, HTTPSConnection):
+        pass
+
+    class Pool(HTTPConnectionPool):
+        ConnectionCls = Conn
+
+    class TLSPool(HTTPSConnectionPool):
+        ConnectionCls = TLSConn
+
+    class Adapter(HTTPAdapter):
+        def init_poolmanager(self, *args, **kwargs):
+            super().init_poolmanager(*args, **kwargs)
+            self.poolmanager.pool_classes_by_scheme = {"http": Pool, "https": TLSPool}
+
+    return Adapter()
+
+
+def _mib(n: int) -> str:
+    return f"{n / 2**20:.6g} MiB"
+
+
+def _read_body(r, url: str) -> None:
+    """Read the answer into ``r`` (``r.content``), refused past the size limit.
+
+    The limit (``LIMITS.download_bytes``) applies to what comes over the wire and to
+    what it inflates to (``Content-Encoding: gzip``): a megabyte of gzip can inflate to
+    gigabytes.
+    """
+    cap = limits.LIMITS.download_bytes
+    where = "the limit of one answer (aocs_lib.limits.LIMITS.download_bytes)"
+    announced = r.headers.get("Content-Length", "")
+    if announced.strip().isdigit() and int(announced) > cap:
+        r.close()
+        raise FetchError(
+            f"{url} announces {_mib(int(announced))}, more than {_mib(cap)}, {where}; "
+            "not reading it"
+        )
+    chunks, size = [], 0
+    for chunk in r.iter_content(1 << 16):
+        size += len(chunk)
+        wire = r.raw.tell()
+        if size > cap or wire > cap:
+            r.close()
+            enc = r.headers.get("Content-Encoding", "")
+            if enc and size > wire:
+                raise FetchError(
+                    f"{url}: its {enc} answer inflates past {_mib(cap)}, {where}, from "
+                    f"{limits.format_bytes(wire)} read; refused (a decompression bomb, or "
+                    "far more than a page)"
+                )
+            raise FetchError(f"{url}: the answer is more than {_mib(cap)}, {where}; refused")
+        chunks.append(chunk)
+    r._content, r._content_consumed = b"".join(chunks), True
 
 
 def _retry_after(value: str) -> float | None:
@@ -144,16 +258,31 @@ def _get(session, url, params, timeout, min_interval_s, max_retries, state, toke
         left = deadline - time.monotonic()
         if left <= 0:
             raise FetchError(f"{url}: no answer within --timeout {timeout:g} s")
+        watchdog = session.watchdog
+        watchdog.start(left)  # the whole request: connect, headers, body
         try:
             r = session.get(
-                url, params=params, headers=headers, timeout=left, allow_redirects=False
+                url, params=params, headers=headers, timeout=left, allow_redirects=False,
+                stream=True,
             )
-        except requests.exceptions.RequestException as exc:
+            if not 300 <= r.status_code < 400:
+                _read_body(r, url)
+            if watchdog.expired:  # cut short: what arrived is not the whole answer
+                raise OSError("deadline")
+        except (requests.exceptions.RequestException, OSError) as exc:
+            if watchdog.expired:
+                raise FetchError(
+                    f"{_redact(url, token)}: no complete answer within --timeout "
+                    f"{timeout:g} s (the whole request, reading the answer included); the "
+                    "server is too slow or stalls: rerun later (or raise --timeout)"
+                ) from None
             raise FetchError(
                 f"cannot reach {url} ({type(exc).__name__}: {_redact(exc, token)}); fetching "
                 "needs network access to the SatNOGS DB - without it the notebook uses the "
                 "synthetic set in data/bugsat1/"
             ) from None
+        finally:
+            watchdog.stop()
         state["next_ok"] = time.monotonic() + min_interval_s
         if r.status_code in RETRY_STATUSES and attempt < max_retries:
             pause = _retry_after(r.headers.get("Retry-After", ""))
