@@ -164,10 +164,18 @@ def test_fuzz_truncations_and_bit_flips_never_raise():
         for i in rng.integers(0, len(b), rng.integers(1, 5)):
             b[i] = rng.integers(0, 256)
         recs.append(_rec(bytes(b), "2022-01-10T18:13:02Z"))
-    ds = read_frames(recs)
-    c = json.loads(ds.attrs["frame_counts"])
+    rows, report = decode_receptions(read_receptions(recs))
+    c = report.as_dict()
     assert c["decoded"] + c["duplicate"] + c["message"] + c["broken"] == len(recs)
     assert c["broken_reasons"]["truncated"] >= len(good) - 5
+    # a flip in uptime_s that still decodes is a second beacon of one on-board time:
+    # read_frames refuses the contradiction (issue 20) rather than fit both
+    times = [r["rtc_s"] for r in rows]
+    if len(set(times)) < len(times):
+        with pytest.raises(ValueError, match="repeated on-board time rtc_s"):
+            read_frames(recs)
+    else:
+        read_frames(recs)
 
 
 def test_unreadable_export_rows_are_counted():

@@ -372,3 +372,60 @@ def test_reconstruct_checks_every_argument_before_the_first_fit(monkeypatch, kw,
         R.reconstruct(frames, tles, **args)
     with pytest.raises(ValueError, match="model 'quik' unknown"):
         R.reconstruct_interval(None, "quik")
+
+
+# ------------------------------------------------------------------------- round 3
+# (issue 20) another satellite's orbit, and two beacons that contradict each other
+
+
+def _foreign_tle(satnum=25544, epoch="22010.60000000"):
+    """A valid TLE of another object, dated after BugSat-1's last before interval 1."""
+    a = _fix(f"1 {satnum:05d}" + L1[7:18] + epoch + L1[32:])
+    b = _fix(f"2 {satnum:05d}" + L2[7:])
+    return f"OTHER OBJECT\n{a}\n{b}\n"
+
+
+def _first_interval_tle(monkeypatch, tles):
+    """The TLE that reconstruct would propagate for interval 1 (the fit is not run)."""
+    used = {}
+
+    def stop(data, *a, **k):
+        used["tle"] = data.tle
+        raise StopIteration
+
+    monkeypatch.setattr(R, "reconstruct_interval", stop)
+    frames, _, _ = R.default_data_paths()
+    with pytest.raises(StopIteration):
+        R.reconstruct(frames, tles, [("2022-01-10T18:13:00Z", 6370.0)], profile="quick")
+    return used["tle"]
+
+
+def test_tles_of_another_object_are_dropped_naming_it(tmp_path, monkeypatch):
+    mine = data_path("bugsat1", "bugsat1_synthetic_tle.txt").read_text()
+    history = tmp_path / "tle_40014.txt"
+    history.write_text(mine + _foreign_tle())
+    with pytest.warns(UserWarning, match=r"drops 1 TLE\(s\) of NORAD 25544 .*40014"):
+        tle = _first_interval_tle(monkeypatch, str(history))
+    assert tle.satnum == 40014
+
+
+def test_a_tle_history_of_another_object_only_is_refused(tmp_path, monkeypatch):
+    history = tmp_path / "tle.txt"
+    history.write_text(_foreign_tle() + _foreign_tle(25545))
+    with pytest.raises(ValueError, match=rf"{history}.* NORAD \[25544, 25545\].*not 40014"):
+        _first_interval_tle(monkeypatch, str(history))
+
+
+def test_two_beacons_with_one_on_board_time_are_refused(tmp_path):
+    good = data_path("bugsat1", "bugsat1_synthetic_frames.json")
+    page = json.loads(good.read_text())
+    rec = dict(page["results"][0])
+    frame = bytearray.fromhex(rec["frame"])
+    uptime = int.from_bytes(frame[21:25], "big")
+    frame[21:25] = (uptime + 5).to_bytes(4, "big")  # same rtc_s, another uptime_s
+    rec.update(frame=frame.hex(), observation_id=rec["observation_id"] + 7)
+    page["results"].append(rec)
+    path = tmp_path / "frames.json"
+    path.write_text(json.dumps(page))
+    with pytest.raises(ValueError, match=rf"{path}: .*repeated on-board time rtc_s = "):
+        read_frames(str(path))

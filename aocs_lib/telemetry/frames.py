@@ -565,9 +565,28 @@ def read_frames(source, satellite="bugsat1", *, data_source=None):
             f"{what}: no {spec.satellite} telemetry beacon decoded "
             f"({_counts(report)}); expected SatNOGS frames of NORAD {spec.norad}"
         )
+    _refuse_repeated_times(rows, spec, name or "the given records")
     if data_source is None:
         data_source = _data_source(receptions)
     return telemetry_dataset(rows, report, source=name, data_source=data_source, satellite=spec)
+
+
+def _refuse_repeated_times(rows, spec, what: str) -> None:
+    """Two beacons of one on-board time that differ contradict each other (as a table's
+    repeated time does): both cannot be the attitude at that time."""
+    t = spec.time_field
+    seen = {}
+    for r in rows:
+        first = seen.setdefault(r[t], r)
+        if first is not r:
+            others = [k for k in spec.beacon_key if k != t]
+            differ = ", ".join(f"{k} {first[k]} and {r[k]}" for k in others if first[k] != r[k])
+            when = _dt.datetime.fromtimestamp(r[t], _dt.timezone.utc).isoformat()
+            raise ValueError(
+                f"{what}: repeated on-board time {t} = {r[t]} ({when}) in two beacons that "
+                f"differ ({differ or 'in their fields'}; observations {first['observation_id']} "
+                f"and {r['observation_id']}): they contradict each other; remove the wrong one"
+            )
 
 
 #: station names of the synthetic generator (``SYN<k>-<Maidenhead locator>``)

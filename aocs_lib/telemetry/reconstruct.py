@@ -39,7 +39,7 @@ from aocs_lib.telemetry.intervals import interval_data, parse_intervals
 from aocs_lib.telemetry.precession import precession
 from aocs_lib.telemetry.results import IntervalResult, JointFit, results_dataset
 from aocs_lib.telemetry.table import is_table, read_table
-from aocs_lib.telemetry.tle import TLE, read_tles
+from aocs_lib.telemetry.tle import TLE, read_tles, tles_of
 
 __all__ = [
     "CHI2_2_999",
@@ -187,6 +187,8 @@ def reconstruct(
             )
     if not tle_list:
         raise ValueError("tles is empty; give the TLE history of the satellite")
+    label = str(tles) if isinstance(tles, (str, os.PathLike)) else "the TLEs given"
+    tle_list = tles_of(tle_list, telemetry.attrs.get("norad"), label)  # its own orbit only
     iterator = enumerate(ivs)
     if progress:
         from aocs_lib.progress import tqdm

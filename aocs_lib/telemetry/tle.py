@@ -25,6 +25,8 @@ __all__ = [
     "TLE",
     "TLEAgeWarning",
     "TLEError",
+    "ForeignTLEWarning",
+    "tles_of",
     "tle_checksum",
     "validate_tle_lines",
     "read_tles",
@@ -39,6 +41,10 @@ class TLEError(ValueError):
 
 class TLEAgeWarning(UserWarning):
     """The TLE chosen for an interval is far from it in time."""
+
+
+class ForeignTLEWarning(UserWarning):
+    """A TLE history held element sets of another object; they were left out."""
 
 
 #: a TLE farther than this from the interval it propagates is warned about: SGP4
@@ -270,6 +276,46 @@ def read_tles(source, satnum=None):
     if satnum is not None:
         out = [t for t in out if t.satnum == int(satnum)]
     return sorted(out, key=lambda t: t.epoch)
+
+
+def tles_of(tles, norad=None, label: str = "TLE history"):
+    """The TLEs of catalogue number ``norad``: another object's orbit must never be
+    propagated for a satellite's telemetry.
+
+    Others are left out with a :class:`ForeignTLEWarning` naming them; ``norad`` None
+    (telemetry that does not say whose it is, e.g. a table) accepts a history of one
+    object only.
+
+    Raises
+    ------
+    TLEError
+        No TLE of ``norad`` (the numbers found named), or with ``norad`` None a history
+        of several objects.
+    """
+    found = sorted({t.satnum for t in tles})
+    if norad is None:
+        if len(found) > 1:
+            raise TLEError(
+                f"{label} holds TLEs of NORAD {found}: the telemetry does not say which "
+                "satellite it is, so the history must be of one object; give its TLEs only"
+            )
+        return list(tles)
+    mine = [t for t in tles if t.satnum == int(norad)]
+    if not mine:
+        raise TLEError(
+            f"{label} holds TLEs of NORAD {found}, not {int(norad)} (the satellite of the "
+            "telemetry): another object's orbit would be fitted; give the satellite's own"
+        )
+    other = sorted(set(found) - {int(norad)})
+    if other:
+        n = len(tles) - len(mine)
+        warnings.warn(
+            f"{label}: drops {n} TLE(s) of NORAD {', '.join(map(str, other))} (another "
+            f"object); the telemetry is of NORAD {int(norad)}, {len(mine)} TLE(s) of it kept",
+            ForeignTLEWarning,
+            stacklevel=3,
+        )
+    return mine
 
 
 def _as_utc(t):
