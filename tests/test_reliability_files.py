@@ -47,6 +47,9 @@ def test_a_failing_run_keeps_a_users_own_index_and_removes_only_ours(tmp_path, d
     with pytest.raises(RuntimeError, match="cell .* failed with ZeroDivisionError"):
         run_notebook(bad, out / "bad.ipynb", **dirs)
     assert mine.read_text() == "<html><body>my own notes</body></html>"
+    with pytest.raises(ValueError, match="not written by the workbench"):  # issue 20
+        build_index(out, tmp_path / "res", mine, notebooks_dir=[bad], expected=())
+    mine.unlink()  # the user moved the page away: now the index is written there
     build_index(out, tmp_path / "res", mine, notebooks_dir=[bad], expected=())
     assert is_workbench_index(mine)
     with pytest.raises(RuntimeError):

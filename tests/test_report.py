@@ -170,9 +170,9 @@ def test_build_index_reports_tables_figures_provenance_failures_and_missing(fake
     assert "unlabelled" not in page
     assert "-3.05 %" in page
     # figures: relative links, caption, SVG; unlabelled PNGs under "other figures"
-    assert 'src="figures/P1_fig7_drho1.25.png"' in page and "histogram of psi" in page
-    assert 'href="figures/P1_fig7_drho1.25.svg"' in page
-    assert 'src="figures/explorer.png"' in page
+    assert 'src="./figures/P1_fig7_drho1.25.png"' in page and "histogram of psi" in page
+    assert 'href="./figures/P1_fig7_drho1.25.svg"' in page
+    assert 'src="./figures/explorer.png"' in page
     # provenance from the sidecar and the Dataset
     for s in ("12.5", "abc1234", "d1g35t", "0.1.0"):
         assert s in page
@@ -217,7 +217,7 @@ def test_build_index_is_complete_only_when_everything_is_there(tmp_path):
             paper_figure_stem(rep / "figures", lab).with_suffix(".png").write_bytes(PNG)
     page = build_index(rep, res, tmp_path / "index.html", notebooks_dir=nbs).read_text()
     assert "Complete:" in page and "INCOMPLETE" not in page
-    assert 'src="r/figures/P2_fig11.png"' in page
+    assert 'src="./r/figures/P2_fig11.png"' in page
     # an executed notebook without its run record is not complete
     (rep / "01_all.run.json").unlink()
     page = build_index(rep, res, tmp_path / "index.html", notebooks_dir=nbs).read_text()

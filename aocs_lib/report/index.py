@@ -14,12 +14,19 @@ report (:func:`build_index`) reads all three; it holds no numbers of its own:
   ``paper_value`` is compared with the paper in the report too.
 
 The conventions are written out in ``docs/results.md``.
+
+Nothing in the report runs (docs/reliability.md §11): every label and text is escaped,
+every link is written as ``./<path>`` and URL-quoted (a file named
+``javascript:alert(1).ipynb`` is a file, not a script), a table fragment read from a
+notebook keeps only the markup :class:`PaperTable` writes (:func:`safe_fragment`), and
+an existing page that :func:`build_index` did not write is never replaced.
 """
 
 from __future__ import annotations
 
 import datetime as _dt
 import html
+import html.parser
 import itertools
 import json
 import math
@@ -27,6 +34,7 @@ import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from urllib.parse import quote
 
 import numpy as np
 import pandas as pd
@@ -146,14 +154,20 @@ def save_paper_figure(fig, figures_dir, label: str | None, name: str = "", capti
 
 
 # --------------------------------------------------------------------------- tables
-def _fmt(x) -> str:
+def _plain(x) -> str:
+    """A cell's text, not yet escaped."""
     if isinstance(x, bool | np.bool_):
         return str(x)
     if isinstance(x, int | np.integer):
         return str(int(x))
     if isinstance(x, float | np.floating):
         return "" if math.isnan(x) else f"{x:.6g}"
-    return html.escape(str(x))
+    return str(x)
+
+
+def _fmt(x) -> str:
+    """A cell's text, escaped for HTML."""
+    return html.escape(_plain(x))
 
 
 def _fmt4(x) -> str:
@@ -183,13 +197,13 @@ class PaperTable:
 
     def to_html(self) -> str:
         df = self.df
-        fmt = {c: _fmt for c in df.columns}
+        fmt = {c: _plain for c in df.columns}
         if "rel_diff" in df.columns:
             fmt["rel_diff"] = _pct
         body = df.to_html(
             index=not isinstance(df.index, pd.RangeIndex),
             formatters=fmt,
-            escape=False,
+            escape=True,  # values, column and index labels alike
             na_rep="",
             border=0,
             classes="paper-table",
@@ -259,13 +273,16 @@ class NotebookRun:
     record: dict = field(default_factory=dict)
     tables: list = field(default_factory=list)  # (label, html)
     detail: str = ""
+    refused: list = field(default_factory=list)  # (label, why): fragments not copied
 
 
 def _text(data) -> str:
     return "".join(data) if isinstance(data, list) else str(data)
 
 
-def _notebook_tables(nb: dict) -> list[tuple[str, str]]:
+def _notebook_tables(nb: dict, refused: list | None = None) -> list[tuple[str, str]]:
+    """The labelled tables of an executed notebook; a fragment with markup a workbench
+    table does not have goes to ``refused`` as ``(label, reason)`` instead."""
     found = []
     for cell in nb.get("cells", []):
         for out in cell.get("outputs", []) or []:
@@ -274,10 +291,72 @@ def _notebook_tables(nb: dict) -> list[tuple[str, str]]:
             text = _text(out.get("data", {}).get("text/html", ""))
             for m in _BEGIN_RE.finditer(text):
                 try:
-                    found.append((normalise_label(m.group(1)), m.group(0)))
+                    label = normalise_label(m.group(1))
                 except ValueError:
                     continue
+                why = safe_fragment(m.group(0))
+                if why is None:
+                    found.append((label, m.group(0)))
+                elif refused is not None:
+                    refused.append((label, why))
     return found
+
+
+#: the markup of the tables the workbench writes (:class:`PaperTable`, pandas' to_html)
+_SAFE_TAGS = frozenset(
+    "figure figcaption b i em strong code sup sub br p span div table thead tbody tfoot "
+    "tr th td".split()
+)
+_SAFE_ATTRS = frozenset(("class", "data-paper-label", "border", "colspan", "rowspan",
+                         "halign", "valign"))
+_SAFE_STYLE = re.compile(r"\s*text-align:\s*(left|right|center);?\s*")
+
+
+class _Checker(html.parser.HTMLParser):
+    def __init__(self):
+        super().__init__(convert_charrefs=True)
+        self.bad = None
+
+    def _tag(self, tag, attrs):
+        if tag not in _SAFE_TAGS:
+            self.bad = self.bad or f"tag <{tag}>"
+        for k, v in attrs:
+            ok = k in _SAFE_ATTRS or (k == "style" and _SAFE_STYLE.fullmatch(v or ""))
+            if not ok:
+                self.bad = self.bad or f"attribute {k}= of <{tag}>"
+
+    def handle_starttag(self, tag, attrs):
+        self._tag(tag, attrs)
+
+    def handle_startendtag(self, tag, attrs):
+        self._tag(tag, attrs)
+
+    def handle_endtag(self, tag):
+        if tag not in _SAFE_TAGS:
+            self.bad = self.bad or f"tag </{tag}>"
+
+    def handle_decl(self, decl):
+        self.bad = self.bad or "a declaration"
+
+    def handle_pi(self, data):
+        self.bad = self.bad or "a processing instruction"
+
+    def unknown_decl(self, data):
+        self.bad = self.bad or "a declaration"
+
+
+def safe_fragment(fragment: str) -> str | None:
+    """None if the HTML ``fragment`` has only the markup of a workbench table (tags
+    and attributes of :class:`PaperTable` and pandas' ``to_html``, comments), else what
+    it has besides (``"tag <script>"``): a notebook in the reports folder may have been
+    written by anyone, and its HTML is copied into the report."""
+    checker = _Checker()
+    try:
+        checker.feed(fragment)
+        checker.close()
+    except Exception as exc:  # noqa: BLE001 - unparseable markup is refused too
+        return f"unparseable markup ({exc})"
+    return checker.bad
 
 
 def _error_cell(nb: dict) -> str:
@@ -336,7 +415,9 @@ def _collect_notebooks(reports_dir: Path, notebooks) -> list[NotebookRun]:
                 )
             )
         else:
-            runs.append(NotebookRun(name, "ok", out, record, _notebook_tables(nb)))
+            refused = []
+            tables = _notebook_tables(nb, refused)
+            runs.append(NotebookRun(name, "ok", out, record, tables, refused=refused))
     return runs
 
 
@@ -489,7 +570,10 @@ def _anchor(label: str) -> str:
 
 
 def _rel(path: Path, base: Path) -> str:
-    return Path(os.path.relpath(path, base)).as_posix()
+    """A link to ``path`` from a page in ``base``: relative, URL-quoted, starting with
+    ``./`` or ``../`` -- never a scheme (``javascript:``) or a host (``//``)."""
+    rel = quote(Path(os.path.relpath(path, base)).as_posix())
+    return rel if rel.startswith("../") else f"./{rel}"
 
 
 def _merge_spread(frame: pd.DataFrame) -> pd.DataFrame:
@@ -620,6 +704,12 @@ def build_index(
         was found; the rest is listed under "Missing or failed".
     """
     reports_dir, results_dir, output_html = Path(reports_dir), Path(results_dir), Path(output_html)
+    if output_html.exists() and not is_workbench_index(output_html):
+        raise ValueError(
+            f"{output_html} exists and was not written by the workbench (it lacks the "
+            "generator mark of build_index); refusing to overwrite it: move it away or "
+            "give another output"
+        )
     if notebooks_dir is None:
         notebooks_dir = NOTEBOOKS_DIR
     if not isinstance(notebooks_dir, list | tuple):
@@ -647,9 +737,12 @@ def build_index(
             t.label: t for t in report_tables(results_dir) if not partial_names & set(t.sources)
         }
     tables: dict[str, list[tuple[str, str]]] = {}
+    refused: dict[str, list[tuple[str, str]]] = {}
     for run in runs:
         for label, frag in run.tables:
             tables.setdefault(label, []).append((run.name, frag))
+        for label, why in run.refused:
+            refused.setdefault(label, []).append((run.name, why))
     ds_comps: dict[str, list] = {}
     for info in datasets:
         if info.complete:
@@ -771,6 +864,11 @@ def build_index(
         h.append(f'<section id="{_anchor(lab)}"><h3>{html.escape(lab)}</h3>')
         if lab not in tables and lab not in ds_comps and lab not in figures and lab not in laid:
             h.append('<p class="status-notrun">missing</p>')
+        for nb_name, why in refused.get(lab, []):
+            h.append(
+                f'<p class="status-failed">the table from {html.escape(nb_name)} was refused: '
+                f"it holds {html.escape(why)}, markup a workbench table does not have</p>"
+            )
         if lab in laid:  # laid out as the paper prints it, from the Datasets
             h.append(laid_table_html(laid[lab]))
             sources = sorted({nb for nb, _ in tables.get(lab, [])})

@@ -35,10 +35,12 @@ __all__ = [
     "DESIGN_INDEPENDENT",
     "DesignMissingError",
     "REQUIRED",
+    "RESERVED_NAMES",
     "Scenario",
     "apply_design",
     "design_path",
     "load_scenario",
+    "run_name",
     "scenario_path",
 ]
 
@@ -183,6 +185,30 @@ _TUPLE_FIELDS = (
     "k_d_bounds_N_m",
     "uncertainty",
 )
+
+
+#: names a scenario may not have: its study would write into the workbench's own folders
+#: (``make quick``'s reports/quick/ and results/quick/, the figures of reports/figures/,
+#: the runner's .partial/) or take a name the workbench gives its files
+RESERVED_NAMES = ("quick", "figures", ".partial")
+#: ... nor end like one of the workbench's files (results/nominal.nc/ would be a folder)
+RESERVED_SUFFIXES = (".nc", ".zarr", ".ipynb", ".json", ".html", ".lock", ".tmp")
+
+
+def run_name(scn) -> str:
+    """The folder of a scenario's study: ``<name>`` or ``<name>-<variant>``."""
+    return scn.name + (f"-{scn.variant}" if scn.variant else "")
+
+
+def _checked_run_name(scn) -> None:
+    for k, v in (("name", scn.name), ("name and variant", run_name(scn))):
+        low = v.casefold()
+        if low in RESERVED_NAMES or low.endswith(RESERVED_SUFFIXES):
+            raise ValueError(
+                f"{k} = {v!r} is reserved: a study writes into results/<name>/ and "
+                f"reports/<name>/, beside the workbench's own {list(RESERVED_NAMES)} and "
+                f"its files {list(RESERVED_SUFFIXES)}; choose another name"
+            )
 
 
 def _checked_label(k: str, v: str, required: bool) -> None:
@@ -353,6 +379,7 @@ class Scenario:
         _checked_types(self)
         _checked_label("name", self.name, required=True)
         _checked_label("variant", self.variant, required=False)
+        _checked_run_name(self)
         _checked_epoch(self.epoch)
         for k in ("size_m", "com_offset_m"):
             set_(k, _checked_tuple(k, getattr(self, k), 3))
