@@ -7,8 +7,10 @@
     ``reports/<name>/`` (``/quick`` under both at profile quick), and the HTML index
     ``reports/<name>/index.html``.
 ``design SCENARIO``
-    Only the design, written to ``results/<name>/design.nc`` (where ``study`` and the
-    notebooks find it).
+    Only the design, written to ``results/<name>/design.nc`` (``design-<variant>.nc``
+    for a variant; where ``study`` and the notebooks find it). ``study --redesign``
+    remakes the designs of a study whose scenario changed since (a stale design is
+    refused, naming the file).
 ``run NOTEBOOK OUTPUT``
     One notebook through papermill (what ``make`` does per notebook).
 ``index REPORTS RESULTS OUTPUT``
@@ -36,7 +38,9 @@ STUDY_NOTEBOOKS = ("01_nominal", "02_boundary_sweep", "03_ensembles", "04_pso_wo
 
 
 def _run_name(scn) -> str:
-    return scn.name + (f"-{scn.variant}" if scn.variant else "")
+    from aocs_lib.sim.scenario import run_name
+
+    return run_name(scn)
 
 
 def _dirs(scn, profile: str, results: str, reports: str) -> tuple[Path, Path]:
@@ -53,10 +57,11 @@ def _scenario_arg(value: str) -> str:
 def cmd_design(a) -> int:
     import aocs_lib as aw
     from aocs_lib.io import write_netcdf
+    from aocs_lib.sim.design_file import design_name
 
     scn = aw.load_scenario(a.scenario, variant=a.variant, design=False)
     results_dir, _ = _dirs(scn, a.profile, a.results, a.reports)
-    out = Path(a.out) if a.out else results_dir / "design.nc"
+    out = Path(a.out) if a.out else results_dir / design_name(a.variant)  # what study reads
     t0 = time.perf_counter()
     ds = aw.design(scn, profile=a.profile, seed=a.seed, progress=not a.quiet)
     write_netcdf(ds, out)
@@ -88,6 +93,8 @@ def cmd_study(a) -> int:
         return 2
     paper = papers.of(scn)
     params = {"scenario": _scenario_arg(a.scenario), "variant": a.variant}
+    if not a.redesign:
+        _check_designs(a, paper, results_dir)  # a stale design: refused before the first
     t0 = time.perf_counter()
     for nb in notebooks:
         try:
@@ -95,7 +102,7 @@ def cmd_study(a) -> int:
                 nb,
                 reports_dir / nb.name,
                 profile=a.profile,
-                parameters=params,
+                parameters={**params, **_redesign(a, nb)},
                 results_dir=str(results_dir),
                 figures_dir=str(reports_dir / "figures"),
                 cwd=a.cwd,
@@ -115,6 +122,21 @@ def cmd_study(a) -> int:
     )
     print(f"report written to {out} ({time.perf_counter() - t0:.0f} s in all)")
     return 0
+
+
+def _check_designs(a, paper, results_dir) -> None:
+    """Every design the study's notebooks will fly loads (a stale or damaged one is
+    refused with its file and the command that remakes it, ``--redesign``)."""
+    from aocs_lib.studies.design import load_designed
+
+    variants = [a.variant] if paper is None or a.variant else list(paper.VARIANTS.values())
+    for v in variants:
+        load_designed(a.scenario, variant=v, results_dir=results_dir)
+
+
+def _redesign(a, nb: Path) -> dict:
+    """``redesign`` for the notebook that makes the designs (the first)."""
+    return {"redesign": True} if a.redesign and nb.stem == STUDY_NOTEBOOKS[0] else {}
 
 
 def cmd_run(a) -> int:
@@ -179,12 +201,15 @@ def main(argv=None) -> int:
     scenario_args(s)
     s.add_argument("--notebooks", default=None, help="folder of the study notebooks")
     s.add_argument("--cwd", default=None, help="working folder of the notebook kernels")
+    s.add_argument("--redesign", action="store_true",
+                   help="remake the designs (e.g. after the scenario changed: stale designs)")
     s.set_defaults(func=cmd_study)
 
     d = sub.add_parser("design", help="reference motion and gains of a scenario")
     scenario_args(d)
     d.add_argument("--seed", type=int, default=0)
-    d.add_argument("--out", default=None, help="output file (default results/<name>/design.nc)")
+    d.add_argument("--out", default=None,
+                   help="output file (default results/<name>/design[-<variant>].nc)")
     d.add_argument("--quiet", action="store_true", help="no progress bars")
     d.set_defaults(func=cmd_design)
 

@@ -27,6 +27,7 @@ import datetime as _dt
 import errno
 import fcntl
 import functools
+import hashlib
 import importlib.resources
 import json
 import os
@@ -36,11 +37,13 @@ import stat
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import xarray as xr
 
 __all__ = [
     "LockHeldError",
     "UnsafePathError",
+    "VALUES_DIGEST",
     "atomic_path",
     "atomic_write_text",
     "data_path",
@@ -50,6 +53,7 @@ __all__ = [
     "provenance",
     "refuse_link",
     "resolved",
+    "values_digest",
     "write_netcdf",
 ]
 
@@ -132,6 +136,36 @@ def open_netcdf(path) -> xr.Dataset:
     """Open a file written by :func:`write_netcdf`."""
     return xr.open_dataset(path, engine="h5netcdf")
 
+
+#: the attr that holds the checksum of a Dataset's values (:func:`values_digest`)
+VALUES_DIGEST = "values_digest"
+
+
+def values_digest(ds: xr.Dataset, attrs=()) -> str:
+    """Checksum (16 hex digits of SHA-256) of every variable's name, dimensions and
+    values, and of the attrs named in ``attrs``.
+
+    Canonical, so a Dataset and its netCDF copy agree: numbers hashed as float64
+    (booleans and integers included), complex as complex128, times as int64, text as
+    JSON. Written into a file's attrs (:data:`VALUES_DIGEST`) and recomputed when it
+    is read, it tells damage or an edit from the values as written.
+    """
+    h = hashlib.sha256()
+    for name in sorted(ds.variables, key=str):
+        var = ds.variables[name]
+        v = np.asarray(var.values)
+        h.update(json.dumps([str(name), [str(d) for d in var.dims], list(v.shape)]).encode())
+        if v.dtype.kind in "biuf":
+            h.update(np.ascontiguousarray(v, dtype="<f8").tobytes())
+        elif v.dtype.kind == "c":
+            h.update(np.ascontiguousarray(v, dtype="<c16").tobytes())
+        elif v.dtype.kind in "mM":
+            h.update(np.ascontiguousarray(v.astype("<i8")).tobytes())
+        else:
+            h.update(json.dumps([str(x) for x in v.ravel()]).encode())
+    for key in attrs:
+        h.update(json.dumps([key, str(ds.attrs.get(key))]).encode())
+    return h.hexdigest()[:16]
 
 
 # --------------------------------------------------------------------------- atomic files

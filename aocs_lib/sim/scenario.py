@@ -30,6 +30,7 @@ import numpy as np
 from aocs_lib.io import data_path
 from aocs_lib.limits import check_steps
 from aocs_lib.physics.orbit import EPS_J2_EARTH, MU_EARTH, R_EARTH
+from aocs_lib.sim.design_file import check_design, design_name, design_remedy, read_design
 
 __all__ = [
     "DESIGN_INDEPENDENT",
@@ -557,12 +558,14 @@ class Scenario:
             return np.zeros((3, 4))
         if self.reference == "design":
             where = self.source or f"{self.name}.toml"
+            opt = f" --variant {self.variant}" if self.variant else ""
+            made = f"results/{run_name(self)}/{design_name(self.variant)}"
             raise DesignMissingError(
                 f"scenario {self.name!r} flies a design (reference = 'design') but none is "
                 f"applied (design key {self.design_key()}). Make one with "
-                f"`python -m aocs_lib design {where}` (writes results/{self.name}/design.nc), "
-                f"then load it with load_scenario({where!r}, design='results/{self.name}/"
-                "design.nc') or apply it with apply_design(scenario, dataset)."
+                f"`python -m aocs_lib design {where}{opt} --profile paper` (writes {made}), "
+                f"then load it with load_scenario({where!r}, design={made!r}) or apply it "
+                "with apply_design(scenario, dataset)."
             )
         return np.radians(np.array(self.reference_coeffs_deg)).reshape(3, 4)
 
@@ -853,11 +856,7 @@ def design_path(scenario: Scenario) -> Path | None:
     )
 
 
-#: the design variables a scenario flies
-_DESIGN_VARS = ("reference_coeffs", "k_omega", "k_d")
-
-
-def apply_design(scenario: Scenario, design) -> Scenario:
+def apply_design(scenario: Scenario, design, *, remedy: str | None = None) -> Scenario:
     """The scenario flying ``design``'s reference motion and gains.
 
     Parameters
@@ -865,29 +864,36 @@ def apply_design(scenario: Scenario, design) -> Scenario:
     scenario : Scenario
     design : xarray.Dataset or path
         A design (:func:`aocs_lib.studies.design.design`): ``reference_coeffs`` [deg],
-        ``k_omega`` [N m s], ``k_d`` [N m] and the attr ``design_key``.
+        ``k_omega`` [N m s], ``k_d`` [N m], the attr ``design_key`` and the checksum of
+        its values (a file is read by :func:`read_design`).
+    remedy : str, optional
+        What remakes the design, for the messages (default :func:`design_remedy`).
 
     Raises
     ------
     ValueError
         The design was made for another scenario (its ``design_key`` differs; the
-        message names the fields of the scenario the design records that differ) or
-        lacks a variable.
+        message names the fields of the scenario the design records that differ, the
+        file and what remakes it), is damaged, not a design, or its values do not match
+        its checksum.
     """
     import xarray as xr
 
+    where = "the design"
     if not isinstance(design, xr.Dataset):
-        with xr.open_dataset(design, engine="h5netcdf") as ds:
-            return apply_design(scenario, ds.load())
-    missing = [v for v in _DESIGN_VARS if v not in design]
-    if missing:
-        raise ValueError(f"design lacks variable(s) {missing}; expected {list(_DESIGN_VARS)}")
+        remedy = remedy or design_remedy(scenario, design)
+        where = f"design file {design}"
+        design = read_design(design, scenario, remedy)
+    else:
+        remedy = remedy or (
+            design_remedy(scenario) + ", or aocs_lib.studies.design.design() from Python"
+        )
+        check_design(design, where, remedy)
     key = design.attrs.get("design_key")
     if key != scenario.design_key():
         raise ValueError(
-            f"the design was made for another scenario (design key {key}, this scenario "
-            f"{scenario.design_key()}){_differences(scenario, design)}; make one for this "
-            "scenario with aocs_lib.studies.design.design()"
+            f"{where} was made for another scenario (design key {key}, this scenario "
+            f"{scenario.design_key()}){_differences(scenario, design)}; {remedy}"
         )
     given = {
         "reference": "given",

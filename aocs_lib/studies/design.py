@@ -33,12 +33,13 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from aocs_lib.io import open_netcdf, provenance
+from aocs_lib.io import provenance
 from aocs_lib.methods.pso import minimize
 from aocs_lib.parameters import INITIAL_STATE
 from aocs_lib.physics.rotations import angles_231, dcm_231, dcm_from_quat
 from aocs_lib.physics.torques import aerodynamic_torque, gravity_gradient_torque
 from aocs_lib.profiles import profile as get_profile
+from aocs_lib.sim.design_file import design_name, design_remedy, read_design, seal_design
 from aocs_lib.sim.scenario import Scenario, apply_design, design_path, load_scenario
 from aocs_lib.sim.simulate import build_track, simulate
 
@@ -806,13 +807,7 @@ def design(
         profile=get_profile(profile).name,
         **keep,
     )
-    return ds
-
-
-def design_name(variant: str | None = None) -> str:
-    """Where a run keeps the design it made: ``<results_dir>/design.nc``, or
-    ``design-<variant>.nc`` for a variant of the scenario file."""
-    return f"design-{variant}.nc" if variant else "design.nc"
+    return seal_design(ds)  # the checksum of its values, checked when it is read
 
 
 def load_designed(
@@ -823,14 +818,18 @@ def load_designed(
     results_dir=None,
     profile=None,
     nominal=False,
+    redesign=False,
     **changes,
 ):
     """A scenario with its design applied, and that design.
 
     The design is, in this order: ``design`` (a path or Dataset), the
     ``<results_dir>/design[-<variant>].nc`` a run made earlier, the scenario file's
-    ``design_file``. With none the scenario is returned undesigned (simulating it
-    raises :class:`~aocs_lib.sim.scenario.DesignMissingError`) and the design is None.
+    ``design_file``. With none (or ``redesign``) the scenario is returned undesigned
+    (simulating it raises :class:`~aocs_lib.sim.scenario.DesignMissingError`) and the
+    design is None. A design file is checked (:func:`~aocs_lib.sim.scenario.read_design`);
+    one made for another scenario (the scenario changed since: stale) is refused naming
+    the file and the commands that remake it.
 
     Parameters
     ----------
@@ -843,6 +842,8 @@ def load_designed(
     profile : str or Profile, optional
         Its run length is applied (:meth:`aocs_lib.profiles.Profile.scenario_changes`;
         ``nominal``: the nominal run's).
+    redesign : bool
+        Ignore every existing design (the caller makes a new one: ``study --redesign``).
     **changes : what-ifs applied after the design
 
     Returns
@@ -854,16 +855,21 @@ def load_designed(
     if profile is not None:
         changes = {**get_profile(profile).scenario_changes(base, nominal=nominal), **changes}
     local = None if results_dir is None else Path(results_dir) / design_name(variant)
+    remedy = None
     if design is None and local is not None and local.is_file():
         design = local
+        opt = f" --variant {variant}" if variant else ""
+        remedy = (  # the study's own design: the study remakes it
+            f"rerun `python -m aocs_lib study {base.source or base.name}{opt} --redesign`, "
+            f"or {design_remedy(base, local).removeprefix('remake it with ')}"
+        )
     if design is None and base.reference == "design":
         design = design_path(base)
-    if design is None or base.reference != "design":
+    if redesign or design is None or base.reference != "design":
         return base.replace(**changes), None
     if not isinstance(design, xr.Dataset):
-        with open_netcdf(design) as ds:
-            design = ds.load()
-    return apply_design(base, design).replace(**changes), design
+        design = read_design(design, base, remedy)
+    return apply_design(base, design, remedy=remedy).replace(**changes), design
 
 
 def rekey(design_ds: xr.Dataset, scenario: Scenario) -> xr.Dataset:
@@ -904,4 +910,4 @@ def rekey(design_ds: xr.Dataset, scenario: Scenario) -> xr.Dataset:
         scenario=scenario.to_json(),
         scenario_digest=scenario.digest(),
     )
-    return out
+    return seal_design(out)
