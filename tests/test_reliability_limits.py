@@ -4,6 +4,9 @@ key, the requested size, the limit and the memory it would take, instead of a
 ``MemoryError`` asking for terabytes (or a machine swapped to death at smaller sizes).
 The limits are declared once (:mod:`aocs_lib.limits`) and documented."""
 
+import re
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -14,6 +17,8 @@ from aocs_lib.limits import LIMITS
 from aocs_lib.methods.sampling import ParameterSpace
 from aocs_lib.sim.scenario import load_scenario
 from aocs_lib.sim.simulate import build_track, simulate
+
+DOCS = Path(__file__).resolve().parent.parent / "docs" / "reliability.md"
 
 
 def test_a_run_of_a_billion_orbits_is_refused_at_load():
@@ -78,3 +83,9 @@ def test_the_memory_per_step_covers_the_track(tiny):
     used = sum(v.nbytes for v in vars(track).values() if isinstance(v, np.ndarray))
     used += shared.nbytes
     assert used / tiny.n_steps <= limits.TRACK_BYTES_PER_STEP <= 1.2 * used / tiny.n_steps
+
+
+def test_the_limits_are_documented_with_their_values():
+    text = DOCS.read_text()
+    for name, value in vars(LIMITS).items():
+        assert re.search(rf"`{name}`[^\n]*{value:,}", text), (name, value)
