@@ -104,3 +104,23 @@ def test_a_partial_folder_planted_as_a_link_is_refused(tmp_path):
         run_notebook(nb, tmp_path / "reports" / "nb.ipynb", profile="quick",
                      results_dir=tmp_path / "results", figures_dir=tmp_path / "figures")
     assert not list(elsewhere.iterdir())
+
+
+def test_a_store_holding_a_link_is_refused_and_never_rewritten(tmp_path, tiny):
+    store = tmp_path / "e.zarr"
+    _run(tiny, store)
+    victim = tmp_path / "victim"
+    victim.mkdir()
+    (victim / "keep.txt").write_text("mine")
+    status = store / "status"
+    os.rename(status, tmp_path / "status-moved")
+    os.symlink(victim, status)
+    check = ensemble.verify_store(store)
+    assert not check.ok and not check.repairable
+    assert any("status is a symbolic link" in p for p in check.problems)
+    for kw in ({}, {"repair": True}):
+        with pytest.raises(ensemble.StoreDamagedError, match="it holds links, so it is never"):
+            _run(tiny, store, **kw)
+    with pytest.raises(ensemble.StoreDamagedError):
+        ensemble.repair_store(store)
+    assert sorted(p.name for p in victim.iterdir()) == ["keep.txt"]

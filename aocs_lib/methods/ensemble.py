@@ -54,6 +54,7 @@ import hashlib
 import itertools
 import json
 import math
+import os
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -345,6 +346,11 @@ def verify_store(store, identity: dict | None = None) -> StoreCheck:
             f"{store} exists but is not a zarr ensemble store (no {root.name}); use another "
             "store path, or move this folder away"
         )
+    links = _links_in(store)
+    if links:  # a run would write (and a repair delete) through them
+        check.problems += [f"{p} is a symbolic link (to {os.readlink(p)})" for p in links]
+        check.repairable = False
+        return check
     try:
         attrs = dict(_open_group(store).attrs)
     except Exception as exc:  # noqa: BLE001 - any unreadable metadata is the same damage
@@ -524,12 +530,19 @@ def _check_identity(store: Path, attrs: dict, identity: dict) -> None:
         )
 
 
+def _links_in(store: Path) -> list[Path]:
+    """Symbolic links inside a store (a store's files are its own; none is followed)."""
+    found = []
+    for top, dirs, files in os.walk(store, followlinks=False):
+        found += [Path(top, n) for n in (*dirs, *files) if Path(top, n).is_symlink()]
+    return sorted(found)
+
+
 def _damaged_message(check: StoreCheck) -> str:
     if not check.repairable:
-        what = (
-            "its identity cannot be read, so it is never rewritten: move it away (or delete "
-            "it) and rerun"
-        )
+        why = "it holds links" if any("symbolic link" in p for p in check.problems) else (
+            "its identity cannot be read")
+        what = f"{why}, so it is never rewritten: move it away (or delete it) and rerun"
     else:
         what = (
             f"repair keeps the {check.sound} member(s) of its sound leading chunks and "

@@ -859,6 +859,7 @@ def load_designed(
     if design is None and local is not None and local.is_file():
         design = local
         opt = f" --variant {variant}" if variant else ""
+        opt += "" if Path(results_dir).name == "quick" else " --profile paper"  # its folder
         remedy = (  # the study's own design: the study remakes it
             f"rerun `python -m aocs_lib study {base.source or base.name}{opt} --redesign`, "
             f"or {design_remedy(base, local).removeprefix('remake it with ')}"

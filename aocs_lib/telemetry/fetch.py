@@ -266,7 +266,7 @@ def _get(session, url, params, timeout, min_interval_s, max_retries, state, toke
                 stream=True,
             )
             if not 300 <= r.status_code < 400:
-                _read_body(r, url)
+                _read_body(r, _redact(url, token))
             if watchdog.expired:  # cut short: what arrived is not the whole answer
                 raise OSError("deadline")
         except (requests.exceptions.RequestException, OSError) as exc:
