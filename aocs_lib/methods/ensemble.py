@@ -54,6 +54,7 @@ import hashlib
 import itertools
 import json
 import math
+import os
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -63,7 +64,8 @@ import pandas as pd
 import xarray as xr
 import zarr
 
-from aocs_lib.io import LockHeldError, exclusive_lock, provenance
+from aocs_lib import limits
+from aocs_lib.io import LockHeldError, exclusive_lock, provenance, refuse_link, resolved
 from aocs_lib.methods.sampling import ParameterSpace
 from aocs_lib.progress import tqdm
 from aocs_lib.sim.scenario import Scenario
@@ -170,6 +172,17 @@ def _check_args(n, chunk, timeseries, angle_histogram_deg=None):
         raise ValueError(f"timeseries = {timeseries} must be None or a positive interval [s]")
 
 
+def _check_sizes(scenario, n, held, timeseries, angle_histogram_deg) -> None:
+    """Refuse an ensemble too large for memory before its sample is drawn
+    (:mod:`aocs_lib.limits`); ``held``: members in memory at once (a chunk with a store)."""
+    bins = 0
+    if angle_histogram_deg is not None:
+        bins = limits.check_histogram_bins(angle_histogram_deg, min(n, held))
+    limits.check_members(n, bins)
+    if timeseries is not None:
+        limits.check_timeseries(timeseries, scenario.step_s, scenario.n_steps, min(n, held))
+
+
 class StoreDamagedError(ValueError):
     """An ensemble store failed :func:`verify_store`; the message lists what is wrong
     and how to repair it (``problems`` holds the list, ``check`` the full result)."""
@@ -223,6 +236,19 @@ class StoreCheck:
             return f"{head}: sound ({self.members_done}{of} members committed{state})"
         lines = "\n  - ".join(self.problems)
         return f"{head} is damaged:\n  - {lines}"
+
+
+def _store_path(store) -> Path:
+    """The store with the folders above it resolved; a store that is itself a link is
+    refused (:class:`~aocs_lib.io.UnsafePathError`): a run clears and rewrites it, which
+    through a link would happen to whatever it points to."""
+    store = Path(store)
+    refuse_link(
+        store,
+        "an ensemble store must be a folder of its own, not a link (a run clears and "
+        "rewrites it): give the path of the store itself",
+    )
+    return resolved(store.parent) / store.name
 
 
 def _open_group(store: Path, mode="r"):
@@ -320,6 +346,11 @@ def verify_store(store, identity: dict | None = None) -> StoreCheck:
             f"{store} exists but is not a zarr ensemble store (no {root.name}); use another "
             "store path, or move this folder away"
         )
+    links = _links_in(store)
+    if links:  # a run would write (and a repair delete) through them
+        check.problems += [f"{p} is a symbolic link (to {os.readlink(p)})" for p in links]
+        check.repairable = False
+        return check
     try:
         attrs = dict(_open_group(store).attrs)
     except Exception as exc:  # noqa: BLE001 - any unreadable metadata is the same damage
@@ -499,12 +530,19 @@ def _check_identity(store: Path, attrs: dict, identity: dict) -> None:
         )
 
 
+def _links_in(store: Path) -> list[Path]:
+    """Symbolic links inside a store (a store's files are its own; none is followed)."""
+    found = []
+    for top, dirs, files in os.walk(store, followlinks=False):
+        found += [Path(top, n) for n in (*dirs, *files) if Path(top, n).is_symlink()]
+    return sorted(found)
+
+
 def _damaged_message(check: StoreCheck) -> str:
     if not check.repairable:
-        what = (
-            "its identity cannot be read, so it is never rewritten: move it away (or delete "
-            "it) and rerun"
-        )
+        why = "it holds links" if any("symbolic link" in p for p in check.problems) else (
+            "its identity cannot be read")
+        what = f"{why}, so it is never rewritten: move it away (or delete it) and rerun"
     else:
         what = (
             f"repair keeps the {check.sound} member(s) of its sound leading chunks and "
@@ -574,7 +612,7 @@ def repair_store(store, identity: dict | None = None) -> StoreCheck:
     LockHeldError
         Another process is using the store.
     """
-    store = Path(store)
+    store = _store_path(store)
     with exclusive_lock(store, what="ensemble repair"):
         return _repair_locked(store, identity)
 
@@ -746,6 +784,7 @@ def run(
     """
     _check_args(n, chunk, timeseries, angle_histogram_deg)
     n, chunk = int(n), int(chunk)
+    _check_sizes(scenario, n, chunk if store is not None else n, timeseries, angle_histogram_deg)
     params = space.sample(n, seed, method=method)
     if scenario.noise == "per_member":
         params["noise_member"] = np.arange(n, dtype=np.int64)
@@ -764,7 +803,7 @@ def run(
         return _run_in_memory(
             scenario, params, timeseries, n, chunk, client, attrs, progress, angle_histogram_deg
         )
-    store = Path(store)
+    store = _store_path(store)
     with exclusive_lock(store, what=f"ensemble run (n = {n}, seed = {seed})"):
         done, digests = 0, []
         if store.exists() and not store.is_dir():
