@@ -25,7 +25,7 @@ def test_a_run_of_a_billion_orbits_is_refused_at_load():
     with pytest.raises(
         ValueError,
         match=r"duration_orbits = 1e\+09 .* RK4 steps; the limit is 1,000,000 RK4 steps "
-        r"\(aocs_lib.limits.LIMITS.steps_per_run\): it would take .* PiB of memory",
+        r"\(aocs_lib.limits.LIMITS.steps_per_run\): it would take .* TiB of memory",
     ):
         load_scenario("drobysheva2025", variant="beyond_p1", duration_orbits=1e9)
     with pytest.raises(ValueError, match="step_s = 1e-06 s make .* limit is 1,000,000 RK4 steps"):
@@ -52,6 +52,8 @@ def test_a_histogram_of_absurdly_fine_bins_is_refused(tiny):
 
 
 def test_time_series_too_large_for_memory_are_refused_before_the_track(tiny, monkeypatch):
+    tiny = tiny.replace(step_s=2.0)  # samples at every step of 2 s
+
     def no_track(*a, **k):
         raise AssertionError("the track was built before the size was checked")
 
@@ -77,6 +79,8 @@ def test_sizes_within_the_limits_run(tiny):
 
 def test_the_memory_per_step_covers_the_track(tiny):
     from aocs_lib.sim.simulate import _packed, _scenario_key
+
+    tiny = tiny.replace(step_s=2.0)  # enough steps that the per-step memory dominates
 
     track = build_track(tiny)
     shared, _ = _packed(_scenario_key(tiny))

@@ -498,9 +498,11 @@ class Scenario:
             raise ValueError(f"inclination_deg = {self.inclination_deg}; expected 0 to 180 deg")
         if not 0 <= self.seed <= SEED_MAX:
             raise ValueError(f"seed = {self.seed}; expected an integer 0 <= seed < 2**63")
-        check_steps(self.duration_orbits, self.orbital_period_s, self.step_s)  # memory
+        auto = self.step_s == AUTO_STEP  # 'auto' starts from the hold: its fewest steps
+        check_steps(self.duration_orbits, self.orbital_period_s,
+                    self.disturbance_hold_s if auto else self.step_s)  # memory
         run_s = self.duration_orbits * self.orbital_period_s
-        if self.step_s == AUTO_STEP:
+        if auto:
             self._check_settle(run_s)
         else:
             self._check_step(run_s)
