@@ -15,6 +15,7 @@ export MPLBACKEND := Agg
 help:
 	@echo "make reproduce  run every notebook at paper scale into reports/ (+ reports/index.html)"
 	@echo "make test       the test suite, including the notebooks at quick profile"
+	@echo "make lint       ruff and the import layers (lint-imports)"
 	@echo "make quick      every notebook at quick profile into reports/quick/"
 	@echo "make lab        JupyterLab on the project's environment"
 	@echo "make bench      kernel benchmark -> reports/bench.json"
@@ -34,8 +35,10 @@ setup: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q
 
+# ruff, then the layers of pyproject.toml's [tool.importlinter] (README.md, "Layout")
 lint: $(STAMP)
 	$(VENV)/bin/ruff check aocs_lib tests benchmarks
+	$(VENV)/bin/lint-imports
 
 # ---------------------------------------------------------------- notebooks
 reports/%.ipynb: notebooks/%.ipynb $(LIB) | $(STAMP)
@@ -70,7 +73,7 @@ lock: $(STAMP)
 		--python-version 3.11 --no-header --quiet -o environment.lock
 
 fetch-bugsat1: $(STAMP)
-	$(PY) -m aocs_lib.telemetry.fetch --out data/bugsat1/raw
+	$(PY) -m aocs_lib fetch --out data/bugsat1/raw
 
 clean:
 	rm -rf reports results

@@ -25,15 +25,20 @@ Studies
 Telemetry
     :func:`read_frames`, :func:`read_tles`, :func:`reconstruct`.
 
+The layers (pyproject.toml's import-linter contracts, run by ``make lint``), each importing
+only those below it: this face and ``__main__`` > report > papers > studies (and the
+explorer) > methods > sim | telemetry (independent) > physics > the box of uncertain
+parameters (:mod:`aocs_lib.space`) > the foundations (parameters, profiles, io, progress,
+limits, checks). No module of the package imports this face.
+
 The two papers it reproduces (Drobysheva & Tkachev 2025, "P1"; Belokonov & Lomaka
 2023, "P2") are two instances of it: :mod:`aocs_lib.papers`.
 """
 
-__version__ = "0.2.0"
-
+from aocs_lib.io import package_version
 from aocs_lib.methods import pso
 from aocs_lib.methods.ensemble import run as run_ensemble
-from aocs_lib.methods.sampling import ParameterSpace, dkw_epsilon, hoeffding_sample_size
+from aocs_lib.methods.sampling import dkw_epsilon, hoeffding_sample_size
 from aocs_lib.parameters import PARAMETERS
 from aocs_lib.physics.rotations import angles_231, dcm_231
 from aocs_lib.physics.spacecraft import perturbed_inertia
@@ -41,6 +46,7 @@ from aocs_lib.profiles import profile
 from aocs_lib.sim.convergence import resolve_step
 from aocs_lib.sim.scenario import Scenario, apply_design, load_scenario
 from aocs_lib.sim.simulate import simulate
+from aocs_lib.space import ParameterSpace
 from aocs_lib.studies.corners import corner_sweep
 from aocs_lib.studies.design import design
 from aocs_lib.studies.ensembles import ensembles
@@ -49,6 +55,8 @@ from aocs_lib.studies.worst_case import worst_case
 from aocs_lib.telemetry.frames import read_frames
 from aocs_lib.telemetry.reconstruct import reconstruct
 from aocs_lib.telemetry.tle import read_tles
+
+__version__ = package_version()
 
 __all__ = [
     "PARAMETERS",

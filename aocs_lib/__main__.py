@@ -15,6 +15,16 @@
     One notebook through papermill (what ``make`` does per notebook).
 ``index REPORTS RESULTS OUTPUT``
     The HTML index of a batch run.
+``search-benchmark``
+    Which optimiser finds the worst case in the fewest simulations
+    (:mod:`aocs_lib.studies.search_benchmark`; a paper's scenario brings the paper's
+    cases and swarm sizes from :mod:`aocs_lib.papers`).
+``fetch``
+    Download BugSat-1 frames and TLEs from the SatNOGS DB (``make fetch-bugsat1``;
+    :mod:`aocs_lib.telemetry.fetch`; by default the intervals of P2 table 1).
+``synthetic [DIRECTORY]``
+    Regenerate the synthetic BugSat-1 set over P2's intervals
+    (:func:`aocs_lib.telemetry.synthetic.write_dataset`; default the shipped one).
 ``store verify STORE`` / ``store repair STORE``
     Check an ensemble zarr store (every chunk present and readable, counts and
     checksums consistent), or cut a damaged one back to its sound chunks so that the
@@ -27,6 +37,7 @@ a TOML file.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -191,6 +202,84 @@ def cmd_store(a) -> int:
     return 0
 
 
+def cmd_search_benchmark(a) -> int:
+    import warnings
+
+    from aocs_lib import papers
+    from aocs_lib.io import open_netcdf, write_netcdf
+    from aocs_lib.sim.convergence import resolve_step
+    from aocs_lib.sim.scenario import load_scenario
+    from aocs_lib.studies import search_benchmark as bench
+
+    if a.combine:
+        ds = bench.combine([open_netcdf(f).load() for f in a.combine])
+        write_netcdf(ds, a.out)
+        bench.print_table(ds)
+        print(f"wrote {a.out}")
+        return 0
+    changes = {} if a.duration_orbits is None else {"duration_orbits": a.duration_orbits}
+    kw = {} if a.variant is None else {"variant": a.variant}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        scn = load_scenario(a.scenario, **kw, **changes)
+    paper = papers.of(a.scenario)  # a paper's scenario: its cases and its swarm sizes
+    cases = paper.cases() if paper else {"all": scn.space}
+    sizes = paper.profile("paper").worst_case if paper else None
+    scn = resolve_step(scn)
+    print(f"{scn.name}: RK4 step {scn.step_s:g} s, {scn.duration_orbits:g} orbits")
+    if a.cases is not None:
+        unknown = [c for c in a.cases if c not in cases]
+        if unknown:
+            raise ValueError(f"unknown case(s) {unknown}; expected some of {list(cases)}")
+        cases = {c: cases[c] for c in a.cases}
+    out = Path(a.out)
+    ds = bench.run_benchmark(
+        scn,
+        cases,
+        budgets=a.budgets,
+        seeds=a.seeds,
+        optimizers=a.optimizers,
+        paper_sizes=sizes,
+        tol=a.tol,
+        parts_dir=out.with_suffix(".parts"),
+        progress=not a.no_progress,
+    )
+    write_netcdf(ds, out)
+    bench.print_table(ds)
+    print(f"wrote {out}")
+    return 0
+
+
+def cmd_fetch(a) -> int:
+    import datetime as dt
+    import os
+
+    from aocs_lib.papers import p2
+    from aocs_lib.telemetry.fetch import download
+    from aocs_lib.telemetry.intervals import parse_intervals
+
+    if a.start and a.end:
+        intervals = [tuple(dt.datetime.fromisoformat(t.replace("Z", "+00:00")) for t in
+                           (a.start, a.end))]
+    else:  # the default: the intervals P2 studied, widened by the margin
+        pad = dt.timedelta(seconds=a.margin_s)
+        intervals = [(s - pad, s + dt.timedelta(seconds=d) + pad)
+                     for s, d in parse_intervals(p2.intervals())]
+    return download(
+        a.out, intervals, satellite=a.satellite, token=os.environ.get("SATNOGS_DB_TOKEN", ""),
+        base_url=a.base_url, timeout=a.timeout, min_interval_s=a.min_interval_s,
+        max_pages=a.max_pages, tle_history=a.tle_history, no_tle=a.no_tle, replace=a.replace,
+    )
+
+
+def cmd_synthetic(a) -> int:
+    from aocs_lib.papers import p2
+    from aocs_lib.telemetry.synthetic import write_dataset
+
+    print(write_dataset(a.directory, a.seed, intervals=p2.INTERVALS))
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m aocs_lib", description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -233,6 +322,48 @@ def main(argv=None) -> int:
     i.add_argument("output")
     i.add_argument("--no-paper", action="store_true", help="expect no paper table or figure")
     i.set_defaults(func=cmd_index)
+
+    b = sub.add_parser("search-benchmark", help="which optimiser finds the worst case soonest")
+    b.add_argument("--scenario", default="drobysheva2025")
+    b.add_argument("--variant", default=None)
+    b.add_argument("--duration-orbits", type=float, default=None,
+                   help="shorten every run (development; not comparable)")
+    b.add_argument("--budgets", type=int, nargs="+", default=[100, 300, 1000, 3000])
+    b.add_argument("--seeds", type=int, default=20)
+    b.add_argument("--optimizers", nargs="+", default=None)
+    b.add_argument("--cases", nargs="+", default=None)
+    b.add_argument("--tol", type=float, default=0.01)
+    b.add_argument("--out", default="results/search_benchmark.nc")
+    b.add_argument("--no-progress", action="store_true")
+    b.add_argument("--combine", nargs="+", default=None, metavar="FILE",
+                   help="combine benchmark files of other optimisers into --out (no runs)")
+    b.set_defaults(func=cmd_search_benchmark)
+
+    from aocs_lib.telemetry.decoders import DECODERS
+    from aocs_lib.telemetry.fetch import DEFAULT_BASE
+
+    f = sub.add_parser("fetch", help="download BugSat-1 frames and TLEs (SATNOGS_DB_TOKEN)")
+    f.add_argument("--satellite", default="bugsat1", choices=sorted(DECODERS),
+                   help="registered satellite (its NORAD number is requested)")
+    f.add_argument("--out", default="data/bugsat1/raw", help="output folder")
+    f.add_argument("--base-url", default=os.environ.get("SATNOGS_DB_URL", DEFAULT_BASE))
+    f.add_argument("--start", help="ISO UTC start (with --end: one custom interval)")
+    f.add_argument("--end", help="ISO UTC end")
+    f.add_argument("--margin-s", type=float, default=600.0, help="widen P2 intervals by this")
+    f.add_argument("--min-interval-s", type=float, default=1.0, help="seconds between requests")
+    f.add_argument("--timeout", type=float, default=30.0)
+    f.add_argument("--max-pages", type=int, default=10000)
+    f.add_argument("--tle-history", help="a validated multi-TLE file to copy (e.g. Space-Track)")
+    f.add_argument("--no-tle", action="store_true", help="skip the TLE download")
+    f.add_argument("--replace", action="store_true",
+                   help="replace an earlier download of an interval that holds more records")
+    f.set_defaults(func=cmd_fetch)
+
+    y = sub.add_parser("synthetic", help="regenerate the synthetic BugSat-1 set (P2's intervals)")
+    y.add_argument("directory", nargs="?", default=None,
+                   help="output folder (default the package's data/bugsat1)")
+    y.add_argument("--seed", type=int, default=20220110)
+    y.set_defaults(func=cmd_synthetic)
 
     st = sub.add_parser("store", help="verify or repair an ensemble zarr store")
     st.add_argument("action", choices=("verify", "repair"))

@@ -28,6 +28,7 @@ import errno
 import fcntl
 import functools
 import hashlib
+import importlib.metadata
 import importlib.resources
 import json
 import os
@@ -88,6 +89,19 @@ def git_revision() -> str:
     return out.stdout.strip() or "unknown"
 
 
+#: the distribution name in pyproject.toml, under which the installed version is recorded
+DISTRIBUTION = "aocs-workbench"
+
+
+def package_version() -> str:
+    """The installed version of the workbench (pyproject.toml's, read from the package
+    metadata), ``"unknown"`` when the source tree runs uninstalled."""
+    try:
+        return importlib.metadata.version(DISTRIBUTION)
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown"
+
+
 def provenance(scenario=None, **extra) -> dict:
     """Provenance attrs of docs/conventions.md §5: package version, git revision, created (UTC), and
     the scenario (JSON, digest, and how an ``"auto"`` step was chosen) when given a
@@ -95,11 +109,9 @@ def provenance(scenario=None, **extra) -> dict:
     (any other value, e.g. a JSON string, is stored as it is); ``extra`` (seed,
     sampler, ...) is added with non-numeric values as strings, ``None`` values left out.
     """
-    from aocs_lib import __version__
-
     attrs = {
-        "package": "aocs-workbench",
-        "package_version": __version__,
+        "package": DISTRIBUTION,
+        "package_version": package_version(),
         "git_revision": git_revision(),
         "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
     }

@@ -5,7 +5,7 @@ own gains and initial state). Each input is declared here with its name (the
 DataFrame column, Dataset variable and keyword everywhere), unit, description,
 plot label, nominal value and — for the uncertain parameters — the default
 uncertainty box. :func:`~aocs_lib.sim.simulate.simulate`,
-:class:`~aocs_lib.methods.sampling.ParameterSpace`, the explorer's sliders, the
+:class:`~aocs_lib.space.ParameterSpace`, the explorer's sliders, the
 statistics and the figures read these declarations; nothing else spells a unit
 or a bound of them.
 
@@ -19,7 +19,7 @@ The uncertain parameters (the perturbation model of the truth spacecraft):
 
 Their default box (±5 %, ±5°, 0.75–1.25) is the one of the Drobysheva–Tkachev
 study; a scenario or a study may use any other box through
-:class:`~aocs_lib.methods.sampling.ParameterSpace`.
+:class:`~aocs_lib.space.ParameterSpace`.
 """
 
 from __future__ import annotations

@@ -38,9 +38,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 warnings.simplefilter("ignore", UserWarning)
 
-from aocs_lib.methods.sampling import ParameterSpace  # noqa: E402
 from aocs_lib.sim.scenario import load_scenario  # noqa: E402
 from aocs_lib.sim.simulate import build_track, simulate  # noqa: E402
+from aocs_lib.space import ParameterSpace  # noqa: E402
 
 #: the scenario's default step before issue 19 made the converged step the default [s]
 FORMER_DEFAULT_STEP_S = 2.0

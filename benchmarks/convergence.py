@@ -30,9 +30,9 @@ import pandas as pd
 
 warnings.simplefilter("ignore", UserWarning)
 
-from aocs_lib.methods.sampling import ParameterSpace  # noqa: E402
 from aocs_lib.sim.scenario import load_scenario  # noqa: E402
 from aocs_lib.sim.simulate import build_track, simulate  # noqa: E402
+from aocs_lib.space import ParameterSpace  # noqa: E402
 
 STEPS = (0.5, 2.0, 5.0, 10.0)
 REFERENCE = 0.5

@@ -36,9 +36,9 @@ def main(argv=None):
     if numba.config.ENABLE_CUDASIM or not cuda.is_available():
         print("no CUDA device (or the simulator is on): nothing to measure")
         return 1
-    from aocs_lib.methods.sampling import ParameterSpace
     from aocs_lib.sim.scenario import load_scenario
     from aocs_lib.sim.simulate import build_track, simulate
+    from aocs_lib.space import ParameterSpace
 
     scn = load_scenario("drobysheva2025", variant="beyond_p1", step_s=a.step)
     build_track(scn)

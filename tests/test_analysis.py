@@ -6,7 +6,7 @@ import pytest
 import xarray as xr
 from matplotlib.cbook import boxplot_stats
 
-from aocs_lib.methods.sampling import PARAMETER_NAMES, ParameterSpace, dkw_epsilon
+from aocs_lib.methods.sampling import dkw_epsilon
 from aocs_lib.methods.statistics import (
     box_stats,
     diverged_members,
@@ -18,6 +18,7 @@ from aocs_lib.methods.statistics import (
     worst_member_table,
 )
 from aocs_lib.papers import compare_with_paper, p1
+from aocs_lib.space import PARAMETER_NAMES, ParameterSpace
 
 REF = p1.reference()
 J = (0.14, 0.125, 0.09)

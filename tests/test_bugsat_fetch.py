@@ -9,13 +9,19 @@ from urllib.parse import parse_qs, urlparse
 
 import pytest
 
-from aocs_lib.telemetry.fetch import FetchError, fetch_telemetry, main
+from aocs_lib.__main__ import main as cli
+from aocs_lib.telemetry.fetch import FetchError, fetch_telemetry
 from aocs_lib.telemetry.frames import read_frames
 from aocs_lib.telemetry.synthetic import ax25_ui_frame, beacon_info
 
 UTC = dt.timezone.utc
 ISS1 = "1 25544U 98067A   08264.51782528 -.00002182  00000-0 -11606-4 0  2927"
 ISS2 = "2 25544  51.6416 247.4627 0006703 130.5360 325.0288 15.72125391563537"
+
+
+def main(argv):
+    """``python -m aocs_lib fetch ARGV``."""
+    return cli(["fetch", *argv])
 
 
 def _frame(rtc):

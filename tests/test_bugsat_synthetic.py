@@ -53,7 +53,7 @@ def _no_floats(x):
 
 def test_regenerating_the_shipped_set_gives_the_same_files(tmp_path):
     # the generator is the documentation of the synthetic set: it must still make it
-    write_dataset(tmp_path)
+    write_dataset(tmp_path, intervals=p2.INTERVALS)
     shipped = data_path("bugsat1")
     name = "bugsat1_synthetic_frames.json"
     page = json.loads((shipped / name).read_text())

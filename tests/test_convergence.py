@@ -12,7 +12,6 @@ import pandas as pd
 import pytest
 
 import aocs_lib as aw
-from aocs_lib.methods.sampling import ParameterSpace
 from aocs_lib.papers import p1
 from aocs_lib.sim.convergence import (
     MAX_HALVINGS,
@@ -25,6 +24,7 @@ from aocs_lib.sim.convergence import (
 )
 from aocs_lib.sim.scenario import AUTO_STEP, StepUnresolvedError, load_scenario
 from aocs_lib.sim.simulate import simulate
+from aocs_lib.space import ParameterSpace
 
 # nominal, 7 corners and 8 interior points of P1's space (eq. 20)
 _SPACE = ParameterSpace.default()

@@ -7,7 +7,7 @@ import pytest
 import xarray as xr
 
 from aocs_lib.methods import ensemble
-from aocs_lib.methods.sampling import ParameterSpace
+from aocs_lib.space import ParameterSpace
 
 
 @pytest.fixture(scope="module")

@@ -81,7 +81,7 @@ import sys
 import numba
 import numpy as np
 import aocs_lib
-from aocs_lib.methods.sampling import ParameterSpace
+from aocs_lib.space import ParameterSpace
 
 scn = aocs_lib.load_scenario("drobysheva2025", variant="beyond_p1", duration_orbits=0.05)
 ds = aocs_lib.simulate(scn, ParameterSpace.default().sample(4, seed=1), return_final=True)

@@ -20,8 +20,8 @@ made that P1's converged 10 s (from 2 s), the kernel's values (nominal, corners,
 ensembles) were stored again from that change's notebooks, and what they moved by is
 in the values file's "about" (at most 0.043 deg, a corner's psi over a run 4 s shorter);
 the kernel itself is still compared with main 999be83 at 2 s by
-``tests/test_regression_main.py``. ``ensembles.nc``'s ``ecss_mixed`` now covers the whole ensemble (from the
-per-member histograms); the old quantity, from the time-series members, is
+``tests/test_regression_main.py``. ``ensembles.nc``'s ``ecss_mixed`` now covers the
+whole ensemble (from the per-member histograms); the old quantity, from the time-series members, is
 ``ecss_series_mixed`` (:data:`_NEW_NAME`)."""
 
 import hashlib

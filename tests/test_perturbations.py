@@ -6,14 +6,13 @@ import numpy as np
 import pytest
 
 from aocs_lib.methods.sampling import (
-    PARAMETER_NAMES,
-    ParameterSpace,
     dkw_epsilon,
     hoeffding_sample_size,
     wilks_confidence,
     wilks_quantile,
     wilks_sample_size,
 )
+from aocs_lib.space import PARAMETER_NAMES, ParameterSpace
 
 
 def test_paper_space_is_p1_eq20():

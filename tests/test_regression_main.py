@@ -77,7 +77,7 @@ def _scenario(**changes):
 
 
 def _members():
-    from aocs_lib.methods.sampling import ParameterSpace
+    from aocs_lib.space import ParameterSpace
 
     space = ParameterSpace.default()
     p = space.sample(12, seed=11)

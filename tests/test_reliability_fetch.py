@@ -17,12 +17,18 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import pytest
 
-from aocs_lib.telemetry.fetch import FetchError, fetch_telemetry, main
+from aocs_lib.__main__ import main as cli
+from aocs_lib.telemetry.fetch import FetchError, fetch_telemetry
 
 UTC = dt.timezone.utc
 TOKEN = "0123456789abcdef0123456789abcdef01234567"  # the shape of a SatNOGS DB API key
 T0 = dt.datetime(2022, 1, 10, 18, 0, tzinfo=UTC)
 RECORDS = [{"frame": "00", "timestamp": f"2022-01-10T18:13:{i:02d}Z"} for i in range(5)]
+
+
+def main(argv):
+    """``python -m aocs_lib fetch ARGV``."""
+    return cli(["fetch", *argv])
 
 
 def _server(behaviour):

@@ -14,9 +14,9 @@ import pytest
 import aocs_lib as aw
 from aocs_lib import limits
 from aocs_lib.limits import LIMITS
-from aocs_lib.methods.sampling import ParameterSpace
 from aocs_lib.sim.scenario import load_scenario
 from aocs_lib.sim.simulate import build_track, simulate
+from aocs_lib.space import ParameterSpace
 
 DOCS = Path(__file__).resolve().parent.parent / "docs" / "reliability.md"
 

@@ -10,7 +10,7 @@ import pytest
 
 from aocs_lib.io import LockHeldError, UnsafePathError, exclusive_lock, write_netcdf
 from aocs_lib.methods import ensemble
-from aocs_lib.methods.sampling import ParameterSpace
+from aocs_lib.space import ParameterSpace
 
 N, CHUNK, SEED = 4, 4, 3
 

@@ -21,7 +21,7 @@ import zarr
 from aocs_lib.io import LockHeldError, exclusive_lock
 from aocs_lib.methods import ensemble
 from aocs_lib.methods.ensemble import StoreDamagedError, repair_store, verify_store
-from aocs_lib.methods.sampling import ParameterSpace
+from aocs_lib.space import ParameterSpace
 
 N, CHUNK, SEED = 12, 4, 3
 
@@ -56,7 +56,7 @@ import sys, time, warnings
 warnings.simplefilter("ignore")
 from aocs_lib.sim.scenario import load_scenario
 from aocs_lib.methods import ensemble
-from aocs_lib.methods.sampling import ParameterSpace
+from aocs_lib.space import ParameterSpace
 
 real = ensemble._simulate_chunk
 def slow(*a, **k):

@@ -10,13 +10,14 @@ import pytest
 import xarray as xr
 
 import aocs_lib
+from aocs_lib.__main__ import main as cli
 from aocs_lib.io import open_netcdf
 from aocs_lib.methods import search
-from aocs_lib.methods import search_benchmark as bench
-from aocs_lib.methods.sampling import ParameterSpace
 from aocs_lib.papers import p1
 from aocs_lib.profiles import WorstCaseSizes
 from aocs_lib.report import figures_studies
+from aocs_lib.space import ParameterSpace
+from aocs_lib.studies import search_benchmark as bench
 from aocs_lib.studies.corners import corner_sweep
 from aocs_lib.studies.worst_case import bound_location, statement, worst_case
 
@@ -364,7 +365,7 @@ def test_combined_benchmarks_recompute_the_best_known_worst_case_over_all_runs()
 def test_benchmark_command_runs_p1s_scenario_at_its_converged_step(tmp_path, capsys):
     args = ["--duration-orbits", "1.1", "--budgets", "50", "--seeds", "1", "--optimizers",
             "random", "--cases", "six_params", "--no-progress"]
-    assert bench.main([*args, "--out", str(tmp_path / "a.nc")]) == 0
+    assert cli(["search-benchmark", *args, "--out", str(tmp_path / "a.nc")]) == 0
     step = json.loads(open_netcdf(tmp_path / "a.nc").attrs["scenario"])["step_s"]
     scn = aocs_lib.load_scenario(p1.SCENARIO)
     assert step == scn.step_s == scn.disturbance_hold_s  # the file's step is the converged one

@@ -8,9 +8,9 @@ import pytest
 import xarray as xr
 
 import aocs_lib
-from aocs_lib.methods.sampling import ParameterSpace
 from aocs_lib.papers import p1
 from aocs_lib.profiles import EnsembleSizes, WorstCaseSizes
+from aocs_lib.space import ParameterSpace
 from aocs_lib.studies import ensembles as ens_mod
 from aocs_lib.studies import worst_case as wc_mod
 from aocs_lib.studies.common import combine_cases

@@ -8,7 +8,6 @@ import pytest
 import xarray as xr
 
 from aocs_lib.methods import ensemble
-from aocs_lib.methods.sampling import ParameterSpace
 from aocs_lib.methods.statistics import (
     ecss_from_histograms,
     ecss_interpretations,
@@ -16,6 +15,7 @@ from aocs_lib.methods.statistics import (
     worst_member_table,
 )
 from aocs_lib.sim.simulate import simulate
+from aocs_lib.space import ParameterSpace
 from aocs_lib.studies.common import psi_or_nan
 from aocs_lib.studies.ensembles import time_statistics
 

@@ -45,8 +45,8 @@ def _check(name, moved_by, rtol):
 
 def test_kernel_rtol(tiny):
     """psi of a few members whose inputs (inertia errors, misalignments, density) move."""
-    from aocs_lib.methods.sampling import ParameterSpace
     from aocs_lib.sim.simulate import simulate
+    from aocs_lib.space import ParameterSpace
 
     members = ParameterSpace.default().sample(6, seed=11)
     base = simulate(tiny, members)
@@ -123,14 +123,15 @@ def test_truth_rtol():
     """The synthetic set's truth, the spin rates it is made with moved: its floats by
     less than the tolerance for a few ulps, by more for 1e-6; its frames (integers) not
     at all for a few ulps."""
+    from aocs_lib.papers import p2
     from aocs_lib.telemetry.synthetic import TRUTH_DEFAULTS, generate
 
-    records, truth, tles = generate()
+    records, truth, tles = generate(intervals=p2.INTERVALS)
     floats = [v for v in truth.data_vars if truth[v].dtype.kind == "f"]
 
     def truth_moved(rel):
         config = {"omega_y_deg_s": tuple(_moved(TRUTH_DEFAULTS["omega_y_deg_s"], rel))}
-        r, t, tl = generate(config=config)
+        r, t, tl = generate(config=config, intervals=p2.INTERVALS)
         if rel == ULPS:
             assert r == records and tl == tles, "a few ulps changed the frames"
         return max(max_rel_diff(t[v].values, truth[v].values) for v in floats)

@@ -66,10 +66,10 @@ import zarr
 
 from aocs_lib import limits
 from aocs_lib.io import LockHeldError, exclusive_lock, provenance, refuse_link, resolved
-from aocs_lib.methods.sampling import ParameterSpace
 from aocs_lib.progress import tqdm
 from aocs_lib.sim.scenario import Scenario
 from aocs_lib.sim.simulate import simulate
+from aocs_lib.space import ParameterSpace
 
 __all__ = [
     "LockHeldError",

@@ -205,7 +205,7 @@ class _Ledger:
 def corner_points(n_dim: int) -> np.ndarray:
     """The ``2**n_dim`` corners of the unit cube, ``(2**n_dim, n_dim)``, first coordinate
     slowest, lower bound first (the order of
-    :meth:`~aocs_lib.methods.sampling.ParameterSpace.corners`)."""
+    :meth:`~aocs_lib.space.ParameterSpace.corners`)."""
     if n_dim > MAX_CORNER_DIM:
         raise ValueError(
             f"{n_dim} free parameters have 2^{n_dim} corners; corner starts allow at most "

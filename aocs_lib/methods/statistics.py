@@ -31,16 +31,11 @@ import pandas as pd
 import xarray as xr
 from scipy import stats
 
-from aocs_lib.methods.sampling import (
-    PARAMETER_NAMES,
-    ParameterSpace,
-    dkw_epsilon,
-    wilks_confidence,
-    wilks_quantile,
-)
+from aocs_lib.methods.sampling import dkw_epsilon, wilks_confidence, wilks_quantile
 from aocs_lib.parameters import INERTIA_ERRORS, MISALIGNMENTS, PARAMETERS
 from aocs_lib.physics.spacecraft import perturbed_inertia
 from aocs_lib.sim.kernel import STATUS_COARSE, STATUS_LOST
+from aocs_lib.space import PARAMETER_NAMES, ParameterSpace
 
 __all__ = [
     "box_stats",

@@ -13,6 +13,10 @@ no paper.
 A comparison table is stored in a Dataset as three variables ``tableN_ours``,
 ``tableN_paper``, ``tableN_abs_diff`` over the dimension ``tableN_row`` (see
 :func:`table_variables`); :func:`label_tables` marks them for the report.
+
+Layer (pyproject.toml's import-linter contracts): above the studies and telemetry; may
+import studies, methods, sim, telemetry, physics and the foundations; never the report
+or the face.
 """
 
 from __future__ import annotations

@@ -22,11 +22,11 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from aocs_lib.methods.sampling import ParameterSpace
 from aocs_lib.papers import compare_with_paper, label_tables, printed_values, table_variables
 from aocs_lib.parameters import INERTIA_ERRORS, MISALIGNMENTS
 from aocs_lib.profiles import Profile
 from aocs_lib.profiles import profile as library_profile
+from aocs_lib.space import ParameterSpace
 
 __all__ = [
     "CASES",

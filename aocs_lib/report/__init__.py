@@ -1,5 +1,9 @@
 """Batch runs of the notebooks (papermill), the HTML index and the figures.
 
+Layer (pyproject.toml's import-linter contracts): the top of the library, below the face
+(:mod:`aocs_lib`, :mod:`aocs_lib.__main__`); may import the papers and every layer
+under them.
+
 Imported inside a Jupyter kernel, this package makes every ``matplotlib.figure.Figure``
 display as a PNG whatever the backend (``MPLBACKEND=Agg`` under ``make`` included), with
 a short text line in place of ``<Figure size 800x600 with 3 Axes>`` for text viewers:

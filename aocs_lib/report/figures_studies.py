@@ -214,7 +214,7 @@ def search_benchmark(ds: xr.Dataset, highlight: str | None = None, budget: int =
     Parameters
     ----------
     ds : Dataset
-        Output of :func:`aocs_lib.methods.search_benchmark.run_benchmark`
+        Output of :func:`aocs_lib.studies.search_benchmark.run_benchmark`
         (``best_so_far`` over case, optimizer, seed, simulation; ``psi_star``, ``tol``).
     highlight : str, optional
         An optimiser drawn thicker (the default method).

@@ -1,2 +1,8 @@
 """The simulator: a scenario, its shared track, the compiled batched kernel and the
-front end that turns a table of parameter sets into a Dataset."""
+front end that turns a table of parameter sets into a Dataset.
+
+Layer (pyproject.toml's import-linter contracts): above :mod:`aocs_lib.physics`, beside
+:mod:`aocs_lib.telemetry` (neither imports the other); may import physics and the
+foundations (``parameters``, ``space``, ``profiles``, ``io``, ``progress``, ``limits``,
+``checks``).
+"""

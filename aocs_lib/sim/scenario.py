@@ -31,6 +31,7 @@ from aocs_lib.io import data_path
 from aocs_lib.limits import check_steps
 from aocs_lib.physics.orbit import EPS_J2_EARTH, MU_EARTH, R_EARTH
 from aocs_lib.sim.design_file import check_design, design_name, design_remedy, read_design
+from aocs_lib.space import ParameterSpace
 
 __all__ = [
     "AUTO_STEP",
@@ -629,11 +630,9 @@ class Scenario:
         return np.radians(np.array(self.reference_coeffs_deg)).reshape(3, 4)
 
     @property
-    def space(self):
+    def space(self) -> ParameterSpace:
         """The box of the uncertain parameters: the registry's, with this scenario's
-        :attr:`uncertainty` bounds (a :class:`~aocs_lib.methods.sampling.ParameterSpace`)."""
-        from aocs_lib.methods.sampling import ParameterSpace
-
+        :attr:`uncertainty` bounds."""
         return ParameterSpace.default(**{n: (lo, hi) for n, lo, hi in self.uncertainty})
 
     @property

@@ -10,7 +10,15 @@ API, :mod:`aocs_lib`, exports the functions):
 - :func:`~aocs_lib.studies.corners.corner_sweep` — every corner of the parameter box;
 - :func:`~aocs_lib.studies.ensembles.ensembles` — Hoeffding/DKW-sized ensembles and
   their statistics;
-- :func:`~aocs_lib.studies.worst_case.worst_case` — the worst point by particle swarm.
+- :func:`~aocs_lib.studies.worst_case.worst_case` — the worst point by any optimiser
+  of the search registry (:data:`aocs_lib.methods.search.OPTIMIZERS`);
+- :mod:`~aocs_lib.studies.search_benchmark` — which optimiser finds it soonest.
 
-None of them knows a paper: :mod:`aocs_lib.papers` sets a paper's tables beside them.
+None of them knows a paper: :mod:`aocs_lib.papers` sets a paper's tables beside them,
+and a caller passes what a paper fixes (its cases, its swarm sizes).
+
+Layer (pyproject.toml's import-linter contracts): above :mod:`aocs_lib.methods`; may
+import methods, sim, physics and the foundations (``parameters``, ``space``,
+``profiles``, ``io``, ``progress``, ``limits``, ``checks``); never telemetry, a paper,
+the report or the face.
 """

@@ -9,8 +9,8 @@ import numpy as np
 import xarray as xr
 
 from aocs_lib.methods import ensemble
-from aocs_lib.methods.sampling import ParameterSpace
 from aocs_lib.sim.convergence import step_error, warn_if_above
+from aocs_lib.space import ParameterSpace
 
 __all__ = ["STEP_ATTRS", "combine_cases", "psi_or_nan", "space_attrs", "step_check"]
 

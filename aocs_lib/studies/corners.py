@@ -9,10 +9,10 @@ import xarray as xr
 
 from aocs_lib.io import provenance
 from aocs_lib.methods import statistics
-from aocs_lib.methods.sampling import ParameterSpace
 from aocs_lib.sim.convergence import resolve_step
 from aocs_lib.sim.scenario import Scenario
 from aocs_lib.sim.simulate import simulate
+from aocs_lib.space import ParameterSpace
 from aocs_lib.studies.common import STEP_ATTRS, space_attrs, step_check
 
 #: corners besides the nominal whose ψ is rerun at finer steps (the step error of the sweep)

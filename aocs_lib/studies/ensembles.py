@@ -3,7 +3,7 @@
 A short sequence of calls, each usable alone:
 
 1. :func:`run_cases` — one seeded ensemble per case (a case is a
-   :class:`~aocs_lib.methods.sampling.ParameterSpace`), streamed to zarr when a store
+   :class:`~aocs_lib.space.ParameterSpace`), streamed to zarr when a store
    folder is given (:func:`aocs_lib.methods.ensemble.run`);
 2. :func:`summarize` — per case: box statistics, the histogram of ψ with its DKW
    band, the worst member, the Wilks statement (a pure function of the members);
@@ -30,7 +30,7 @@ import xarray as xr
 from aocs_lib.checks import agree
 from aocs_lib.io import provenance
 from aocs_lib.methods import ensemble, statistics
-from aocs_lib.methods.sampling import ParameterSpace, hoeffding_sample_size
+from aocs_lib.methods.sampling import hoeffding_sample_size
 from aocs_lib.parameters import PARAMETERS
 from aocs_lib.profiles import EnsembleSizes
 from aocs_lib.profiles import profile as get_profile
@@ -38,6 +38,7 @@ from aocs_lib.sim.convergence import resolve_step
 from aocs_lib.sim.kernel import STATUS_COARSE
 from aocs_lib.sim.scenario import Scenario
 from aocs_lib.sim.simulate import simulate
+from aocs_lib.space import ParameterSpace
 from aocs_lib.studies.common import STEP_ATTRS, psi_or_nan, step_check
 
 __all__ = [

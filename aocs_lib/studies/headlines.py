@@ -16,11 +16,11 @@ import numpy as np
 import xarray as xr
 
 from aocs_lib.io import provenance
-from aocs_lib.methods.sampling import ParameterSpace
 from aocs_lib.profiles import profile as get_profile
 from aocs_lib.sim.convergence import resolve_step
 from aocs_lib.sim.scenario import Scenario
 from aocs_lib.sim.simulate import simulate
+from aocs_lib.space import ParameterSpace
 from aocs_lib.studies.common import step_check
 from aocs_lib.studies.corners import corner_sweep
 from aocs_lib.studies.design import nominal_scenario

@@ -9,12 +9,13 @@ import xarray as xr
 
 from aocs_lib.io import provenance
 from aocs_lib.methods import pso, search, statistics
-from aocs_lib.methods.sampling import ParameterSpace, dkw_epsilon
+from aocs_lib.methods.sampling import dkw_epsilon
 from aocs_lib.profiles import PROFILES, WorstCaseSizes
 from aocs_lib.profiles import profile as get_profile
 from aocs_lib.sim.convergence import resolve_step
 from aocs_lib.sim.scenario import Scenario
 from aocs_lib.sim.simulate import simulate
+from aocs_lib.space import ParameterSpace
 from aocs_lib.studies.common import STEP_ATTRS, psi_or_nan, space_attrs, step_check
 
 __all__ = [

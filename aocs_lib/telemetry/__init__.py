@@ -15,7 +15,11 @@ uncertainty -> precession -> magnetometer.  The one call a user needs is
     table4_row = precession(fit, n_mc=50)
 
 The library knows no paper: P2's intervals and printed values are in
-:mod:`aocs_lib.papers.p2`.
+:mod:`aocs_lib.papers.p2`, whose callers pass them in.
+
+Layer (pyproject.toml's import-linter contracts): beside :mod:`aocs_lib.sim` (neither
+imports the other); may import :mod:`aocs_lib.physics` and the foundations
+(``parameters``, ``space``, ``profiles``, ``io``, ``progress``, ``limits``, ``checks``).
 """
 
 from aocs_lib.telemetry.attitude import MagnetometerFit, magnetometer_fit

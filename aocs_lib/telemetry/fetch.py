@@ -2,10 +2,11 @@
 
 Usage (what ``make fetch-bugsat1`` runs)::
 
-    SATNOGS_DB_TOKEN=... python -m aocs_lib.telemetry.fetch --out data/bugsat1/raw
+    SATNOGS_DB_TOKEN=... python -m aocs_lib fetch --out data/bugsat1/raw
 
-For every interval (``--start``/``--end``, or by default P2 table 1 from
-:mod:`aocs_lib.papers.p2`, each widened by ``--margin-s``) it requests
+For every interval it is given (:func:`download`; the command line passes
+``--start``/``--end``, or by default P2 table 1 from :mod:`aocs_lib.papers.p2`, each
+widened by ``--margin-s``) it requests
 ``GET {base}/api/telemetry/?satellite=<NORAD>&start=...&end=...`` (the NORAD number
 of ``--satellite`` in :data:`aocs_lib.telemetry.decoders.DECODERS`) with
 ``Authorization: Token $SATNOGS_DB_TOKEN``, follows the ``next`` links of the
@@ -37,12 +38,10 @@ copied to ``raw/tle_<NORAD>.txt`` (``tle_40014.txt`` for BugSat-1).
 
 from __future__ import annotations
 
-import argparse
 import datetime as _dt
 import email.utils
 import ipaddress
 import json
-import os
 import re
 import socket
 import sys
@@ -55,7 +54,7 @@ from aocs_lib import limits
 from aocs_lib.io import atomic_write_text
 from aocs_lib.telemetry.decoders import DECODERS, decoder
 
-__all__ = ["FetchError", "fetch_telemetry", "fetch_tle", "main"]
+__all__ = ["FetchError", "download", "fetch_telemetry", "fetch_tle"]
 
 DEFAULT_BASE = "https://db.satnogs.org"
 NORAD = DECODERS["bugsat1"].norad
@@ -423,51 +422,32 @@ def fetch_tle(*, token=None, base_url=DEFAULT_BASE, norad=NORAD, timeout=30.0):
     return str(rec.get("tle0") or f"0 NORAD {norad}"), rec["tle1"], rec["tle2"]
 
 
-def _intervals(args):
-    from aocs_lib.telemetry.intervals import parse_intervals
+def download(
+    out,
+    intervals,
+    *,
+    satellite,
+    token,
+    base_url=DEFAULT_BASE,
+    timeout=30.0,
+    min_interval_s=1.0,
+    max_pages=10000,
+    tle_history=None,
+    no_tle=False,
+    replace=False,
+) -> int:
+    """Download the frames of every ``(start, end)`` UTC datetime pair of ``intervals``
+    and a TLE into folder ``out`` (what ``python -m aocs_lib fetch`` runs; see the module
+    docstring); a message on stderr for each problem.
 
-    if args.start and args.end:
-        s = _dt.datetime.fromisoformat(args.start.replace("Z", "+00:00"))
-        e = _dt.datetime.fromisoformat(args.end.replace("Z", "+00:00"))
-        return [(s, e)]
-    from aocs_lib.papers import p2  # the default: the intervals P2 studied
-
-    pad = _dt.timedelta(seconds=args.margin_s)
-    return [
-        (s - pad, s + _dt.timedelta(seconds=d) + pad) for s, d in parse_intervals(p2.intervals())
-    ]
-
-
-def main(argv=None):
-    """Command line: see the module docstring; returns the exit status."""
-    p = argparse.ArgumentParser(
-        prog="python -m aocs_lib.telemetry.fetch", description=__doc__.split("\n")[0]
-    )
-    p.add_argument(
-        "--satellite",
-        default="bugsat1",
-        choices=sorted(DECODERS),
-        help="registered satellite (its NORAD number is requested)",
-    )
-    p.add_argument("--out", default="data/bugsat1/raw", help="output folder")
-    p.add_argument("--base-url", default=os.environ.get("SATNOGS_DB_URL", DEFAULT_BASE))
-    p.add_argument("--start", help="ISO UTC start (with --end: one custom interval)")
-    p.add_argument("--end", help="ISO UTC end")
-    p.add_argument("--margin-s", type=float, default=600.0, help="widen P2 intervals by this")
-    p.add_argument("--min-interval-s", type=float, default=1.0, help="seconds between requests")
-    p.add_argument("--timeout", type=float, default=30.0)
-    p.add_argument("--max-pages", type=int, default=10000)
-    p.add_argument("--tle-history", help="a validated multi-TLE file to copy (e.g. Space-Track)")
-    p.add_argument("--no-tle", action="store_true", help="skip the TLE download")
-    p.add_argument(
-        "--replace",
-        action="store_true",
-        help="replace an earlier download of an interval even when it holds more records",
-    )
-    args = p.parse_args(argv)
-    norad = decoder(args.satellite).norad
-    token = os.environ.get("SATNOGS_DB_TOKEN", "")
-    out = Path(args.out)
+    Returns
+    -------
+    int
+        0 when every interval was written, 1 when an earlier, longer download was kept,
+        2 on an error.
+    """
+    norad = decoder(satellite).norad
+    out = Path(out)
     kept = 0
     try:
         if not token:
@@ -475,24 +455,24 @@ def main(argv=None):
                 "SATNOGS_DB_TOKEN is not set: the SatNOGS DB telemetry API needs an API token "
                 "(db.satnogs.org -> user settings); export SATNOGS_DB_TOKEN=... and rerun"
             )
-        _check_base(args.base_url)
+        _check_base(base_url)
         if out.exists() and not out.is_dir():
             raise FetchError(f"--out {out} is a file, not a folder")
         out.mkdir(parents=True, exist_ok=True)
-        for s, e in _intervals(args):
+        for s, e in intervals:
             recs = fetch_telemetry(
                 s,
                 e,
                 token=token,
-                base_url=args.base_url,
+                base_url=base_url,
                 norad=norad,
-                timeout=args.timeout,
-                min_interval_s=args.min_interval_s,
-                max_pages=args.max_pages,
+                timeout=timeout,
+                min_interval_s=min_interval_s,
+                max_pages=max_pages,
             )
             name = f"frames_{s:%Y%m%dT%H%M%S}_{e:%Y%m%dT%H%M%S}.json"
             before = _records_in(out / name)
-            if before is not None and len(recs) < before and not args.replace:
+            if before is not None and len(recs) < before and not replace:
                 kept += 1
                 print(
                     f"fetch-bugsat1: {name}: the server returned {len(recs)} records, the "
@@ -504,22 +484,22 @@ def main(argv=None):
                 "next": None,
                 "previous": None,
                 "results": recs,
-                "fetched_from": f"{args.base_url.rstrip('/')}/api/telemetry/",
+                "fetched_from": f"{base_url.rstrip('/')}/api/telemetry/",
                 "fetched_at": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
             }
             atomic_write_text(out / name, json.dumps(page, indent=1) + "\n")
             print(f"{name}: {len(recs)} records")
-        if args.tle_history:
+        if tle_history:
             from aocs_lib.telemetry.tle import read_tles
 
-            tles = read_tles(args.tle_history)
-            name = decoder(args.satellite).satellite.upper()
+            tles = read_tles(tle_history)
+            name = decoder(satellite).satellite.upper()
             text = "".join(f"{t.name or name}\n{t.line1}\n{t.line2}\n" for t in tles)
             atomic_write_text(out / f"tle_{norad}.txt", text)
-            print(f"tle_{norad}.txt: {len(tles)} validated TLEs from {args.tle_history}")
-        elif not args.no_tle:
+            print(f"tle_{norad}.txt: {len(tles)} validated TLEs from {tle_history}")
+        elif not no_tle:
             name, l1, l2 = fetch_tle(
-                token=token, base_url=args.base_url, norad=norad, timeout=args.timeout
+                token=token, base_url=base_url, norad=norad, timeout=timeout
             )
             from aocs_lib.telemetry.tle import validate_tle_lines
 
@@ -545,6 +525,3 @@ def _records_in(path: Path) -> int | None:
         return len(body["results"])
     return len(body) if isinstance(body, list) else None
 
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

@@ -278,7 +278,7 @@ def joint_fit(fits, max_nfev=60):
     )
 
 
-#: where ``python -m aocs_lib.telemetry.fetch`` puts real downloads (relative to the
+#: where ``python -m aocs_lib fetch`` puts real downloads (relative to the
 #: working folder: user data never goes into the installed package)
 RAW_DIR = Path("data") / "bugsat1" / "raw"
 

@@ -43,7 +43,6 @@ import numpy as np
 import xarray as xr
 
 from aocs_lib.io import atomic_write_text, write_netcdf
-from aocs_lib.papers import p2
 from aocs_lib.physics.environment import eci_to_ecef, igrf_field_eci, sun_position_eci
 from aocs_lib.physics.rotations import R2, R3, quat_from_dcm
 from aocs_lib.telemetry.geometry import geometry, utc_datetimes
@@ -259,8 +258,9 @@ def _passes(duration, rng, n_pass):
     return list(zip(starts, starts + lengths, strict=True))
 
 
-def generate(seed=20220110, config=None, intervals=p2.INTERVALS):
-    """Generate receptions (with truth) for the P2 intervals.
+def generate(seed=20220110, config=None, *, intervals):
+    """Generate receptions (with truth) for ``intervals``: ``(start ISO UTC, duration [s],
+    frames)`` triples (P2's: ``aocs_lib.papers.p2.INTERVALS``).
 
     Returns
     -------
@@ -615,17 +615,19 @@ def compare_with_truth(result, truth):
     return rows
 
 
-def write_dataset(directory=None, seed=20220110):
-    """Write the synthetic set: JSON page, CSV export, TLE history, truth, file list.
+def write_dataset(directory=None, seed=20220110, *, intervals):
+    """Write the synthetic set of ``intervals`` (see :func:`generate`): JSON page, CSV
+    export, TLE history, truth, file list.
 
-    ``directory`` defaults to the package's ``data/bugsat1`` (the shipped set).
+    ``directory`` defaults to the package's ``data/bugsat1`` (the shipped set, made with
+    P2's intervals by ``python -m aocs_lib synthetic``).
     """
     from aocs_lib.io import data_path
     from aocs_lib.telemetry.tle import read_tles
 
     d = data_path("bugsat1") if directory is None else Path(directory)
     d.mkdir(parents=True, exist_ok=True)
-    records, truth, tles = generate(seed)
+    records, truth, tles = generate(seed, intervals=intervals)
     page = {"next": None, "previous": None, "results": records}
     atomic_write_text(d / "bugsat1_synthetic_frames.json", json.dumps(page, indent=1) + "\n")
     lines = []
@@ -642,6 +644,3 @@ def write_dataset(directory=None, seed=20220110):
 
 # keep attitude_p2 importable from here for the notebook's teaching cells
 _ = (attitude_p2, utc_datetimes)
-
-if __name__ == "__main__":  # pragma: no cover
-    print(write_dataset())

@@ -11,8 +11,11 @@ each seed needed to get there.
 
 Command line (the notebook ``06_worst_case_search`` runs the same functions)::
 
-    python -m aocs_lib.methods.search_benchmark --scenario drobysheva2025 \\
+    python -m aocs_lib search-benchmark --scenario drobysheva2025 \\
         --budgets 100 300 1000 3000 --seeds 20 --out results/search_benchmark.nc
+
+The study knows no paper: the caller passes the cases and a paper's swarm sizes (the
+command line takes them from :mod:`aocs_lib.papers` for a paper's scenario).
 
 References
 ----------
@@ -24,10 +27,7 @@ systems guided by Monte Carlo tree search" (FalStar); Donzé (2010), Breach (CMA
 
 from __future__ import annotations
 
-import argparse
-import sys
 import time
-import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,14 +38,16 @@ import xarray as xr
 
 from aocs_lib.io import open_netcdf, provenance, write_netcdf
 from aocs_lib.methods import search as search_mod
-from aocs_lib.methods.sampling import ParameterSpace
 from aocs_lib.progress import tqdm
+from aocs_lib.sim.simulate import simulate
+from aocs_lib.space import ParameterSpace
+from aocs_lib.studies.common import psi_or_nan
 
 __all__ = [
     "Configuration",
     "combine",
     "configurations",
-    "main",
+    "print_table",
     "run_benchmark",
     "run_case",
     "summarize",
@@ -107,9 +109,6 @@ def configurations(paper_sizes=None) -> dict[str, Configuration]:
 
 
 def _objective(scenario, space):
-    from aocs_lib.sim.simulate import simulate
-    from aocs_lib.studies.common import psi_or_nan
-
     def psi(x):
         return psi_or_nan(simulate(scenario, space.frame(x)))
 
@@ -380,20 +379,6 @@ def summarize(ds: xr.Dataset, budgets: Sequence[int], tol: float = 0.01) -> xr.D
     return out
 
 
-def _cases_and_paper(scenario_name, variant, changes):
-    from aocs_lib import papers
-    from aocs_lib.sim.scenario import load_scenario
-
-    kw = {} if variant is None else {"variant": variant}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        scn = load_scenario(scenario_name, **kw, **changes)
-    paper = papers.of(scenario_name)
-    cases = paper.cases() if paper else {"all": scn.space}
-    sizes = paper.profile("paper").worst_case if paper else None
-    return scn, cases, sizes
-
-
 def run_benchmark(
     scenario,
     cases: Mapping[str, ParameterSpace],
@@ -579,70 +564,7 @@ def table_frame(ds: xr.Dataset):
     return df
 
 
-def main(argv=None) -> int:
-    """``python -m aocs_lib.methods.search_benchmark``: run, print the table, write the file."""
-    p = argparse.ArgumentParser(
-        prog="python -m aocs_lib.methods.search_benchmark", description=__doc__.split("\n\n")[0]
-    )
-    p.add_argument("--scenario", default="drobysheva2025")
-    p.add_argument("--variant", default=None)
-    p.add_argument(
-        "--duration-orbits",
-        type=float,
-        default=None,
-        help="shorten every run (development; not comparable)",
-    )
-    p.add_argument("--budgets", type=int, nargs="+", default=[100, 300, 1000, 3000])
-    p.add_argument("--seeds", type=int, default=20)
-    p.add_argument("--optimizers", nargs="+", default=None)
-    p.add_argument("--cases", nargs="+", default=None)
-    p.add_argument("--tol", type=float, default=0.01)
-    p.add_argument("--out", default="results/search_benchmark.nc")
-    p.add_argument("--no-progress", action="store_true")
-    p.add_argument(
-        "--combine",
-        nargs="+",
-        default=None,
-        metavar="FILE",
-        help="combine benchmark files of other optimisers into --out (no runs)",
-    )
-    a = p.parse_args(argv)
-    if a.combine:
-        ds = combine([open_netcdf(f).load() for f in a.combine])
-        write_netcdf(ds, a.out)
-        _print_table(ds)
-        print(f"wrote {a.out}")
-        return 0
-    changes = {} if a.duration_orbits is None else {"duration_orbits": a.duration_orbits}
-    scn, cases, sizes = _cases_and_paper(a.scenario, a.variant, changes)
-    from aocs_lib.sim.convergence import resolve_step
-
-    scn = resolve_step(scn)
-    print(f"{scn.name}: RK4 step {scn.step_s:g} s, {scn.duration_orbits:g} orbits")
-    if a.cases is not None:
-        unknown = [c for c in a.cases if c not in cases]
-        if unknown:
-            p.error(f"unknown case(s) {unknown}; expected some of {list(cases)}")
-        cases = {c: cases[c] for c in a.cases}
-    out = Path(a.out)
-    ds = run_benchmark(
-        scn,
-        cases,
-        budgets=a.budgets,
-        seeds=a.seeds,
-        optimizers=a.optimizers,
-        paper_sizes=sizes,
-        tol=a.tol,
-        parts_dir=out.with_suffix(".parts"),
-        progress=not a.no_progress,
-    )
-    write_netcdf(ds, out)
-    _print_table(ds)
-    print(f"wrote {out}")
-    return 0
-
-
-def _print_table(ds):
+def print_table(ds):
     import pandas as pd
 
     with pd.option_context("display.width", 160, "display.max_rows", 500):
@@ -654,6 +576,3 @@ def _print_table(ds):
             dict(zip(ds.parameter.values, np.round(ds.x_star.sel(case=c).values, 4), strict=True)),
         )
 
-
-if __name__ == "__main__":
-    sys.exit(main())
