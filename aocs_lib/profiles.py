@@ -54,26 +54,27 @@ class EnsembleSizes:
     chunk: int = 2048
 
 
+#: the name of P1's restarted swarm (P1 §6) among the worst-case methods
+#: (:data:`aocs_lib.studies.worst_case.METHODS`), the default of :class:`WorstCaseSizes`
+RESTARTED_SWARM = "pso_restarts"
+
+
 @dataclass(frozen=True)
 class WorstCaseSizes:
     """Worst-case search: which method, and how much of it.
 
-    ``method = "pso"`` (P1 §6): ``n_particles`` maps the number of free parameters to
-    the swarm size (a dimension not listed takes ``10 + 2 d`` particles), ``max_iter``
-    caps the iterations, ``restarts`` independent swarms are run and the best kept.
-    Any other method (a key of :data:`aocs_lib.methods.search.OPTIMIZERS`) runs
-    ``budget`` simulations.
+    ``method =`` :data:`RESTARTED_SWARM` (P1 §6): ``n_particles`` maps the number of
+    free parameters to the swarm size (a dimension not listed takes
+    :func:`aocs_lib.methods.pso.swarm_size`'s), ``max_iter`` caps the iterations,
+    ``restarts`` independent swarms are run and the best kept. Any other method (a key
+    of :data:`aocs_lib.methods.search.OPTIMIZERS`) runs ``budget`` simulations.
     """
 
     n_particles: MappingProxyType
     max_iter: int
     restarts: int
-    method: str = "pso"
+    method: str = RESTARTED_SWARM
     budget: int | None = None
-
-    def particles(self, dim: int) -> int:
-        """Swarm size for ``dim`` free parameters."""
-        return int(self.n_particles.get(int(dim), 10 + 2 * int(dim)))
 
 
 @dataclass(frozen=True)

@@ -122,7 +122,7 @@ def test_every_study_stores_the_step_error_of_its_headline(paper):
     assert sm["worst_psi_step_error_deg"].dims == ("case",)
     assert int(sm["checked_member"].sel(case="box")[0]) == int(sm["worst_member"].sel(case="box"))
     wc = aw.worst_case(scn, _SPACE.fix(drho=1.25), sizes=WorstCaseSizes({6: 4}, 2, 1),
-                       method="pso", progress=False)
+                       method="pso_restarts", progress=False)
     np.testing.assert_allclose(float(wc["step_check_psi"][0, 0]), float(wc["psi_worst"]),
                                rtol=0, atol=1e-9)
     for ds in (nom, c, sm, wc):

@@ -12,6 +12,7 @@ import xarray as xr
 import aocs_lib
 from aocs_lib import papers
 from aocs_lib.io import write_netcdf
+from aocs_lib.methods import pso
 from aocs_lib.papers import p1, p2
 from aocs_lib.profiles import EnsembleSizes, WorstCaseSizes
 from aocs_lib.studies.common import combine_cases
@@ -44,14 +45,14 @@ def test_p1_box_is_its_table_2_and_the_cases_fix_drho_at_its_upper_bound():
 def test_p1_methods_search_with_one_table_5_swarm_beyond_p1_with_the_library_search():
     t5 = p1.reference()["table5"]
     full = p1.profile("paper").worst_case
-    assert full.method == "pso" and full.restarts == 1
-    assert full.particles(6) == t5["six_params"]["n_particles"] == 24
-    assert full.particles(7) == t5["seven_params"]["n_particles"] == 35
+    assert full.method == "pso_restarts" and full.restarts == 1
+    assert pso.swarm_size(6, full.n_particles) == t5["six_params"]["n_particles"] == 24
+    assert pso.swarm_size(7, full.n_particles) == t5["seven_params"]["n_particles"] == 35
     assert full.max_iter == 150
     quick = p1.profile("quick").worst_case
-    assert quick.method == "pso" and quick.particles(7) == aocs_lib.profile(
-        "quick"
-    ).worst_case.particles(7)
+    assert quick.method == "pso_restarts" and pso.swarm_size(
+        7, quick.n_particles
+    ) == pso.swarm_size(7, aocs_lib.profile("quick").worst_case.n_particles)
     for name in ("paper", "quick"):
         assert p1.profile(name, "beyond_p1") == aocs_lib.profile(name)
     assert aocs_lib.profile("paper").worst_case.method == "cmaes_edges"

@@ -31,7 +31,7 @@ RASTRIGIN_BOX = (-5.12, 5.12)
 @pytest.mark.parametrize("seed", range(5))
 def test_sphere_7d_below_1e_6_within_24x150(seed):
     result = minimize(sphere, [(-5.0, 5.0)] * 7, seed=seed, tol=0.0)
-    assert result.nfev <= 24 * 151
+    assert result.n_simulations <= 24 * 151
     assert result.fun < 1e-6
     np.testing.assert_allclose(result.x, 0.0, atol=1e-3)
 
@@ -60,7 +60,7 @@ def test_swarm_beats_uniform_random_search_7d_at_equal_evaluations(name, fun, bo
     for seed in range(5):
         result = minimize(fun, [box] * 7, seed=seed, tol=0.0)
         rng = np.random.default_rng(1000 + seed)
-        samples = rng.uniform(box[0], box[1], size=(result.nfev, 7))
+        samples = rng.uniform(box[0], box[1], size=(result.n_simulations, 7))
         random_best = fun(samples).min()
         assert result.fun < random_best, f"{name}, seed {seed}"
 
@@ -113,7 +113,7 @@ def test_minimize_default_names():
     assert list(result.history.parameter.values) == ["x0", "x1", "x2"]
 
 
-def test_nfev_counts_initial_swarm_and_one_call_per_iteration():
+def test_n_simulations_counts_initial_swarm_and_one_call_per_iteration():
     calls = []
 
     def counted(x):
@@ -124,7 +124,7 @@ def test_nfev_counts_initial_swarm_and_one_call_per_iteration():
     assert result.stop_reason == "max_iter" and result.nit == 17
     assert len(calls) == result.nit + 1
     assert all(shape == (10, 4) for shape in calls)
-    assert result.nfev == 10 * (result.nit + 1) == result.history.attrs["nfev"]
+    assert result.n_simulations == 10 * (result.nit + 1) == result.history.attrs["n_simulations"]
 
 
 def test_converges_early_on_offset_sphere_and_stop_rule_holds():
@@ -170,7 +170,7 @@ def test_nan_region_counted_and_optimum_still_found():
 def test_all_nonfinite_gives_inf_not_crash():
     result = minimize(lambda x: np.full(len(x), np.inf), [(0.0, 1.0)], max_iter=3)
     assert result.fun == np.inf
-    assert result.n_nonfinite == result.nfev
+    assert result.n_nonfinite == result.n_simulations
 
 
 def test_maximize_reports_original_sign():

@@ -229,20 +229,35 @@ def test_search_worst_case_keeps_the_variables_p1s_tables_read(tiny):
     np.testing.assert_array_equal(ds["psi"].values, again["psi"].values)
 
 
+def test_each_worst_case_method_name_is_one_algorithm_with_one_schema(tiny):
+    from aocs_lib.studies.worst_case import METHODS, RESTARTED_SWARM, VARIABLES
+
+    assert len(set(METHODS)) == len(METHODS) and RESTARTED_SWARM not in search.OPTIMIZERS
+    space = p1.cases()["six_params"]
+    swarm = worst_case(tiny, space, sizes=WorstCaseSizes({6: 4}, 1, 2), seed=1, progress=False)
+    budgeted = worst_case(tiny, space, method="pso", budget=40, seed=1, progress=False)
+    for ds, method in ((swarm, RESTARTED_SWARM), (budgeted, "pso")):  # two swarms, two names
+        assert set(VARIABLES) <= set(ds.data_vars), set(VARIABLES) - set(ds.data_vars)
+        assert str(ds["method"].values) == method
+    assert int(swarm["n_simulations"]) == int(swarm["restart_n_evaluations"].sum())
+    assert int(budgeted["n_simulations"]) == int(budgeted["n_evaluations"]) <= 40
+    assert statement(swarm)["n_simulations"] == int(swarm["n_simulations"])
+
+
 def test_worst_case_method_choice_and_its_errors(tiny):
     space = p1.cases()["six_params"]
     ds = worst_case(tiny, space, budget=64, seed=1, progress=False)  # the default method
     from aocs_lib.studies.worst_case import DEFAULT_METHOD
 
     assert str(ds["method"].values) == DEFAULT_METHOD
-    with pytest.raises(ValueError, match=r"method = 'nope'; expected one of \('pso', "):
+    with pytest.raises(ValueError, match=r"method = 'nope'; expected one of \('pso_restarts', "):
         worst_case(tiny, space, method="nope", progress=False)
     quick = worst_case(tiny, space, method="random", profile="quick", seed=1, progress=False)
     assert int(quick["n_evaluations"]) == aocs_lib.profile("quick").worst_case.budget
     swarm = worst_case(tiny, space, sizes=WorstCaseSizes({6: 4}, 1, 1), seed=1, progress=False)
     assert "restart" in swarm.dims and int(swarm["n_particles"]) == 4  # the sizes say pso
-    with pytest.raises(ValueError, match="method = 'pso' takes its sizes"):
-        worst_case(tiny, space, method="pso", budget=300, progress=False)
+    with pytest.raises(ValueError, match="method = 'pso_restarts' takes its sizes"):
+        worst_case(tiny, space, method="pso_restarts", budget=300, progress=False)
     wide = ParameterSpace.default(dphi1_deg=(-10.0, 10.0))
     with pytest.raises(
         ValueError,

@@ -29,11 +29,45 @@ import xarray as xr
 
 from aocs_lib.progress import tqdm
 
-__all__ = ["PSOResult", "Schedule", "check_box", "maximize", "minimize"]
+__all__ = [
+    "MAX_ITER",
+    "PATIENCE",
+    "PSOResult",
+    "RADIUS",
+    "Schedule",
+    "SwarmOptions",
+    "TOL",
+    "check_box",
+    "maximize",
+    "minimize",
+    "swarm_size",
+]
 
 #: Largest velocity component, as a fraction of each parameter's range (the
 #: swarm may cross at most half the box in one step).
 VELOCITY_CLAMP = 0.5
+
+# The swarm's defaults, declared once (every swarm of the workbench reads them):
+#: iteration cap after the initial swarm (P1 table 5: 150)
+MAX_ITER = 150
+#: relative change of the best value below which an iteration counts as stalled (P1 §6)
+TOL = 1e-4
+#: consecutive stalled iterations needed to stop
+PATIENCE = 10
+#: convergence radius, max-norm in coordinates normalised to [0, 1]
+RADIUS = 0.05
+
+
+def swarm_size(n_dim: int, n_particles: int | Mapping | None = None) -> int:
+    """Particles of a swarm over ``n_dim`` parameters: ``n_particles`` when given (an
+    int, or a mapping of the dimension to the size), else ``10 + 2 n_dim`` (also for a
+    dimension the mapping does not list)."""
+    default = 10 + 2 * int(n_dim)
+    if n_particles is None:
+        return default
+    if isinstance(n_particles, Mapping):
+        return int(n_particles.get(int(n_dim), default))
+    return int(n_particles)
 
 
 @dataclass(frozen=True)
@@ -127,6 +161,26 @@ class Schedule:
 
 
 @dataclass(frozen=True)
+class SwarmOptions:
+    """A swarm's stopping rule and coefficients (see :func:`minimize`), grouped so that a
+    study passes them as one value."""
+
+    tol: float = TOL
+    patience: int = PATIENCE
+    radius: float = RADIUS
+    schedule: Schedule | None = None
+
+    def as_kwargs(self) -> dict:
+        """The keywords of :func:`minimize` / :func:`maximize`."""
+        return {
+            "tol": self.tol,
+            "patience": self.patience,
+            "radius": self.radius,
+            "schedule": self.schedule,
+        }
+
+
+@dataclass(frozen=True)
 class PSOResult:
     """Outcome of :func:`minimize` or :func:`maximize`.
 
@@ -140,9 +194,11 @@ class PSOResult:
         evaluation was finite.
     nit : int
         Iterations done after the initial swarm.
-    nfev : int
-        Objective evaluations, ``n_particles * (nit + 1)`` (the initial swarm
-        included); ``fun`` was called ``nit + 1`` times.
+    n_simulations : int
+        Objective evaluations (rows of ``fun``; simulations for a simulator),
+        ``n_particles * (nit + 1)`` (the initial swarm included); ``fun`` was called
+        ``nit + 1`` times. The name of
+        :attr:`aocs_lib.methods.search.SearchResult.n_simulations`.
     stop_reason : {"converged", "max_iter"}
         Why the search stopped.
     n_nonfinite : int
@@ -159,7 +215,7 @@ class PSOResult:
     x: np.ndarray
     fun: float
     nit: int
-    nfev: int
+    n_simulations: int
     stop_reason: str
     n_nonfinite: int
     history: xr.Dataset = field(repr=False)
@@ -170,11 +226,11 @@ def minimize(
     bounds: Sequence[tuple[float, float]],
     *,
     n_particles: int = 24,
-    max_iter: int = 150,
+    max_iter: int = MAX_ITER,
     seed: int | None = 0,
-    tol: float = 1e-4,
-    patience: int = 10,
-    radius: float = 0.05,
+    tol: float = TOL,
+    patience: int = PATIENCE,
+    radius: float = RADIUS,
     schedule: Schedule | None = None,
     names: Sequence[str] | None = None,
     progress: bool = False,
@@ -398,11 +454,11 @@ def _swarm(
     *,
     sign,
     n_particles=24,
-    max_iter=150,
+    max_iter=MAX_ITER,
     seed=0,
-    tol=1e-4,
-    patience=10,
-    radius=0.05,
+    tol=TOL,
+    patience=PATIENCE,
+    radius=RADIUS,
     schedule=None,
     names=None,
     progress=False,
@@ -496,31 +552,63 @@ def _swarm(
         bar.close()
 
     n = nit + 1
-    history = xr.Dataset(
+    buffers = (pos_hist[:n], val_hist[:n], best_val_hist[:n], best_pos_hist[:n], coef_hist[:n])
+    settings = {
+        "objective": "maximize" if sign < 0 else "minimize",
+        "seed": "None" if seed is None else str(seed),
+        "n_particles": n_particles,
+        "max_iter": max_iter,
+        "tol": float(tol),
+        "patience": patience,
+        "radius": float(radius),
+        "schedule": repr(schedule),
+        "stop_reason": stop_reason,
+        "nit": nit,
+        "n_simulations": n_particles * n,
+        "n_nonfinite": n_nonfinite,
+    }
+    history = _history(buffers, lo, hi, names, settings)
+    return PSOResult(
+        x=to_physical(g_best),
+        fun=float(sign * g_val),
+        nit=nit,
+        n_simulations=n_particles * n,
+        stop_reason=stop_reason,
+        n_nonfinite=n_nonfinite,
+        history=history,
+    )
+
+
+def _history(buffers, lo, hi, names, settings) -> xr.Dataset:
+    """The swarm's history Dataset (see :class:`PSOResult`) from its trimmed buffers
+    ``(position, value, best_value, best_position, coefficients)`` and its settings."""
+    pos, val, best_val, best_pos, coef = buffers
+    n, n_particles = val.shape
+    return xr.Dataset(
         {
             "position": (
                 ("iteration", "particle", "parameter"),
-                pos_hist[:n],
+                pos,
                 {"long_name": "particle position"},
             ),
             "value": (
                 ("iteration", "particle"),
-                val_hist[:n],
+                val,
                 {"long_name": "objective value as returned by fun (NaN kept)"},
             ),
             "best_value": (
                 ("iteration",),
-                best_val_hist[:n],
+                best_val,
                 {"long_name": "best objective value so far"},
             ),
             "best_position": (
                 ("iteration", "parameter"),
-                best_pos_hist[:n],
+                best_pos,
                 {"long_name": "swarm best position so far"},
             ),
-            "c_in": (("iteration",), coef_hist[:n, 0], {"long_name": "inertia coefficient"}),
-            "c_cog": (("iteration",), coef_hist[:n, 1], {"long_name": "cognitive coefficient"}),
-            "c_soc": (("iteration",), coef_hist[:n, 2], {"long_name": "social coefficient"}),
+            "c_in": (("iteration",), coef[:, 0], {"long_name": "inertia coefficient"}),
+            "c_cog": (("iteration",), coef[:, 1], {"long_name": "cognitive coefficient"}),
+            "c_soc": (("iteration",), coef[:, 2], {"long_name": "social coefficient"}),
             "lower": (("parameter",), lo.copy(), {"long_name": "lower bound"}),
             "upper": (("parameter",), hi.copy(), {"long_name": "upper bound"}),
         },
@@ -531,29 +619,24 @@ def _swarm(
         },
         attrs={
             "title": "particle-swarm optimisation history (P1 eqs. 13-14)",
-            "objective": "maximize" if sign < 0 else "minimize",
-            "seed": "None" if seed is None else str(seed),
-            "n_particles": n_particles,
-            "max_iter": max_iter,
-            "tol": float(tol),
-            "patience": patience,
-            "radius": float(radius),
+            **{
+                k: settings[k]
+                for k in (
+                    "objective",
+                    "seed",
+                    "n_particles",
+                    "max_iter",
+                    "tol",
+                    "patience",
+                    "radius",
+                )
+            },
             "radius_norm": "max-norm in coordinates normalised to [0, 1]",
             "velocity_clamp": VELOCITY_CLAMP,
             "wall": "absorbing: position clipped, velocity component zeroed",
-            "schedule": repr(schedule),
-            "stop_reason": stop_reason,
-            "nit": nit,
-            "nfev": n_particles * n,
-            "n_nonfinite": n_nonfinite,
+            **{
+                k: settings[k]
+                for k in ("schedule", "stop_reason", "nit", "n_simulations", "n_nonfinite")
+            },
         },
-    )
-    return PSOResult(
-        x=to_physical(g_best),
-        fun=float(sign * g_val),
-        nit=nit,
-        nfev=n_particles * n,
-        stop_reason=stop_reason,
-        n_nonfinite=n_nonfinite,
-        history=history,
     )

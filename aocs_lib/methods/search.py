@@ -241,11 +241,18 @@ def _run_sobol(evaluate, n_dim, rng, batch=64):
 
 
 def _run_pso(
-    evaluate, n_dim, rng, n_particles=None, max_iter=150, tol=1e-4, patience=10, radius=0.05
+    evaluate,
+    n_dim,
+    rng,
+    n_particles=None,
+    max_iter=pso.MAX_ITER,
+    tol=pso.TOL,
+    patience=pso.PATIENCE,
+    radius=pso.RADIUS,
 ):
     """Particle swarms (:func:`aocs_lib.methods.pso.minimize`), restarted with a fresh
     seed whenever one converges, until the budget is spent."""
-    n = _pso_particles(n_dim, n_particles)
+    n = pso.swarm_size(n_dim, n_particles)
     for r in range(10**6):
         (child,) = _children(rng, 1)
         evaluate.stage = f"swarm {r}"
@@ -262,11 +269,7 @@ def _run_pso(
 
 
 def _pso_particles(n_dim, n_particles=None, **_):
-    if n_particles is None:
-        return 10 + 2 * n_dim
-    if isinstance(n_particles, Mapping):
-        return int(n_particles.get(n_dim, 10 + 2 * n_dim))
-    return int(n_particles)
+    return pso.swarm_size(n_dim, n_particles)
 
 
 def _cma_popsize(n_dim, popsize=None, **_):
@@ -469,8 +472,9 @@ OPTIMIZERS = _optimizers(
     Optimizer(
         "pso",
         _run_pso,
-        "particle swarm of aocs_lib.methods.pso (10 + 2d particles unless n_particles, "
-        "150 iterations, P1's stopping rule), restarted with a fresh seed on convergence",
+        f"particle swarm of aocs_lib.methods.pso ({pso.swarm_size(0)} + 2d particles unless "
+        f"n_particles, {pso.MAX_ITER} iterations, P1's stopping rule), restarted with a fresh "
+        "seed on convergence",
         _pso_particles,
     ),
     Optimizer(

@@ -24,7 +24,7 @@ import xarray as xr
 
 from aocs_lib.papers import compare_with_paper, label_tables, printed_values, table_variables
 from aocs_lib.parameters import INERTIA_ERRORS, MISALIGNMENTS
-from aocs_lib.profiles import Profile
+from aocs_lib.profiles import RESTARTED_SWARM, Profile
 from aocs_lib.profiles import profile as library_profile
 from aocs_lib.space import ParameterSpace
 
@@ -141,7 +141,7 @@ def profile(name, variant: str | None = None) -> Profile:
     base = library_profile(name)
     if variant is not None:
         return base
-    wc = dataclasses.replace(base.worst_case, method="pso", restarts=1)
+    wc = dataclasses.replace(base.worst_case, method=RESTARTED_SWARM, restarts=1)
     if base.name == "paper":
         t5 = reference()["table5"]
         dims = {"six_params": 6, "seven_params": 7}

@@ -304,7 +304,7 @@ def reference_motion(
             ref_n_particles=int(n_particles),
             ref_max_iter=int(max_iter),
             ref_nit=res.nit,
-            ref_nfev=res.nfev,
+            ref_nfev=res.n_simulations,
             ref_stop_reason=res.stop_reason,
             ref_wall_s=round(wall, 2),
         )
@@ -596,7 +596,7 @@ def gains(
         gain_n_particles=int(n_particles),
         gain_max_iter=int(max_iter),
         gain_nit=res.nit,
-        gain_nfev=res.nfev,
+        gain_nfev=res.n_simulations,
         gain_stop_reason=res.stop_reason,
         gain_n_penalised=int(np.sum(res.history["value"].to_numpy() >= 1.0)),
         gain_wall_s=round(wall, 2),
@@ -672,7 +672,7 @@ def tuned_gains(
         seed=seed,
         objective="nominal psi over pairs with all |Floquet multipliers| < 1",
         tuned_nit=res.nit,
-        tuned_nfev=res.nfev,
+        tuned_nfev=res.n_simulations,
         tuned_stop_reason=res.stop_reason,
         tuned_wall_s=round(wall, 2),
     )

@@ -167,8 +167,7 @@ def headlines(
     )
     out["worst_case_evaluations"] = (
         "case",
-        [int(r["restart_n_evaluations"].sum() if "restart_n_evaluations" in r
-             else r["n_evaluations"]) for r in wc.values()],
+        [int(r["n_simulations"]) for r in wc.values()],
         {"units": "1", "long_name": "simulations of the search (all swarms)"},
     )
     for n in names:

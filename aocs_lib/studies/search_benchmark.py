@@ -37,6 +37,7 @@ import numpy as np
 import xarray as xr
 
 from aocs_lib.io import open_netcdf, provenance, write_netcdf
+from aocs_lib.methods import pso
 from aocs_lib.methods import search as search_mod
 from aocs_lib.progress import tqdm
 from aocs_lib.sim.simulate import simulate
@@ -93,7 +94,7 @@ def configurations(paper_sizes=None) -> dict[str, Configuration]:
     """
     out = {}
     if paper_sizes is not None:
-        particles = {d: paper_sizes.particles(d) for d in range(1, 13)}
+        particles = {d: pso.swarm_size(d, paper_sizes.n_particles) for d in range(1, 13)}
         out["pso_p1"] = Configuration(
             "pso_p1",
             "pso",

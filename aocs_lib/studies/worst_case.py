@@ -1,6 +1,9 @@
-"""Worst case: the point of the box with the largest ψ, by P1's particle swarm (P1 §6)
-or any optimiser of :mod:`aocs_lib.methods.search` under a budget of simulations, and
-the statement a user can sign about it (:func:`statement`)."""
+"""Worst case: the point of the box with the largest ψ, by P1's restarted particle swarm
+(P1 §6) or any optimiser of :mod:`aocs_lib.methods.search` under a budget of
+simulations, and the statement a user can sign about it (:func:`statement`).
+
+Every method returns one schema (:data:`VARIABLES`) plus its own history: the kept
+swarm's iterations for :data:`RESTARTED_SWARM`, every simulation for a search."""
 
 from __future__ import annotations
 
@@ -10,7 +13,7 @@ import xarray as xr
 from aocs_lib.io import provenance
 from aocs_lib.methods import pso, search, statistics
 from aocs_lib.methods.sampling import dkw_epsilon
-from aocs_lib.profiles import PROFILES, WorstCaseSizes
+from aocs_lib.profiles import PROFILES, RESTARTED_SWARM, WorstCaseSizes
 from aocs_lib.profiles import profile as get_profile
 from aocs_lib.sim.convergence import resolve_step
 from aocs_lib.sim.scenario import Scenario
@@ -22,6 +25,8 @@ __all__ = [
     "DEFAULT_BUDGET",
     "DEFAULT_METHOD",
     "METHODS",
+    "RESTARTED_SWARM",
+    "VARIABLES",
     "bound_location",
     "statement",
     "swarm_history",
@@ -34,8 +39,29 @@ __all__ = [
 #: by 1 000 with 7)
 DEFAULT_METHOD = PROFILES["paper"].worst_case.method
 DEFAULT_BUDGET = PROFILES["paper"].worst_case.budget
-#: every method :func:`worst_case` accepts: P1's restarted swarm and the search optimisers
-METHODS = ("pso", *search.OPTIMIZERS)
+#: every method :func:`worst_case` accepts, each name one algorithm: P1 §6's swarm as
+#: the study runs it (:data:`~aocs_lib.profiles.RESTARTED_SWARM`: ``restarts`` swarms of
+#: the sizes' particles and iterations, seeds ``seed + r``, the best kept) and the search
+#: registry's optimisers (whose ``"pso"`` is another algorithm: swarms restarted until
+#: a budget of simulations is spent)
+METHODS = (RESTARTED_SWARM, *search.OPTIMIZERS)
+#: the variables every method's Dataset holds (its history comes beside them), besides
+#: the ``worst_*`` of :func:`~aocs_lib.methods.statistics.worst_member`, where the point
+#: lies (:func:`bound_location`) and the step check
+VARIABLES = (
+    "psi_worst",
+    "x_worst",
+    "parameter_units",
+    "method",
+    "budget",
+    "n_simulations",
+    "n_particles",
+    "max_iter",
+    "n_iterations",
+    "n_evaluations",
+    "n_nonfinite",
+    "stop_reason",
+)
 #: a parameter within this fraction of its range of a bound counts as at that bound
 BOUND_TOL = 0.01
 #: points whose ψ is rerun at finer steps: the worst found and the next best ones
@@ -109,10 +135,7 @@ def worst_case(
     profile=None,
     sizes: WorstCaseSizes | None = None,
     seed: int = 2025,
-    tol: float = 1e-4,
-    patience: int = 10,
-    radius: float = 0.05,
-    schedule: pso.Schedule | None = None,
+    swarm: pso.SwarmOptions | None = None,
     bound_tol: float = BOUND_TOL,
     progress: bool = True,
 ) -> xr.Dataset:
@@ -131,10 +154,11 @@ def worst_case(
         bound must lie inside the scenario's own box (:attr:`Scenario.space`: the
         parameter registry's, with the scenario's ``[uncertainty]``).
     method : str, optional
-        ``"pso"`` (P1 §6: swarms of the profile's sizes, restarted) or a key of
-        :data:`aocs_lib.methods.search.OPTIMIZERS`. Default: the method of
-        ``sizes``/``profile`` when given, else :data:`DEFAULT_METHOD`, the optimiser the
-        search benchmark supports (``docs/worst_case.md``).
+        One of :data:`METHODS`: :data:`RESTARTED_SWARM` (P1 §6: swarms of the
+        profile's sizes, restarted) or a key of :data:`aocs_lib.methods.search.OPTIMIZERS`.
+        Default: the method of ``sizes``/``profile`` when given, else
+        :data:`DEFAULT_METHOD`, the optimiser the search benchmark supports
+        (``docs/worst_case.md``).
     budget : int, optional
         Simulations for a search method (default: ``sizes``/``profile``'s budget, else
         :data:`DEFAULT_BUDGET`); the swarm's size comes from ``profile``/``sizes``.
@@ -147,9 +171,9 @@ def worst_case(
     seed : int
         Seed of the search; for the swarm, of the first swarm (restart ``r`` uses
         ``seed + r``).
-    tol, patience, radius, schedule
-        The swarm's stopping rule and coefficients, see
-        :func:`aocs_lib.methods.pso.maximize`.
+    swarm : pso.SwarmOptions, optional
+        The restarted swarm's stopping rule and coefficients (default
+        :class:`~aocs_lib.methods.pso.SwarmOptions()`); a search method ignores it.
     bound_tol : float
         A parameter within this fraction of its range of a bound counts as at that
         bound (``at_bound``, ``location``).
@@ -157,18 +181,20 @@ def worst_case(
     Returns
     -------
     Dataset
-        Both methods: ``psi_worst`` [deg], ``x_worst`` (parameter), ``parameter_units``,
-        ``n_particles``, ``max_iter``, ``n_iterations``, ``n_evaluations``,
-        ``n_nonfinite``, ``stop_reason``, the ``worst_*`` variables of
+        Every method, :data:`VARIABLES`: ``psi_worst`` [deg], ``x_worst`` (parameter),
+        ``parameter_units``, ``method``, ``budget`` (the swarm: the most simulations
+        its sizes allow), ``n_simulations`` (all the method ran), ``n_particles``,
+        ``max_iter``, ``n_iterations``, ``n_evaluations``, ``n_nonfinite``,
+        ``stop_reason``; the ``worst_*`` variables of
         :func:`aocs_lib.methods.statistics.worst_member` at the worst point (its δJ and
         J̃), and where it lies (:func:`bound_location`: ``at_bound``, ``location``,
-        ``n_at_bound``). ``"pso"``: the kept swarm's history (``position`` (iteration,
-        particle, parameter), ``value``, ``best_value`` [deg], coefficients) and
-        ``restart_*`` over ``restart`` (every swarm's best ψ, iterations, evaluations),
-        ``best_restart``; ``n_evaluations = n_particles * (nit + 1)``, initial swarm
-        included. A search method: the history of every simulation over
-        ``simulation`` (parameters, ``psi``, ``best_so_far``, ``batch``, ``stage``,
-        ``wall_s``), ``method``, ``budget``; ``n_particles`` is the method's first
+        ``n_at_bound``). Its history: :data:`RESTARTED_SWARM`, the kept swarm's
+        (``position`` (iteration, particle, parameter), ``value``, ``best_value``
+        [deg], coefficients) and ``restart_*`` over ``restart`` (every swarm's best ψ,
+        iterations, evaluations), ``best_restart``; ``n_evaluations`` is the kept
+        swarm's ``n_particles * (nit + 1)``, initial swarm included. A search method:
+        every simulation over ``simulation`` (parameters, ``psi``, ``best_so_far``,
+        ``batch``, ``stage``, ``wall_s``); ``n_particles`` is the method's first
         population, ``n_iterations`` its objective calls minus one and
         ``n_evaluations`` its simulations.
 
@@ -176,8 +202,8 @@ def worst_case(
     ------
     ValueError
         An unknown method (naming the allowed ones), ``budget`` or ``options`` with
-        ``"pso"``, a budget smaller than one
-        population, bounds outside the scenario's box, ``restarts < 1``.
+        the restarted swarm, a budget smaller than one population, bounds outside the
+        scenario's box, ``restarts < 1``.
 
     Notes
     -----
@@ -197,7 +223,7 @@ def worst_case(
     free = space.free_names
     limits = {k: scenario.space.bounds_of(k) for k in free if k in scenario.space.names}
     search.check_box([space.bounds_of(k) for k in free], free, limits)
-    if method != "pso":
+    if method != RESTARTED_SWARM:
         if budget is None:
             budget = sizes.budget if sizes is not None and sizes.budget else DEFAULT_BUDGET
         return _search_worst_case(
@@ -205,20 +231,50 @@ def worst_case(
         )
     if budget is not None or options is not None:
         raise ValueError(
-            "method = 'pso' takes its sizes from profile/sizes, not budget/options; "
-            f"for a budget use one of {tuple(search.OPTIMIZERS)}"
+            f"method = {RESTARTED_SWARM!r} takes its sizes from profile/sizes, not "
+            f"budget/options; for a budget use one of {tuple(search.OPTIMIZERS)}"
         )
     sizes = get_profile("paper").worst_case if sizes is None else sizes
-    restarts, max_iter = sizes.restarts, sizes.max_iter
-    n_particles = sizes.particles(space.dim)
-    if isinstance(restarts, bool) or int(restarts) != restarts or restarts < 1:
-        raise ValueError(f"restarts = {restarts} must be an integer >= 1")
-    free = space.free_names
-    bounds = [space.bounds_of(k) for k in free]
+    swarm = pso.SwarmOptions() if swarm is None else swarm
+    return _swarm_worst_case(scenario, space, sizes, seed, swarm, bound_tol, progress)
+
+
+def _objective(scenario, space):
+    """ψ of the batched simulator at rows of free parameters (NaN: not a result)."""
 
     def objective(x):
         return psi_or_nan(simulate(scenario, space.frame(x)))
 
+    return objective
+
+
+def _counts(out: xr.Dataset, rows) -> xr.Dataset:
+    """Integer scalars ``(name, value, long_name)`` of the schema, unit 1."""
+    for k, v, ln in rows:
+        out[k] = ((), int(v), {"units": "1", "long_name": ln})
+    return out
+
+
+def _finish(out, scenario, space, x, ranked, what, bound_tol, attrs) -> xr.Dataset:
+    """Where the worst point ``x`` lies, the step check of it and the next best points
+    ``ranked``, and the provenance ``attrs``: the tail every method shares."""
+    free = list(space.free_names)
+    out = out.merge(bound_location(x, [space.bounds_of(k) for k in free], free, bound_tol))
+    out, step_attrs = _with_step_check(out, scenario, space, ranked, what)
+    attrs = provenance(scenario, **attrs, **space_attrs(space), **step_attrs)
+    out.attrs = {k: (v if isinstance(v, int | float | str) else str(v)) for k, v in attrs.items()}
+    return out
+
+
+def _swarm_worst_case(scenario, space, sizes, seed, swarm, bound_tol, progress):
+    """:func:`worst_case` by :data:`RESTARTED_SWARM`."""
+    restarts, max_iter = sizes.restarts, sizes.max_iter
+    n_particles = pso.swarm_size(space.dim, sizes.n_particles)
+    if isinstance(restarts, bool) or int(restarts) != restarts or restarts < 1:
+        raise ValueError(f"restarts = {restarts} must be an integer >= 1")
+    free = space.free_names
+    bounds = [space.bounds_of(k) for k in free]
+    objective = _objective(scenario, space)
     results = [
         pso.maximize(
             objective,
@@ -226,10 +282,7 @@ def worst_case(
             n_particles=n_particles,
             max_iter=max_iter,
             seed=seed + r,
-            tol=tol,
-            patience=patience,
-            radius=radius,
-            schedule=schedule,
+            **swarm.as_kwargs(),
             names=list(free),
             progress=progress,
         )
@@ -241,14 +294,27 @@ def worst_case(
     hist, hist_attrs = swarm_history(res)
     out = xr.merge([hist, worst.drop_vars("worst_member")], combine_attrs="override")  # one point
     out = _with_worst_point(out, res, space, free)
-    for k, v, ln in (
-        ("n_particles", n_particles, "particles per swarm"),
-        ("max_iter", max_iter, "iteration cap"),
-        ("n_iterations", res.nit, "iterations at stop"),
-        ("n_evaluations", res.nfev, "objective evaluations (initial swarm included)"),
-        ("n_nonfinite", res.n_nonfinite, "NaN values (diverged particles)"),
-    ):
-        out[k] = ((), int(v), {"units": "1", "long_name": ln})
+    out = _counts(
+        out,
+        (
+            ("n_particles", n_particles, "particles per swarm"),
+            ("max_iter", max_iter, "iteration cap"),
+            ("n_iterations", res.nit, "iterations at stop"),
+            ("n_evaluations", res.n_simulations, "objective evaluations (initial swarm included)"),
+            ("n_nonfinite", res.n_nonfinite, "NaN values (diverged particles)"),
+            (
+                "budget",
+                int(restarts) * n_particles * (max_iter + 1),
+                "simulation budget: the most simulations the swarms' sizes allow",
+            ),
+            ("n_simulations", sum(r.n_simulations for r in results), "simulations (all swarms)"),
+        ),
+    )
+    out["method"] = (
+        (),
+        RESTARTED_SWARM,
+        {"units": "1", "long_name": "P1's particle swarm, restarted (best swarm kept)"},
+    )
     rr = {"long_name": "independent swarm (seed + restart)", "units": "1"}
     out["restart_psi_worst"] = (
         "restart",
@@ -262,43 +328,33 @@ def worst_case(
     )
     out["restart_n_evaluations"] = (
         "restart",
-        [int(r.nfev) for r in results],
+        [int(r.n_simulations) for r in results],
         {"units": "1", "long_name": "evaluations of each swarm"},
     )
     out = out.assign_coords(restart=("restart", np.arange(len(results)), rr))
     out["best_restart"] = ((), best_r, {"units": "1", "long_name": "swarm kept"})
     out["stop_reason"] = ((), str(res.stop_reason), {"units": "1", "long_name": "why it stopped"})
-    out = out.merge(bound_location(res.x, bounds, free, bound_tol))
     order = np.argsort([-r.fun if np.isfinite(r.fun) else np.inf for r in results])
-    out, step_attrs = _with_step_check(
-        out, scenario, space, [results[i].x for i in order],
-        f"worst case of {scenario.name!r} by particle swarm",
-    )
-    attrs = provenance(
-        scenario,
-        study="worst case by particle swarm",
-        seed=int(seed),
-        noise=scenario.noise,
-        sampler="pso",
-        restarts=int(restarts),
-        **space_attrs(space),
+    attrs = {
+        "study": "worst case by particle swarm",
+        "seed": int(seed),
+        "noise": scenario.noise,
+        "sampler": RESTARTED_SWARM,
+        "restarts": int(restarts),
         **{f"pso_{k}": v for k, v in hist_attrs.items() if k not in ("seed",)},
-        **step_attrs,
+    }
+    return _finish(
+        out, scenario, space, res.x, [results[i].x for i in order],
+        f"worst case of {scenario.name!r} by particle swarm", bound_tol, attrs,
     )
-    out.attrs = {k: (v if isinstance(v, int | float | str) else str(v)) for k, v in attrs.items()}
-    return out
 
 
 def _search_worst_case(scenario, space, method, budget, options, seed, bound_tol, progress):
     """:func:`worst_case` by an optimiser of :mod:`aocs_lib.methods.search`."""
     free = list(space.free_names)
     bounds = [space.bounds_of(k) for k in free]
-
-    def objective(x):
-        return psi_or_nan(simulate(scenario, space.frame(x)))
-
     res = search.search(
-        objective,
+        _objective(scenario, space),
         bounds,
         method=method,
         budget=budget,
@@ -331,22 +387,24 @@ def _search_worst_case(scenario, space, method, budget, options, seed, bound_tol
     pop = int(opt.population(len(free), **dict(options or {})))
     out = _with_worst_point(out, res, space, free)
     n_calls = int(hist["batch"].values.max()) + 1 if res.n_simulations else 0
-    for k, v, ln in (
-        ("n_particles", pop, "population of the method's first objective call"),
+    out = _counts(
+        out,
         (
-            "max_iter",
-            -(-budget // pop) - 1,
-            "objective calls after the first that the budget allows at that population",
+            ("n_particles", pop, "population of the method's first objective call"),
+            (
+                "max_iter",
+                -(-budget // pop) - 1,
+                "objective calls after the first that the budget allows at that population",
+            ),
+            ("n_iterations", max(n_calls - 1, 0), "objective calls after the first"),
+            ("n_evaluations", res.n_simulations, "simulations (objective rows)"),
+            ("n_nonfinite", res.n_nonfinite, "NaN values (diverged runs)"),
+            ("budget", budget, "simulation budget"),
+            ("n_simulations", res.n_simulations, "simulations (objective rows)"),
         ),
-        ("n_iterations", max(n_calls - 1, 0), "objective calls after the first"),
-        ("n_evaluations", res.n_simulations, "simulations (objective rows)"),
-        ("n_nonfinite", res.n_nonfinite, "NaN values (diverged runs)"),
-        ("budget", budget, "simulation budget"),
-    ):
-        out[k] = ((), int(v), {"units": "1", "long_name": ln})
+    )
     out["method"] = ((), method, {"units": "1", "long_name": opt.description})
     out["stop_reason"] = ((), res.stop_reason, {"units": "1", "long_name": "why it stopped"})
-    out = out.merge(bound_location(res.x, bounds, free, bound_tol))
     pos = np.stack([hist[k].values for k in free], axis=1)
     psi_h = np.where(np.isfinite(hist["psi"].values), hist["psi"].values, -np.inf)
     ranked = pos[np.argsort(-psi_h, kind="stable")]
@@ -354,22 +412,17 @@ def _search_worst_case(scenario, space, method, budget, options, seed, bound_tol
     best = ranked[np.sort(first)]
     x = np.asarray(res.x, dtype=float)
     best = best[~np.all(best == x, axis=1)]
-    out, step_attrs = _with_step_check(
-        out, scenario, space, np.vstack([x[None], best]),
-        f"worst case of {scenario.name!r} by {method}",
-    )
-    attrs = provenance(
-        scenario,
-        study=f"worst case by {method}",
-        seed=int(seed),
-        noise=scenario.noise,
-        sampler=method,
-        **space_attrs(space),
+    attrs = {
+        "study": f"worst case by {method}",
+        "seed": int(seed),
+        "noise": scenario.noise,
+        "sampler": method,
         **{f"search_{k}": v for k, v in hist_attrs.items() if k not in ("seed",)},
-        **step_attrs,
+    }
+    return _finish(
+        out, scenario, space, x, np.vstack([x[None], best]),
+        f"worst case of {scenario.name!r} by {method}", bound_tol, attrs,
     )
-    out.attrs = {k: (v if isinstance(v, int | float | str) else str(v)) for k, v in attrs.items()}
-    return out
 
 
 def bound_location(x, bounds, names, bound_tol: float = BOUND_TOL) -> xr.Dataset:
@@ -504,10 +557,8 @@ def statement(
         ].values
     )
     units = [str(u) for u in worst["parameter_units"].values]
-    method = str(worst["method"].values) if "method" in worst else "pso"
-    n_sim = int(worst["n_evaluations"])
-    if "restart_n_evaluations" in worst:
-        n_sim = int(worst["restart_n_evaluations"].sum())
+    method = str(worst["method"].values)
+    n_sim = int(worst["n_simulations"])
     where = str(worst["location"].values) if "location" in worst else "unknown"
     parts = []
     for n, v, a, u in zip(names, x, at, units, strict=True):
