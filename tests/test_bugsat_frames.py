@@ -200,6 +200,16 @@ def test_unknown_satellite_is_an_error_listing_the_registered_ones():
         decoder("BugSat-1")
 
 
+def test_no_satellite_named_is_the_registrys_only_one_and_an_error_with_several(monkeypatch):
+    from aocs_lib.telemetry import decoders
+
+    (only,) = DECODERS.values()
+    assert decoder() is decoder(None) is only  # the library names no satellite itself
+    monkeypatch.setattr(decoders, "DECODERS", {"a": only, "b": only})
+    with pytest.raises(ValueError, match=r"2 satellites .* name one of \['a', 'b'\]"):
+        decoders.decoder()
+
+
 def test_a_decoder_without_a_sun_vector_is_refused_when_declared():
     clock = Field("rtc_s", ("rtc_s",), "s", "clock", integer=True)
     with pytest.raises(ValueError, match="no field 'sun_body'"):

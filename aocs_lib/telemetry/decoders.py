@@ -168,16 +168,26 @@ DECODERS = MappingProxyType(
 )
 
 
-def decoder(satellite):
-    """The :class:`Decoder` registered as ``satellite`` (a Decoder is returned as it is).
+def decoder(satellite=None):
+    """The :class:`Decoder` registered as ``satellite`` (a Decoder is returned as it is);
+    ``None``: the registry's only one (the library names no satellite; with several
+    registered the caller names it).
 
     Raises
     ------
     ValueError
-        For a name not in :data:`DECODERS`, listing the registered ones.
+        For a name not in :data:`DECODERS`, listing the registered ones; for ``None``
+        with more than one registered.
     """
     if isinstance(satellite, Decoder):
         return satellite
+    if satellite is None:
+        if len(DECODERS) != 1:
+            raise ValueError(
+                f"{len(DECODERS)} satellites have a registered decoder; name one of "
+                f"{list(DECODERS)} (satellite=...)"
+            )
+        (satellite,) = DECODERS
     if satellite not in DECODERS:
         raise ValueError(
             f"satellite {satellite!r} has no registered decoder; expected one of {list(DECODERS)}"

@@ -307,14 +307,15 @@ def _json_like(text: str) -> bool:
 # decoding
 
 
-def decode_frame(frame: bytes, satellite="bugsat1"):
+def decode_frame(frame: bytes, satellite=None):
     """Decode one frame with the satellite's SatNOGS decoder.
 
     Parameters
     ----------
     frame : bytes
-    satellite : str or Decoder
-        A key of :data:`aocs_lib.telemetry.decoders.DECODERS`.
+    satellite : str or Decoder, optional
+        A key of :data:`aocs_lib.telemetry.decoders.DECODERS`; default the registry's
+        only one (:func:`~aocs_lib.telemetry.decoders.decoder`).
 
     Returns
     -------
@@ -369,7 +370,7 @@ class DecodeReport:
         }
 
 
-def decode_receptions(receptions, read_errors=None, satellite="bugsat1"):
+def decode_receptions(receptions, read_errors=None, satellite=None):
     """Decode, drop duplicate receptions, scale; one row per beacon.
 
     Parameters
@@ -377,8 +378,9 @@ def decode_receptions(receptions, read_errors=None, satellite="bugsat1"):
     receptions : iterable of Reception
     read_errors : Counter, optional
         Unreadable records met while reading the export; counted as broken.
-    satellite : str or Decoder
-        A key of :data:`aocs_lib.telemetry.decoders.DECODERS`.
+    satellite : str or Decoder, optional
+        A key of :data:`aocs_lib.telemetry.decoders.DECODERS`; default the registry's
+        only one (:func:`~aocs_lib.telemetry.decoders.decoder`).
 
     Returns
     -------
@@ -439,7 +441,7 @@ def _utc64(t):
     return np.datetime64(t.astimezone(_dt.timezone.utc).replace(tzinfo=None), "ns")
 
 
-def telemetry_dataset(rows, report, source="", data_source="unknown", satellite="bugsat1"):
+def telemetry_dataset(rows, report, source="", data_source="unknown", satellite=None):
     """Rows of :func:`decode_receptions` -> Dataset (dim ``time`` = on-board time).
 
     One variable per field of the satellite's :class:`~aocs_lib.telemetry.decoders.Decoder`,
@@ -520,7 +522,7 @@ def _a(units, long_name):
     return {"units": units, "long_name": long_name}
 
 
-def read_frames(source, satellite="bugsat1", *, data_source=None):
+def read_frames(source, satellite=None, *, data_source=None):
     """Read a SatNOGS export (JSON or CSV, path or text or parsed) -> telemetry Dataset.
 
     The Dataset's ``frame_counts`` attr (JSON) and ``n_decoded``, ``n_duplicate``,
@@ -531,8 +533,9 @@ def read_frames(source, satellite="bugsat1", *, data_source=None):
     Parameters
     ----------
     source : path (or list of paths), text, or already-parsed JSON
-    satellite : str or Decoder
-        A key of :data:`aocs_lib.telemetry.decoders.DECODERS` (``"bugsat1"``).
+    satellite : str or Decoder, optional
+        A key of :data:`aocs_lib.telemetry.decoders.DECODERS`; default the registry's
+        only one (:func:`~aocs_lib.telemetry.decoders.decoder`).
     data_source : str, optional
         ``"synthetic"`` or ``"real"``, stored in the attrs.
 

@@ -56,7 +56,7 @@ __all__ = [
 TELEMETRY_VARIABLES = ("sun_body", "sun_valid")
 
 
-def read_telemetry(source, satellite="bugsat1"):
+def read_telemetry(source, satellite=None):
     """Telemetry Dataset from SatNOGS frames or a plain telemetry table.
 
     Parameters
@@ -66,9 +66,9 @@ def read_telemetry(source, satellite="bugsat1"):
         the columns of :data:`~aocs_lib.telemetry.table.TABLE_COLUMNS` (a DataFrame, or
         a CSV file whose header names ``time_utc``), or a telemetry Dataset already
         read (returned as it is).
-    satellite : str
-        Decoder of the frames (:data:`~aocs_lib.telemetry.decoders.DECODERS`); not
-        used for a table.
+    satellite : str, optional
+        Decoder of the frames (:data:`~aocs_lib.telemetry.decoders.DECODERS`; default
+        the registry's only one); not used for a table.
 
     Raises
     ------
@@ -123,7 +123,7 @@ def reconstruct(
     tle_mode="latest",
     joint=False,
     progress=False,
-    satellite="bugsat1",
+    satellite=None,
 ):
     """Reconstruct a satellite's rotation over each interval (P2 tables 3 and 4 and past them).
 
@@ -150,8 +150,9 @@ def reconstruct(
     joint : bool
         With ``model="euler"``, also fit all intervals with shared inertia
         ratios (``mu_joint``, ``kappa_joint``).
-    satellite : str
-        Frame decoder (:data:`aocs_lib.telemetry.decoders.DECODERS`).
+    satellite : str, optional
+        Frame decoder (:data:`aocs_lib.telemetry.decoders.DECODERS`; default the
+        registry's only one).
 
     Returns
     -------
