@@ -3,7 +3,8 @@
 Every formula here is the reference the compiled kernel (:mod:`aocs_lib.sim.kernel`)
 is tested against.
 
-Layer (pyproject.toml's import-linter contracts): the lowest but the foundations; may
-import only NumPy, SciPy and the foundations (``parameters``, ``space``, ``profiles``,
-``io``, ``progress``, ``limits``, ``checks``).
+Layer (pyproject.toml's import-linter contracts): the lowest but the foundations; of the
+package it may import only the foundations (``parameters``, ``space``, ``profiles``,
+``io``, ``progress``, ``limits``, ``checks``); outside it NumPy, SciPy and numba (the
+compiled twins, :mod:`aocs_lib.physics._jit`).
 """
