@@ -448,6 +448,22 @@ def _relative_change(previous, current):
     return delta / abs(current) if current != 0.0 else np.inf
 
 
+def _move(u, v, p_best, g_best, coefficients, rng):
+    """One step of every particle in normalised coordinates: P1 eq. (14), then eq. (13),
+    the velocity clamped to :data:`VELOCITY_CLAMP` and absorbing walls (a particle that
+    leaves ``[0, 1]`` is put back on the wall with that velocity component zeroed)."""
+    c_in, c_cog, c_soc = coefficients
+    r1 = rng.random(u.shape)
+    r2 = rng.random(u.shape)
+    v = c_in * v + c_cog * r1 * (p_best - u) + c_soc * r2 * (g_best - u)
+    np.clip(v, -VELOCITY_CLAMP, VELOCITY_CLAMP, out=v)
+    u = u + v
+    outside = (u < 0.0) | (u > 1.0)
+    u = np.clip(u, 0.0, 1.0)
+    v[outside] = 0.0
+    return u, v
+
+
 def _swarm(
     fun,
     bounds,
@@ -518,16 +534,7 @@ def _swarm(
         for i in range(1, max_iter + 1):
             s = (i - 1) / (max_iter - 1) if max_iter > 1 else 0.0
             c_in, c_cog, c_soc = schedule.at(s)
-            r1 = rng.random((n_particles, n_dim))
-            r2 = rng.random((n_particles, n_dim))
-            # P1 eq. (14), then eq. (13)
-            v = c_in * v + c_cog * r1 * (p_best - u) + c_soc * r2 * (g_best - u)
-            np.clip(v, -VELOCITY_CLAMP, VELOCITY_CLAMP, out=v)
-            u = u + v
-            outside = (u < 0.0) | (u > 1.0)
-            u = np.clip(u, 0.0, 1.0)
-            v[outside] = 0.0
-
+            u, v = _move(u, v, p_best, g_best, (c_in, c_cog, c_soc), rng)
             x, raw, f = evaluate(u)
             improved = f < p_val
             p_best[improved], p_val[improved] = u[improved], f[improved]
