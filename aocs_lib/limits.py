@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 __all__ = [
+    "ENSEMBLE_CHUNK",
     "LIMITS",
     "Limits",
     "check_histogram_bins",
@@ -43,6 +44,11 @@ class Limits:
 
 #: the limits the workbench checks
 LIMITS = Limits()
+
+#: members per simulator call and per zarr chunk of an ensemble (the default of every
+#: runner and profile): what one chunk holds in memory at once; the chunk never changes
+#: a result (members are drawn before the first chunk)
+ENSEMBLE_CHUNK = 2048
 
 #: memory of the shared track per RK4 step: 53 values on each of the two half-steps of
 #: :class:`aocs_lib.sim.track.Track` and 28 in the kernel's packed copy, 8 bytes each

@@ -16,6 +16,8 @@ import dataclasses
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
+from aocs_lib.limits import ENSEMBLE_CHUNK
+
 __all__ = [
     "DESizes",
     "DesignSizes",
@@ -51,7 +53,7 @@ class EnsembleSizes:
     n: int | None
     n_timeseries: int
     sobol_n: int
-    chunk: int = 2048
+    chunk: int = ENSEMBLE_CHUNK
 
 
 @dataclass(frozen=True)

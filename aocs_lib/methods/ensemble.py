@@ -715,7 +715,7 @@ def run(
     seed: int,
     *,
     store=None,
-    chunk: int = 2048,
+    chunk: int = limits.ENSEMBLE_CHUNK,
     client=None,
     method: str = "uniform",
     timeseries: float | None = None,

@@ -29,6 +29,7 @@ import xarray as xr
 
 from aocs_lib.checks import agree
 from aocs_lib.io import provenance
+from aocs_lib.limits import ENSEMBLE_CHUNK
 from aocs_lib.methods import ensemble, statistics
 from aocs_lib.methods.sampling import ParameterSpace, hoeffding_sample_size
 from aocs_lib.parameters import PARAMETERS
@@ -87,7 +88,7 @@ def run_cases(
     seed: int,
     *,
     store_dir=None,
-    chunk: int = 2048,
+    chunk: int = ENSEMBLE_CHUNK,
     client=None,
     timeseries: float | None = None,
     progress: bool = True,
@@ -270,7 +271,7 @@ def time_statistics(
     xi_deg: Sequence[float],
     *,
     members: xr.Dataset | None = None,
-    chunk: int = 2048,
+    chunk: int = ENSEMBLE_CHUNK,
     client=None,
     progress: bool = True,
 ) -> tuple[xr.Dataset, xr.Dataset]:
