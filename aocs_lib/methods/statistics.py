@@ -17,7 +17,8 @@ Members that did not finish are never dropped silently. The rule used throughout
   that did not finish as *not* meeting any bound from where it stopped, i.e. as
   ψ = +inf. This is conservative for P(ψ <= ξ).
 
-A member counts as converged when ``status == 0`` and its ψ is finite.
+A member counts as converged when ``status == 0`` and its ψ is finite
+(:func:`aocs_lib.sim.simulate.converged`).
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ from aocs_lib.methods.sampling import (
 from aocs_lib.parameters import INERTIA_ERRORS, MISALIGNMENTS, PARAMETERS
 from aocs_lib.physics.spacecraft import perturbed_inertia
 from aocs_lib.sim.kernel import STATUS_COARSE, STATUS_LOST
+from aocs_lib.sim.simulate import converged
 
 __all__ = [
     "box_stats",
@@ -49,6 +51,7 @@ __all__ = [
     "ecss_interpretations",
     "factorial_effects",
     "histogram_probabilities",
+    "matrix_items",
     "sobol_indices",
     "wilks_statement",
     "worst_member",
@@ -64,15 +67,6 @@ def _member_dim(ds: xr.Dataset) -> str:
     if len(dims) != 1:
         raise ValueError(f"psi has dims {dims}; expected one member-like dimension")
     return dims[0]
-
-
-def _ok_mask(ds: xr.Dataset) -> np.ndarray:
-    """True for members that converged: ``status == 0`` and finite ψ."""
-    psi = ds["psi"].to_numpy()
-    ok = np.isfinite(psi)
-    if "status" in ds:
-        ok &= ds["status"].to_numpy() == 0
-    return ok
 
 
 def _status_mask(ds: xr.Dataset, code: int) -> np.ndarray:
@@ -132,7 +126,7 @@ def worst_member_table(ds: xr.Dataset, J_nominal) -> pd.Series:
     """
     _require(ds, ("psi", *PARAMETER_NAMES))
     dim = _member_dim(ds)
-    ok = _ok_mask(ds)
+    ok = converged(ds)
     if not ok.any():
         raise ValueError(f"no converged member among {ok.size}; the worst case is undefined")
     psi = np.where(ok, ds["psi"].to_numpy(), -np.inf)
@@ -144,8 +138,8 @@ def worst_member_table(ds: xr.Dataset, J_nominal) -> pd.Series:
     out = {"member": member, "psi_deg": float(psi[i]), "drho": values["drho"]}
     out.update({n: values[n] for n in _DPHI})
     out.update({n: values[n] for n in _DJ})
-    out.update(_matrix_items("dJ", dJ))
-    out.update(_matrix_items("J_pert", J_pert))
+    out.update(matrix_items("dJ", dJ))
+    out.update(matrix_items("J_pert", J_pert))
     lost, coarse = _lost_mask(ds), _coarse_mask(ds)
     out["n_members"] = int(ok.size)
     out["n_diverged"] = int((~ok & ~lost & ~coarse).sum())
@@ -168,7 +162,7 @@ def worst_member(ds: xr.Dataset, J_nominal) -> xr.Dataset:
     try:
         s = worst_member_table(ds, J_nominal)
     except ValueError:
-        if _ok_mask(ds).any():
+        if converged(ds).any():
             raise
         s = None
     n = int(ds["psi"].size)
@@ -205,7 +199,7 @@ def worst_member(ds: xr.Dataset, J_nominal) -> xr.Dataset:
     lost, coarse = _lost_mask(ds), _coarse_mask(ds)
     out["n_diverged"] = (
         (),
-        int((~_ok_mask(ds) & ~lost & ~coarse).sum()),
+        int((~converged(ds) & ~lost & ~coarse).sum()),
         {"units": "1", "long_name": "members that diverged (kept; status 1 or non-finite psi)"},
     )
     out["n_lost"] = (
@@ -221,7 +215,9 @@ def worst_member(ds: xr.Dataset, J_nominal) -> xr.Dataset:
     return out
 
 
-def _matrix_items(prefix: str, m) -> dict[str, float]:
+def matrix_items(prefix: str, m) -> dict[str, float]:
+    """A 3 x 3 matrix as the entries ``prefix[i,j]`` (i, j = 1..3) of a P1 table row
+    (``dJ[1,2]``, ``J_pert[3,3]``)."""
     m = np.asarray(m, dtype=float)
     return {f"{prefix}[{i + 1},{j + 1}]": float(m[i, j]) for i in range(3) for j in range(3)}
 
@@ -230,7 +226,7 @@ def diverged_members(ds: xr.Dataset) -> pd.DataFrame:
     """Parameters, ψ and status of the members that did not converge: diverged (status 1
     or ψ not finite), lost tracking (status 2) or too coarse a step (status 3)."""
     dim = _member_dim(ds)
-    bad = ~_ok_mask(ds)
+    bad = ~converged(ds)
     cols = [n for n in (*PARAMETER_NAMES, "psi", "status") if n in ds]
     sub = ds[cols].isel({dim: np.flatnonzero(bad)})
     return sub.to_dataframe()[cols]

@@ -24,6 +24,7 @@ from aocs_lib.methods.statistics import histogram_probabilities
 from aocs_lib.parameters import PARAMETERS
 from aocs_lib.parameters import label as param_label
 from aocs_lib.parameters import symbol as param_symbol
+from aocs_lib.sim.simulate import converged
 
 __all__ = ["ensemble_boxplots", "fig7_histograms", "savefig", "tidy_members"]
 
@@ -31,11 +32,7 @@ _FLIERS = {"marker": "+", "markeredgecolor": "tab:red", "markersize": 5}
 
 
 def _ok_psi(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray]:
-    psi = ds["psi"].to_numpy().astype(float)
-    ok = np.isfinite(psi)
-    if "status" in ds:
-        ok &= ds["status"].to_numpy() == 0
-    return psi, ok
+    return ds["psi"].to_numpy().astype(float), converged(ds)
 
 
 def tidy_members(members: Mapping[str, xr.Dataset]) -> pd.DataFrame:

@@ -243,7 +243,7 @@ def converged_step(scenario: Scenario, space=None, tolerance: float | None = Non
         No candidate down to ``hold / 2**MAX_HALVINGS`` meets the tolerance (the message
         gives every candidate's error).
     """
-    from aocs_lib.sim.simulate import simulate
+    from aocs_lib.sim.simulate import converged, simulate
 
     space = scenario.space if space is None else space
     tol = float(scenario.psi_tolerance_deg if tolerance is None else tolerance)
@@ -251,7 +251,7 @@ def converged_step(scenario: Scenario, space=None, tolerance: float | None = Non
     for h, scn in _candidates(scenario.replace(psi_tolerance_deg=tol)):
         corners = space.corners().reset_index(drop=True)
         sweep = simulate(scn, corners)
-        psi = np.where(sweep["status"].values == 0, sweep["psi"].values, -np.inf)
+        psi = np.where(converged(sweep), sweep["psi"].values, -np.inf)
         top = np.argsort(-psi, kind="stable")[:AUTO_CORNERS]
         top = top[np.isfinite(psi[top])]
         checked = pd.concat([space.nominal(), corners.iloc[top]], ignore_index=True)

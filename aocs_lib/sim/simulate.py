@@ -54,7 +54,9 @@ __all__ = [
     "TIMESERIES_VARIABLES",
     "Track",
     "build_track",
+    "converged",
     "member_inputs",
+    "psi_or_nan",
     "rhs_reference",
     "simulate",
 ]
@@ -102,6 +104,28 @@ _AXIS_LABELS = {
     "angle": (["alpha", "beta", "gamma"], "2-3-1 angle of B relative to R"),
     "quat": (["q0", "q1", "q2", "q3"], "quaternion component, scalar first"),
 }
+
+
+def converged(ds: xr.Dataset) -> np.ndarray:
+    """True for the members that converged: ``status == 0`` (:data:`kernel.STATUS_OK`)
+    and a finite ψ; every table, probability, figure and search reads this one rule.
+
+    A member that diverged (status 1) or lost tracking (status 2: its attitude ran away
+    from the reference) has a ψ that covers the run only up to where it stopped, and one
+    whose RK4 step is too coarse for its loop (status 3) a ψ of the integrator. Without
+    a ``status`` variable a finite ψ converged.
+    """
+    ok = np.isfinite(ds["psi"].to_numpy())
+    if "status" in ds:
+        ok &= ds["status"].to_numpy() == kernel.STATUS_OK
+    return ok
+
+
+def psi_or_nan(ds: xr.Dataset) -> np.ndarray:
+    """ψ [deg] of each member, NaN unless it :func:`converged`: what tables, histograms
+    and every search take (and count: ``n_diverged``, ``n_lost``, ``n_coarse`` of
+    :func:`aocs_lib.methods.statistics.worst_member`; the swarm's ``n_nonfinite``)."""
+    return np.where(converged(ds), ds["psi"].to_numpy(), np.nan)
 
 
 # --------------------------------------------------------------------------- members

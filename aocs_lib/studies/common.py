@@ -1,5 +1,6 @@
-"""Small pieces every study shares: the space as attrs, the ψ of converged members, the
-step error of the ψ a study reports, and stacking the Datasets of several cases."""
+"""Small pieces every study shares: the space and the provenance as attrs, the ψ of
+converged members, the step error of the ψ a study reports, and stacking the Datasets
+of several cases."""
 
 from __future__ import annotations
 
@@ -8,11 +9,20 @@ from collections.abc import Mapping
 import numpy as np
 import xarray as xr
 
+from aocs_lib.io import provenance
 from aocs_lib.methods import ensemble
 from aocs_lib.methods.sampling import ParameterSpace
 from aocs_lib.sim.convergence import step_error, warn_if_above
+from aocs_lib.sim.simulate import psi_or_nan  # the one rule, for the studies
 
-__all__ = ["STEP_ATTRS", "combine_cases", "psi_or_nan", "space_attrs", "step_check"]
+__all__ = [
+    "STEP_ATTRS",
+    "combine_cases",
+    "psi_or_nan",
+    "space_attrs",
+    "step_check",
+    "study_provenance",
+]
 
 #: the attrs of :func:`aocs_lib.sim.convergence.step_error` a study carries
 STEP_ATTRS = ("psi_tolerance_deg", "step_error_max_deg", "step_for_tolerance_s",
@@ -28,17 +38,12 @@ def space_attrs(space: ParameterSpace) -> dict:
     }
 
 
-def psi_or_nan(ds: xr.Dataset) -> np.ndarray:
-    """ψ [deg] of each member, NaN unless it converged (``status == 0``).
-
-    A member that diverged (status 1) or lost tracking (status 2: its attitude ran away
-    from the reference, see :func:`aocs_lib.sim.simulate.simulate`) has a ψ that covers
-    the run only up to where it stopped, and one whose RK4 step is too coarse for its loop
-    (status 3) a ψ of the integrator; tables, histograms and every search take it as NaN
-    and count it (``n_diverged``, ``n_lost``, ``n_coarse`` of
-    :func:`aocs_lib.methods.statistics.worst_member`; the swarm's ``n_nonfinite``).
-    """
-    return np.where(ds["status"].values == 0, ds["psi"].values, np.nan)
+def study_provenance(scenario, study: str, *, seed, sampler: str, **extra) -> dict:
+    """Provenance attrs of a sampled study's Dataset (:func:`aocs_lib.io.provenance`):
+    the study, its seed, the scenario's noise and the sampler, then ``extra``."""
+    return provenance(
+        scenario, study=study, seed=int(seed), noise=scenario.noise, sampler=sampler, **extra
+    )
 
 
 def combine_cases(datasets: Mapping[str, xr.Dataset], dim: str = "case") -> xr.Dataset:

@@ -12,7 +12,7 @@ from aocs_lib.methods import statistics
 from aocs_lib.methods.sampling import ParameterSpace
 from aocs_lib.sim.convergence import resolve_step
 from aocs_lib.sim.scenario import Scenario
-from aocs_lib.sim.simulate import simulate
+from aocs_lib.sim.simulate import converged, simulate
 from aocs_lib.studies.common import STEP_ATTRS, space_attrs, step_check
 
 #: corners besides the nominal whose ψ is rerun at finer steps (the step error of the sweep)
@@ -77,7 +77,7 @@ def corner_sweep(scenario: Scenario, space: ParameterSpace | None = None) -> xr.
         n_corners=len(corners),
         **space_attrs(space),
     )
-    psi = np.where(sim["status"].values == 0, sim["psi"].values, -np.inf)
+    psi = np.where(converged(sim), sim["psi"].values, -np.inf)
     top = np.argsort(-psi, kind="stable")[:CHECKED_CORNERS]
     top = top[np.isfinite(psi[top])]
     checked = pd.concat([space.nominal(), corners.iloc[top]], ignore_index=True)

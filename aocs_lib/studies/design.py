@@ -42,7 +42,7 @@ from aocs_lib.profiles import profile as get_profile
 from aocs_lib.sim.convergence import design_step, resolve_step
 from aocs_lib.sim.design_file import design_name, design_remedy, read_design, seal_design
 from aocs_lib.sim.scenario import AUTO_STEP, Scenario, apply_design, design_path, load_scenario
-from aocs_lib.sim.simulate import build_track, simulate
+from aocs_lib.sim.simulate import build_track, converged, simulate
 
 __all__ = [
     "COEFF_NAMES",
@@ -624,7 +624,7 @@ def tuned_gains_objective(log_gains, scenario: Scenario, delta: float = 1e-4) ->
     floq = gains_objective(x, linearisation_scenario(scenario), delta)
     kw, kd = 10 ** x[:, 0], 10 ** x[:, 1]
     out = simulate(nominal_scenario(scenario), pd.DataFrame({"k_omega": kw, "k_d": kd}))
-    psi = np.where(out["status"].to_numpy() == 0, out["psi"].to_numpy(), 180.0)
+    psi = np.where(converged(out), out["psi"].to_numpy(), 180.0)
     return np.where(floq < 1.0, psi, 180.0 + floq)
 
 
