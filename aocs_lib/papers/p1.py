@@ -23,6 +23,7 @@ import pandas as pd
 import xarray as xr
 
 from aocs_lib.methods.sampling import ParameterSpace
+from aocs_lib.methods.statistics import matrix_items
 from aocs_lib.papers import compare_with_paper, label_tables, printed_values, table_variables
 from aocs_lib.parameters import INERTIA_ERRORS, MISALIGNMENTS
 from aocs_lib.profiles import Profile
@@ -180,11 +181,6 @@ def table1(scenario) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=["item", "P1", "ours"]).set_index("item")
 
 
-def _matrix_items(prefix: str, m) -> dict[str, float]:
-    m = np.asarray(m, dtype=float)
-    return {f"{prefix}[{i + 1},{j + 1}]": float(m[i, j]) for i in range(3) for j in range(3)}
-
-
 def paper_worst_values(entry) -> dict[str, float]:
     """A P1 table entry (``reference()["table4"]["six_params"]`` ...) as the quantities of
     :func:`worst_values`."""
@@ -193,7 +189,7 @@ def paper_worst_values(entry) -> dict[str, float]:
     out.update({n: float(v) for n, v in zip(INERTIA_ERRORS, entry["dJ_ii"], strict=True)})
     for key in ("dJ", "J_pert"):
         if key in entry:
-            out.update(_matrix_items(key, entry[key]))
+            out.update(matrix_items(key, entry[key]))
     if "n" in entry:
         out["n_members"] = int(entry["n"])
     return out
@@ -206,8 +202,8 @@ def worst_values(ds: xr.Dataset, index: str | None = "worst_member") -> dict:
     out |= {"psi_deg": float(ds["worst_psi"]), "drho": float(ds["worst_drho"])}
     out.update({n: float(ds[f"worst_{n}"]) for n in MISALIGNMENTS})
     out.update({n: float(ds[f"worst_{n}"]) for n in INERTIA_ERRORS})
-    out.update(_matrix_items("dJ", ds["worst_dJ"].values))
-    out.update(_matrix_items("J_pert", ds["worst_J_pert"].values))
+    out.update(matrix_items("dJ", ds["worst_dJ"].values))
+    out.update(matrix_items("J_pert", ds["worst_J_pert"].values))
     out["n_members"] = int(ds["n_members"])
     out["n_diverged"] = int(ds["n_diverged"])
     # rows after main 999be83's: members lost or with too coarse a step, where counted
