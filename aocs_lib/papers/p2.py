@@ -516,23 +516,20 @@ def _table1(ds, printed) -> pd.DataFrame:
 
 
 def _table2() -> pd.DataFrame:
-    from aocs_lib.telemetry.fit import P2_BOUNDS
-
-    t2 = reference()["table2"]
-    rows = [
-        ("ω_x, ω_y, ω_z [deg/s]", t2["omega_deg_s"], P2_BOUNDS["omega_x"]),
-        ("ψ(t₀) [deg]", t2["psi_deg"], P2_BOUNDS["psi"]),
-        ("α(t₀) [deg]", t2["alpha_deg"], P2_BOUNDS["alpha"]),
-        ("differential evolution F [1]", t2["de_F"], 0.5),
-        ("differential evolution CR [1]", t2["de_CR"], 0.9),
-    ]
-
-    def text(v):
-        return f"[{v[0]:g}, {v[1]:g}]" if np.ndim(v) else f"{v:g}"
-
-    return pd.DataFrame(
-        [{"": name, "P2": text(p), "ours": text(o)} for name, p, o in rows]
-    ).set_index("")
+    """Table 2 as the report lays it out: P2's rows of :func:`table2` and ours for P2's
+    form (the three rates share one row; their bounds are the same)."""
+    full = table2()
+    rows = {
+        "ω_x, ω_y, ω_z [deg/s]": "omega_x(t0) [deg/s]",
+        "ψ(t₀) [deg]": "psi(t0) [deg]",
+        "α(t₀) [deg]": "alpha(t0) [deg]",
+        "differential evolution F [1]": "DE F (mutation)",
+        "differential evolution CR [1]": "DE CR (recombination; P2's P)",
+    }
+    laid = full.loc[list(rows.values()), ["P2", "ours: P2 form (constant omega)"]]
+    laid.columns = ["P2", "ours"]
+    laid.index = pd.Index(list(rows), name="")
+    return laid
 
 
 def _table3(ds, euler, printed) -> pd.DataFrame:
