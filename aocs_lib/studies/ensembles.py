@@ -28,7 +28,6 @@ import pandas as pd
 import xarray as xr
 
 from aocs_lib.checks import agree
-from aocs_lib.io import provenance
 from aocs_lib.limits import ENSEMBLE_CHUNK
 from aocs_lib.methods import ensemble, statistics
 from aocs_lib.methods.sampling import ParameterSpace, hoeffding_sample_size
@@ -39,7 +38,7 @@ from aocs_lib.sim.convergence import resolve_step
 from aocs_lib.sim.kernel import STATUS_COARSE
 from aocs_lib.sim.scenario import Scenario
 from aocs_lib.sim.simulate import simulate
-from aocs_lib.studies.common import STEP_ATTRS, psi_or_nan, step_check
+from aocs_lib.studies.common import STEP_ATTRS, psi_or_nan, step_check, study_provenance
 
 __all__ = [
     "CHECKED_MEMBERS",
@@ -508,11 +507,10 @@ def ensembles(
     steps = step_checks(scenario, members)
     summary = xr.merge([summary, steps], combine_attrs="override")
     last = list(cases)[-1]
-    attrs = provenance(
+    attrs = study_provenance(
         scenario,
-        study="statistical ensembles",
-        seed=int(seed),
-        noise=scenario.noise,
+        "statistical ensembles",
+        seed=seed,
         sampler="uniform",
         n=int(n),
         n_hoeffding=int(n_hoeffding),

@@ -7,7 +7,6 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from aocs_lib.io import provenance
 from aocs_lib.methods import pso, search, statistics
 from aocs_lib.methods.sampling import ParameterSpace, dkw_epsilon
 from aocs_lib.profiles import PROFILES, WorstCaseSizes
@@ -15,7 +14,13 @@ from aocs_lib.profiles import profile as get_profile
 from aocs_lib.sim.convergence import resolve_step
 from aocs_lib.sim.scenario import Scenario
 from aocs_lib.sim.simulate import simulate
-from aocs_lib.studies.common import STEP_ATTRS, psi_or_nan, space_attrs, step_check
+from aocs_lib.studies.common import (
+    STEP_ATTRS,
+    psi_or_nan,
+    space_attrs,
+    step_check,
+    study_provenance,
+)
 
 __all__ = [
     "DEFAULT_BUDGET",
@@ -273,18 +278,16 @@ def worst_case(
         out, scenario, space, [results[i].x for i in order],
         f"worst case of {scenario.name!r} by particle swarm",
     )
-    attrs = provenance(
+    out.attrs = study_provenance(
         scenario,
-        study="worst case by particle swarm",
-        seed=int(seed),
-        noise=scenario.noise,
+        "worst case by particle swarm",
+        seed=seed,
         sampler="pso",
         restarts=int(restarts),
         **space_attrs(space),
         **{f"pso_{k}": v for k, v in hist_attrs.items() if k not in ("seed",)},
         **step_attrs,
     )
-    out.attrs = {k: (v if isinstance(v, int | float | str) else str(v)) for k, v in attrs.items()}
     return out
 
 
@@ -357,17 +360,15 @@ def _search_worst_case(scenario, space, method, budget, options, seed, bound_tol
         out, scenario, space, np.vstack([x[None], best]),
         f"worst case of {scenario.name!r} by {method}",
     )
-    attrs = provenance(
+    out.attrs = study_provenance(
         scenario,
-        study=f"worst case by {method}",
-        seed=int(seed),
-        noise=scenario.noise,
+        f"worst case by {method}",
+        seed=seed,
         sampler=method,
         **space_attrs(space),
         **{f"search_{k}": v for k, v in hist_attrs.items() if k not in ("seed",)},
         **step_attrs,
     )
-    out.attrs = {k: (v if isinstance(v, int | float | str) else str(v)) for k, v in attrs.items()}
     return out
 
 
