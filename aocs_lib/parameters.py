@@ -3,11 +3,12 @@
 A *member* of a batch is one set of the uncertain parameters (and optionally its
 own gains and initial state). Each input is declared here with its name (the
 DataFrame column, Dataset variable and keyword everywhere), unit, description,
-plot label, nominal value and — for the uncertain parameters — the default
-uncertainty box. :func:`~aocs_lib.sim.simulate.simulate`,
+plot label, nominal value, physical domain (``dJ > -1``, ``drho >= 0``, gains
+``>= 0``) and — for the uncertain parameters — the default uncertainty box.
+:func:`~aocs_lib.sim.simulate.simulate`,
 :class:`~aocs_lib.methods.sampling.ParameterSpace`, the explorer's sliders, the
-statistics and the figures read these declarations; nothing else spells a unit
-or a bound of them.
+statistics and the figures read these declarations; nothing else spells a unit,
+a bound or a domain of them.
 
 The uncertain parameters (the perturbation model of the truth spacecraft):
 
@@ -27,8 +28,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from types import MappingProxyType
 
+import numpy as np
+
 __all__ = [
     "CONTROL",
+    "Domain",
     "INERTIAL_STATE",
     "INERTIA_ERRORS",
     "INITIAL_STATE",
@@ -39,6 +43,38 @@ __all__ = [
     "label",
     "symbol",
 ]
+
+
+@dataclass(frozen=True)
+class Domain:
+    """The physical domain of an input: ``v > lo`` (``open``) or ``v >= lo``, finite.
+
+    ``why`` is the sentence an error states (what breaks outside the domain).
+    """
+
+    lo: float
+    open: bool
+    why: str
+
+    def holds(self, v) -> np.ndarray:
+        """True where ``v`` is finite and inside the domain."""
+        v = np.asarray(v, dtype=float)
+        return np.isfinite(v) & ((v > self.lo) if self.open else (v >= self.lo))
+
+    def __str__(self) -> str:
+        return f"{'>' if self.open else '>='} {self.lo:g}"
+
+
+#: a principal moment stays positive: ``J_ii (1 + dJ_ii) > 0``
+_MOMENT_ERROR = Domain(
+    -1.0, True, "a moment's relative error must be > -1 (the axis scales by sqrt(1 + dJ))"
+)
+#: a density is not negative
+_DENSITY_FACTOR = Domain(0.0, False, "drho must be >= 0 (a density factor)")
+#: a gain of the tracking law is not negative (0: that loop open)
+_GAIN = Domain(
+    0.0, False, "a gain must be finite and >= 0 (leave the column out for the scenario's)"
+)
 
 
 @dataclass(frozen=True)
@@ -62,6 +98,10 @@ class Parameter:
     group : str
         ``"inertia"``, ``"misalignment"``, ``"environment"``, ``"control"``, ``"initial"``
         or ``"initial_inertial"``.
+    domain : Domain or None
+        The physical domain of a member's value, checked by the simulator, the
+        scenario's ``[uncertainty]`` bounds and
+        :func:`~aocs_lib.physics.spacecraft.perturbed_inertia`; None: any finite value.
     """
 
     name: str
@@ -71,6 +111,7 @@ class Parameter:
     nominal: float
     bounds: tuple[float, float] | None = None
     group: str = ""
+    domain: Domain | None = None
 
     @property
     def label(self) -> str:
@@ -85,13 +126,16 @@ def _registry(*params: Parameter) -> MappingProxyType:
 #: the seven uncertain parameters, in canonical order
 PARAMETERS = _registry(
     Parameter(
-        "dJ11", "1", "relative error of principal moment J11", "δJ₁₁", 0.0, (-0.05, 0.05), "inertia"
+        "dJ11", "1", "relative error of principal moment J11", "δJ₁₁", 0.0, (-0.05, 0.05),
+        "inertia", _MOMENT_ERROR,
     ),
     Parameter(
-        "dJ22", "1", "relative error of principal moment J22", "δJ₂₂", 0.0, (-0.05, 0.05), "inertia"
+        "dJ22", "1", "relative error of principal moment J22", "δJ₂₂", 0.0, (-0.05, 0.05),
+        "inertia", _MOMENT_ERROR,
     ),
     Parameter(
-        "dJ33", "1", "relative error of principal moment J33", "δJ₃₃", 0.0, (-0.05, 0.05), "inertia"
+        "dJ33", "1", "relative error of principal moment J33", "δJ₃₃", 0.0, (-0.05, 0.05),
+        "inertia", _MOMENT_ERROR,
     ),
     Parameter(
         "dphi1_deg",
@@ -120,13 +164,17 @@ PARAMETERS = _registry(
         (-5.0, 5.0),
         "misalignment",
     ),
-    Parameter("drho", "1", "atmospheric density factor", "δρ", 1.0, (0.75, 1.25), "environment"),
+    Parameter(
+        "drho", "1", "atmospheric density factor", "δρ", 1.0, (0.75, 1.25), "environment",
+        _DENSITY_FACTOR,
+    ),
 )
 
 #: optional per-member gains of the tracking law (default: the scenario's)
 CONTROL = _registry(
-    Parameter("k_omega", "N m s", "rate gain k_omega", "k_ω", float("nan"), None, "control"),
-    Parameter("k_d", "N m", "attitude gain k_d", "k_d", float("nan"), None, "control"),
+    Parameter("k_omega", "N m s", "rate gain k_omega", "k_ω", float("nan"), None, "control",
+              _GAIN),
+    Parameter("k_d", "N m", "attitude gain k_d", "k_d", float("nan"), None, "control", _GAIN),
 )
 
 #: optional per-member initial deviation from the reference (default: none)

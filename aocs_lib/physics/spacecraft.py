@@ -12,6 +12,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from aocs_lib.parameters import INERTIA_ERRORS, PARAMETERS
 from aocs_lib.physics.rotations import dcm_231
 
 __all__ = [
@@ -66,8 +67,9 @@ def perturbed_inertia(J, dJ_diag, dphi_deg):
     for name, x in (("dJ_diag", dJ_diag), ("dphi_deg", dphi)):
         if x.shape[-1:] != (3,):
             raise ValueError(f"{name} has shape {x.shape}; expected (..., 3)")
-    if np.any(dJ_diag <= -1.0):
-        raise ValueError(f"dJ_diag = {dJ_diag} must be > -1 (a principal moment stays > 0)")
+    domain = PARAMETERS[INERTIA_ERRORS[0]].domain  # the three share it
+    if not np.all(domain.holds(dJ_diag)):
+        raise ValueError(f"dJ_diag = {dJ_diag} must be {domain} (a principal moment stays > 0)")
     rot = dcm_231(dphi[..., 0], dphi[..., 1], dphi[..., 2])
     dJ = np.sqrt(1.0 + dJ_diag)[..., :, None] * rot
     J_pert = np.swapaxes(dJ, -1, -2) @ J @ dJ

@@ -769,13 +769,9 @@ def _checked_uncertainty(value) -> tuple:
         lo, hi = _checked_tuple(f"uncertainty.{name}", b, 2)
         if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
             raise ValueError(f"uncertainty.{name} = [{lo}, {hi}]; expected finite lo <= hi")
-        if name.startswith("dJ") and lo <= -1:
-            raise ValueError(
-                f"uncertainty.{name} = [{lo}, {hi}]; a moment's relative error must be > -1 "
-                "(the perturbation scales the axis by sqrt(1 + dJ))"
-            )
-        if name == "drho" and lo < 0:
-            raise ValueError(f"uncertainty.drho = [{lo}, {hi}]; a density factor is >= 0")
+        domain = PARAMETERS[name].domain  # the box lies in it when its lower end does
+        if domain is not None and not domain.holds(lo):
+            raise ValueError(f"uncertainty.{name} = [{lo}, {hi}]; {domain.why}")
         out.append((str(name), lo, hi))
     return tuple(sorted(out, key=lambda x: list(PARAMETERS).index(x[0])))
 

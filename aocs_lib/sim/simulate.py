@@ -210,12 +210,9 @@ def _params_frame(params, scenario=None) -> pd.DataFrame:
             f"params contain NaN or infinite values (column {col!r}, member {row}: "
             f"{out[col].iloc[row]!r})"
         )
-    _bound(out, INERTIA_ERRORS, lambda v: v > -1.0,
-           "a moment's relative error must be > -1 (the axis scales by sqrt(1 + dJ))")
-    _bound(out, ("drho",), lambda v: v >= 0.0, "drho must be >= 0 (a density factor)")
-    gains = [k for k in CONTROL if k in out]
-    _bound(out, gains, lambda v: np.isfinite(v) & (v >= 0.0),
-           "a gain must be finite and >= 0 (leave the column out for the scenario's)")
+    for k, par in INPUTS.items():  # each input's physical domain, as the registry declares it
+        if par.domain is not None and k in out:
+            _bound(out, (k,), par.domain.holds, par.domain.why)
     if "noise_member" in out:
         v = out["noise_member"].to_numpy(float)
         bad = ~(np.isfinite(v) & (v >= 0) & (v == np.round(v)))
@@ -236,6 +233,7 @@ def _first(mask: np.ndarray, cols) -> tuple[str, int]:
 
 
 def _bound(out: pd.DataFrame, cols, ok, why: str) -> None:
+    """Refuse the first member of ``cols`` where ``ok`` fails, saying ``why``."""
     for c in cols:
         v = out[c].to_numpy(float)
         bad = ~ok(v)
