@@ -25,6 +25,7 @@ study; a scenario or a study may use any other box through
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from types import MappingProxyType
 
@@ -47,22 +48,37 @@ __all__ = [
 
 @dataclass(frozen=True)
 class Domain:
-    """The physical domain of an input: ``v > lo`` (``open``) or ``v >= lo``, finite.
+    """The domain of a value: finite, ``v > lo`` (``open``) or ``v >= lo``, and ``v <= hi``.
 
-    ``why`` is the sentence an error states (what breaks outside the domain).
+    ``why`` is the sentence an error states (what breaks outside the domain). The
+    scenario's fields declare theirs with the same type
+    (:mod:`aocs_lib.sim.scenario`).
     """
 
     lo: float
     open: bool
     why: str
+    hi: float = math.inf
 
-    def holds(self, v) -> np.ndarray:
-        """True where ``v`` is finite and inside the domain."""
+    def holds(self, v):
+        """True where ``v`` is finite and inside the domain (a bool for a scalar, exact
+        for a Python int such as a seed; an array of bools for an array)."""
+        if np.ndim(v) == 0:
+            v = v.item() if hasattr(v, "item") else v
+            return (
+                math.isfinite(v) and (v > self.lo if self.open else v >= self.lo) and v <= self.hi
+            )
         v = np.asarray(v, dtype=float)
-        return np.isfinite(v) & ((v > self.lo) if self.open else (v >= self.lo))
+        with np.errstate(invalid="ignore"):
+            above = (v > self.lo) if self.open else (v >= self.lo)
+            return np.isfinite(v) & above & (v <= self.hi)
 
     def __str__(self) -> str:
-        return f"{'>' if self.open else '>='} {self.lo:g}"
+        """``> -1``, ``>= 0``, or an interval ``(0, 180]``."""
+        if self.hi == math.inf:
+            return f"{'>' if self.open else '>='} {self.lo:g}"
+        hi = str(self.hi) if isinstance(self.hi, int) else f"{self.hi:g}"
+        return f"{'(' if self.open else '['}{self.lo:g}, {hi}]"
 
 
 #: a principal moment stays positive: ``J_ii (1 + dJ_ii) > 0``

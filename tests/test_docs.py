@@ -1,5 +1,6 @@
 """The project cites what it ships: no specification outside the repository is cited,
-and every section of docs/conventions.md that code, notebooks or docs cite exists."""
+every section of docs/conventions.md that code, notebooks or docs cite exists, and the
+table of scenario keys in docs/scenarios.md is the one the fields declare."""
 
 import re
 from pathlib import Path
@@ -27,3 +28,15 @@ def test_every_cited_conventions_section_exists():
     cited = {s for p in SOURCES for s in CITE.findall(p.read_text("utf-8"))}
     assert cited, "nothing cites docs/conventions.md"
     assert cited <= sections, f"cited but missing: {sorted(cited - sections)}"
+
+
+def test_the_scenario_key_table_is_the_one_the_fields_declare():
+    from aocs_lib.sim.scenario import field_table
+
+    text = (ROOT / "docs" / "scenarios.md").read_text("utf-8")
+    found = re.search(r"<!-- field_table: begin -->\n(.*?)<!-- field_table: end -->", text, re.S)
+    assert found, "docs/scenarios.md lacks the field_table markers"
+    assert found.group(1) == field_table(), (
+        "docs/scenarios.md's table of keys differs from the declarations; paste "
+        "aocs_lib.sim.scenario.field_table() between its markers"
+    )

@@ -24,11 +24,13 @@ import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
 from aocs_lib.io import data_path
 from aocs_lib.limits import check_steps
+from aocs_lib.parameters import PARAMETERS, Domain
 from aocs_lib.physics.orbit import EPS_J2_EARTH, MU_EARTH, R_EARTH
 from aocs_lib.sim.design_file import check_design, design_name, design_remedy, read_design
 
@@ -36,61 +38,18 @@ __all__ = [
     "AUTO_STEP",
     "DESIGN_INDEPENDENT",
     "DesignMissingError",
+    "IDENTITY",
     "REQUIRED",
     "RESERVED_NAMES",
     "Scenario",
     "StepUnresolvedError",
     "apply_design",
     "design_path",
+    "field_table",
     "load_scenario",
     "run_name",
     "scenario_path",
 ]
-
-_CHOICES = {
-    "saturation": ("scale", "clip"),
-    "density_model": ("constant", "exponential"),
-    "truth_field": ("igrf", "dipole"),
-    "noise": ("common", "per_member"),
-    "actuator": ("magnetorquer", "ideal", "none"),
-    "measured_field": ("truth", "design"),
-    "reference": ("design", "zero", "given"),
-    "design_gains": ("floquet", "tuned"),
-}
-
-#: fields that do not change a design (run length and numerics, the truth the
-#: spacecraft meets, noise, and the design's own outputs): a design made for one
-#: value of these fits every other
-DESIGN_INDEPENDENT = frozenset(
-    {
-        "name",
-        "variant",
-        "duration_orbits",
-        "step_s",
-        "psi_tolerance_deg",
-        "settle_s",
-        "settle_orbits",
-        "truth_field",
-        "igrf_degree",
-        "random_torque",
-        "random_torque_fraction",
-        "disturbance_hold_s",
-        "residual_dipole",
-        "residual_dipole_A_m2",
-        "noise",
-        "seed",
-        "measured_field",
-        "mass_kg",
-        "k_omega_N_m_s",
-        "k_d_N_m",
-        "reference",
-        "reference_coeffs_deg",
-        "design_file",
-        "uncertainty",
-        "lost_tracking_deg",
-    }
-)
-
 
 class DesignMissingError(RuntimeError):
     """A scenario that flies a design (``reference = "design"``) has none applied."""
@@ -106,19 +65,6 @@ class StepUnresolvedError(ValueError):
     """A quantity that needs the step was asked of a scenario with ``step_s = "auto"``."""
 
 
-#: switches: TOML booleans (``true``/``false``), never strings or numbers
-BOOL_FIELDS = (
-    "j2",
-    "corotating_atmosphere",
-    "gravity_gradient",
-    "aerodynamic",
-    "random_torque",
-    "residual_dipole",
-)
-#: integer fields (a float or a bool is refused)
-INT_FIELDS = ("seed", "igrf_degree", "aero_torque_sign")
-#: text fields (the choices of ``_CHOICES`` are checked against their lists)
-STR_FIELDS = ("name", "epoch", "design_file", "variant")
 #: altitude range [km] of the models the workbench flies: the aerodynamic torque of P1
 #: eq. (18) is free-molecular flow, which for a body of decimetres needs a mean free
 #: path of metres (above about 120 km; below, a circular orbit also decays within
@@ -135,6 +81,61 @@ MIN_STEPS = 10
 RUN_LENGTH_TOLERANCE = 0.02
 #: a seed is stored as a netCDF int64 attribute
 SEED_MAX = 2**63 - 1
+
+#: the domains of the scenario's fields (:class:`aocs_lib.parameters.Domain`; the error
+#: reads ``<field> = <value>; <why>``)
+POSITIVE = Domain(0.0, True, "expected a finite value > 0")
+NONNEGATIVE = Domain(0.0, False, "expected a finite value >= 0")
+FRACTION = Domain(0.0, False, "expected in [0, 1]", 1.0)
+ALTITUDE = Domain(
+    ALTITUDE_RANGE_KM[0], False,
+    f"expected {ALTITUDE_RANGE_KM[0]:g} to {ALTITUDE_RANGE_KM[1]:g} km, the range of the "
+    "free-molecular aerodynamics (P1 eq. 18) and the exponential thermosphere the "
+    "workbench models",
+    ALTITUDE_RANGE_KM[1],
+)
+INCLINATION = Domain(0.0, False, "expected 0 to 180 deg", 180.0)
+#: the degrees of IGRF-14's coefficients the workbench ships
+IGRF_DEGREE = Domain(1, False, "expected 1..13", 13)
+SEED = Domain(0, False, "expected an integer 0 <= seed < 2**63", SEED_MAX)
+#: past 90 deg the tracking law's restoring torque ``2 k_d sin(theta)`` weakens; 180 never flags
+LOST_TRACKING = Domain(0.0, True, "expected 0 < value <= 180 [deg]", 180.0)
+
+#: what a field holds (its ``kind``): ``number`` (a finite real), ``step`` (a number or
+#: ``"auto"``), ``bool`` (a TOML boolean, never a string or a number), ``int`` (a float or
+#: a bool is refused), ``text``, ``choice`` (text from ``choices``), ``numbers`` (``n``
+#: of them; any count for ``n = None``), ``bounds`` (``[lo, hi]`` or ``[]``),
+#: ``uncertainty`` (the ``[uncertainty]`` table) and ``internal`` (not the scenario's
+#: identity: set by the loader, never read from a file)
+KINDS = ("number", "step", "bool", "int", "text", "choice", "numbers", "bounds",
+         "uncertainty", "internal")
+
+
+def _field(default=dataclasses.MISSING, *, unit: str = "", kind: str = "number",
+           domain: Domain | None = None, choices: tuple = (), design: bool = True,
+           n: int | None = None, **kwargs):
+    """A :class:`Scenario` field with its facts declared once, in ``metadata``.
+
+    Parameters
+    ----------
+    default : the workbench's default (none: every scenario states it, :data:`REQUIRED`).
+    unit : its unit ("" for text, switches and choices; "1" dimensionless).
+    kind : one of :data:`KINDS`: what the type check accepts.
+    domain : the values it may take (:class:`~aocs_lib.parameters.Domain`), or None.
+    choices : the values it may take, for a choice (or an integer such as a sign).
+    design : False for a field a design does not depend on (:data:`DESIGN_INDEPENDENT`).
+    n : how many numbers a ``numbers`` field holds (None: checked by its own rule).
+    """
+    if kind not in KINDS:
+        raise ValueError(f"kind {kind!r}; expected one of {KINDS}")
+    meta = {"kind": kind, "unit": unit, "domain": domain, "choices": tuple(choices),
+            "design": design, "n": n}
+    return field(default=default, metadata=MappingProxyType(meta), **kwargs)
+
+
+def _fields(*kinds: str) -> list:
+    """The :class:`Scenario` fields of ``kinds``, in declaration order."""
+    return [f for f in dataclasses.fields(Scenario) if f.metadata["kind"] in kinds]
 
 
 def _is_real(v) -> bool:
@@ -158,31 +159,31 @@ def _kind(v) -> str:
 
 
 def _checked_types(scn) -> None:
-    """Booleans are booleans, integers integers, text text, numbers numbers."""
-    for k in BOOL_FIELDS:
-        v = getattr(scn, k)
+    """Booleans are booleans, integers integers, text text, numbers numbers (each
+    field's ``kind``)."""
+    for f in _fields("bool"):
+        k, v = f.name, getattr(scn, f.name)
         if not isinstance(v, (bool, np.bool_)):
             hint = f" (write {k} = {str(v).strip().lower()}, without quotes)" if str(v).strip(
             ).lower() in ("true", "false") else ""
             raise ValueError(f"{k} = {v!r} is {_kind(v)}; expected true or false{hint}")
         object.__setattr__(scn, k, bool(v))
-    for k in INT_FIELDS:
-        v = getattr(scn, k)
+    for f in _fields("int"):
+        k, v = f.name, getattr(scn, f.name)
         if not isinstance(v, (int, np.integer)) or isinstance(v, (bool, np.bool_)):
             raise ValueError(f"{k} = {v!r} is {_kind(v)}; expected an integer")
         object.__setattr__(scn, k, int(v))
-    for k in (*STR_FIELDS, *_CHOICES):
-        v = getattr(scn, k)
+    for f in _fields("text", "choice"):
+        k, v = f.name, getattr(scn, f.name)
         if not isinstance(v, str):
             quoted = f' (write {k} = "{v.isoformat()}")' if hasattr(v, "isoformat") else ""
             raise ValueError(f"{k} = {v!r} is {_kind(v)}; expected a string{quoted}")
-    skip = {*BOOL_FIELDS, *INT_FIELDS, *STR_FIELDS, *_CHOICES, "source", "step_origin"}
-    if scn.step_s == AUTO_STEP:
-        skip.add("step_s")
-    for f in dataclasses.fields(scn):
+    for f in _fields("number", "step"):
         v = getattr(scn, f.name)
-        if f.name in skip or isinstance(f.default, tuple) or f.name in _TUPLE_FIELDS:
-            continue
+        if f.metadata["kind"] == "step" and isinstance(v, str):
+            if v == AUTO_STEP:
+                continue
+            raise ValueError(f"{f.name} = {v!r}; expected a step [s] > 0 or {AUTO_STEP!r}")
         if not _is_real(v):
             raise ValueError(f"{f.name} = {v!r} is {_kind(v)}; expected a number")
         if not math.isfinite(v):
@@ -191,16 +192,15 @@ def _checked_types(scn) -> None:
             object.__setattr__(scn, f.name, float(v))
 
 
-#: fields holding several numbers
-_TUPLE_FIELDS = (
-    "inertia_kg_m2",
-    "size_m",
-    "com_offset_m",
-    "reference_coeffs_deg",
-    "k_omega_bounds_N_m_s",
-    "k_d_bounds_N_m",
-    "uncertainty",
-)
+def _checked_domains(scn) -> None:
+    """Each field's ``choices`` and ``domain`` (a step ``"auto"`` has no number yet)."""
+    for f in dataclasses.fields(scn):
+        k, v, m = f.name, getattr(scn, f.name), f.metadata
+        if m["choices"] and v not in m["choices"]:
+            raise ValueError(f"{k} = {v!r}; expected one of {m['choices']}")
+        if m["domain"] is not None and not (isinstance(v, str) and v == AUTO_STEP):
+            if not m["domain"].holds(v):
+                raise ValueError(f"{k} = {v}; {m['domain'].why}")
 
 
 #: names a scenario may not have: its study would write into the workbench's own folders
@@ -281,6 +281,11 @@ def _tuple(x, n=None):
 class Scenario:
     """All inputs of a P1 simulation (docs/conventions.md §2.1).
 
+    Each field declares its kind, unit, domain, choices and whether a design depends
+    on it once, in its ``field(metadata=...)`` (:func:`_field`); the type and domain
+    checks, :data:`IDENTITY` (the digest), :data:`DESIGN_INDEPENDENT`, :data:`REQUIRED`
+    and the table of docs/scenarios.md (:func:`field_table`) are read from there.
+
     Attributes (units in names; angles in degrees only at this boundary)
     ----------
     name, epoch : scenario label; UTC epoch (ISO string), ``t = 0``.
@@ -337,68 +342,78 @@ class Scenario:
         ``[uncertainty]`` table (``dJ11 = [-0.03, 0.03]``). See :attr:`space`.
     """
 
+    # Each field declares its facts once (:func:`_field`): kind, unit, domain, choices
+    # and whether a design depends on it; validation, the digest, DESIGN_INDEPENDENT and
+    # the table of docs/scenarios.md (:func:`field_table`) are read from them.
     # the spacecraft, its orbit and its air: no default, every scenario says them
-    altitude_km: float
-    inclination_deg: float
-    raan_deg: float
-    inertia_kg_m2: tuple
-    size_m: tuple
-    com_offset_m: tuple
-    dipole_limit_A_m2: float
-    density_kg_m3: float
+    altitude_km: float = _field(unit="km", domain=ALTITUDE)
+    inclination_deg: float = _field(unit="deg", domain=INCLINATION)
+    raan_deg: float = _field(unit="deg")
+    inertia_kg_m2: tuple = _field(unit="kg m^2", kind="numbers")
+    size_m: tuple = _field(unit="m", kind="numbers", n=3)
+    com_offset_m: tuple = _field(unit="m", kind="numbers", n=3)
+    dipole_limit_A_m2: float = _field(unit="A m^2", domain=POSITIVE)
+    density_kg_m3: float = _field(unit="kg/m^3", domain=NONNEGATIVE)
     # everything else has the workbench's default
-    name: str = "custom"
-    epoch: str = "2024-01-01T00:00:00Z"
-    u0_deg: float = 0.0
-    j2: bool = True
-    eps_j2_m5_s2: float = EPS_J2_EARTH
-    mu_m3_s2: float = MU_EARTH
-    earth_radius_m: float = R_EARTH
-    duration_orbits: float = 1.0
-    step_s: float | str = AUTO_STEP
-    psi_tolerance_deg: float = 0.01
-    settle_s: float = 0.0
-    settle_orbits: float = 0.0
-    mass_kg: float = 8.0
-    saturation: str = "scale"
-    density_model: str = "constant"
-    scale_height_km: float = 65.0
-    specular_fraction: float = 0.1
-    reemission_speed_ratio: float = 0.1
-    corotating_atmosphere: bool = True
-    truth_field: str = "igrf"
-    igrf_degree: int = 13
-    gravity_gradient: bool = True
-    aerodynamic: bool = True
-    random_torque: bool = False
-    random_torque_fraction: float = 0.0
-    disturbance_hold_s: float = 10.0
-    residual_dipole: bool = False
-    residual_dipole_A_m2: float = 0.0
-    aero_torque_sign: int = 1
-    noise: str = "common"
-    seed: int = 20250406
-    actuator: str = "magnetorquer"
-    measured_field: str = "truth"
-    k_omega_N_m_s: float = 1.0e-3
-    k_d_N_m: float = 1.0e-5
-    reference: str = "given"
-    reference_coeffs_deg: tuple = field(default=(0.0,) * 12)
-    design_file: str = ""
-    reference_bound_deg: float = 5.0
-    k_omega_bounds_N_m_s: tuple = ()
-    k_d_bounds_N_m: tuple = ()
-    design_phi_orbits: float = 1.0
-    design_gains: str = "floquet"
-    variant: str = ""
-    uncertainty: tuple = ()
+    name: str = _field("custom", kind="text", design=False)
+    epoch: str = _field("2024-01-01T00:00:00Z", unit="UTC", kind="text")
+    u0_deg: float = _field(0.0, unit="deg")
+    j2: bool = _field(True, kind="bool")
+    eps_j2_m5_s2: float = _field(EPS_J2_EARTH, unit="m^5/s^2", domain=NONNEGATIVE)
+    mu_m3_s2: float = _field(MU_EARTH, unit="m^3/s^2", domain=POSITIVE)
+    earth_radius_m: float = _field(R_EARTH, unit="m", domain=POSITIVE)
+    duration_orbits: float = _field(1.0, unit="orbits", domain=POSITIVE, design=False)
+    step_s: float | str = _field(AUTO_STEP, unit="s", kind="step", domain=POSITIVE, design=False)
+    psi_tolerance_deg: float = _field(0.01, unit="deg", domain=POSITIVE, design=False)
+    settle_s: float = _field(0.0, unit="s", domain=NONNEGATIVE, design=False)
+    settle_orbits: float = _field(0.0, unit="orbits", domain=NONNEGATIVE, design=False)
+    mass_kg: float = _field(8.0, unit="kg", domain=POSITIVE, design=False)
+    saturation: str = _field("scale", kind="choice", choices=("scale", "clip"))
+    density_model: str = _field(
+        "constant", kind="choice", choices=("constant", "exponential")
+    )
+    scale_height_km: float = _field(65.0, unit="km", domain=POSITIVE)
+    specular_fraction: float = _field(0.1, unit="1", domain=FRACTION)
+    reemission_speed_ratio: float = _field(0.1, unit="1", domain=NONNEGATIVE)
+    corotating_atmosphere: bool = _field(True, kind="bool")
+    truth_field: str = _field("igrf", kind="choice", choices=("igrf", "dipole"), design=False)
+    igrf_degree: int = _field(13, unit="1", kind="int", domain=IGRF_DEGREE, design=False)
+    gravity_gradient: bool = _field(True, kind="bool")
+    aerodynamic: bool = _field(True, kind="bool")
+    random_torque: bool = _field(False, kind="bool", design=False)
+    random_torque_fraction: float = _field(0.0, unit="1", domain=NONNEGATIVE, design=False)
+    disturbance_hold_s: float = _field(10.0, unit="s", domain=POSITIVE, design=False)
+    residual_dipole: bool = _field(False, kind="bool", design=False)
+    residual_dipole_A_m2: float = _field(0.0, unit="A m^2", domain=NONNEGATIVE, design=False)
+    aero_torque_sign: int = _field(1, unit="1", kind="int", choices=(1, -1))
+    noise: str = _field("common", kind="choice", choices=("common", "per_member"), design=False)
+    seed: int = _field(20250406, kind="int", domain=SEED, design=False)
+    actuator: str = _field("magnetorquer", kind="choice", choices=("magnetorquer", "ideal", "none"))
+    measured_field: str = _field(
+        "truth", kind="choice", choices=("truth", "design"), design=False
+    )
+    k_omega_N_m_s: float = _field(1.0e-3, unit="N m s", domain=POSITIVE, design=False)
+    k_d_N_m: float = _field(1.0e-5, unit="N m", domain=POSITIVE, design=False)
+    reference: str = _field(
+        "given", kind="choice", choices=("design", "zero", "given"), design=False
+    )
+    reference_coeffs_deg: tuple = _field((0.0,) * 12, unit="deg", kind="numbers", n=12,
+                                         design=False)
+    design_file: str = _field("", kind="text", design=False)
+    reference_bound_deg: float = _field(5.0, unit="deg", domain=POSITIVE)
+    k_omega_bounds_N_m_s: tuple = _field((), unit="N m s", kind="bounds")
+    k_d_bounds_N_m: tuple = _field((), unit="N m", kind="bounds")
+    design_phi_orbits: float = _field(1.0, unit="orbits", domain=POSITIVE)
+    design_gains: str = _field("floquet", kind="choice", choices=("floquet", "tuned"))
+    variant: str = _field("", kind="text", design=False)
+    uncertainty: tuple = _field((), kind="uncertainty", design=False)  # the registry's units
     # ---- kernel status criterion (issue 11, item 5)
-    lost_tracking_deg: float = 90.0
+    lost_tracking_deg: float = _field(90.0, unit="deg", domain=LOST_TRACKING, design=False)
     #: where the scenario was read from (not part of its identity)
-    source: str = field(default="", compare=False, repr=False)
+    source: str = _field("", kind="internal", compare=False, repr=False)
     #: how an ``"auto"`` step was chosen (:func:`aocs_lib.sim.convergence.resolve_step`;
     #: not part of the identity, dropped when ``step_s`` is replaced)
-    step_origin: str = field(default="", compare=False, repr=False)
+    step_origin: str = _field("", kind="internal", compare=False, repr=False)
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
@@ -407,8 +422,8 @@ class Scenario:
         _checked_label("variant", self.variant, required=False)
         _checked_run_name(self)
         _checked_epoch(self.epoch)
-        for k in ("size_m", "com_offset_m"):
-            set_(k, _checked_tuple(k, getattr(self, k), 3))
+        for f in _fields("numbers"):
+            set_(f.name, _checked_tuple(f.name, getattr(self, f.name), f.metadata["n"]))
         if not all(x > 0 for x in self.size_m):
             raise ValueError(f"size_m = {list(self.size_m)}; expected three lengths > 0 [m]")
         if any(abs(c) > d / 2 for c, d in zip(self.com_offset_m, self.size_m, strict=True)):
@@ -416,13 +431,9 @@ class Scenario:
                 f"com_offset_m = {list(self.com_offset_m)} puts the centre of mass outside "
                 f"the box size_m = {list(self.size_m)} (|offset| <= size / 2 per axis)"
             )
-        set_(
-            "reference_coeffs_deg",
-            _checked_tuple("reference_coeffs_deg", self.reference_coeffs_deg, 12),
-        )
         set_("uncertainty", _checked_uncertainty(self.uncertainty))
-        for k in ("k_omega_bounds_N_m_s", "k_d_bounds_N_m"):
-            b = getattr(self, k)
+        for f in _fields("bounds"):
+            k, b = f.name, getattr(self, f.name)
             if not isinstance(b, (list, tuple, np.ndarray)):
                 raise ValueError(f"{k} = {b!r} is {_kind(b)}; expected [lo, hi] or [] (scaled)")
             if len(b) == 0:
@@ -432,7 +443,7 @@ class Scenario:
             if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
                 raise ValueError(f"{k} = {list(b)}; expected finite 0 < lo < hi, or [] (scaled)")
             set_(k, (lo, hi))
-        J = np.asarray(_checked_tuple("inertia_kg_m2", self.inertia_kg_m2, None))
+        J = np.asarray(self.inertia_kg_m2)
         if J.size == 3:
             J = np.diag(J.ravel())
         if J.shape not in ((3, 3), (9,)):
@@ -448,56 +459,7 @@ class Scenario:
             )
         set_("inertia_kg_m2", tuple(J.ravel().tolist()))
         _check_inertia_box(J, self.space)
-        for k, allowed in _CHOICES.items():
-            if getattr(self, k) not in allowed:
-                raise ValueError(f"{k} = {getattr(self, k)!r}; expected one of {allowed}")
-        if isinstance(self.step_s, str) and self.step_s != AUTO_STEP:
-            raise ValueError(f"step_s = {self.step_s!r}; expected a step [s] > 0 or 'auto'")
-        positive = (
-            "altitude_km",
-            "duration_orbits",
-            *(() if self.step_s == AUTO_STEP else ("step_s",)),
-            "psi_tolerance_deg",
-            "mass_kg",
-            "dipole_limit_A_m2",
-            "scale_height_km",
-            "disturbance_hold_s",
-            "k_omega_N_m_s",
-            "k_d_N_m",
-            "reference_bound_deg",
-            "design_phi_orbits",
-            "mu_m3_s2",
-            "earth_radius_m",
-        )
-        for k in positive:
-            v = getattr(self, k)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{k} = {v}; expected a finite value > 0")
-        nonneg = (
-            "density_kg_m3",
-            "settle_s",
-            "random_torque_fraction",
-            "residual_dipole_A_m2",
-            "eps_j2_m5_s2",
-            "reemission_speed_ratio",
-        )
-        for k in nonneg:
-            v = getattr(self, k)
-            if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"{k} = {v}; expected a finite value >= 0")
-        if not 0.0 <= self.specular_fraction <= 1.0:
-            raise ValueError(f"specular_fraction = {self.specular_fraction}; expected in [0, 1]")
-        lo, hi = ALTITUDE_RANGE_KM
-        if not lo <= self.altitude_km <= hi:
-            raise ValueError(
-                f"altitude_km = {self.altitude_km}; expected {lo:g} to {hi:g} km, the range of "
-                "the free-molecular aerodynamics (P1 eq. 18) and the exponential "
-                "thermosphere the workbench models"
-            )
-        if not 0.0 <= self.inclination_deg <= 180.0:
-            raise ValueError(f"inclination_deg = {self.inclination_deg}; expected 0 to 180 deg")
-        if not 0 <= self.seed <= SEED_MAX:
-            raise ValueError(f"seed = {self.seed}; expected an integer 0 <= seed < 2**63")
+        _checked_domains(self)
         auto = self.step_s == AUTO_STEP  # 'auto' starts from the hold: its fewest steps
         check_steps(self.duration_orbits, self.orbital_period_s,
                     self.disturbance_hold_s if auto else self.step_s)  # memory
@@ -506,15 +468,6 @@ class Scenario:
             self._check_settle(run_s)
         else:
             self._check_step(run_s)
-        if self.aero_torque_sign not in (1, -1):
-            raise ValueError(f"aero_torque_sign = {self.aero_torque_sign!r}; expected 1 or -1")
-        if not 1 <= self.igrf_degree <= 13:
-            raise ValueError(f"igrf_degree = {self.igrf_degree}; expected 1..13")
-        # ---- kernel status criterion (issue 11, item 5)
-        if not (math.isfinite(self.lost_tracking_deg) and 0 < self.lost_tracking_deg <= 180):
-            raise ValueError(
-                f"lost_tracking_deg = {self.lost_tracking_deg}; expected 0 < value <= 180 [deg]"
-            )
 
     def _check_step(self, run_s: float) -> None:
         """A numeric step: enough of them, a whole number in the run, on the hold grid."""
@@ -544,8 +497,6 @@ class Scenario:
 
     def _check_settle(self, end_s: float) -> None:
         """The psi window starts before the end of the run (``end_s``)."""
-        if not (math.isfinite(self.settle_orbits) and self.settle_orbits >= 0):
-            raise ValueError(f"settle_orbits = {self.settle_orbits}; expected a finite value >= 0")
         if self.settle_time_s >= end_s:
             raise ValueError(
                 f"settle_s + settle_orbits = {self.settle_time_s:.1f} s is not before the end "
@@ -689,11 +640,9 @@ class Scenario:
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:
-        """Every field that identifies the scenario (``source`` is not one)."""
+        """Every field that identifies the scenario (:data:`IDENTITY`; ``source`` is not one)."""
         out = dataclasses.asdict(self)
-        out.pop("source")
-        out.pop("step_origin")
-        return out
+        return {k: out[k] for k in IDENTITY}
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), sort_keys=True)
@@ -709,12 +658,62 @@ class Scenario:
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
+#: the fields that identify a scenario (its :meth:`~Scenario.digest`): all but the
+#: ``internal`` ones (where it was read from, how its step was chosen)
+IDENTITY = tuple(f.name for f in dataclasses.fields(Scenario) if f.metadata["kind"] != "internal")
+#: fields that do not change a design (run length and numerics, the truth the
+#: spacecraft meets, noise, and the design's own outputs), declared ``design=False``: a
+#: design made for one value of these fits every other
+DESIGN_INDEPENDENT = frozenset(
+    f.name for f in dataclasses.fields(Scenario) if f.name in IDENTITY and not f.metadata["design"]
+)
 #: the fields every scenario states (they have no default)
 REQUIRED = frozenset(
     f.name
     for f in dataclasses.fields(Scenario)
     if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
 )
+
+
+def _default_text(f) -> str:
+    if f.default is dataclasses.MISSING:
+        return "required"
+    v = f.default
+    if isinstance(v, bool):
+        return str(v).lower()
+    if isinstance(v, str):
+        return f'"{v}"'
+    if isinstance(v, tuple):
+        return f"{len(v)} zeros" if v and not any(v) else ("[]" if not v else str(list(v)))
+    return f"{v:.10g}"
+
+
+def _allowed_text(f) -> str:
+    m = f.metadata
+    if m["choices"]:
+        return ", ".join(f"`{c}`" if isinstance(c, str) else f"{c:g}" for c in m["choices"])
+    if m["kind"] == "step":
+        return f"{m['domain']} or `{AUTO_STEP}`"
+    if m["domain"] is not None:
+        return str(m["domain"])
+    return {"number": "finite", "text": "text", "bool": "true, false", "int": "integer",
+            "numbers": f"{m['n'] or '3 or 9'} numbers", "bounds": "[lo, hi] or []",
+            "uncertainty": "[lo, hi] per parameter"}[m["kind"]]
+
+
+def field_table() -> str:
+    """The Markdown table of docs/scenarios.md: each TOML key with its unit, default,
+    allowed values and whether a design depends on it, from the fields' declarations
+    (tests/test_docs.py checks the document against it)."""
+    rows = ["| key | unit | default | allowed | design depends on it |", "|---|---|---|---|---|"]
+    for f in dataclasses.fields(Scenario):
+        if f.name not in IDENTITY:
+            continue
+        rows.append(
+            f"| `{f.name}` | {f.metadata['unit'] or '-'} | {_default_text(f)} | "
+            f"{_allowed_text(f)} | {'yes' if f.name not in DESIGN_INDEPENDENT else 'no'} |"
+        )
+    return "\n".join(rows) + "\n"
 
 
 def _check_inertia_box(J: np.ndarray, space) -> None:
@@ -747,8 +746,6 @@ def _check_inertia_box(J: np.ndarray, space) -> None:
 
 
 def _checked_uncertainty(value) -> tuple:
-    from aocs_lib.parameters import PARAMETERS
-
     if isinstance(value, dict):
         items = value.items()
     elif isinstance(value, (list, tuple)) and all(
@@ -838,7 +835,7 @@ def load_scenario(name_or_path="drobysheva2025", *, variant=None, design=None, *
         where = f"{p} [variants.{variant}]"
         flat.update(_flatten(variants[variant], where))
         flat["variant"] = str(variant)
-    known = {f.name for f in dataclasses.fields(Scenario)} - {"source", "variant", "step_origin"}
+    known = set(IDENTITY) - {"variant"}  # the variant is named by the loader
     unknown = set(flat) - known - {"variant"}
     if unknown:
         raise ValueError(f"{p}: unknown scenario key(s) {sorted(unknown)}")
