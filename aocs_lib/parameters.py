@@ -3,11 +3,12 @@
 A *member* of a batch is one set of the uncertain parameters (and optionally its
 own gains and initial state). Each input is declared here with its name (the
 DataFrame column, Dataset variable and keyword everywhere), unit, description,
-plot label, nominal value and — for the uncertain parameters — the default
-uncertainty box. :func:`~aocs_lib.sim.simulate.simulate`,
+plot label, nominal value, physical domain (``dJ > -1``, ``drho >= 0``, gains
+``>= 0``) and — for the uncertain parameters — the default uncertainty box.
+:func:`~aocs_lib.sim.simulate.simulate`,
 :class:`~aocs_lib.space.ParameterSpace`, the explorer's sliders, the
-statistics and the figures read these declarations; nothing else spells a unit
-or a bound of them.
+statistics and the figures read these declarations; nothing else spells a unit,
+a bound or a domain of them.
 
 The uncertain parameters (the perturbation model of the truth spacecraft):
 
@@ -24,11 +25,15 @@ study; a scenario or a study may use any other box through
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from types import MappingProxyType
 
+import numpy as np
+
 __all__ = [
     "CONTROL",
+    "Domain",
     "INERTIAL_STATE",
     "INERTIA_ERRORS",
     "INITIAL_STATE",
@@ -39,6 +44,53 @@ __all__ = [
     "label",
     "symbol",
 ]
+
+
+@dataclass(frozen=True)
+class Domain:
+    """The domain of a value: finite, ``v > lo`` (``open``) or ``v >= lo``, and ``v <= hi``.
+
+    ``why`` is the sentence an error states (what breaks outside the domain). The
+    scenario's fields declare theirs with the same type
+    (:mod:`aocs_lib.sim.scenario`).
+    """
+
+    lo: float
+    open: bool
+    why: str
+    hi: float = math.inf
+
+    def holds(self, v):
+        """True where ``v`` is finite and inside the domain (a bool for a scalar, exact
+        for a Python int such as a seed; an array of bools for an array)."""
+        if np.ndim(v) == 0:
+            v = v.item() if hasattr(v, "item") else v
+            return (
+                math.isfinite(v) and (v > self.lo if self.open else v >= self.lo) and v <= self.hi
+            )
+        v = np.asarray(v, dtype=float)
+        with np.errstate(invalid="ignore"):
+            above = (v > self.lo) if self.open else (v >= self.lo)
+            return np.isfinite(v) & above & (v <= self.hi)
+
+    def __str__(self) -> str:
+        """``> -1``, ``>= 0``, or an interval ``(0, 180]``."""
+        if self.hi == math.inf:
+            return f"{'>' if self.open else '>='} {self.lo:g}"
+        hi = str(self.hi) if isinstance(self.hi, int) else f"{self.hi:g}"
+        return f"{'(' if self.open else '['}{self.lo:g}, {hi}]"
+
+
+#: a principal moment stays positive: ``J_ii (1 + dJ_ii) > 0``
+_MOMENT_ERROR = Domain(
+    -1.0, True, "a moment's relative error must be > -1 (the axis scales by sqrt(1 + dJ))"
+)
+#: a density is not negative
+_DENSITY_FACTOR = Domain(0.0, False, "drho must be >= 0 (a density factor)")
+#: a gain of the tracking law is not negative (0: that loop open)
+_GAIN = Domain(
+    0.0, False, "a gain must be finite and >= 0 (leave the column out for the scenario's)"
+)
 
 
 @dataclass(frozen=True)
@@ -62,6 +114,10 @@ class Parameter:
     group : str
         ``"inertia"``, ``"misalignment"``, ``"environment"``, ``"control"``, ``"initial"``
         or ``"initial_inertial"``.
+    domain : Domain or None
+        The physical domain of a member's value, checked by the simulator, the
+        scenario's ``[uncertainty]`` bounds and
+        :func:`~aocs_lib.physics.spacecraft.perturbed_inertia`; None: any finite value.
     """
 
     name: str
@@ -71,6 +127,7 @@ class Parameter:
     nominal: float
     bounds: tuple[float, float] | None = None
     group: str = ""
+    domain: Domain | None = None
 
     @property
     def label(self) -> str:
@@ -85,13 +142,16 @@ def _registry(*params: Parameter) -> MappingProxyType:
 #: the seven uncertain parameters, in canonical order
 PARAMETERS = _registry(
     Parameter(
-        "dJ11", "1", "relative error of principal moment J11", "δJ₁₁", 0.0, (-0.05, 0.05), "inertia"
+        "dJ11", "1", "relative error of principal moment J11", "δJ₁₁", 0.0, (-0.05, 0.05),
+        "inertia", _MOMENT_ERROR,
     ),
     Parameter(
-        "dJ22", "1", "relative error of principal moment J22", "δJ₂₂", 0.0, (-0.05, 0.05), "inertia"
+        "dJ22", "1", "relative error of principal moment J22", "δJ₂₂", 0.0, (-0.05, 0.05),
+        "inertia", _MOMENT_ERROR,
     ),
     Parameter(
-        "dJ33", "1", "relative error of principal moment J33", "δJ₃₃", 0.0, (-0.05, 0.05), "inertia"
+        "dJ33", "1", "relative error of principal moment J33", "δJ₃₃", 0.0, (-0.05, 0.05),
+        "inertia", _MOMENT_ERROR,
     ),
     Parameter(
         "dphi1_deg",
@@ -120,13 +180,17 @@ PARAMETERS = _registry(
         (-5.0, 5.0),
         "misalignment",
     ),
-    Parameter("drho", "1", "atmospheric density factor", "δρ", 1.0, (0.75, 1.25), "environment"),
+    Parameter(
+        "drho", "1", "atmospheric density factor", "δρ", 1.0, (0.75, 1.25), "environment",
+        _DENSITY_FACTOR,
+    ),
 )
 
 #: optional per-member gains of the tracking law (default: the scenario's)
 CONTROL = _registry(
-    Parameter("k_omega", "N m s", "rate gain k_omega", "k_ω", float("nan"), None, "control"),
-    Parameter("k_d", "N m", "attitude gain k_d", "k_d", float("nan"), None, "control"),
+    Parameter("k_omega", "N m s", "rate gain k_omega", "k_ω", float("nan"), None, "control",
+              _GAIN),
+    Parameter("k_d", "N m", "attitude gain k_d", "k_d", float("nan"), None, "control", _GAIN),
 )
 
 #: optional per-member initial deviation from the reference (default: none)

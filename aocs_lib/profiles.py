@@ -18,6 +18,7 @@ from types import MappingProxyType
 
 __all__ = [
     "DESizes",
+    "ENSEMBLE_CHUNK",
     "DesignSizes",
     "EnsembleSizes",
     "NAMES",
@@ -28,6 +29,11 @@ __all__ = [
     "profile",
 ]
 
+
+#: members per simulator call and per zarr chunk of an ensemble (the default of every
+#: runner and profile): what one chunk holds in memory at once; the chunk never changes
+#: a result (members are drawn before the first chunk)
+ENSEMBLE_CHUNK = 2048
 
 @dataclass(frozen=True)
 class DesignSizes:
@@ -51,7 +57,7 @@ class EnsembleSizes:
     n: int | None
     n_timeseries: int
     sobol_n: int
-    chunk: int = 2048
+    chunk: int = ENSEMBLE_CHUNK
 
 
 #: the name of P1's restarted swarm (P1 §6) among the worst-case methods

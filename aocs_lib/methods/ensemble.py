@@ -66,6 +66,7 @@ import zarr
 
 from aocs_lib import limits
 from aocs_lib.io import LockHeldError, exclusive_lock, provenance, refuse_link, resolved
+from aocs_lib.profiles import ENSEMBLE_CHUNK
 from aocs_lib.progress import tqdm
 from aocs_lib.sim.scenario import Scenario
 from aocs_lib.sim.simulate import simulate
@@ -715,7 +716,7 @@ def run(
     seed: int,
     *,
     store=None,
-    chunk: int = 2048,
+    chunk: int = ENSEMBLE_CHUNK,
     client=None,
     method: str = "uniform",
     timeseries: float | None = None,

@@ -28,18 +28,17 @@ import pandas as pd
 import xarray as xr
 
 from aocs_lib.checks import agree
-from aocs_lib.io import provenance
 from aocs_lib.methods import ensemble, statistics
 from aocs_lib.methods.sampling import hoeffding_sample_size
 from aocs_lib.parameters import PARAMETERS
-from aocs_lib.profiles import EnsembleSizes
+from aocs_lib.profiles import ENSEMBLE_CHUNK, EnsembleSizes
 from aocs_lib.profiles import profile as get_profile
 from aocs_lib.sim.convergence import resolve_step
 from aocs_lib.sim.kernel import STATUS_COARSE
 from aocs_lib.sim.scenario import Scenario
 from aocs_lib.sim.simulate import simulate
 from aocs_lib.space import ParameterSpace
-from aocs_lib.studies.common import STEP_ATTRS, psi_or_nan, step_check
+from aocs_lib.studies.common import STEP_ATTRS, psi_or_nan, step_check, study_provenance
 
 __all__ = [
     "CHECKED_MEMBERS",
@@ -88,7 +87,7 @@ def run_cases(
     seed: int,
     *,
     store_dir=None,
-    chunk: int = 2048,
+    chunk: int = ENSEMBLE_CHUNK,
     client=None,
     timeseries: float | None = None,
     progress: bool = True,
@@ -271,7 +270,7 @@ def time_statistics(
     xi_deg: Sequence[float],
     *,
     members: xr.Dataset | None = None,
-    chunk: int = 2048,
+    chunk: int = ENSEMBLE_CHUNK,
     client=None,
     progress: bool = True,
 ) -> tuple[xr.Dataset, xr.Dataset]:
@@ -508,11 +507,10 @@ def ensembles(
     steps = step_checks(scenario, members)
     summary = xr.merge([summary, steps], combine_attrs="override")
     last = list(cases)[-1]
-    attrs = provenance(
+    attrs = study_provenance(
         scenario,
-        study="statistical ensembles",
-        seed=int(seed),
-        noise=scenario.noise,
+        "statistical ensembles",
+        seed=seed,
         sampler="uniform",
         n=int(n),
         n_hoeffding=int(n_hoeffding),

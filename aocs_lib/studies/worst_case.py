@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from aocs_lib.io import provenance
 from aocs_lib.methods import pso, search, statistics
 from aocs_lib.methods.sampling import dkw_epsilon
 from aocs_lib.profiles import PROFILES, RESTARTED_SWARM, WorstCaseSizes
@@ -19,7 +18,13 @@ from aocs_lib.sim.convergence import resolve_step
 from aocs_lib.sim.scenario import Scenario
 from aocs_lib.sim.simulate import simulate
 from aocs_lib.space import ParameterSpace
-from aocs_lib.studies.common import STEP_ATTRS, psi_or_nan, space_attrs, step_check
+from aocs_lib.studies.common import (
+    STEP_ATTRS,
+    psi_or_nan,
+    space_attrs,
+    step_check,
+    study_provenance,
+)
 
 __all__ = [
     "DEFAULT_BUDGET",
@@ -261,7 +266,9 @@ def _finish(out, scenario, space, x, ranked, what, bound_tol, attrs) -> xr.Datas
     free = list(space.free_names)
     out = out.merge(bound_location(x, [space.bounds_of(k) for k in free], free, bound_tol))
     out, step_attrs = _with_step_check(out, scenario, space, ranked, what)
-    attrs = provenance(scenario, **attrs, **space_attrs(space), **step_attrs)
+    study, seed, sampler = attrs.pop("study"), attrs.pop("seed"), attrs.pop("sampler")
+    attrs = study_provenance(scenario, study, seed=seed, sampler=sampler, **attrs,
+                             **space_attrs(space), **step_attrs)
     out.attrs = {k: (v if isinstance(v, int | float | str) else str(v)) for k, v in attrs.items()}
     return out
 
@@ -338,7 +345,6 @@ def _swarm_worst_case(scenario, space, sizes, seed, swarm, bound_tol, progress):
     attrs = {
         "study": "worst case by particle swarm",
         "seed": int(seed),
-        "noise": scenario.noise,
         "sampler": RESTARTED_SWARM,
         "restarts": int(restarts),
         **{f"pso_{k}": v for k, v in hist_attrs.items() if k not in ("seed",)},
@@ -415,7 +421,6 @@ def _search_worst_case(scenario, space, method, budget, options, seed, bound_tol
     attrs = {
         "study": f"worst case by {method}",
         "seed": int(seed),
-        "noise": scenario.noise,
         "sampler": method,
         **{f"search_{k}": v for k, v in hist_attrs.items() if k not in ("seed",)},
     }
