@@ -119,14 +119,15 @@ def test_reference_frame_of_a_batch_is_bit_identical_to_one_set_at_a_time():
             np.testing.assert_array_equal(b[p], one)
 
 
-def test_reference_frame_batch_agrees_with_the_designs_closed_form():
-    """design's closed-form 2-3-1 rates: C identical, rates to rounding (not bit for bit)."""
-    from aocs_lib.studies.design import _reference_frame_batch
+def test_reference_frame_agrees_with_the_closed_form_231_kinematics():
+    """physics.reference's closed-form 2-3-1 rates: C identical, rates to rounding (not bit
+    for bit)."""
+    from aocs_lib.physics.reference import reference_frame_231
 
     rng = np.random.default_rng(14)
     coeffs = np.radians(rng.uniform(-5, 5, (6, 3, 4)))
     ours = reference_frame(coeffs, *_frame_inputs())
-    theirs = _reference_frame_batch(coeffs, *_frame_inputs())
+    theirs = reference_frame_231(coeffs, *_frame_inputs())
     np.testing.assert_array_equal(ours[0], theirs[0])
     for a, b in zip(ours[1:], theirs[1:], strict=True):
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-14 * np.abs(b).max())

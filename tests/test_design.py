@@ -1,8 +1,9 @@
-"""Tests of aocs_lib.studies.design: P1 eq. (16) objective, Floquet multipliers (eq. 17),
-the design file and its key, designs for a scenario of one's own.
+"""Tests of aocs_lib.studies.design and the physics it minimises: P1 eq. (16) objective
+(aocs_lib.physics.reference, aocs_lib.sim.reference_torque), Floquet multipliers (eq. 17,
+aocs_lib.sim.floquet), the design file and its key, designs for a scenario of one's own.
 
-Authorities: an independent per-time-step loop over aocs_lib.torques and
-aocs_lib.control.reference_frame (eq. 16); the analytic closed loop
+Authorities: an independent per-time-step loop over aocs_lib.physics.torques and
+aocs_lib.physics.control.reference_frame (eq. 16); the analytic closed loop
 ``J_i theta'' + k_w theta' + 2 k_d theta = 0`` (ideal actuator); the committed design file,
 whose numbers are compared to the tolerances of tests/conftest.py (it was made on another
 CPU: NumPy and OpenBLAS round differently there) at the step it was made at (its
@@ -21,8 +22,11 @@ from conftest import KERNEL_RTOL, LINALG_RTOL, assert_close_to_stored, decision_
 
 from aocs_lib.io import data_path, open_netcdf, write_netcdf
 from aocs_lib.physics.control import reference_frame, tracking_error_vector
+from aocs_lib.physics.reference import reference_frame_231
 from aocs_lib.physics.rotations import dcm_231
 from aocs_lib.physics.torques import aerodynamic_torque, gravity_gradient_torque
+from aocs_lib.sim.floquet import floquet_multipliers, linearisation_scenario
+from aocs_lib.sim.reference_torque import reference_objective
 from aocs_lib.sim.scenario import DesignMissingError, apply_design, load_scenario
 from aocs_lib.sim.simulate import build_track, simulate
 from aocs_lib.studies import design as d
@@ -79,7 +83,7 @@ def test_reference_frame_closed_form_matches_control_module(scn):
     n = scn.orbital_rate
     w_O = np.tile([0.0, n, 1e-7], (50, 1))
     w_O_dot = np.tile([0.0, 0.0, 1e-10], (50, 1))
-    C, w, wd = d._reference_frame_batch(np.radians(c).reshape(-1, 3, 4), u, n, w_O, w_O_dot)
+    C, w, wd = reference_frame_231(np.radians(c).reshape(-1, 3, 4), u, n, w_O, w_O_dot)
     for p in range(2):
         C2, w2, wd2 = reference_frame(np.radians(c[p]).reshape(3, 4), u, n, w_O, w_O_dot)
         np.testing.assert_allclose(C[p], C2, atol=1e-14)
@@ -91,15 +95,15 @@ def test_reference_frame_closed_form_matches_control_module(scn):
 def test_phi_vectorised_equals_plain_loop_over_time(scn, which):
     c = np.zeros(12) if which == "zero" else np.random.default_rng(7).uniform(-5, 5, 12)
     phi_loop, K = _phi_loop(scn, c)
-    phi_vec = d.reference_objective(c[None], scn, n_grid=K, n_orbits=1.0)
+    phi_vec = reference_objective(c[None], scn, n_grid=K, n_orbits=1.0)
     assert phi_vec.shape == (1,)
     np.testing.assert_allclose(phi_vec[0], phi_loop, rtol=1e-9)
 
 
 def test_phi_time_grid_is_converged(scn):
     c = np.random.default_rng(1).uniform(-5, 5, (3, 12))
-    coarse = d.reference_objective(c, scn, n_grid=720)
-    fine = d.reference_objective(c, scn, n_grid=2880)
+    coarse = reference_objective(c, scn, n_grid=720)
+    fine = reference_objective(c, scn, n_grid=2880)
     np.testing.assert_allclose(coarse, fine, rtol=1e-3)
 
 
@@ -113,7 +117,7 @@ def test_small_angle_tracking_error_is_twice_the_rotation_vector():
 
 def _analytic_multipliers(scn, k_omega, k_d):
     """exp(lambda T) of J_i theta'' + k_w theta' + 2 k_d theta = 0, per principal axis."""
-    T = d.linearisation_scenario(scn).duration_s
+    T = linearisation_scenario(scn).duration_s
     lam = [np.exp(r * T) for J in np.diag(scn.inertia) for r in np.roots([J, k_omega, 2 * k_d])]
     return np.sort_complex(np.array(lam))
 
@@ -121,7 +125,7 @@ def _analytic_multipliers(scn, k_omega, k_d):
 @pytest.mark.parametrize("k_omega,k_d", [(5e-5, 1e-8), (2e-5, 5e-9)])
 def test_ideal_actuator_multipliers_match_analytic_closed_loop(scn, k_omega, k_d):
     ideal = scn.replace(actuator="ideal")
-    fm = d.floquet_multipliers(ideal, k_omega, k_d)
+    fm = floquet_multipliers(ideal, k_omega, k_d)
     lam = np.sort_complex(fm["multiplier_real"].values + 1j * fm["multiplier_imag"].values)
     np.testing.assert_allclose(lam, _analytic_multipliers(scn, k_omega, k_d), atol=2e-5)
 
@@ -130,7 +134,7 @@ def test_designed_pair_stable_and_insensitive_to_delta(design_ds):
     scn = load_scenario("drobysheva2025", design=design_ds, **_made_at(design_ds))
     kw, kd = float(design_ds["k_omega_floquet"]), float(design_ds["k_d_floquet"])
     mods = [
-        d.floquet_multipliers(scn, kw, kd, delta=delta)["multiplier_abs"].values
+        floquet_multipliers(scn, kw, kd, delta=delta)["multiplier_abs"].values
         for delta in (1e-5, 1e-4, 1e-3)
     ]
     assert np.all(mods[1] < 1.0)
@@ -141,14 +145,14 @@ def test_designed_pair_stable_and_insensitive_to_delta(design_ds):
 
 
 def test_gain_objective_penalises_diverging_and_unstable_pairs_without_raising(scn):
-    lin = d.linearisation_scenario(scn.replace(actuator="ideal"))
+    lin = linearisation_scenario(scn.replace(actuator="ideal"))
     # k_omega = 10 N m s: explicit RK4 with h = 2 s blows up (|omega| > 1 rad/s)
     x = np.log10([[10.0, 1e-6], [5e-5, 1e-8]])
     val = d.gains_objective(x, lin)
     assert val[0] == d.DIVERGED_PENALTY
     assert 0.0 < val[1] < 1.0
     # magnetic loop at the top corner of P1's box: unstable, penalised as >= 2
-    mag = d.gains_objective(np.log10([[1e-2, 5e-5]]), d.linearisation_scenario(scn))
+    mag = d.gains_objective(np.log10([[1e-2, 5e-5]]), linearisation_scenario(scn))
     assert np.isfinite(mag[0]) and mag[0] >= 2.0
 
 
@@ -156,7 +160,7 @@ def test_gain_search_runs_on_a_tiny_swarm(scn):
     ds = d.gains(scn, n_particles=3, max_iter=2, seed=0)
     lo, hi = scn.gain_bounds["k_omega"]
     assert (lo, hi) == (5e-5, 1e-2)  # P1's box, as its scenario file states
-    assert lo <= float(ds["k_omega"]) <= hi
+    assert lo <= float(ds["k_omega_floquet"]) <= hi
     assert ds["multiplier_abs"].sizes["multiplier"] == 6
     assert "gain_iteration" in ds.dims and "git_revision" in ds.attrs
 
@@ -180,7 +184,7 @@ def test_designed_phi_below_zero_reference_phi(design_ds, scn):
     n_grid = int(design_ds.attrs["ref_n_grid"])
     c = design_ds["reference_coeffs"].values
     made = scn.replace(**_made_at(design_ds))  # the grid is the track's, at the design's step
-    phi = d.reference_objective(np.vstack([c, np.zeros(12)]), made, n_grid, n_orbits)
+    phi = reference_objective(np.vstack([c, np.zeros(12)]), made, n_grid, n_orbits)
     assert_close_to_stored("phi", phi[0], float(design_ds["phi"]), LINALG_RTOL)
     assert_close_to_stored("phi_zero", phi[1], float(design_ds["phi_zero"]), LINALG_RTOL)
     assert phi[0] < 0.5 * phi[1]

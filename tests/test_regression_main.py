@@ -207,20 +207,22 @@ def case_pso():
 
 
 def case_design():
+    from aocs_lib.sim.floquet import floquet_multipliers
+    from aocs_lib.sim.reference_torque import reference_objective
     from aocs_lib.studies import design, nominal
 
     scn = _scenario()
     ref = design.reference_motion(scn, n_particles=6, max_iter=3, seed=1, n_grid=721)
     out = {"ref.coeffs": ref["reference_coeffs"].values, "ref.phi": ref["phi"].values,
            "ref.value": ref["ref_value"].values}
-    out["phi_designed"] = design.reference_objective(
+    out["phi_designed"] = reference_objective(
         np.array(scn.reference_coeffs_deg)[None], scn, 721, 1.0
     )
-    fm = design.floquet_multipliers(scn, scn.k_omega_N_m_s, scn.k_d_N_m)
+    fm = floquet_multipliers(scn, scn.k_omega_N_m_s, scn.k_d_N_m)
     out["floquet.abs"] = fm["multiplier_abs"].values
     out["floquet.monodromy"] = fm["monodromy"].values
     g = design.gains(scn, n_particles=4, max_iter=2, seed=2)
-    out["gains.k"] = np.array([float(g["k_omega"]), float(g["k_d"])])
+    out["gains.k"] = np.array([float(g["k_omega_floquet"]), float(g["k_d_floquet"])])
     out["gains.value"] = g["gain_value"].values
     nom = nominal.nominal_dataset(scn.replace(duration_orbits=0.25), timeseries_s=60.0)
     out["nominal.psi"] = nom["psi"].values

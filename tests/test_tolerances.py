@@ -63,8 +63,8 @@ def test_kernel_rtol(tiny):
 def test_linalg_rtol():
     """The design objective Phi (P1 eq. 16) of the designed reference, its coefficients
     or the spacecraft's inertia moved."""
+    from aocs_lib.sim.reference_torque import reference_objective
     from aocs_lib.sim.scenario import load_scenario
-    from aocs_lib.studies.design import reference_objective
 
     scn = load_scenario("drobysheva2025", variant="beyond_p1")
     c = np.array(scn.reference_coeffs_deg)

@@ -8,10 +8,12 @@ import xarray as xr
 
 from aocs_lib.io import provenance
 from aocs_lib.sim.convergence import resolve_step
+from aocs_lib.sim.floquet import MULTIPLIER_ATTRS
+from aocs_lib.sim.reference_torque import reference_objective
 from aocs_lib.sim.scenario import Scenario
 from aocs_lib.sim.simulate import simulate
 from aocs_lib.studies.common import STEP_ATTRS, step_check
-from aocs_lib.studies.design import MULTIPLIER_ATTRS, nominal_scenario, reference_objective
+from aocs_lib.studies.design import nominal_scenario
 
 NOMINAL_CASES = {
     "unperturbed": "design field = truth (tilted dipole), no random torque or residual dipole "
