@@ -91,7 +91,7 @@ def git_revision() -> str:
 def provenance(scenario=None, **extra) -> dict:
     """Provenance attrs of docs/conventions.md §5: package version, git revision, created (UTC), and
     the scenario (JSON, digest, and how an ``"auto"`` step was chosen) when given a
-    :class:`~aocs_lib.scenario.Scenario`
+    :class:`~aocs_lib.sim.scenario.Scenario`
     (any other value, e.g. a JSON string, is stored as it is); ``extra`` (seed,
     sampler, ...) is added with non-numeric values as strings, ``None`` values left out.
     """

@@ -1,4 +1,4 @@
-"""Tests of aocs_lib.perturbations: P1 eq. (20) space, corners, samplers, sample sizes."""
+"""Tests of aocs_lib.methods.sampling: P1 eq. (20) space, corners, samplers, sample sizes."""
 
 import math
 

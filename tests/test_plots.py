@@ -1,4 +1,4 @@
-"""Smoke tests of aocs_lib.plots: figures build, with the expected boxes and bars."""
+"""Smoke tests of aocs_lib.report.figures: figures build, with the expected boxes and bars."""
 
 import matplotlib
 

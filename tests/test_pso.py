@@ -1,4 +1,4 @@
-"""Tests of aocs_lib.pso against analytic optima of standard test functions.
+"""Tests of aocs_lib.methods.pso against analytic optima of standard test functions.
 
 Authorities: the known global minima of the sphere (0 at 0), Rosenbrock (0 at
 (1, ..., 1)) and Rastrigin (0 at 0) functions; uniform random search at the

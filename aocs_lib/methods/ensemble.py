@@ -1,14 +1,14 @@
 """Statistical ensembles, chunked, streamed to zarr, resumable, optionally on a dask cluster.
 
 :func:`run` draws the whole sample up front (seeded), simulates it chunk by chunk with
-:func:`aocs_lib.simulate.simulate` and appends each finished chunk to a zarr store
+:func:`aocs_lib.sim.simulate.simulate` and appends each finished chunk to a zarr store
 along ``member``. Because the sample is fixed before the first chunk and members are
 independent, neither the chunk size, nor an interruption and resume, nor running the
 chunks on dask workers changes a single bit of the result (docs/conventions.md §2.4, §5).
 
 Store layout (zarr format 3, written through xarray)
 ----------------------------------------------------
-- every variable of :func:`~aocs_lib.simulate.simulate` with dimension ``member``;
+- every variable of :func:`~aocs_lib.sim.simulate.simulate` with dimension ``member``;
   ``noise_member`` too when the scenario draws noise per member; ``angle_histogram``
   (member, angle_bin), each member's histogram of its error over every RK4 step (the
   whole-ensemble ECSS temporal and mixed interpretations read it; 360 int32 per member
@@ -744,7 +744,7 @@ def run(
         locked while the run reads and writes it (``<store>.lock``). ``None``: keep
         everything in memory.
     chunk : int
-        Members per :func:`~aocs_lib.simulate.simulate` call and per zarr chunk.
+        Members per :func:`~aocs_lib.sim.simulate.simulate` call and per zarr chunk.
     client : dask.distributed.Client, optional
         Submit the chunks to its workers (each worker builds the scenario's shared
         track once and keeps it); results are appended in member order. ``None``:

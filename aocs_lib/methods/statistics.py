@@ -1,7 +1,7 @@
 """Ensemble statistics, ECSS interpretations, sensitivity and the paper's tables.
 
 Input: the simulator's ``xarray.Dataset`` with dimension ``member`` (or ``corner``), the
-parameter variables of :data:`aocs_lib.perturbations.PARAMETER_NAMES`, ``psi`` [deg]
+parameter variables of :data:`aocs_lib.methods.sampling.PARAMETER_NAMES`, ``psi`` [deg]
 (worst relative attitude angle of a run), ``status`` (0 ok, 1 diverged, 2 lost tracking,
 3 step too coarse; :func:`aocs_lib.sim.simulate.simulate`) and optionally ``angles``
 (member, time, axis) [deg] or ``angle_histogram`` (member, angle_bin).
@@ -128,7 +128,7 @@ def worst_member_table(ds: xr.Dataset, J_nominal) -> pd.Series:
 
     References
     ----------
-    P1 tables 3, 4, 6; δJ and J̃ from P1 §8 (:func:`aocs_lib.spacecraft.perturbed_inertia`).
+    P1 tables 3, 4, 6; δJ and J̃ from P1 §8 (:func:`aocs_lib.physics.spacecraft.perturbed_inertia`).
     """
     _require(ds, ("psi", *PARAMETER_NAMES))
     dim = _member_dim(ds)

@@ -188,11 +188,11 @@ def fig7_histograms(
         (``p = n_Δ / n``), and a twin axes labelled ``"ecdf"`` with the empirical CDF and
         its DKW band (``± eps``, holding for all ψ at once with confidence ``1 - p``:
         what makes P1's histograms "correct with probability 99 %"). The per-bin band
-        ``± 2 eps`` is in :func:`aocs_lib.analysis.histogram_probabilities`; drawn as
+        ``± 2 eps`` is in :func:`aocs_lib.methods.statistics.histogram_probabilities`; drawn as
         error bars it would hide the bars. Every panel shares the ψ axis, and a dotted
         line marks our largest ψ.
         Diverged members count in ``n`` (as ψ = +inf), see
-        :func:`aocs_lib.analysis.histogram_probabilities`.
+        :func:`aocs_lib.methods.statistics.histogram_probabilities`.
 
     References
     ----------

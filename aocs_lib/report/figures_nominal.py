@@ -1,7 +1,7 @@
-"""P1 figures 3-5 of the nominal study, from :func:`aocs_lib.design.nominal_dataset`.
+"""P1 figures 3-5 of the nominal study, from :func:`aocs_lib.studies.nominal.nominal_dataset`.
 
 Each function takes the nominal Dataset and returns a ``matplotlib.figure.Figure``
-built without pyplot state (as in :mod:`aocs_lib.plots`).
+built without pyplot state (as in :mod:`aocs_lib.report.figures`).
 """
 
 from __future__ import annotations

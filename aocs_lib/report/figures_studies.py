@@ -1,7 +1,7 @@
 """Figures of the studies beyond P1's own: corner ψ with factorial effects, PSO convergence,
 the worst-case search benchmark.
 
-Built on ``matplotlib.figure.Figure`` (no pyplot state), like :mod:`aocs_lib.plots`.
+Built on ``matplotlib.figure.Figure`` (no pyplot state), like :mod:`aocs_lib.report.figures`.
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ def corner_effects(ds: xr.Dataset, upper_of: str = "drho") -> Figure:
     Parameters
     ----------
     ds : Dataset
-        Output of :func:`aocs_lib.studies.corner_sweep` (``psi``, ``status`` over
+        Output of :func:`aocs_lib.studies.corners.corner_sweep` (``psi``, ``status`` over
         ``corner``; ``main_effect``, ``interaction`` if no corner diverged).
     upper_of : str
         The parameter whose upper bound colours the corners (P1: the density factor).

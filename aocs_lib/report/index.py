@@ -1,6 +1,6 @@
 """The HTML report of a batch run, and the helpers notebooks use to label their output.
 
-A notebook run by :mod:`aocs_lib.pipeline` leaves three kinds of product, and the
+A notebook run by :mod:`aocs_lib.report.runner` leaves three kinds of product, and the
 report (:func:`build_index`) reads all three; it holds no numbers of its own:
 
 - **tables** -- displayed with :func:`paper_table` (or :func:`paper_comparison`), whose

@@ -10,7 +10,8 @@ API, :mod:`aocs_lib`, exports the functions):
 - :func:`~aocs_lib.studies.corners.corner_sweep` — every corner of the parameter box;
 - :func:`~aocs_lib.studies.ensembles.ensembles` — Hoeffding/DKW-sized ensembles and
   their statistics;
-- :func:`~aocs_lib.studies.worst_case.worst_case` — the worst point by particle swarm.
+- :func:`~aocs_lib.studies.worst_case.worst_case` — the worst point of the box, by P1's
+  restarted swarm or an optimiser of :mod:`aocs_lib.methods.search` under a budget.
 
 None of them knows a paper: :mod:`aocs_lib.papers` sets a paper's tables beside them.
 """

@@ -43,7 +43,6 @@ from aocs_lib.studies.common import STEP_ATTRS, psi_or_nan, step_check
 __all__ = [
     "CHECKED_MEMBERS",
     "ensembles",
-    "histogram_of",
     "run_cases",
     "sensitivity",
     "store_path",
@@ -550,11 +549,3 @@ def ensembles(
         attrs.update(sob.attrs, sobol_case=last)
     summary.attrs = attrs
     return summary, members
-
-
-def histogram_of(summary: xr.Dataset, case: str) -> xr.Dataset:
-    """One case's histogram from a summary, in the layout of ``histogram_probabilities``."""
-    h = summary.sel(case=case)[
-        ["count", "probability", "probability_lo", "probability_hi", "ecdf", "ecdf_lo", "ecdf_hi"]
-    ]
-    return h.dropna("bin", subset=["ecdf"])

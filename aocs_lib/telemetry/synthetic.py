@@ -118,7 +118,7 @@ def beacon_info(
     """Info field of a telemetry beacon: ``FF FF F0`` then the platform ... payload blocks.
 
     All inputs are the raw integers the decoder returns (see
-    :data:`aocs_lib.bugsat.frames.SCALINGS` for the physical scalings).
+    :data:`aocs_lib.telemetry.frames.SCALINGS` for the physical scalings).
     """
     rc = int(reset_count)
     b = b"\xff\xff\xf0"
