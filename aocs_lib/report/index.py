@@ -727,6 +727,87 @@ def _labels(kind: str, expected, *found) -> list:
     return sorted(labels | {lab for lab in expected if kind in lab}, key=_sort_key)
 
 
+@dataclass(frozen=True, eq=False)
+class _Products:
+    """What a batch run left, gathered for its page (:func:`_gather`)."""
+
+    runs: list  # NotebookRun per notebook
+    datasets: list  # DatasetInfo per Dataset
+    by_name: dict  # DatasetInfo by file name
+    laid: dict  # paper tables laid out as printed, by label
+    tables: dict  # label -> [(notebook, HTML fragment)]
+    refused: dict  # label -> [(notebook, why)]
+    ds_comps: dict  # label -> [(Dataset, variable, names, ours, paper)]
+    figures: dict  # label -> [PNG]
+    other: list  # PNGs without a paper label
+    missing: list  # expected labels not found
+    bad_runs: list  # runs whose status is not "ok"
+    partial: list  # Datasets partial or unreadable
+
+    @property
+    def complete(self) -> bool:
+        return not (self.missing or self.bad_runs or self.partial)
+
+
+def _gather(reports_dir: Path, results_dir: Path, notebooks_dir, expected) -> _Products:
+    """Notebooks, Datasets, tables and figures of a run, and what is missing."""
+    runs = _collect_notebooks(reports_dir, notebooks_dir)
+    datasets = _collect_datasets(results_dir)
+
+    # a Dataset left by a notebook that did not finish is partial, whatever it contains
+    by_name = {d.name: d for d in datasets}
+    for run in runs:
+        d = by_name.get(PRODUCTS.get(run.name, ""))
+        if d is not None and run.status != "ok" and d.complete:
+            d.complete, d.detail = False, f"written by {run.name}, which is {run.status}"
+
+    laid = {}
+    if expected:
+        from aocs_lib.papers import report_tables
+
+        partial_names = {d.name for d in datasets if not d.complete}
+        # a table read from a partial Dataset (its notebook failed) is missing, not shown
+        laid = {
+            t.label: t for t in report_tables(results_dir) if not partial_names & set(t.sources)
+        }
+    tables: dict[str, list[tuple[str, str]]] = {}
+    refused: dict[str, list[tuple[str, str]]] = {}
+    for run in runs:
+        for label, frag in run.tables:
+            tables.setdefault(label, []).append((run.name, frag))
+        for label, why in run.refused:
+            refused.setdefault(label, []).append((run.name, why))
+    ds_comps: dict[str, list] = {}
+    for info in datasets:
+        if info.complete:
+            for label, var, names, ours, paper in info.comparisons:
+                ds_comps.setdefault(label, []).append((info.name, var, names, ours, paper))
+
+    figures: dict[str, list[Path]] = {}
+    other: list[Path] = []
+    fig_dir = reports_dir / "figures"
+    for png in sorted(fig_dir.rglob("*.png")) if fig_dir.is_dir() else []:
+        lab = figure_label(png)
+        (figures.setdefault(lab, []) if lab else other).append(png)
+
+    # a figure needs its picture; a table may come as HTML, Dataset attrs or a picture
+    found = set(tables) | {lab for lab in ds_comps if "table" in lab} | set(figures) | set(laid)
+    return _Products(
+        runs=runs,
+        datasets=datasets,
+        by_name=by_name,
+        laid=laid,
+        tables=tables,
+        refused=refused,
+        ds_comps=ds_comps,
+        figures=figures,
+        other=other,
+        missing=[lab for lab in expected if lab not in found],
+        bad_runs=[r for r in runs if r.status != "ok"],
+        partial=[d for d in datasets if not d.complete],
+    )
+
+
 def build_index(
     reports_dir, results_dir, output_html, notebooks_dir=None, expected=EXPECTED, title=None
 ) -> Path:
@@ -771,59 +852,34 @@ def build_index(
     base = output_html.parent
     base.mkdir(parents=True, exist_ok=True)
 
-    runs = _collect_notebooks(reports_dir, notebooks_dir)
-    datasets = _collect_datasets(results_dir)
+    p = _gather(reports_dir, results_dir, notebooks_dir, expected)
+    t_labels = _labels("table", expected, p.tables, p.ds_comps, p.laid)
+    f_labels = _labels("fig", expected, p.figures, p.ds_comps)
+    page = [
+        *_heading(title, p, reports_dir, results_dir, bool(expected)),
+        _contents(t_labels, f_labels, bool(p.other)),
+        *_notebooks_section(p, base),
+        *_results_section(p),
+        *_tables_section(p, t_labels, base, expected),
+        *_figures_section(p, f_labels, base, expected),
+        *_datasets_section(p),
+        *_missing_section(p),
+        "</body></html>",
+    ]
+    atomic_write_text(output_html, "\n".join(page))
+    return output_html
 
-    # a Dataset left by a notebook that did not finish is partial, whatever it contains
-    by_name = {d.name: d for d in datasets}
-    for run in runs:
-        d = by_name.get(PRODUCTS.get(run.name, ""))
-        if d is not None and run.status != "ok" and d.complete:
-            d.complete, d.detail = False, f"written by {run.name}, which is {run.status}"
 
-    laid = {}
-    if expected:
-        from aocs_lib.papers import report_tables
-
-        partial_names = {d.name for d in datasets if not d.complete}
-        # a table read from a partial Dataset (its notebook failed) is missing, not shown
-        laid = {
-            t.label: t for t in report_tables(results_dir) if not partial_names & set(t.sources)
-        }
-    tables: dict[str, list[tuple[str, str]]] = {}
-    refused: dict[str, list[tuple[str, str]]] = {}
-    for run in runs:
-        for label, frag in run.tables:
-            tables.setdefault(label, []).append((run.name, frag))
-        for label, why in run.refused:
-            refused.setdefault(label, []).append((run.name, why))
-    ds_comps: dict[str, list] = {}
-    for info in datasets:
-        if info.complete:
-            for label, var, names, ours, paper in info.comparisons:
-                ds_comps.setdefault(label, []).append((info.name, var, names, ours, paper))
-
-    figures: dict[str, list[Path]] = {}
-    other: list[Path] = []
-    fig_dir = reports_dir / "figures"
-    for png in sorted(fig_dir.rglob("*.png")) if fig_dir.is_dir() else []:
-        lab = figure_label(png)
-        (figures.setdefault(lab, []) if lab else other).append(png)
-
-    # a figure needs its picture; a table may come as HTML, Dataset attrs or a picture
-    found = set(tables) | {lab for lab in ds_comps if "table" in lab} | set(figures) | set(laid)
-    missing = [lab for lab in expected if lab not in found]
-    bad_runs = [r for r in runs if r.status != "ok"]
-    partial = [d for d in datasets if not d.complete]
-    complete = not (missing or bad_runs or partial)
-
+def _heading(title, p: _Products, reports_dir: Path, results_dir: Path, papers: bool) -> list:
+    """The page's head, its title, what it was built from, and the complete/incomplete
+    banner."""
     h = [
         f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">{GENERATOR}',
         f"<title>{html.escape(title or 'aocs-workbench report')}</title>",
         f"<style>{_CSS}</style></head><body>",
         f"<h1>{html.escape(title or 'aocs-workbench report')}</h1>",
     ]
-    profiles = sorted({str(r.record.get("profile")) for r in runs if r.record.get("profile")})
+    profiles = sorted({str(r.record.get("profile")) for r in p.runs if r.record.get("profile")})
     now = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
     h.append(
         f"<p>Built {now} from <code>{html.escape(str(reports_dir))}</code> and "
@@ -832,41 +888,41 @@ def build_index(
         + (
             "P1: Drobysheva &amp; Tkachev (2025); P2: Belokonov &amp; Lomaka (2023). "
             "Labels are the papers' own.</p>"
-            if expected
+            if papers
             else "A scenario of its own: no paper to compare with, so no paper columns; "
             "the Results section lists our tables.</p>"
         )
     )
-    if complete:
+    if p.complete:
         h.append(
             '<p class="banner ok">Complete: every notebook ran and every expected '
             "table and figure is present.</p>"
         )
     else:
         parts = []
-        if bad_runs:
-            parts.append(f"{len(bad_runs)} notebook(s) failed or did not finish")
-        if partial:
-            parts.append(f"{len(partial)} Dataset(s) partial or unreadable")
-        if missing:
-            parts.append(f"{len(missing)} expected item(s) missing")
+        if p.bad_runs:
+            parts.append(f"{len(p.bad_runs)} notebook(s) failed or did not finish")
+        if p.partial:
+            parts.append(f"{len(p.partial)} Dataset(s) partial or unreadable")
+        if p.missing:
+            parts.append(f"{len(p.missing)} expected item(s) missing")
         h.append(
             f'<p class="banner bad" id="incomplete">INCOMPLETE: {"; ".join(parts)}. '
             'See <a href="#missing">Missing or failed</a>.</p>'
         )
-    t_labels = _labels("table", expected, tables, ds_comps, laid)
-    f_labels = _labels("fig", expected, figures, ds_comps)
-    h.append(_contents(t_labels, f_labels, bool(other)))
+    return h
 
-    # notebooks and their provenance
-    h.append(
+
+def _notebooks_section(p: _Products, base: Path) -> list:
+    """Each notebook's status and run record, and its Dataset's provenance."""
+    h = [
         '<h2 id="notebooks">Notebooks and provenance</h2><table><tr><th>notebook</th>'
         "<th>status</th><th>profile</th><th>wall time [s]</th><th>finished (UTC)</th>"
         "<th>Dataset</th><th>version</th><th>git revision</th><th>scenario hash</th>"
         "<th>seed</th></tr>"
-    )
-    for r in runs:
-        d = by_name.get(PRODUCTS.get(r.name, ""))
+    ]
+    for r in p.runs:
+        d = p.by_name.get(PRODUCTS.get(r.name, ""))
         a = d.attrs if d else {}
         link = (
             f'<a href="{html.escape(_rel(r.path, base))}">{html.escape(r.name)}</a>'
@@ -887,94 +943,106 @@ def build_index(
             + "</tr>"
         )
     h.append("</table>")
+    return h
 
-    # our headline results, whatever the scenario (no paper columns)
-    h.append(
+
+def _results_section(p: _Products) -> list:
+    """Our headline results, whatever the scenario (no paper columns)."""
+    h = [
         '<h2 id="results">Results</h2><p>Our tables: the headline values of each Dataset '
         "(all of its variables are listed under Datasets).</p>"
-    )
-    heads = [(d, row) for d in datasets if d.complete for row in d.headlines]
+    ]
+    heads = [(d, row) for d in p.datasets if d.complete for row in d.headlines]
     if not heads:
         h.append("<p>No result found.</p>")
-    else:
-        h.append(
-            "<table><tr><th>Dataset</th><th>quantity</th><th>case</th><th>value</th>"
-            "<th>units</th><th>RK4 step error [deg]</th></tr>"
-        )
-        for d, r in heads:
-            if r.step_error is None:
-                err = ""
-            else:
-                above = r.tolerance is not None and r.step_error > r.tolerance
-                err = f"{r.step_error:.2g}" + (
-                    f" <b>(above the tolerance {r.tolerance:g})</b>" if above else ""
-                )
-            h.append(
-                f"<tr><td>{html.escape(d.name)}</td><td title='{html.escape(r.variable)}'>"
-                f"{html.escape(r.long_name or r.variable)}</td><td>{html.escape(r.case)}</td>"
-                f"<td>{_fmt(r.value)}</td><td>{html.escape(r.units)}</td><td>{err}</td></tr>"
+        return h
+    h.append(
+        "<table><tr><th>Dataset</th><th>quantity</th><th>case</th><th>value</th>"
+        "<th>units</th><th>RK4 step error [deg]</th></tr>"
+    )
+    for d, r in heads:
+        if r.step_error is None:
+            err = ""
+        else:
+            above = r.tolerance is not None and r.step_error > r.tolerance
+            err = f"{r.step_error:.2g}" + (
+                f" <b>(above the tolerance {r.tolerance:g})</b>" if above else ""
             )
-        h.append("</table>")
+        h.append(
+            f"<tr><td>{html.escape(d.name)}</td><td title='{html.escape(r.variable)}'>"
+            f"{html.escape(r.long_name or r.variable)}</td><td>{html.escape(r.case)}</td>"
+            f"<td>{_fmt(r.value)}</td><td>{html.escape(r.units)}</td><td>{err}</td></tr>"
+        )
+    h.append("</table>")
+    return h
 
-    # tables
-    h.append('<h2 id="tables">Tables</h2>')
-    if not expected and not tables and not ds_comps:
+
+def _tables_section(p: _Products, t_labels, base: Path, expected) -> list:
+    """One section per paper table: laid out as printed, or as the notebooks and the
+    Datasets carry it, with any picture of it; refused markup named."""
+    h = ['<h2 id="tables">Tables</h2>']
+    if not expected and not p.tables and not p.ds_comps:
         h.append("<p>No paper table: this study has no paper (our tables are under Results).</p>")
     for lab in t_labels:
         h.append(f'<section id="{_anchor(lab)}"><h3>{html.escape(lab)}</h3>')
-        if lab not in tables and lab not in ds_comps and lab not in figures and lab not in laid:
+        if not any(lab in src for src in (p.tables, p.ds_comps, p.figures, p.laid)):
             h.append('<p class="status-notrun">missing</p>')
-        for nb_name, why in refused.get(lab, []):
+        for nb_name, why in p.refused.get(lab, []):
             h.append(
                 f'<p class="status-failed">the table from {html.escape(nb_name)} was refused: '
                 f"it holds {html.escape(why)}, markup a workbench table does not have</p>"
             )
-        if lab in laid:  # laid out as the paper prints it, from the Datasets
-            h.append(laid_table_html(laid[lab]))
-            sources = sorted({nb for nb, _ in tables.get(lab, [])})
+        if lab in p.laid:  # laid out as the paper prints it, from the Datasets
+            h.append(laid_table_html(p.laid[lab]))
+            sources = sorted({nb for nb, _ in p.tables.get(lab, [])})
             if sources:
                 h.append(f'<p class="note">also shown in {html.escape(", ".join(sources))}</p>')
         else:
-            for nb_name, frag in tables.get(lab, []):
+            for nb_name, frag in p.tables.get(lab, []):
                 h.append(f'<p class="note">from {html.escape(nb_name)}</p>{frag}')
-            if lab in ds_comps:
-                h.append(_comparison_html(lab, ds_comps[lab]))
-        for png in figures.get(lab, []):
+            if lab in p.ds_comps:
+                h.append(_comparison_html(lab, p.ds_comps[lab]))
+        for png in p.figures.get(lab, []):
             h.append(_figure_html(png, base, lab))
         h.append("</section>")
+    return h
 
-    # figures
-    h.append('<h2 id="figures">Figures</h2>')
-    if not expected and not figures:
+
+def _figures_section(p: _Products, f_labels, base: Path, expected) -> list:
+    """One section per paper figure, what of the papers is not reproduced, and the
+    figures without a paper label."""
+    h = ['<h2 id="figures">Figures</h2>']
+    if not expected and not p.figures:
         h.append("<p>No paper figure: this study's figures are under Other figures.</p>")
     for lab in f_labels:
         h.append(f'<section id="{_anchor(lab)}"><h3>{html.escape(lab)}</h3>')
-        if lab not in figures:
+        if lab not in p.figures:
             h.append('<p class="status-notrun">missing</p>')
-        for png in figures.get(lab, []):
+        for png in p.figures.get(lab, []):
             h.append(_figure_html(png, base, lab))
-        if lab in ds_comps:
-            h.append(_comparison_html(lab, ds_comps[lab]))
+        if lab in p.ds_comps:
+            h.append(_comparison_html(lab, p.ds_comps[lab]))
         h.append("</section>")
     if expected:
-        from aocs_lib.papers import p2 as _p2
-
         h.append('<p class="note" id="not-reproduced">Not reproduced: ')
         h.append(
             "; ".join(
-                f"<b>{html.escape(k)}</b> — {html.escape(v)}" for k, v in _p2.NOT_REPRODUCED.items()
+                f"<b>{html.escape(k)}</b> — {html.escape(v)}" for k, v in p2.NOT_REPRODUCED.items()
             )
             + ".</p>"
         )
-    if other:
+    if p.other:
         h.append('<h3 id="other-figures">Other figures</h3>')
-        h.extend(_figure_html(png, base, None) for png in other)
+        h.extend(_figure_html(png, base, None) for png in p.other)
+    return h
 
-    # datasets
-    h.append('<h2 id="datasets">Datasets</h2>')
-    if not datasets:
+
+def _datasets_section(p: _Products) -> list:
+    """Each Dataset: its state, dimensions, provenance and variables."""
+    h = ['<h2 id="datasets">Datasets</h2>']
+    if not p.datasets:
         h.append("<p>No Dataset found.</p>")
-    for d in datasets:
+    for d in p.datasets:
         state = (
             "" if d.complete else f' <span class="status-failed">({html.escape(d.detail)})</span>'
         )
@@ -997,30 +1065,31 @@ def build_index(
                 for row in d.variables
             )
             h.append("</table></details>")
+    return h
 
-    # missing
-    h.append('<h2 id="missing">Missing or failed</h2>')
-    if complete:
+
+def _missing_section(p: _Products) -> list:
+    """Every failed notebook, partial Dataset and expected item not found."""
+    h = ['<h2 id="missing">Missing or failed</h2>']
+    if p.complete:
         h.append("<p>Nothing.</p>")
-    if bad_runs:
+    if p.bad_runs:
         h.append('<ul class="missing">')
         h.extend(
             f"<li>{html.escape(r.name)}: <b>{html.escape(r.status)}</b> — "
             f"{html.escape(r.detail)}</li>"
-            for r in bad_runs
+            for r in p.bad_runs
         )
         h.append("</ul>")
-    if partial:
+    if p.partial:
         h.append('<ul class="missing">')
-        h.extend(f"<li>{html.escape(d.name)}: {html.escape(d.detail)}</li>" for d in partial)
+        h.extend(f"<li>{html.escape(d.name)}: {html.escape(d.detail)}</li>" for d in p.partial)
         h.append("</ul>")
-    if missing:
+    if p.missing:
         h.append('<p>Expected but not found:</p><ul class="missing">')
-        h.extend(f'<li data-missing="{html.escape(m)}">{html.escape(m)}</li>' for m in missing)
+        h.extend(f'<li data-missing="{html.escape(m)}">{html.escape(m)}</li>' for m in p.missing)
         h.append("</ul>")
-    h.append("</body></html>")
-    atomic_write_text(output_html, "\n".join(h))
-    return output_html
+    return h
 
 
 #: the mark of a page written by :func:`build_index` (what the runner may remove)
