@@ -313,13 +313,16 @@ def verify_store(store, identity: dict | None = None) -> StoreCheck:
     """Check an ensemble store without changing it.
 
     Checks, each failure named in :attr:`StoreCheck.problems`: the group metadata and
-    attrs are readable; ``n``, ``chunk`` and ``members_done`` are integers with
-    ``0 <= members_done <= n``; one checksum per committed chunk; every recorded array
-    has its metadata; every array with dimension ``member`` holds at least
-    ``members_done`` members; every chunk file up to ``members_done`` exists and
-    decodes; the ``member`` coordinate is ``0 .. members_done-1``; each chunk's data
-    agree with the checksum recorded when it was committed. A store written before
-    format 2 (no checksums, :attr:`StoreCheck.legacy`) gets the structural checks.
+    attrs are readable (:func:`_read_attrs`); ``n``, ``chunk`` and ``members_done`` are
+    integers with ``0 <= members_done <= n`` (:func:`_check_counters`); one checksum per
+    committed chunk and the arrays recorded at the first commit (:func:`_check_records`);
+    every recorded array has its metadata and dimensions, every array with dimension
+    ``member`` holds at least ``members_done`` members, the arrays without it agree with
+    their checksum (:func:`_check_arrays`); every chunk file up to ``members_done`` exists
+    and decodes, the ``member`` coordinate is ``0 .. members_done-1``, each chunk's data
+    agree with the checksum recorded when it was committed (:func:`_check_chunks`). A
+    store written before format 2 (no checksums, :attr:`StoreCheck.legacy`) gets the
+    structural checks.
 
     Parameters
     ----------
@@ -340,6 +343,34 @@ def verify_store(store, identity: dict | None = None) -> StoreCheck:
     if not store.is_dir():
         raise FileNotFoundError(f"ensemble store {store} not found (or not a folder)")
     check = StoreCheck(store)
+    attrs = _read_attrs(check)
+    if attrs is None:
+        return check
+    check.attrs = attrs
+    if identity is not None:
+        _check_identity(store, attrs, identity)
+    if not _check_counters(check, attrs):
+        return check
+    done, chunk = check.members_done, attrs["chunk"]
+    check.legacy = "store_format" not in attrs
+    if done == 0:  # nothing committed: the run starts the store afresh
+        return check
+    pieces = math.ceil(done / chunk)
+    digests, expected = _check_records(check, attrs, pieces)
+    member_arrays, static_arrays, names = _check_arrays(check, expected, done)
+    # an array without metadata or reshaped: no chunk of the store is whole
+    all_there = len(member_arrays) + len(static_arrays) == len(names)
+    sound = _check_chunks(check, member_arrays, digests, pieces, all_there)
+    check.sound = 0 if not all_there else (done if sound is None else sound)
+    if not check.legacy and isinstance(digests, list) and len(digests) < pieces:
+        check.sound = min(check.sound, len(digests) * chunk)
+    return check
+
+
+def _read_attrs(check: StoreCheck) -> dict | None:
+    """The group attrs of a zarr store without links; None (a problem recorded, the store
+    not repairable) when it has links or its metadata does not read."""
+    store = check.store
     root = store / "zarr.json"
     if not root.exists():
         raise ValueError(
@@ -350,16 +381,18 @@ def verify_store(store, identity: dict | None = None) -> StoreCheck:
     if links:  # a run would write (and a repair delete) through them
         check.problems += [f"{p} is a symbolic link (to {os.readlink(p)})" for p in links]
         check.repairable = False
-        return check
+        return None
     try:
-        attrs = dict(_open_group(store).attrs)
+        return dict(_open_group(store).attrs)
     except Exception as exc:  # noqa: BLE001 - any unreadable metadata is the same damage
         check.problems.append(f"group metadata {root} is unreadable ({type(exc).__name__}: {exc})")
         check.repairable = False
-        return check
-    check.attrs = attrs
-    if identity is not None:
-        _check_identity(store, attrs, identity)
+        return None
+
+
+def _check_counters(check: StoreCheck, attrs: dict) -> bool:
+    """``n >= 1``, ``chunk >= 1`` and ``0 <= members_done <= n``, all integers; sets
+    :attr:`StoreCheck.members_done`. False when one is wrong (nothing further is checked)."""
     n, chunk, done = attrs.get("n"), attrs.get("chunk"), attrs.get("members_done", 0)
     if not _is_int(n) or n < 1:
         check.problems.append(f"attribute n = {n!r} is not an integer >= 1")
@@ -372,37 +405,48 @@ def verify_store(store, identity: dict | None = None) -> StoreCheck:
     if check.problems:
         check.repairable = _is_int(n) and _is_int(chunk) and n >= 1 and chunk >= 1
         check.members_done = done if _is_int(done) else 0
-        return check
+        return False
     check.members_done = done
-    check.legacy = "store_format" not in attrs
-    if done == 0:  # nothing committed: the run starts the store afresh
-        return check
-    pieces = math.ceil(done / chunk)
+    return True
+
+
+def _check_records(check: StoreCheck, attrs: dict, pieces: int):
+    """What the commits recorded (format 2): a checksum per committed chunk, the arrays
+    and their dimensions, the static checksum. Returns (digests, arrays), either None
+    where there is no usable record (a legacy store: both None)."""
+    if check.legacy:
+        return None, None
+    done, chunk = check.members_done, attrs["chunk"]
     digests = attrs.get("chunk_digests")
-    if not check.legacy:
-        if not isinstance(digests, list) or not all(isinstance(d, str) for d in digests):
-            check.problems.append(f"attribute chunk_digests = {digests!r:.60} is not a list")
-            digests = []
-        elif len(digests) != pieces:
-            check.problems.append(
-                f"members_done = {done} means {pieces} committed chunk(s) of {chunk}, but "
-                f"{len(digests)} chunk checksum(s) are recorded: members_done was changed "
-                "after the commit"
-            )
+    if not isinstance(digests, list) or not all(isinstance(d, str) for d in digests):
+        check.problems.append(f"attribute chunk_digests = {digests!r:.60} is not a list")
+        digests = []
+    elif len(digests) != pieces:
+        check.problems.append(
+            f"members_done = {done} means {pieces} committed chunk(s) of {chunk}, but "
+            f"{len(digests)} chunk checksum(s) are recorded: members_done was changed "
+            "after the commit"
+        )
+    for key in ("arrays", "static_digest"):
+        if key not in attrs:
+            check.problems.append(f"attribute {key} (recorded at the first commit) is missing")
     expected = None
-    if not check.legacy:
-        for key in ("arrays", "static_digest"):
-            if key not in attrs:
-                check.problems.append(f"attribute {key} (recorded at the first commit) is missing")
-        try:
-            expected = json.loads(attrs.get("arrays", "null"))
-        except (TypeError, ValueError):
-            check.problems.append("attribute arrays is not JSON")
-        if expected is not None and not isinstance(expected, dict):
-            check.problems.append("attribute arrays is not a JSON object")
-            expected = None
-    group = _open_group(store)
-    found = dict(_safe_arrays(group))
+    try:
+        expected = json.loads(attrs.get("arrays", "null"))
+    except (TypeError, ValueError):
+        check.problems.append("attribute arrays is not JSON")
+    if expected is not None and not isinstance(expected, dict):
+        check.problems.append("attribute arrays is not a JSON object")
+        expected = None
+    return digests, expected
+
+
+def _check_arrays(check: StoreCheck, expected: dict | None, done: int):
+    """Every array (as recorded, or found with the core ones) opens with its recorded
+    dimensions, holds ``done`` members where it has dimension ``member``, and agrees with
+    the static checksum where it has not. Returns (member arrays, static arrays, names)."""
+    store = check.store
+    found = dict(_safe_arrays(_open_group(store)))
     names = sorted(expected) if expected else sorted(set(found) | set(CORE_ARRAYS))
     member_arrays, static_arrays, short = {}, {}, {}
     for name in names:
@@ -435,19 +479,26 @@ def verify_store(store, identity: dict | None = None) -> StoreCheck:
         except Exception as exc:  # noqa: BLE001 - a chunk that does not decode
             check.problems.append(f"an array without 'member' does not decode ({exc})")
         else:
-            if not check.legacy and attrs.get("static_digest") not in (None, sd):
+            if not check.legacy and check.attrs.get("static_digest") not in (None, sd):
                 check.problems.append(
                     f"arrays {sorted(static_arrays)} differ from their recorded checksum"
                 )
+    return member_arrays, static_arrays, names
+
+
+def _check_chunks(check: StoreCheck, member_arrays: dict, digests, pieces: int, all_there):
+    """Each committed chunk: files present and decoding (:func:`_check_piece`), and (format
+    2, every array there) its data equal to the checksum of its commit. Returns the first
+    member of the first bad chunk (None: all sound)."""
+    done, chunk = check.members_done, check.attrs["chunk"]
+    shortest = min([done, *(arr.shape[_member_axis(arr)] for arr in member_arrays.values())])
     sound = None
-    # an array without metadata or reshaped: no chunk of the store is whole
-    all_there = len(member_arrays) + len(static_arrays) == len(names)
     for k in range(pieces):
         a, b = k * chunk, min((k + 1) * chunk, done)
-        if b > min([done, *(arr.shape[_member_axis(arr)] for arr in member_arrays.values())]):
-            bad = True  # beyond the shortest array: reported above
+        if b > shortest:
+            bad = True  # beyond the shortest array: reported by _check_arrays
         else:
-            bad = _check_piece(check, store, member_arrays, a, b)
+            bad = _check_piece(check, check.store, member_arrays, a, b)
         if not bad and not check.legacy and all_there:
             if k >= len(digests or []):
                 bad = True
@@ -463,10 +514,7 @@ def verify_store(store, identity: dict | None = None) -> StoreCheck:
                     bad = True
         if bad and sound is None:
             sound = a
-    check.sound = 0 if not all_there else (done if sound is None else sound)
-    if not check.legacy and isinstance(digests, list) and len(digests) < pieces:
-        check.sound = min(check.sound, len(digests) * chunk)
-    return check
+    return sound
 
 
 def _safe_arrays(group):
