@@ -603,7 +603,7 @@ def _damaged_message(check: StoreCheck) -> str:
 def _cut_back(store: Path, done: int, digests: list) -> None:
     """Commit marker and checksums to ``done`` first, then arrays cut to that length."""
     group = _open_group(store, mode="r+")
-    group.attrs.update({"members_done": int(done), "chunk_digests": list(digests)})
+    group.update_attributes({"members_done": int(done), "chunk_digests": list(digests)})
     for _, arr in _safe_arrays(group):
         axis = _member_axis(arr)
         if axis is not None and arr.shape[axis] > done:
@@ -622,7 +622,7 @@ def _seal_legacy(store: Path, check: StoreCheck) -> list:
     digests = [
         _piece_digest(member, a, min(a + chunk, done)) for a in range(0, done, chunk)
     ]
-    group.attrs.update(
+    group.update_attributes(
         {
             "store_format": STORE_FORMAT,
             "arrays": json.dumps(
@@ -745,7 +745,7 @@ def _commit(store: Path, ds: xr.Dataset, attrs: dict, digests: list, chunk: int)
         )
         attrs.update(arrays=managed["arrays"], static_digest=update["static_digest"])
     attrs["store_format"] = STORE_FORMAT
-    group.attrs.update(update)
+    group.update_attributes(update)
     return new
 
 
