@@ -94,6 +94,14 @@ def _history(res, prefix: str, names, units: str, value_units: str) -> xr.Datase
     return h
 
 
+def _timed_swarm(fun, bounds, names, **settings):
+    """:func:`aocs_lib.methods.pso.minimize` of ``fun`` over ``bounds`` (parameters
+    ``names``) with the swarm ``settings``; returns the result and the wall time [s]."""
+    t0 = time.perf_counter()
+    res = minimize(fun, bounds, names=names, **settings)
+    return res, time.perf_counter() - t0
+
+
 def _swarm_attrs(prefix: str, res, wall: float, **extra) -> dict:
     """A search's record in the design's attrs: iterations, evaluations, why it stopped,
     ``extra``, wall time [s]; each name prefixed (``ref_nit``, ``gain_nit``, ...)."""
@@ -134,17 +142,15 @@ def reference_motion(
         zero reference), ``ref_*`` PSO history, provenance attrs.
     """
     bounds = [(-scenario.reference_bound_deg, scenario.reference_bound_deg)] * 12
-    t0 = time.perf_counter()
-    res = minimize(
+    res, wall = _timed_swarm(
         lambda x: reference_objective(x, scenario, n_grid, n_orbits),
         bounds,
+        COEFF_NAMES,
         n_particles=n_particles,
         max_iter=max_iter,
         seed=seed,
-        names=COEFF_NAMES,
         progress=progress,
     )
-    wall = time.perf_counter() - t0
     phi_zero = float(reference_objective(np.zeros((1, 12)), scenario, n_grid, n_orbits)[0])
     ds = xr.Dataset(coords={"coeff": list(COEFF_NAMES)})
     ds["coeff"].attrs["long_name"] = "P1 eq. (15) coefficient (a: alpha, b: beta, g: gamma)"
@@ -324,17 +330,15 @@ def gains(
             nominal_scenario(scenario),
         )
     bounds = [tuple(np.log10(scenario.gain_bounds[k])) for k in ("k_omega", "k_d")]
-    t0 = time.perf_counter()
-    res = minimize(
+    res, wall = _timed_swarm(
         fun,
         bounds,
+        GAIN_NAMES,
         n_particles=n_particles,
         max_iter=max_iter,
         seed=seed,
-        names=GAIN_NAMES,
         progress=progress,
     )
-    wall = time.perf_counter() - t0
     kw, kd = (float(v) for v in 10**res.x)
     ds = xr.Dataset()
     ds[f"k_omega_{gain_set}"] = ((), kw, {"units": "N m s", "long_name": names.k_names[0]})
