@@ -165,6 +165,12 @@ def test_gain_search_runs_on_a_tiny_swarm(scn):
     assert "gain_iteration" in ds.dims and "git_revision" in ds.attrs
 
 
+def test_gain_search_names_the_gain_sets_it_knows(scn):
+    expected = r"gain_set = 'fastest'; expected one of \('floquet', 'tuned'\)"
+    with pytest.raises(ValueError, match=expected):
+        d.gains(scn, gain_set="fastest")
+
+
 def test_committed_design_file_has_what_load_scenario_reads(design_ds):
     for v, unit in (("reference_coeffs", "deg"), ("k_omega", "N m s"), ("k_d", "N m")):
         assert v in design_ds and design_ds[v].attrs["units"] == unit
