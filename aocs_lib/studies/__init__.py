@@ -10,8 +10,9 @@ API, :mod:`aocs_lib`, exports the functions):
 - :func:`~aocs_lib.studies.corners.corner_sweep` — every corner of the parameter box;
 - :func:`~aocs_lib.studies.ensembles.ensembles` — Hoeffding/DKW-sized ensembles and
   their statistics;
-- :func:`~aocs_lib.studies.worst_case.worst_case` — the worst point by any optimiser
-  of the search registry (:data:`aocs_lib.methods.search.OPTIMIZERS`);
+- :func:`~aocs_lib.studies.worst_case.worst_case` — the worst point of the box, by P1's
+  restarted swarm or any optimiser of the search registry
+  (:data:`aocs_lib.methods.search.OPTIMIZERS`) under a budget;
 - :mod:`~aocs_lib.studies.search_benchmark` — which optimiser finds it soonest.
 
 None of them knows a paper: :mod:`aocs_lib.papers` sets a paper's tables beside them,
