@@ -3,9 +3,10 @@ files and locks.
 
 Every Dataset the workbench writes goes through :func:`write_netcdf` (netCDF-4 via
 h5netcdf, whose HDF5 backend h5py is pinned in the lock) and carries the attrs of
-:func:`provenance`. Files shipped with the package (scenarios, designs, the papers'
-printed values, the BugSat-1 set) are found by :func:`data_path`, through
-``importlib.resources``, so an installed wheel finds them as a checkout does.
+:func:`provenance`. The data shipped with the workbench (scenarios, designs, the papers'
+printed values, the BugSat-1 set) lives in the checkout's top-level ``data/``, which the
+wheel carries as ``aocs_lib/data`` (``pyproject.toml``); :func:`data_path` finds it in
+either, so an installed wheel finds them as a checkout does.
 
 Every file the workbench produces is written atomically (:func:`atomic_path`,
 :func:`atomic_write_text`): into a temporary file beside the target, flushed to disk,
@@ -59,13 +60,21 @@ __all__ = [
 
 
 def data_path(*parts: str) -> Path:
-    """Path of a file shipped in the package's ``data/`` folder (``importlib.resources``).
+    """Path of a file of the shipped data: ``aocs_lib/data/`` in an installed wheel
+    (``importlib.resources``; the build maps the checkout's ``data/`` there), else the
+    checkout's top-level ``data/`` (an editable install or ``PYTHONPATH``).
 
     ``data_path("scenarios", "drobysheva2025.toml")``. The package is installed as
     plain files (no zip), so the resource is a real path that numpy, h5netcdf and
     skyfield can open.
     """
-    return Path(str(importlib.resources.files("aocs_lib").joinpath("data", *parts)))
+    packaged = Path(str(importlib.resources.files("aocs_lib").joinpath("data")))
+    root = packaged if packaged.is_dir() else _CHECKOUT_DATA
+    return root.joinpath(*parts)
+
+
+#: the checkout's data folder, beside the package (data/README.md)
+_CHECKOUT_DATA = Path(__file__).resolve().parent.parent / "data"
 
 
 @functools.lru_cache(maxsize=1)

@@ -1,7 +1,7 @@
 """aocs_lib.papers.p2: P2's intervals, labels, printed values attached to a reconstruction,
 its table layouts, and which definition of the precession rate P2's table 4 prints.
 
-Authority: the transcription of P2 (``aocs_lib/data/reference_values.json`` ["P2"],
+Authority: the transcription of P2 (``data/reference_values.json`` ["P2"],
 read through ``p2.reference()``)."""
 
 import numpy as np

@@ -53,7 +53,7 @@ __all__ = [
     "worst_values",
 ]
 
-#: the shipped scenario that reproduces P1 (``aocs_lib/data/scenarios/<name>.toml``)
+#: the shipped scenario that reproduces P1 (``data/scenarios/<name>.toml``)
 SCENARIO = "drobysheva2025"
 
 #: P1's two cases, in its order: δρ fixed at its upper bound (6 free), all 7 free

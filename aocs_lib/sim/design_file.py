@@ -52,7 +52,7 @@ def design_remedy(scenario, path=None) -> str:
     if path is not None and _shipped(Path(path)):
         return (
             "it is shipped with the package: restore it (git checkout -- "
-            f"{Path(path).name} in aocs_lib/data/designs/, or reinstall the package)"
+            f"{Path(path).name} in data/designs/, or reinstall the package)"
         )
     src = (scenario.source or scenario.name) if scenario is not None else "SCENARIO"
     opt = f" --variant {scenario.variant}" if scenario is not None and scenario.variant else ""

@@ -800,7 +800,7 @@ def load_scenario(name_or_path="drobysheva2025", *, variant=None, design=None, *
     Parameters
     ----------
     name_or_path : str or Path
-        A shipped scenario's name (``aocs_lib/data/scenarios/<name>.toml``) or a path.
+        A shipped scenario's name (``data/scenarios/<name>.toml``) or a path.
     variant : str, optional
         Name of a ``[variants.<name>]`` table of the file.
     design : path, Dataset or False, optional

@@ -618,7 +618,7 @@ def compare_with_truth(result, truth):
 def write_dataset(directory=None, seed=20220110):
     """Write the synthetic set: JSON page, CSV export, TLE history, truth, file list.
 
-    ``directory`` defaults to the package's ``data/bugsat1`` (the shipped set).
+    ``directory`` defaults to the shipped ``data/bugsat1`` (:func:`aocs_lib.io.data_path`).
     """
     from aocs_lib.io import data_path
     from aocs_lib.telemetry.tle import read_tles
