@@ -20,8 +20,8 @@ made that P1's converged 10 s (from 2 s), the kernel's values (nominal, corners,
 ensembles) were stored again from that change's notebooks, and what they moved by is
 in the values file's "about" (at most 0.043 deg, a corner's psi over a run 4 s shorter);
 the kernel itself is still compared with main 999be83 at 2 s by
-``tests/test_regression_main.py``. ``ensembles.nc``'s ``ecss_mixed`` now covers the whole ensemble (from the
-per-member histograms); the old quantity, from the time-series members, is
+``tests/test_regression_main.py``. ``ensembles.nc``'s ``ecss_mixed`` now covers the whole
+ensemble (from the per-member histograms); the old quantity, from the time-series members, is
 ``ecss_series_mixed`` (:data:`_NEW_NAME`)."""
 
 import hashlib
@@ -129,6 +129,27 @@ def test_committed_notebook_has_no_outputs_and_a_parameters_cell(nb):
     # run from JupyterLab (cwd notebooks/), relative folders still mean the project's
     body = "".join("".join(c["source"]) for c in code)
     assert "output_dirs(results_dir, figures_dir)" in body, "folders not resolved by output_dirs"
+
+
+@pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.stem)
+def test_notebook_uses_the_public_face(nb):
+    # ``import aocs_lib as aw`` and the papers' modules; module paths behind the face move
+    import ast
+
+    import aocs_lib as aw
+
+    for c in json.loads(nb.read_text())["cells"]:
+        if c["cell_type"] != "code":
+            continue
+        src = "\n".join(ln for ln in "".join(c["source"]).split("\n") if not ln.startswith("%"))
+        for node in ast.walk(ast.parse(src)):
+            if isinstance(node, ast.ImportFrom) and node.module.startswith("aocs_lib"):
+                assert node.module == "aocs_lib.papers", (nb.stem, node.module)
+            elif isinstance(node, ast.Import):
+                for a in node.names:
+                    assert not a.name.startswith("aocs_lib") or a.asname == "aw", (nb.stem, a.name)
+            elif isinstance(node, ast.Attribute) and getattr(node.value, "id", None) == "aw":
+                assert node.attr in aw.__all__, (nb.stem, node.attr)
 
 
 @pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.stem)
