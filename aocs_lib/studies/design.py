@@ -19,7 +19,7 @@ Gains
     or, ``gain_set="tuned"``, the nominal psi among the pairs eq. (17) admits.
 
 :func:`design` runs them and returns the design Dataset (the shipped one is
-``aocs_lib/data/designs/drobysheva2025.nc``), which
+``data/designs/drobysheva2025.nc``), which
 :func:`aocs_lib.sim.scenario.load_scenario` reads for ``reference = "design"``.
 Choices P1 leaves open are written down in ``docs/design.md``.
 

@@ -619,8 +619,8 @@ def write_dataset(directory=None, seed=20220110, *, intervals):
     """Write the synthetic set of ``intervals`` (see :func:`generate`): JSON page, CSV
     export, TLE history, truth, file list.
 
-    ``directory`` defaults to the package's ``data/bugsat1`` (the shipped set, made with
-    P2's intervals by ``python -m aocs_lib synthetic``).
+    ``directory`` defaults to the shipped ``data/bugsat1`` (:func:`aocs_lib.io.data_path`;
+    made with P2's intervals by ``python -m aocs_lib synthetic``).
     """
     from aocs_lib.io import data_path
     from aocs_lib.telemetry.tle import read_tles
