@@ -369,7 +369,7 @@ def box_stats(values) -> pd.Series:
 # ---------------------------------------------------------------------- ECSS
 #: long names of the ECSS interpretations' variables
 _ECSS_LONG = {
-    "ensemble": "ensemble interpretation: fraction of members within xi over the whole run",
+    "ensemble": "ensemble interpretation: fraction of members within xi over the psi window",
     "temporal_fraction": "temporal interpretation: fraction of time within xi, per member",
     "temporal_min": "temporal interpretation: time fraction within xi met by all members",
     "temporal_mean": "temporal interpretation: mean over members of the time fraction",
@@ -414,7 +414,8 @@ def ecss_interpretations(angles_deg, xi_deg) -> xr.Dataset:
     Dataset
         Over dimension ``xi`` (kept only if ``xi_deg`` is an array):
 
-        - ``ensemble``: fraction of members whose error stays <= ξ over the whole run,
+        - ``ensemble``: fraction of members whose error stays <= ξ over the ψ window (from
+          ``settle_time_s`` to the end),
           i.e. P(ψ <= ξ) — P1 §7 item 1 ("members that over the whole interval do not
           exceed ξ");
         - ``temporal_fraction`` (member, xi): per member, fraction of the time samples
