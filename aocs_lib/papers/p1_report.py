@@ -19,8 +19,9 @@ from aocs_lib.io import open_netcdf
 from aocs_lib.papers import LaidTable, p1
 from aocs_lib.parameters import INERTIA_ERRORS, MISALIGNMENTS, PARAMETERS
 from aocs_lib.physics.spacecraft import perturbed_inertia
+from aocs_lib.studies.common import run_facts
 
-__all__ = ["NOTES", "REASONS", "report_tables", "sign_match"]
+__all__ = ["NOTES", "REASONS", "report_tables", "run_note", "sign_match"]
 
 #: what a reader should know beside each table (reaches the report)
 NOTES = {
@@ -35,8 +36,8 @@ NOTES = {
     "almost no axis misalignment. The like-for-like column is P1's methods at ±0.0873°; "
     "P1's printed δJ matrix is a misprint either way (its off-diagonals are not those of "
     "its angles).",
-    "P1 table 4": "26 492 members per case (Hoeffding/DKW: ε = p = 0.01), uniform, the same "
-    "draws for both cases. P1's δJ matrices here are those of real ±5° rotations.",
+    "P1 table 4": "Uniform draws, the same for both cases. P1's δJ matrices here are those "
+    "of real ±5° rotations.",
     "P1 table 5": "P1 counts evaluations as particles × iterations; ours include the initial "
     "swarm, particles × (iterations + 1). P1's methods run one swarm, as P1 did; beyond P1 "
     f"runs one search of {p1.profile('paper', 'beyond_p1').worst_case.method} under its budget "
@@ -67,7 +68,7 @@ REASONS: dict[tuple[str, str], str] = {
     ("P1 table 6", "dJ[1,1]"): _MIXED,
     ("P1 table 6", "dJ[1,3]"): _MIXED,
     ("P1 table 6", "J_pert[2,2]"): _MIXED,
-    ("P1 table 4", "dJ22"): "the worst of 26 492 random members: its coordinates that ψ "
+    ("P1 table 4", "dJ22"): "the worst of the random members: its coordinates that ψ "
     "depends on weakly are draws (17 variants, 17 draws between −0.047 and +0.044)",
     ("P1 table 4", "dJ[2,3]"): _MIXED,
     ("P1 table 4", "J_pert[2,2]"): _MIXED,
@@ -169,6 +170,28 @@ def _worst_table(label, caption, runs, printed, fid_prefix, fid_sel, fid) -> Lai
     return pd.DataFrame(frame).set_index("")
 
 
+def run_note(dss: dict) -> str:
+    """What the runs of a table were, read from their Datasets (never typed): each run's
+    orbits and members or simulations (:func:`~aocs_lib.studies.common.run_facts`), and
+    the members Hoeffding/DKW asks for the ensemble's ε and p."""
+    parts, hoeffding = [], set()
+    for key, ds in dss.items():
+        if ds is None:
+            continue
+        facts = run_facts(ds)
+        if facts:
+            parts.append(f"{p1.VARIANT_LABELS[key]}: {facts}")
+        if "n_hoeffding" in ds.attrs:
+            a = ds.attrs
+            eps, p = float(a.get("eps", "nan")), float(a.get("p", "nan"))
+            hoeffding.add((int(a["n_hoeffding"]), eps, p))
+    out = "; ".join(parts) + "." if parts else ""
+    for n, eps, p in sorted(hoeffding):
+        n_text = f"{n:,}".replace(",", " ")
+        out += f" Hoeffding/DKW asks {n_text} members for ε = {eps:g}, p = {p:g}."
+    return out.strip()
+
+
 def sign_match(ours: dict, printed: dict) -> str:
     """ "yes", or the parameters whose sign differs from P1's: does our worst point sit at
     P1's corner (δρ above or below 1, each angle and moment error above or below 0)?"""
@@ -232,7 +255,7 @@ def report_tables(results_dir) -> list[LaidTable]:
         tables.append(
             LaidTable(
                 "P1 table 3",
-                "the worst corner of the box (2⁷ = 128 corners)",
+                f"the worst corner of the box ({corners['p1_methods'].sizes['corner']} corners)",
                 t3,
                 NOTES["P1 table 3"],
                 ("corners.nc", "corners-beyond_p1.nc"),
@@ -272,8 +295,9 @@ def report_tables(results_dir) -> list[LaidTable]:
                 fid,
             )
         frame = pd.concat(_titled(parts), axis=1, names=["case", ""])
+        note = " ".join(filter(None, (run_note(dss), NOTES[label])))
         tables.append(
-            LaidTable(label, what, frame, NOTES[label], (f"{stem}.nc", f"{stem}-beyond_p1.nc"))
+            LaidTable(label, what, frame, note, (f"{stem}.nc", f"{stem}-beyond_p1.nc"))
         )
         if label == "P1 table 4":
             t5 = _table5(results_dir)

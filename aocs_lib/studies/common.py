@@ -1,9 +1,10 @@
 """Small pieces every study shares: the space and the provenance as attrs, the ψ of
-converged members, the step error of the ψ a study reports, and stacking the Datasets
-of several cases."""
+converged members, the step error of the ψ a study reports, stacking the Datasets
+of several cases, and what a study's Dataset says of its runs (orbits, how many)."""
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 
 import numpy as np
@@ -19,6 +20,8 @@ __all__ = [
     "STEP_ATTRS",
     "combine_cases",
     "psi_or_nan",
+    "run_facts",
+    "run_orbits",
     "space_attrs",
     "step_check",
     "study_provenance",
@@ -100,3 +103,48 @@ def step_check(scenario, params, *, what: str, dim: str = "checked") -> xr.Datas
     chk.attrs = {k: chk.attrs[k] for k in STEP_ATTRS}
     return chk
 
+
+
+def run_orbits(attrs) -> float | None:
+    """The run length [orbital periods] a study's Dataset records: the ``duration_orbits``
+    of its ``scenario`` attr (None when it has none)."""
+    try:
+        value = json.loads(attrs["scenario"])["duration_orbits"]
+    except (KeyError, TypeError, ValueError):
+        return None
+    return float(value) if isinstance(value, int | float) else None
+
+
+def _count(values) -> str:
+    """``"256"``, ``"26 492"``, ``"912 or 945"``: the distinct counts, thin-spaced."""
+    n = sorted({int(v) for v in np.ravel(values)})
+    return " or ".join(f"{v:,}".replace(",", " ") for v in n)
+
+
+def run_facts(ds: xr.Dataset) -> str:
+    """What the runs of a study's Dataset were, from the Dataset alone (never typed): the
+    run length (:func:`run_orbits`) and how many runs -- the simulations of a search or
+    a benchmark, the corners of a sweep, the members of an ensemble -- e.g.
+    ``"1 orbit per run, 256 members per case"``; ``""`` when it records neither."""
+    out = []
+    orbits = run_orbits(ds.attrs)
+    if orbits is not None:
+        out.append(f"{orbits:.4g} orbit{'' if orbits == 1 else 's'} per run")
+    if {"optimizer", "seed"} <= set(ds.dims):
+        most = ds["n_simulations"].max().values if "n_simulations" in ds else ds.sizes.get(
+            "simulation", 0
+        )
+        out.append(
+            f"{ds.sizes['optimizer']} optimisers × {ds.sizes['seed']} seeds, up to "
+            f"{_count(most)} simulations each"
+        )
+    elif "n_evaluations" in ds:
+        out.append(f"{_count(ds['n_evaluations'].values)} simulations per case")
+    elif "simulation" in ds.dims:
+        n = ds["n_simulations"].values if "n_simulations" in ds else ds.sizes["simulation"]
+        out.append(f"{_count(n)} simulations per case")
+    elif "corner" in ds.dims:
+        out.append(f"{_count(ds.sizes['corner'])} corners per case")
+    elif "n_members" in ds:
+        out.append(f"{_count(ds['n_members'].values)} members per case")
+    return ", ".join(out)
