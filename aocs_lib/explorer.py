@@ -163,12 +163,15 @@ class Explorer:
 
     def save_png(self, path, dpi: int = 110, caption: str = "") -> None:
         """Write the current figure (for a static report); ``caption`` goes beside it as
-        ``<stem>.caption.txt``, which the report shows under the picture."""
+        ``<stem>.caption.txt``, which the report shows under the picture, with the run it
+        shows (one run, its orbits, its ψ) -- the explorer's run length is its own."""
         path = Path(path)
         with atomic_path(path) as tmp:
             self._fig.savefig(tmp, dpi=dpi, format="png")
         if caption:
-            atomic_write_text(path.with_suffix(".caption.txt"), caption.strip() + "\n")
+            orbits = self.scenario().duration_orbits
+            run = f"one run of {orbits:g} orbit{'' if orbits == 1 else 's'}, ψ = {self.psi:.4g}°"
+            atomic_write_text(path.with_suffix(".caption.txt"), f"{caption.strip()} ({run})\n")
 
 
 def explorer(scenario: Scenario | str | None = None, orbits: float = 1.0, update: bool = True):

@@ -110,9 +110,10 @@ def fake_run(tmp_path):
             {
                 "status": "ok",
                 "wall_s": 12.5,
-                "profile": "quick",
+                "profile": "paper",
                 "finished": "2025-01-01T00:00:00+00:00",
                 "parameters": {},
+                "figures": ["P1_fig7_drho1.25.png"],
             }
         )
     )
@@ -156,6 +157,7 @@ def fake_run(tmp_path):
         scenario_digest="d1g35t",
         seed=7,
         created="2025-01-01T00:00:00+00:00",
+        scenario=json.dumps({"name": "x", "duration_orbits": 2.0}),
     )
     ds.to_netcdf(res / "nominal.nc", engine="h5netcdf")
     return rep, res, nbs
@@ -244,3 +246,170 @@ def test_dataset_of_a_failed_notebook_is_partial_and_its_values_not_reported(fak
     assert "table1_ours [altitude_km]" not in page
     # table 1 is the scenario, read from the scenario file: no notebook can spoil it
     assert 'data-missing="P1 table 1"' not in page
+
+
+def _set_profile(rep, profile):
+    rec = rep / "01_nominal.run.json"
+    rec.write_text(json.dumps({**json.loads(rec.read_text()), "profile": profile}))
+
+
+def test_quick_report_says_it_is_not_comparable_and_leaves_out_the_differences(fake_run):
+    rep, res, nbs = fake_run
+    page = build_index(rep, res, rep / "index.html", notebooks_dir=nbs).read_text()
+    # at the paper profile: no banner, the differences shown
+    assert 'id="not-comparable"' not in page
+    assert "-3.05 %" in page and "+6.25 %" in page and "relative difference" in page
+    _set_profile(rep, "quick")
+    page = build_index(rep, res, rep / "index.html", notebooks_dir=nbs).read_text()
+    banner = page.split('id="not-comparable">')[1].split("</p>")[0]
+    assert "Not comparable with the papers" in banner and "quick profile" in banner
+    # the differences from the papers are left out: the notebook's table and the Dataset's
+    assert "-3.05 %" not in page and "rel_diff" not in page and "abs_diff" not in page
+    assert "+6.25 %" not in page and "relative difference" not in page
+    # ours and the paper's values stay
+    assert ">40<" in page and ">41.26<" in page
+
+
+def test_figure_caption_states_the_runs_of_its_dataset(fake_run):
+    rep, res, nbs = fake_run
+    page = build_index(rep, res, rep / "index.html", notebooks_dir=nbs).read_text()
+    fig = page.split('src="./figures/P1_fig7_drho1.25.png"')[1].split("</figure>")[0]
+    assert "histogram of psi (2 orbits per run)" in fig
+    # a figure the run record does not list gets no claim
+    other = page.split('src="./figures/explorer.png"')[1].split("</figure>")[0]
+    assert "orbit" not in other
+
+
+def test_laid_table_leaves_out_differences_and_verdicts_when_not_comparable():
+    from aocs_lib.papers import LaidTable
+    from aocs_lib.report.index import laid_table_html
+
+    frame = pd.DataFrame(
+        {"P1": [41.26], "ours, P1 methods": [40.0], "P1 methods − P1": [-1.26],
+         "verdict": ["outside: a reason"]},
+        index=pd.Index(["Ψ [deg]"], name=""),
+    )
+    t = LaidTable("P1 table 3", "worst corner", frame)
+    full, quick = laid_table_html(t), laid_table_html(t, compare=False)
+    assert "P1 methods − P1" in full and "a reason" in full
+    assert "P1 methods − P1" not in quick and "verdict" not in quick and "a reason" not in quick
+    assert "41.26" in quick and ">40<" in quick
+
+
+def _ensembles_of_p1(n: int) -> xr.Dataset:
+    """A stand-in ensembles.nc of P1's scenario: its worst members and ``n`` per case."""
+    from aocs_lib.papers import p1
+    from aocs_lib.parameters import INERTIA_ERRORS, MISALIGNMENTS
+
+    c = len(p1.CASES)
+    ds = xr.Dataset(coords={"case": list(p1.CASES)})
+    ds["worst_member"] = ("case", np.zeros(c, int))
+    for k in ("worst_psi", "worst_drho", *(f"worst_{m}" for m in MISALIGNMENTS + INERTIA_ERRORS)):
+        ds[k] = ("case", np.ones(c))
+    for k in ("worst_dJ", "worst_J_pert"):
+        ds[k] = (("case", "axis", "axis_2"), np.ones((c, 3, 3)))
+    ds["n_members"] = ("case", np.full(c, n))
+    ds["n_diverged"] = ("case", np.zeros(c, int))
+    ds.attrs.update(
+        n_hoeffding=26492, eps=0.01, p=0.01,
+        scenario=json.dumps({"name": "drobysheva2025", "duration_orbits": 0.5}),
+    )
+    return ds
+
+
+def test_p1_table_4_note_states_the_members_and_orbits_of_the_run(tmp_path):
+    from aocs_lib.papers import p1_report
+
+    _ensembles_of_p1(256).to_netcdf(tmp_path / "ensembles.nc", engine="h5netcdf")
+    (t4,) = [t for t in p1_report.report_tables(tmp_path) if t.label == "P1 table 4"]
+    assert "ours, P1 methods: 0.5 orbits per run, 256 members per case" in t4.note
+    assert "Hoeffding/DKW asks 26 492 members for ε = 0.01, p = 0.01" in t4.note
+    assert "26 492 members per case" not in t4.note
+    assert not any("26 492" in r for r in p1_report.REASONS.values())
+
+
+def _own_study(res):
+    """Stand-in worst_case.nc, ensembles.nc and corners.nc of a scenario of one's own."""
+    space = json.dumps({"names": ["dJ11", "drho"], "bounds": [[-0.03, 0.03], [0.5, 2.0]]})
+    scn = json.dumps({"name": "mysat", "duration_orbits": 1.5})
+    par = ["dJ11", "drho"]
+    wc = xr.Dataset(
+        {
+            "psi_worst": ("case", [38.61222]),
+            "x_worst": (("case", "parameter"), [[-0.03, 1.2345678]]),
+            "lower": (("case", "parameter"), [[-0.03, 0.5]]),
+            "upper": (("case", "parameter"), [[0.03, 2.0]]),
+            "at_bound": (("case", "parameter"), [[-1, 0]]),
+            "n_at_bound": ("case", [1]),
+            "location": ("case", ["edge"]),
+            "bound_tol": ("case", [0.01]),
+            "parameter_units": (("case", "parameter"), [["1", "1"]]),
+            "method": ("case", ["cmaes_edges"]),
+            "n_simulations": ("case", [300]),
+        },
+        coords={"case": ["all"], "parameter": par},
+        attrs={"space": space, "scenario": scn},
+    )
+    edges = np.arange(1.0, 41.0)
+    cdf = np.clip((edges - 5.0) / 30.0, 0.0, 1.0)
+    ens = xr.Dataset(
+        {
+            "bin_hi": ("bin", edges),
+            "ecdf": (("case", "bin"), [cdf]),
+            "n_members": ("case", [256]),
+            "n_diverged": ("case", [0]),
+            "psi_min": ("case", [3.248074]),
+            "psi_q1": ("case", [13.13397]),
+            "psi_median": ("case", [18.47009]),
+            "psi_q3": ("case", [24.05928]),
+            "psi_max": ("case", [32.81995]),
+            "psi_mean": ("case", [18.62702]),
+        },
+        coords={"case": ["all"], "bin": edges - 1.0, "xi": [10.0, 20.0, 50.0]},
+        attrs={"space_all": space, "scenario": scn},
+    )
+    corners = xr.Dataset(
+        {"psi": (("case", "corner"), [[30.0, 38.61, 12.0, 20.0]]),
+         "status": (("case", "corner"), [[0, 0, 0, 0]])},
+        coords={"case": ["box"]},
+        attrs={"space": space, "scenario": scn},
+    )
+    for name, d in (("worst_case.nc", wc), ("ensembles.nc", ens), ("corners.nc", corners)):
+        d.to_netcdf(res / name, engine="h5netcdf")
+
+
+def test_own_mission_report_answers_the_engineer_first(tmp_path):
+    from aocs_lib.methods.sampling import dkw_epsilon
+
+    rep, res = tmp_path / "reports", tmp_path / "results"
+    rep.mkdir()
+    res.mkdir()
+    _own_study(res)
+    page = build_index(rep, res, rep / "index.html", notebooks_dir=[], expected=()).read_text()
+    # the first section, before the notebooks
+    assert page.index('id="mission"') < page.index('id="notebooks"')
+    sec = page.split('id="mission"')[1].split('id="notebooks"')[0]
+    # the worst combination: values to 4 significant figures, units in the header, bounds
+    assert "<th>parameter [unit]</th>" in sec and "δρ [1]" in sec
+    assert "<td>1.235</td>" in sec and "at the lower bound" in sec and "inside" in sec
+    assert "38.61 deg" in sec and "edge" in sec
+    # P(psi <= xi) with its DKW band, at the run's xi
+    eps = dkw_epsilon(256, 0.01)
+    assert "<th>P(ψ ≤ ξ) [1]</th>" in sec and f"±{eps:.4g}" in sec
+    row20 = sec.split("<td>20</td>")[1].split("</tr>")[0]
+    f = 0.5  # (20 - 5) / 30 at the edge 20
+    assert f"<td>{f:.4g}</td><td>{f - eps:.4g}</td><td>{f + eps:.4g}</td>" in row20
+    assert "<td>50</td><td>1</td>" in sec  # beyond the last edge
+    # percentiles of psi
+    assert "50 % (median) of ψ [deg]" in sec and "<td>18.47</td>" in sec
+    # the statement of notebook 04, with the corners and the ensemble of the same space
+    st = sec.split('class="statement"')[1].split("</blockquote>")[0]
+    assert "Worst case found: psi = 38.61 deg by cmaes_edges in 300 simulations" in st
+    assert "Largest psi over the 4 corners: 38.61 deg" in st
+    assert "Ensemble of 256 independent uniform draws" in st
+    assert "1.5 orbits" in sec
+    # without a search or an ensemble there is no answer to give
+    for name in ("worst_case.nc", "ensembles.nc"):
+        (res / name).rename(tmp_path / name)
+    page = build_index(rep, res, rep / "index.html", notebooks_dir=[], expected=()).read_text()
+    assert 'id="mission"' not in page

@@ -42,6 +42,15 @@ def test_study_of_the_3u_example_at_quick_profile(tmp_path):
     assert "Complete" in page and "cubesat3u" in page
     assert "no paper columns" in page and not re.search(r"P[12] (table|fig\.) \d", page)
     assert "worst psi found" in page and "psi of the unperturbed spacecraft" in page
+    # the first section answers the engineer: worst combination, P(psi <= xi), statement
+    assert page.index('id="mission"') < page.index('id="notebooks"')
+    answer = page.split('id="mission"')[1].split('id="notebooks"')[0]
+    for text in ("δρ [1]", "at the upper bound", "P(ψ ≤ ξ) [1]", "DKW lower [1]",
+                 "50 % (median) of ψ [deg]", 'class="statement"', "Worst case found: psi ="):
+        assert text in answer, text
+    # no paper to compare with: no banner saying so; each study figure states its runs
+    assert 'id="not-comparable"' not in page
+    assert "1 orbit per run, 256 members per case" in page
     for img in re.findall(r'src="([^"]+\.png)"', page):
         assert (rep / img).is_file(), img
 

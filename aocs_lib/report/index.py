@@ -41,6 +41,7 @@ import pandas as pd
 
 from aocs_lib.io import atomic_write_text, open_netcdf
 from aocs_lib.papers import p1, p2
+from aocs_lib.studies.common import run_facts as _run_facts
 
 __all__ = [
     "EXPECTED",
@@ -359,6 +360,42 @@ def safe_fragment(fragment: str) -> str | None:
     return checker.bad
 
 
+_ROW_RE = re.compile(r"<tr\b[^>]*>.*?</tr>", re.S)
+_CELL_RE = re.compile(r"<(t[hd])\b[^>]*>.*?</\1>", re.S)
+#: the columns of :func:`aocs_lib.papers.compare_with_paper` that measure ours against
+#: the paper's print
+_DIFF_COLUMNS = ("abs_diff", "rel_diff")
+
+
+def without_comparison(fragment: str) -> str:
+    """A :class:`PaperTable` fragment without its difference columns (``abs_diff``,
+    ``rel_diff``, "… − P1", "verdict"): what a run at a profile that is not the paper's
+    shows. Rows are pandas' ``to_html`` rows, one cell per column (no ``colspan``); a
+    fragment whose header names none of them is returned as it is."""
+    head = _ROW_RE.search(fragment)
+    if head is None:
+        return fragment
+    names = [html.unescape(re.sub(r"<[^>]+>", "", c.group(0))).strip()
+             for c in _CELL_RE.finditer(head.group(0))]
+    drop = {i for i, n in enumerate(names) if n in _DIFF_COLUMNS or _is_comparison(n)}
+    if not drop or "colspan" in fragment:
+        return fragment
+
+    def row(m: re.Match) -> str:
+        cells = list(_CELL_RE.finditer(m.group(0)))
+        if len(cells) != len(names):
+            return m.group(0)
+        text, out, pos = m.group(0), [], 0
+        for i, c in enumerate(cells):
+            out.append(text[pos : c.start()])
+            if i not in drop:
+                out.append(c.group(0))
+            pos = c.end()
+        return "".join(out) + text[pos:]
+
+    return _ROW_RE.sub(row, fragment)
+
+
 def _error_cell(nb: dict) -> str:
     for i, cell in enumerate(nb.get("cells", [])):
         for out in cell.get("outputs", []) or []:
@@ -431,6 +468,7 @@ class DatasetInfo:
     complete: bool = True
     detail: str = ""
     headlines: list = field(default_factory=list)  # Headline rows
+    runs: str = ""  # its runs' orbits and members (aocs_lib.studies.common.run_facts)
 
 
 #: the results a reader looks for first, where a Dataset has them
@@ -576,7 +614,8 @@ def _dataset_info(path: Path) -> DatasetInfo:
                 )
         heads = headline_rows(ds) if path.suffix == ".nc" else []
         return DatasetInfo(
-            path.name, dict(ds.attrs), dict(ds.sizes), variables, comps, complete, detail, heads
+            path.name, dict(ds.attrs), dict(ds.sizes), variables, comps, complete, detail, heads,
+            _run_facts(ds) if path.suffix == ".nc" else "",
         )
 
 
@@ -602,6 +641,7 @@ td,th{border:1px solid #ccc;padding:.2em .5em;text-align:right}
 th{background:#f2f2f2} td:first-child,th:first-child{text-align:left}
 .banner{padding:.6em 1em;border-radius:4px;font-weight:bold}
 .ok{background:#e3f4e3;color:#185c18} .bad{background:#fde2e2;color:#8a1010}
+.warn{background:#fff3cd;color:#664d03;border:2px solid #e0b000} .neutral{background:#eee}
 .status-failed,.status-incomplete,.status-notrun{color:#8a1010;font-weight:bold}
 .status-ok{color:#185c18}
 figure{margin:1em 0} figcaption{margin:.3em 0} .note{font-size:85%;color:#555}
@@ -653,11 +693,23 @@ def _merge_spread(frame: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
-def laid_table_html(table) -> str:
+def _is_comparison(column) -> bool:
+    """A column that measures ours against a paper's print: a difference ("P1 methods −
+    P1", "ours − P2") or a verdict."""
+    name = str(column[-1] if isinstance(column, tuple) else column)
+    return name == "verdict" or bool(re.search(r"− P[12]$", name))
+
+
+def laid_table_html(table, compare: bool = True) -> str:
     """A paper's table as the paper prints it (:class:`aocs_lib.papers.LaidTable`): its rows,
     its columns (cases side by side), ours beside the paper's, the signed difference in the
-    row's unit, the spread over the paper's open inputs and a verdict."""
+    row's unit, the spread over the paper's open inputs and a verdict.
+
+    ``compare`` False (a run at a profile that is not the paper's): the differences and
+    verdicts are left out, since such numbers are not comparable with the paper's."""
     frame = _merge_spread(table.frame)
+    if not compare:
+        frame = frame.loc[:, [not _is_comparison(c) for c in frame.columns]]
     multi = isinstance(frame.columns, pd.MultiIndex)
     out = [
         f'<figure class="paper-table" data-paper-label="{html.escape(table.label)}">'
@@ -697,12 +749,14 @@ def laid_table_html(table) -> str:
     return "".join(out)
 
 
-def _comparison_html(label, rows) -> str:
+def _comparison_html(label, rows, compare: bool = True) -> str:
+    """Values a Dataset carries with the paper's (``paper_label``/``paper_value``); the
+    relative difference only where ``compare`` (the paper's profile)."""
     out = [
         f'<figure class="paper-table" data-paper-label="{html.escape(label)}">'
         f"<figcaption><b>{html.escape(label)}</b> — values carried in the Datasets"
         "</figcaption><table><tr><th>Dataset</th><th>variable</th><th>ours</th>"
-        "<th>paper</th><th>relative difference</th></tr>"
+        "<th>paper</th>" + ("<th>relative difference</th>" if compare else "") + "</tr>"
     ]
     for ds_name, var, names, ours, paper in rows:
         for i, p in enumerate(paper):
@@ -715,7 +769,9 @@ def _comparison_html(label, rows) -> str:
             name = f"{var} [{row}]" if row else var
             out.append(
                 f"<tr><td>{html.escape(ds_name)}</td><td>{html.escape(name)}</td>"
-                f"<td>{_fmt(o)}</td><td>{_fmt(p)}</td><td>{_pct(rel)}</td></tr>"
+                f"<td>{_fmt(o)}</td><td>{_fmt(p)}</td>"
+                + (f"<td>{_pct(rel)}</td>" if compare else "")
+                + "</tr>"
             )
     out.append("</table></figure>")
     return "".join(out)
@@ -743,10 +799,23 @@ class _Products:
     missing: list  # expected labels not found
     bad_runs: list  # runs whose status is not "ok"
     partial: list  # Datasets partial or unreadable
+    facts: dict = field(default_factory=dict)  # PNG -> its run's orbits and members
 
     @property
     def complete(self) -> bool:
         return not (self.missing or self.bad_runs or self.partial)
+
+    @property
+    def profiles(self) -> list[str]:
+        """The profiles the notebooks ran at, from their run records."""
+        return sorted({str(r.record["profile"]) for r in self.runs if r.record.get("profile")})
+
+    @property
+    def paper_scale(self) -> bool:
+        """Did every notebook with a run record run at the papers' profile ("paper")? Only
+        then are the numbers comparable with the papers' (a page of records without a
+        profile is taken as written)."""
+        return set(self.profiles) <= {"paper"}
 
 
 def _gather(reports_dir: Path, results_dir: Path, notebooks_dir, expected) -> _Products:
@@ -790,6 +859,14 @@ def _gather(reports_dir: Path, results_dir: Path, notebooks_dir, expected) -> _P
         lab = figure_label(png)
         (figures.setdefault(lab, []) if lab else other).append(png)
 
+    # the runs each figure shows, from the Datasets of the notebook that wrote it
+    facts = {}
+    for run in runs:
+        names = [str(f) for f in run.record.get("figures", [])]
+        for name in names:
+            text = _figure_runs(name, names, PRODUCTS.get(run.name, ""), datasets)
+            if text:
+                facts[fig_dir / name] = text
     # a figure needs its picture; a table may come as HTML, Dataset attrs or a picture
     found = set(tables) | {lab for lab in ds_comps if "table" in lab} | set(figures) | set(laid)
     return _Products(
@@ -805,7 +882,33 @@ def _gather(reports_dir: Path, results_dir: Path, notebooks_dir, expected) -> _P
         missing=[lab for lab in expected if lab not in found],
         bad_runs=[r for r in runs if r.status != "ok"],
         partial=[d for d in datasets if not d.complete],
+        facts=facts,
     )
+
+
+def _figure_runs(figure: str, figures, product: str, datasets) -> str:
+    """The runs ``figure`` shows: those of the Dataset its notebook wrote (``product``,
+    e.g. ``corners.nc``), or of a variant's (``corners-beyond_p1.nc``) for a figure whose
+    name ends with the variant (``…_beyond_p1.png``); a figure with such a twin among
+    the notebook's ``figures`` is the first Dataset's, one without states every
+    variant's runs where they differ."""
+    if not product:
+        return ""
+    stem = product.removesuffix(".nc")
+    mine = [
+        d for d in datasets
+        if d.complete and d.runs and (d.name == product or d.name.startswith(stem + "-"))
+    ]
+    variants = {d.name.removesuffix(".nc")[len(stem) + 1 :]: d for d in mine if d.name != product}
+    name = Path(figure).stem
+    stems = {Path(f).stem for f in figures}
+    chosen = [d for v, d in variants.items() if name.endswith(v)]
+    if not chosen and any(f"{name}{sep}{v}" in stems for v in variants for sep in "_-"):
+        chosen = [d for d in mine if d.name == product]
+    chosen = chosen or mine
+    if len({d.runs for d in chosen}) == 1:
+        return chosen[0].runs
+    return "; ".join(f"{d.attrs.get('run', d.name)}: {d.runs}" for d in chosen)
 
 
 def build_index(
@@ -855,9 +958,13 @@ def build_index(
     p = _gather(reports_dir, results_dir, notebooks_dir, expected)
     t_labels = _labels("table", expected, p.tables, p.ds_comps, p.laid)
     f_labels = _labels("fig", expected, p.figures, p.ds_comps)
+    from aocs_lib.report.mission import mission_section
+
+    mission = [] if expected else mission_section(results_dir)
     page = [
         *_heading(title, p, reports_dir, results_dir, bool(expected)),
-        _contents(t_labels, f_labels, bool(p.other)),
+        _contents(t_labels, f_labels, bool(p.other), bool(mission)),
+        *mission,
         *_notebooks_section(p, base),
         *_results_section(p),
         *_tables_section(p, t_labels, base, expected),
@@ -879,7 +986,7 @@ def _heading(title, p: _Products, reports_dir: Path, results_dir: Path, papers: 
         f"<style>{_CSS}</style></head><body>",
         f"<h1>{html.escape(title or 'aocs-workbench report')}</h1>",
     ]
-    profiles = sorted({str(r.record.get("profile")) for r in p.runs if r.record.get("profile")})
+    profiles = p.profiles
     now = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
     h.append(
         f"<p>Built {now} from <code>{html.escape(str(reports_dir))}</code> and "
@@ -893,10 +1000,19 @@ def _heading(title, p: _Products, reports_dir: Path, results_dir: Path, papers: 
             "the Results section lists our tables.</p>"
         )
     )
+    if papers and not p.paper_scale:
+        h.append(
+            '<p class="banner warn" id="not-comparable">Not comparable with the papers: '
+            f"these notebooks ran at the {html.escape(', '.join(profiles))} profile "
+            "(fewer members, shorter runs, smaller searches than the papers'), so their "
+            "numbers are not those of a reproduction; the differences from the papers' "
+            "values and the verdicts are left out. Run the paper profile "
+            "(<code>make reproduce</code>) to compare.</p>"
+        )
     if p.complete:
         h.append(
-            '<p class="banner ok">Complete: every notebook ran and every expected '
-            "table and figure is present.</p>"
+            f'<p class="banner {"ok" if p.paper_scale else "neutral"}">Complete: every '
+            "notebook ran and every expected table and figure is present.</p>"
         )
     else:
         parts = []
@@ -993,17 +1109,18 @@ def _tables_section(p: _Products, t_labels, base: Path, expected) -> list:
                 f"it holds {html.escape(why)}, markup a workbench table does not have</p>"
             )
         if lab in p.laid:  # laid out as the paper prints it, from the Datasets
-            h.append(laid_table_html(p.laid[lab]))
+            h.append(laid_table_html(p.laid[lab], compare=p.paper_scale))
             sources = sorted({nb for nb, _ in p.tables.get(lab, [])})
             if sources:
                 h.append(f'<p class="note">also shown in {html.escape(", ".join(sources))}</p>')
         else:
             for nb_name, frag in p.tables.get(lab, []):
+                frag = frag if p.paper_scale else without_comparison(frag)
                 h.append(f'<p class="note">from {html.escape(nb_name)}</p>{frag}')
             if lab in p.ds_comps:
-                h.append(_comparison_html(lab, p.ds_comps[lab]))
+                h.append(_comparison_html(lab, p.ds_comps[lab], compare=p.paper_scale))
         for png in p.figures.get(lab, []):
-            h.append(_figure_html(png, base, lab))
+            h.append(_figure_html(png, base, lab, p.facts.get(png)))
         h.append("</section>")
     return h
 
@@ -1019,9 +1136,9 @@ def _figures_section(p: _Products, f_labels, base: Path, expected) -> list:
         if lab not in p.figures:
             h.append('<p class="status-notrun">missing</p>')
         for png in p.figures.get(lab, []):
-            h.append(_figure_html(png, base, lab))
+            h.append(_figure_html(png, base, lab, p.facts.get(png)))
         if lab in p.ds_comps:
-            h.append(_comparison_html(lab, p.ds_comps[lab]))
+            h.append(_comparison_html(lab, p.ds_comps[lab], compare=p.paper_scale))
         h.append("</section>")
     if expected:
         h.append('<p class="note" id="not-reproduced">Not reproduced: ')
@@ -1033,7 +1150,7 @@ def _figures_section(p: _Products, f_labels, base: Path, expected) -> list:
         )
     if p.other:
         h.append('<h3 id="other-figures">Other figures</h3>')
-        h.extend(_figure_html(png, base, None) for png in p.other)
+        h.extend(_figure_html(png, base, None, p.facts.get(png)) for png in p.other)
     return h
 
 
@@ -1107,7 +1224,7 @@ def is_workbench_index(path) -> bool:
     return GENERATOR in head[:400] or (head.startswith("<!DOCTYPE html>") and legacy in head)
 
 
-def _contents(t_labels, f_labels, other: bool) -> str:
+def _contents(t_labels, f_labels, other: bool, mission: bool = False) -> str:
     """The contents: every section, and every table and figure, one link each."""
 
     def items(labels):
@@ -1117,7 +1234,8 @@ def _contents(t_labels, f_labels, other: bool) -> str:
 
     return (
         '<nav class="contents" aria-label="contents"><b>Contents</b><ol>'
-        '<li><a href="#notebooks">Notebooks and provenance</a></li>'
+        + ('<li><a href="#mission">The answer</a></li>' if mission else "")
+        + '<li><a href="#notebooks">Notebooks and provenance</a></li>'
         '<li><a href="#results">Results</a></li>'
         f'<li><a href="#tables">Tables</a><ol class="labels">{items(t_labels)}</ol></li>'
         f'<li><a href="#figures">Figures</a><ol class="labels">{items(f_labels)}'
@@ -1128,9 +1246,13 @@ def _contents(t_labels, f_labels, other: bool) -> str:
     )
 
 
-def _figure_html(png: Path, base: Path, label: str | None) -> str:
+def _figure_html(png: Path, base: Path, label: str | None, runs: str | None = None) -> str:
+    """A figure with its caption (``<stem>.caption.txt``) and, where known, the runs it
+    shows (``runs``: orbits and members, :func:`run_facts`)."""
     cap_file = png.parent / f"{png.stem}.caption.txt"
     cap = cap_file.read_text().strip() if cap_file.exists() else ""
+    if runs:
+        cap = f"{cap or png.name} ({runs})"
     svg = png.with_suffix(".svg")
     links = f' (<a href="{html.escape(_rel(svg, base))}">SVG</a>)' if svg.exists() else ""
     head = f"<b>{html.escape(label)}</b> — " if label else ""

@@ -121,6 +121,14 @@ def _check_kernel(kernel: str) -> None:
         )
 
 
+def _pictures(folder) -> dict[str, int]:
+    """The PNGs under ``folder`` (paths relative to it) with their modification times."""
+    folder = Path(folder)
+    return {
+        p.relative_to(folder).as_posix(): p.stat().st_mtime_ns for p in folder.rglob("*.png")
+    }
+
+
 def _remove_our_index(folder: Path) -> None:
     """An older index must not keep saying "complete" -- if it is ours to remove."""
     from aocs_lib.report.index import is_workbench_index
@@ -186,6 +194,7 @@ def run_notebook(notebook, output, *, profile="paper", parameters=None, kernel="
     _folder(params["results_dir"], f"results_dir {params['results_dir']}")
     _folder(params["figures_dir"], f"figures_dir {params['figures_dir']}")
     tmp = partial_dir / f"{os.getpid()}-{secrets.token_hex(3)}-{output.name}"
+    figures_before = _pictures(params["figures_dir"])
     t0 = time.perf_counter()
     # the kernel inherits it: progress as text lines, never a widget frozen in the output
     before = os.environ.get(_PROGRESS_ENV)
@@ -226,6 +235,11 @@ def run_notebook(notebook, output, *, profile="paper", parameters=None, kernel="
         "wall_s": round(time.perf_counter() - t0, 2),
         "finished": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "status": "ok",
+        # the pictures this run wrote: the report states their runs (orbits, members)
+        "figures": sorted(
+            name for name, stamp in _pictures(params["figures_dir"]).items()
+            if figures_before.get(name) != stamp
+        ),
     }
     atomic_write_text(sidecar, json.dumps(record, indent=1))
     return record

@@ -1,0 +1,241 @@
+"""The first section of the report of a scenario of one's own: the answer an engineer
+asks for, read from the study's Datasets (nothing is computed that the notebooks did not
+store, bar the DKW band and the statement of notebook 04).
+
+- **the worst combination found** (``worst_case.nc``): each parameter's value with its
+  unit and bounds, and whether it sits at the lower bound, the upper one or inside
+  (:func:`aocs_lib.studies.worst_case.bound_location`);
+- **P(ψ ≤ ξ)** for each requirement ξ of the run (``ensembles.nc``: the empirical CDF
+  at ξ, with the DKW band ``F ± ε``, ``ε = sqrt(ln(2/p) / (2 n))``,
+  :func:`aocs_lib.methods.sampling.dkw_epsilon`);
+- **percentiles of ψ** over the ensemble (its quartiles, minimum and maximum);
+- **the statement a user can sign** (:func:`aocs_lib.studies.worst_case.statement`,
+  as notebook 04 prints it): the worst case beside the corner and ensemble maxima with
+  their Wilks and DKW guarantees.
+
+Every number is written to four significant figures, the unit in the column header, and
+escaped (docs/reliability.md §11).
+"""
+
+from __future__ import annotations
+
+import html
+import math
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from aocs_lib.io import open_netcdf
+from aocs_lib.studies.common import run_orbits
+
+__all__ = ["mission_section", "probability_within"]
+
+#: one minus the confidence of the DKW band (as the ensembles study stores it: 99 %)
+DKW_P = 0.01
+
+
+def _g4(x) -> str:
+    """Four significant figures; "—" for a missing value."""
+    x = float(x)
+    return "—" if not math.isfinite(x) else f"{x:.4g}"
+
+
+def _open(results_dir: Path, name: str) -> xr.Dataset | None:
+    path = results_dir / name
+    if not path.is_file():
+        return None
+    try:
+        with open_netcdf(path) as ds:
+            return ds.load()
+    except Exception:  # noqa: BLE001 - an unreadable file is listed under Datasets
+        return None
+
+
+def probability_within(ens: xr.Dataset, xi_deg: float, p: float = DKW_P) -> tuple:
+    """``(F, lo, hi, n, eps)``: the fraction of members with ψ ≤ ξ (the empirical CDF of
+    one case of ``ensembles.nc`` at the bin edge ξ) and its DKW band
+    ``[max(0, F - ε), min(1, F + ε)]``.
+
+    The CDF is stored at the bins' upper edges; a ξ between two edges takes the CDF at
+    the edge below it (a lower bound of F), a ξ beyond the last edge F = 1, before the
+    first F = 0. Diverged members count as ψ = +inf (above every ξ).
+    """
+    from aocs_lib.methods.sampling import dkw_epsilon
+
+    n = int(ens["n_members"])
+    edges = np.asarray(ens["bin_hi"].values, dtype=float)
+    cdf = np.asarray(ens["ecdf"].values, dtype=float)
+    below = np.flatnonzero(edges <= xi_deg + 1e-9 * max(1.0, abs(xi_deg)))
+    if xi_deg >= edges[-1]:
+        f = float(cdf[-1])
+    elif below.size:
+        f = float(cdf[below[-1]])
+    else:
+        f = 0.0
+    eps = dkw_epsilon(n, p)
+    return f, max(0.0, f - eps), min(1.0, f + eps), n, eps
+
+
+def _table(head: list[str], rows: list[list[str]], cls: str) -> str:
+    """An HTML table; ``head`` and ``rows`` are plain text (escaped here)."""
+    top = "<tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in head) + "</tr>"
+    body = "".join(
+        "<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in rows
+    )
+    return f'<table class="{html.escape(cls)}">{top}{body}</table>'
+
+
+
+def _worst_html(wc: xr.Dataset) -> list[str]:
+    from aocs_lib.parameters import symbol
+
+    h = []
+    for case in wc["case"].values:
+        w = wc.sel(case=case)
+        names = [str(n) for n in w["parameter"].values]
+        units = [str(u) for u in w["parameter_units"].values]
+        tag = {-1: "at the lower bound", 1: "at the upper bound", 0: "inside"}
+        rows = [
+            [
+                f"{symbol(n)} [{u}]",
+                _g4(x),
+                _g4(lo),
+                _g4(hi),
+                tag[int(a)],
+            ]
+            for n, u, x, lo, hi, a in zip(
+                names,
+                units,
+                w["x_worst"].values,
+                w["lower"].values,
+                w["upper"].values,
+                w["at_bound"].values,
+                strict=True,
+            )
+        ]
+        n_at = int(w["n_at_bound"])
+        h.append(
+            f"<p>Case <b>{html.escape(str(case))}</b>: the worst ψ found is "
+            f"<b>{_g4(w['psi_worst'])} deg</b>, by {html.escape(str(w['method'].values))} "
+            f"in {int(w['n_simulations'])} simulations; it lies at a "
+            f"<b>{html.escape(str(w['location'].values))}</b> of the box ({n_at} of "
+            f"{len(names)} parameters at a bound, within {_g4(w['bound_tol'])} of the "
+            "range).</p>"
+        )
+        h.append(
+            _table(
+                ["parameter [unit]", "worst case", "lower bound", "upper bound", "where"],
+                rows,
+                "worst-combination",
+            )
+        )
+    return h
+
+
+def _probability_html(ens: xr.Dataset) -> list[str]:
+    h = []
+    for case in ens["case"].values:
+        e = ens.sel(case=case)
+        rows = []
+        for xi in ens["xi"].values:
+            f, lo, hi, n, eps = probability_within(e, float(xi))
+            rows.append([_g4(xi), _g4(f), _g4(lo), _g4(hi)])
+        h.append(
+            f"<p>Case <b>{html.escape(str(case))}</b>: {n} members drawn uniformly over the "
+            f"box; the DKW band is ±{_g4(eps)} with {100 * (1 - DKW_P):g} % confidence.</p>"
+        )
+        h.append(
+            _table(
+                ["ξ [deg]", "P(ψ ≤ ξ) [1]", "DKW lower [1]", "DKW upper [1]"],
+                rows,
+                "probability",
+            )
+        )
+        stats = [
+            ("minimum", "psi_min"),
+            ("25 % (Q1)", "psi_q1"),
+            ("50 % (median)", "psi_median"),
+            ("75 % (Q3)", "psi_q3"),
+            ("maximum", "psi_max"),
+            ("mean", "psi_mean"),
+        ]
+        have = [(k, v) for k, v in stats if v in e]
+        if have:
+            h.append(
+                _table(
+                    [f"{k} of ψ [deg]" for k, _ in have],
+                    [[_g4(e[v]) for _, v in have]],
+                    "percentiles",
+                )
+            )
+        diverged = int(e["n_diverged"]) if "n_diverged" in e else 0
+        if diverged:
+            h.append(f"<p>{diverged} member(s) diverged: counted as ψ above every ξ.</p>")
+    return h
+
+
+def _match_corners(corners: xr.Dataset | None, worst: xr.Dataset) -> xr.Dataset | None:
+    """The case of ``corners.nc`` over the same space as the search (its ``space`` attr)."""
+    if corners is None or corners.attrs.get("space") != worst.attrs.get("space"):
+        return None
+    if "case" not in corners.dims:
+        return corners
+    return corners.isel(case=0) if corners.sizes["case"] == 1 else None
+
+
+def _statement_html(wc, corners, ens) -> list[str]:
+    from aocs_lib.studies.worst_case import statement
+
+    h = []
+    for case in wc["case"].values:
+        w = wc.sel(case=case)
+        w.attrs = wc.attrs
+        e = None
+        if ens is not None and case in ens["case"].values:
+            if ens.attrs.get(f"space_{case}") == wc.attrs.get("space"):
+                e = ens.sel(case=case)[["psi_max", "n_members"]]
+        st = statement(w, corners=_match_corners(corners, wc), ensemble=e)
+        h.append(
+            f'<blockquote class="statement" data-case="{html.escape(str(case))}">'
+            + "".join(f"<p>{html.escape(line)}</p>" for line in st["text"].splitlines())
+            + "</blockquote>"
+        )
+    return h
+
+
+def mission_section(results_dir) -> list[str]:
+    """The report's first section for a scenario without a paper (HTML fragments), or
+    ``[]`` when the results hold neither a worst-case search nor an ensemble."""
+    results_dir = Path(results_dir)
+    wc = _open(results_dir, "worst_case.nc")
+    ens = _open(results_dir, "ensembles.nc")
+    corners = _open(results_dir, "corners.nc")
+    if wc is not None and "x_worst" not in wc:
+        wc = None
+    if ens is not None and not {"ecdf", "bin_hi", "n_members", "xi"} <= set(ens.variables):
+        ens = None
+    if wc is None and ens is None:
+        return []
+    h = ['<h2 id="mission">The answer: worst case, probability, statement</h2>']
+    runs = {k: run_orbits(d.attrs) for k, d in (("search", wc), ("ensemble", ens)) if d}
+    if runs:
+        h.append(
+            '<p class="note">Each run lasts '
+            + "; ".join(
+                f"{_g4(v)} orbit{'' if v == 1 else 's'} ({k})"
+                for k, v in runs.items()
+                if v is not None
+            )
+            + ".</p>"
+        )
+    if wc is not None:
+        h.append("<h3>The worst combination found</h3>")
+        h += _worst_html(wc)
+    if ens is not None:
+        h.append("<h3>The probability of meeting ξ, and the spread of ψ</h3>")
+        h += _probability_html(ens)
+    if wc is not None:
+        h.append("<h3>The statement you can sign (notebook 04)</h3>")
+        h += _statement_html(wc, corners, ens)
+    return h
