@@ -413,3 +413,40 @@ def test_own_mission_report_answers_the_engineer_first(tmp_path):
         (res / name).rename(tmp_path / name)
     page = build_index(rep, res, rep / "index.html", notebooks_dir=[], expected=()).read_text()
     assert 'id="mission"' not in page
+
+
+def test_run_facts_say_orbits_and_how_many_runs_of_each_study_kind():
+    from aocs_lib.studies.common import run_facts
+
+    scn = {"scenario": json.dumps({"name": "x", "duration_orbits": 2.0})}
+    ens = xr.Dataset({"n_members": ("case", [256, 256])}, attrs=scn)
+    assert run_facts(ens) == "2 orbits per run, 256 members per case"
+    # a swarm: its evaluations, not its one worst member
+    swarm = xr.Dataset({"n_members": ("case", [1, 1]), "n_evaluations": ("case", [912, 945])})
+    assert run_facts(swarm) == "912 or 945 simulations per case"
+    corners = xr.Dataset({"psi": (("case", "corner"), np.zeros((1, 128)))})
+    assert run_facts(corners) == "128 corners per case"
+    bench = xr.Dataset(
+        {"n_simulations": (("optimizer", "seed"), np.full((10, 20), 1000))}, attrs=scn
+    )
+    assert run_facts(bench) == (
+        "2 orbits per run, 10 optimisers × 20 seeds, up to 1 000 simulations each"
+    )
+    # variants of the scenario have no one run length
+    spread = xr.Dataset({"phi": ("variant", np.zeros(17))}, attrs=scn)
+    assert run_facts(spread) == "17 variants of the scenario"
+    assert run_facts(xr.Dataset()) == ""
+
+
+def test_own_mission_answer_from_a_search_without_its_bound_location(tmp_path):
+    rep, res = tmp_path / "reports", tmp_path / "results"
+    rep.mkdir()
+    res.mkdir()
+    _own_study(res)
+    with xr.open_dataset(res / "worst_case.nc", engine="h5netcdf") as d:
+        old = d.drop_vars(["at_bound", "n_at_bound", "location", "bound_tol"]).load()
+    old.to_netcdf(res / "worst_case.nc", engine="h5netcdf")
+    page = build_index(rep, res, rep / "index.html", notebooks_dir=[], expected=()).read_text()
+    sec = page.split('id="mission"')[1].split('id="notebooks"')[0]
+    assert "could not be read" not in sec
+    assert "at the lower bound" in sec and "inside" in sec and "edge" in sec

@@ -87,12 +87,28 @@ def _table(head: list[str], rows: list[list[str]], cls: str) -> str:
 
 
 
+def _located(w: xr.Dataset) -> xr.Dataset:
+    """One case of ``worst_case.nc`` with ``at_bound``, ``n_at_bound``, ``location`` and
+    ``bound_tol`` (computed by :func:`~aocs_lib.studies.worst_case.bound_location` for a
+    Dataset written before the search stored them)."""
+    if {"at_bound", "n_at_bound", "location", "bound_tol"} <= set(w.variables):
+        return w
+    from aocs_lib.studies.worst_case import bound_location
+
+    names = [str(n) for n in w["parameter"].values]
+    bounds = np.stack([w["lower"].values, w["upper"].values], 1)
+    loc = bound_location(w["x_worst"].values, bounds, names)
+    return w.drop_vars(list(loc.data_vars), errors="ignore").assign(
+        loc.assign_coords(parameter=w["parameter"].values)
+    )
+
+
 def _worst_html(wc: xr.Dataset) -> list[str]:
     from aocs_lib.parameters import symbol
 
     h = []
     for case in wc["case"].values:
-        w = wc.sel(case=case)
+        w = _located(wc.sel(case=case))
         names = [str(n) for n in w["parameter"].values]
         units = [str(u) for u in w["parameter_units"].values]
         tag = {-1: "at the lower bound", 1: "at the upper bound", 0: "inside"}
@@ -189,8 +205,7 @@ def _statement_html(wc, corners, ens) -> list[str]:
 
     h = []
     for case in wc["case"].values:
-        w = wc.sel(case=case)
-        w.attrs = wc.attrs
+        w = _located(wc.sel(case=case))
         e = None
         if ens is not None and case in ens["case"].values:
             if ens.attrs.get(f"space_{case}") == wc.attrs.get("space"):
@@ -218,14 +233,29 @@ def mission_section(results_dir) -> list[str]:
     if wc is None and ens is None:
         return []
     h = ['<h2 id="mission">The answer: worst case, probability, statement</h2>']
-    runs = {k: run_orbits(d.attrs) for k, d in (("search", wc), ("ensemble", ens)) if d}
+    try:
+        h += _answer(wc, ens, corners)
+    except Exception as exc:  # noqa: BLE001 - a Dataset unlike the studies' is named, not fatal
+        h.append(
+            f'<p class="status-failed">The answer could not be read from the Datasets: '
+            f"{html.escape(type(exc).__name__)}: {html.escape(str(exc))}</p>"
+        )
+    return h
+
+
+def _answer(wc, ens, corners) -> list[str]:
+    h = []
+    runs = {
+        k: run_orbits(d.attrs)
+        for k, d in (("search", wc), ("ensemble", ens))
+        if d is not None and run_orbits(d.attrs) is not None
+    }
     if runs:
         h.append(
             '<p class="note">Each run lasts '
             + "; ".join(
                 f"{_g4(v)} orbit{'' if v == 1 else 's'} ({k})"
                 for k, v in runs.items()
-                if v is not None
             )
             + ".</p>"
         )

@@ -125,7 +125,11 @@ def run_facts(ds: xr.Dataset) -> str:
     """What the runs of a study's Dataset were, from the Dataset alone (never typed): the
     run length (:func:`run_orbits`) and how many runs -- the simulations of a search or
     a benchmark, the corners of a sweep, the members of an ensemble -- e.g.
-    ``"1 orbit per run, 256 members per case"``; ``""`` when it records neither."""
+    ``"1 orbit per run, 256 members per case"``; ``""`` when it records neither. A
+    Dataset over variants of the scenario (dimension ``variant``) has no one run length:
+    it states its variants only."""
+    if "variant" in ds.dims:
+        return f"{ds.sizes['variant']} variants of the scenario"
     out = []
     orbits = run_orbits(ds.attrs)
     if orbits is not None:
