@@ -116,7 +116,7 @@ def run_orbits(attrs) -> float | None:
 
 
 def _count(values) -> str:
-    """``"256"``, ``"26 492"``, ``"912 or 945"``: the distinct counts, thin-spaced."""
+    """``"256"``, ``"26 492"``, ``"912 or 945"``: the distinct counts, grouped by spaces."""
     n = sorted({int(v) for v in np.ravel(values)})
     return " or ".join(f"{v:,}".replace(",", " ") for v in n)
 
