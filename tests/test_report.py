@@ -278,6 +278,13 @@ def test_figure_caption_states_the_runs_of_its_dataset(fake_run):
     # a figure the run record does not list gets no claim
     other = page.split('src="./figures/explorer.png"')[1].split("</figure>")[0]
     assert "orbit" not in other
+    # nor one that two records list (notebooks run side by side)
+    (rep / "02_boundary_sweep.run.json").write_text(
+        json.dumps({"status": "ok", "figures": ["P1_fig7_drho1.25.png"]})
+    )
+    page = build_index(rep, res, rep / "index.html", notebooks_dir=nbs).read_text()
+    fig = page.split('src="./figures/P1_fig7_drho1.25.png"')[1].split("</figure>")[0]
+    assert "orbit" not in fig
 
 
 def test_laid_table_leaves_out_differences_and_verdicts_when_not_comparable():
@@ -450,3 +457,23 @@ def test_own_mission_answer_from_a_search_without_its_bound_location(tmp_path):
     sec = page.split('id="mission"')[1].split('id="notebooks"')[0]
     assert "could not be read" not in sec
     assert "at the lower bound" in sec and "inside" in sec and "edge" in sec
+
+
+def test_run_record_lists_the_figures_the_run_wrote(tmp_path):
+    from aocs_lib.report.runner import run_notebook
+
+    fig = tmp_path / "fig"
+    fig.mkdir()
+    (fig / "old.png").write_bytes(PNG)  # there before the run, untouched: not the run's
+    nb = nbformat.v4.new_notebook()
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
+                                 "language": "python"}
+    p = nbformat.v4.new_code_cell("profile = 'paper'\nresults_dir = ''\nfigures_dir = ''")
+    p.metadata["tags"] = ["parameters"]
+    write = f"import pathlib\npathlib.Path(figures_dir, 'new.png').write_bytes({PNG!r})"
+    nb.cells = [p, nbformat.v4.new_code_cell(write)]
+    nbformat.write(nb, tmp_path / "nb.ipynb")
+    rec = run_notebook(tmp_path / "nb.ipynb", tmp_path / "out" / "nb.ipynb",
+                       results_dir=str(tmp_path / "res"), figures_dir=str(fig))
+    assert rec["figures"] == ["new.png"]
+    assert json.loads((tmp_path / "out" / "nb.run.json").read_text())["figures"] == ["new.png"]

@@ -24,6 +24,7 @@ an existing page that :func:`build_index` did not write is never replaced.
 
 from __future__ import annotations
 
+import collections
 import datetime as _dt
 import html
 import html.parser
@@ -859,13 +860,15 @@ def _gather(reports_dir: Path, results_dir: Path, notebooks_dir, expected) -> _P
         lab = figure_label(png)
         (figures.setdefault(lab, []) if lab else other).append(png)
 
-    # the runs each figure shows, from the Datasets of the notebook that wrote it
+    # the runs each figure shows, from the Datasets of the notebook that wrote it; a
+    # figure two records list (notebooks run side by side, make -j) is claimed by none
+    listed = collections.Counter(str(f) for r in runs for f in r.record.get("figures", []))
     facts = {}
     for run in runs:
         names = [str(f) for f in run.record.get("figures", [])]
         for name in names:
             text = _figure_runs(name, names, PRODUCTS.get(run.name, ""), datasets)
-            if text:
+            if text and listed[name] == 1:
                 facts[fig_dir / name] = text
     # a figure needs its picture; a table may come as HTML, Dataset attrs or a picture
     found = set(tables) | {lab for lab in ds_comps if "table" in lab} | set(figures) | set(laid)
