@@ -25,8 +25,9 @@ Studies
     :func:`design_name`, :func:`combine_cases` (one Dataset over a ``case`` dimension),
     :func:`bound_location`, :func:`worst_case_statement` (what a search showed, in words),
     :mod:`search_benchmark` (the optimisers compared).
-Explorer
-    :func:`explorer` (sliders over one member), :func:`run_member`.
+Explorer and exercises
+    :func:`explorer` (sliders over one member), :func:`run_member`;
+    :func:`check_exercise` (a student's attempt at an exercise of notebook 08, checked).
 Telemetry
     :func:`read_frames`, :func:`read_tles`, :func:`reconstruct`,
     :func:`default_data_paths` (fetched frames when present, else the shipped synthetic
@@ -42,7 +43,7 @@ The layers (pyproject.toml's import-linter contracts, run by ``make lint``), eac
 only those below it: this face and ``__main__`` > report > papers > studies (and the
 explorer) > methods > sim | telemetry (independent) > physics > the box of uncertain
 parameters (:mod:`aocs_lib.space`) > the foundations (parameters, profiles, io, progress,
-limits, checks). No module of the package imports this face.
+limits, checks, exercises). No module of the package imports this face.
 
 The two papers it reproduces (Drobysheva & Tkachev 2025, "P1"; Belokonov & Lomaka
 2023, "P2") are two instances of it: :mod:`papers` (``aw.papers.of(scenario)``, the
@@ -57,6 +58,7 @@ import importlib
 
 from aocs_lib import papers
 from aocs_lib.checks import agree
+from aocs_lib.exercises import check as check_exercise
 from aocs_lib.explorer import explorer, run_member
 from aocs_lib.io import data_path, package_version, write_netcdf
 from aocs_lib.methods import pso
@@ -121,6 +123,7 @@ __all__ = [
     "angles_231",
     "apply_design",
     "bound_location",
+    "check_exercise",
     "combine_cases",
     "compare_with_truth",
     "corner_sweep",

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from aocs_lib.exercises import EXERCISES, check
 from aocs_lib.sim.scenario import load_scenario
 from aocs_lib.sim.simulate import simulate
 
@@ -33,34 +34,59 @@ def test_reference_run_is_about_2_degrees(nominal):
     assert 1.8 <= nominal <= 2.8  # the text: "about 2.3°"
 
 
+def _attempt(one, exercise: int, value: float) -> float:
+    """psi of the run the exercise's cell makes of ``value`` (notebook 08)."""
+    if exercise == 3:
+        return _psi(one.replace(dipole_limit_A_m2=value))
+    if exercise == 5:
+        return _psi(one.replace(inertia_kg_m2=(value, 0.125, 0.09)))
+    setting = {1: "drho", 2: "dphi1_deg", 4: "k_d"}[exercise]
+    return _psi(one, **{setting: value * one.k_d_N_m if exercise == 4 else value})
+
+
 @pytest.mark.parametrize(
-    "member, low, high",
-    [
-        ({"drho": 1.25}, 11.0, 15.0),  # "ψ ≈ 13°"
-        ({"drho": 0.75}, 8.0, 12.0),  # "≈ 10°: any other density leaves a residual"
-        ({"dphi1_deg": 5.0}, 7.0, 9.5),  # "about 8°"
-        ({"dphi1_deg": 5.0, "drho": 1.25}, 12.5, 16.0),  # "≈ 14°"
-    ],
+    "exercise, value",
+    [(e.number, o.value) for e in EXERCISES.values() for o in e.outcomes],
 )
-def test_perturbations_raise_psi_as_promised(one, member, low, high):
-    assert low <= _psi(one, **member) <= high
+def test_every_exercise_outcome_is_what_the_simulator_gives(one, nominal, exercise, value):
+    # the table check() judges by, against the simulator; 00's text quotes the same runs
+    want = EXERCISES[exercise].outcome(value)
+    psi = _attempt(one, exercise, value)
+    if want.unchanged:
+        assert psi == pytest.approx(nominal, abs=1e-9)
+    else:
+        assert want.low_deg <= psi <= want.high_deg
+    assert check(exercise, value, psi, nominal).right is True
 
 
-def test_dipole_limit_above_the_need_changes_nothing_and_1e3_saturates(one, nominal):
-    assert _psi(one.replace(dipole_limit_A_m2=0.5)) == pytest.approx(nominal, abs=1e-9)
-    assert _psi(one.replace(dipole_limit_A_m2=3e-3)) == pytest.approx(nominal, abs=1e-9)
-    assert 30.0 <= _psi(one.replace(dipole_limit_A_m2=1e-3)) <= 60.0  # "about 45°"
+def test_misalignment_and_more_air_do_not_add(one, nominal):
+    both = _psi(one, dphi1_deg=5.0, drho=1.25)
+    assert 12.5 <= both <= 16.0  # "≈ 14°" (00's explorer hints, 08's answer 2)
+    apart = _psi(one, dphi1_deg=5.0) + _psi(one, drho=1.25) - nominal
+    assert both < apart  # 08's answer 2: "the errors do not simply add"
 
 
-def test_attitude_gain_a_decade_either_way_raises_psi_and_two_up_tumbles(one):
-    k_d = one.k_d_N_m
-    assert 3.0 <= _psi(one, k_d=0.1 * k_d) <= 5.5  # "ψ ≈ 4°"
-    assert 15.0 <= _psi(one, k_d=10 * k_d) <= 30.0  # "ψ ≈ 20°"
-    assert _psi(one, k_d=100 * k_d) > 90.0  # "tumbles (ψ > 90°)"
+def test_attitude_gain_two_decades_up_tumbles(one):
+    assert _psi(one, k_d=100 * one.k_d_N_m) > 90.0  # 00: "tumbles (psi > 90 deg)"
 
 
-def test_heavier_spacecraft_with_the_old_design(one):
-    assert 6.5 <= _psi(one.replace(inertia_kg_m2=(0.168, 0.125, 0.09))) <= 10.0  # "about 8°"
+def test_check_says_right_wrong_or_not_yet():
+    right = check(1, 1.25, 12.8, 2.26)
+    assert right.right is True and str(right).startswith("right") and "12.80" in repr(right)
+    wrong = check(1, 1.25, 5.0, 2.26)
+    assert wrong.right is False and "marked line" in wrong.text
+    start = check(1, 1.0, 2.26, 2.26)  # the cell as shipped: nothing attempted yet
+    assert start.right is None and "drho = 1.25, then drho = 0.75" in start.text
+    other = check(2, 3.0, 6.0, 2.26)
+    assert other.right is None and "dphi1_deg = 5 deg" in other.text
+    assert check(3, 0.5, 2.26 + 0.005, 2.26).right is True  # the nominal psi, unchanged
+    assert check(3, 0.5, 2.5, 2.26).right is False
+    assert check(4, 10.0, float("nan"), 2.26).right is False
+    assert right.assert_right() is right
+    with pytest.raises(AssertionError, match="wrong: drho = 1.25 gives"):
+        wrong.assert_right()
+    with pytest.raises(ValueError, match="exercise = 6; expected one of"):
+        check(6, 1.0, 1.0, 1.0)
 
 
 def test_exercises_notebook_answers_are_collapsed_and_every_exercise_says_what_to_look_for():
