@@ -89,12 +89,48 @@ def test_check_says_right_wrong_or_not_yet():
         check(6, 1.0, 1.0, 1.0)
 
 
-def test_exercises_notebook_answers_are_collapsed_and_every_exercise_says_what_to_look_for():
-    cells = json.loads((ROOT / "notebooks" / "08_exercises.ipynb").read_text())["cells"]
+def _cells():
+    return json.loads((ROOT / "notebooks" / "08_exercises.ipynb").read_text())["cells"]
+
+
+def test_exercises_notebook_answers_wait_for_show_answers_and_each_attempt_is_checked():
+    cells = _cells()
+    params = [c for c in cells if "parameters" in c.get("metadata", {}).get("tags", [])]
+    assert "show_answers = False" in "".join(params[0]["source"])
     answers = [c for c in cells if "answer" in c.get("metadata", {}).get("tags", [])]
     assert len(answers) == 5
     for c in answers:
         assert c["metadata"]["jupyter"] == {"source_hidden": True, "outputs_hidden": True}
-        assert "check(" in "".join(c["source"])  # the promise is asserted when it runs
+        src = "".join(c["source"])
+        assert src.startswith("if show_answers:\n")  # nothing at all runs before it
+        assert all(ln.startswith("    ") for ln in src.split("\n")[1:] if ln)  # all inside
+        assert ".assert_right()" in src  # the promise is asserted when it runs
+    attempts = [c for c in cells if "<- exercise" in "".join(c["source"])]
+    assert len(attempts) == 5
+    for n, c in enumerate(attempts, 1):  # each student's cell ends by checking the attempt
+        assert "".join(c["source"]).split("\n")[-1].startswith(f"check({n}, ")
     text = "".join("".join(c["source"]) for c in cells if c["cell_type"] == "markdown")
     assert text.count("**Change:**") == 5 and text.count("**Look for:**") == 5
+
+
+def test_exercises_notebook_run_top_to_bottom_shows_no_answer(tmp_path):
+    # Run All as a student does (show_answers as committed): the answer cells print
+    # nothing, and every attempt's check says "not yet" (the cells ship at the nominal)
+    from aocs_lib.report.runner import run_notebook
+
+    out = tmp_path / "08.ipynb"
+    run_notebook(
+        ROOT / "notebooks" / "08_exercises.ipynb",
+        out,
+        profile="quick",
+        cwd=ROOT,
+        results_dir=str(tmp_path / "res"),
+        figures_dir=str(tmp_path / "fig"),
+    )
+    cells = [c for c in json.loads(out.read_text())["cells"] if c["cell_type"] == "code"]
+    answers = [c for c in cells if "answer" in c.get("metadata", {}).get("tags", [])]
+    assert len(answers) == 5 and all(c["outputs"] == [] for c in answers)
+    for c in cells:
+        if "<- exercise" in "".join(c["source"]):
+            shown = [o for o in c["outputs"] if o.get("output_type") == "execute_result"]
+            assert "not yet" in "".join(shown[-1]["data"]["text/plain"])

@@ -155,10 +155,14 @@ def test_notebook_uses_the_public_face(nb):
 @pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.stem)
 def test_notebook_runs_at_quick_profile(nb, tmp_path):
     out = tmp_path / nb.name
+    # a notebook with answers runs them here (and asserts them): papermill sets show_answers
+    cells = json.loads(nb.read_text())["cells"]
+    answers = any("show_answers = False" in "".join(c["source"]) for c in cells)
     rec = run_notebook(
         nb,
         out,
         profile="quick",
+        parameters={"show_answers": True} if answers else None,
         cwd=ROOT,
         results_dir=str(tmp_path / "res"),
         figures_dir=str(tmp_path / "fig"),
