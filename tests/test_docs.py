@@ -1,6 +1,7 @@
 """The project cites what it ships: no specification outside the repository is cited,
-every section of docs/conventions.md that code, notebooks or docs cite exists, and the
-table of scenario keys in docs/scenarios.md is the one the fields declare."""
+every section of docs/conventions.md that code, notebooks or docs cite exists, the
+table of scenario keys in docs/scenarios.md is the one the fields declare, and
+docs/choices.md names the field model P1's scenario file and its variant set."""
 
 import re
 from pathlib import Path
@@ -40,3 +41,15 @@ def test_the_scenario_key_table_is_the_one_the_fields_declare():
         "docs/scenarios.md's table of keys differs from the declarations; paste "
         "aocs_lib.sim.scenario.field_table() between its markers"
     )
+
+
+def test_the_field_choice_says_what_p1s_scenario_and_its_variant_fly():
+    from aocs_lib.sim.scenario import load_scenario
+
+    text = (ROOT / "docs" / "choices.md").read_text("utf-8")
+    row = next(ln for ln in text.splitlines() if ln.startswith("| field |"))
+    p1 = load_scenario("drobysheva2025")
+    beyond = load_scenario("drobysheva2025", variant="beyond_p1")
+    assert p1.truth_field == "dipole" and "`drobysheva2025.toml` sets the dipole" in row
+    assert beyond.truth_field == "igrf"
+    assert f"`beyond_p1` sets IGRF-14 degree {beyond.igrf_degree}" in row
