@@ -43,7 +43,7 @@ The layers (pyproject.toml's import-linter contracts, run by ``make lint``), eac
 only those below it: this face and ``__main__`` > report > papers > studies (and the
 explorer) > methods > sim | telemetry (independent) > physics > the box of uncertain
 parameters (:mod:`aocs_lib.space`) > the foundations (parameters, profiles, io, progress,
-limits, checks, exercises). No module of the package imports this face.
+limits, checks). No module of the package imports this face.
 
 The two papers it reproduces (Drobysheva & Tkachev 2025, "P1"; Belokonov & Lomaka
 2023, "P2") are two instances of it: :mod:`papers` (``aw.papers.of(scenario)``, the
@@ -58,12 +58,12 @@ import importlib
 
 from aocs_lib import papers
 from aocs_lib.checks import agree
-from aocs_lib.exercises import check as check_exercise
 from aocs_lib.explorer import explorer, run_member
 from aocs_lib.io import data_path, package_version, write_netcdf
 from aocs_lib.methods import pso
 from aocs_lib.methods.ensemble import run as run_ensemble
 from aocs_lib.methods.sampling import dkw_epsilon, hoeffding_sample_size
+from aocs_lib.papers.p1_exercises import check as check_exercise
 from aocs_lib.parameters import PARAMETERS
 from aocs_lib.physics.rotations import angles_231, dcm_231
 from aocs_lib.physics.spacecraft import perturbed_inertia

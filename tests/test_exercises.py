@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from aocs_lib.exercises import EXERCISES, check
+from aocs_lib.papers.p1_exercises import EXERCISES, check
 from aocs_lib.sim.scenario import load_scenario
 from aocs_lib.sim.simulate import simulate
 

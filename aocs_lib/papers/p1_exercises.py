@@ -1,5 +1,6 @@
-"""The exercises of notebook ``08_exercises``: what each asks a student to set, what ψ
-that setting gives, and a check of the student's own attempt.
+"""The exercises of notebook ``08_exercises`` on P1's 6U (a paper's instance, so they
+live with the paper): what each asks a student to set, what ψ that setting gives, and a
+check of the student's own attempt.
 
 Each exercise changes one line of P1's 6U as loaded (``load_scenario("drobysheva2025")``)
 flown for one orbit, ψ over the whole orbit (no settle window). What each setting gives
