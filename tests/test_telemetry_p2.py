@@ -11,7 +11,7 @@ import xarray as xr
 from aocs_lib.papers import p2
 from aocs_lib.report.index import EXPECTED, normalise_label
 from aocs_lib.telemetry import fit as F
-from aocs_lib.telemetry.fit import P2_BOUNDS
+from aocs_lib.telemetry.fit import DEFAULT_BOUNDS
 from aocs_lib.telemetry.intervals import parse_intervals
 from aocs_lib.telemetry.precession import precession_rate_p2_definition
 
@@ -53,9 +53,10 @@ def test_intervals_are_p2_table_1():
 
 def test_the_p2_model_bounds_are_p2_table_2():
     t2 = p2.reference()["table2"]
-    assert P2_BOUNDS["omega_x"] == P2_BOUNDS["omega_y"] == P2_BOUNDS["omega_z"]
-    assert list(P2_BOUNDS["omega_x"]) == t2["omega_deg_s"]
-    assert list(P2_BOUNDS["psi"]) == t2["psi_deg"] and list(P2_BOUNDS["alpha"]) == t2["alpha_deg"]
+    assert DEFAULT_BOUNDS["omega_x"] == DEFAULT_BOUNDS["omega_y"] == DEFAULT_BOUNDS["omega_z"]
+    assert list(DEFAULT_BOUNDS["omega_x"]) == t2["omega_deg_s"]
+    assert list(DEFAULT_BOUNDS["psi"]) == t2["psi_deg"]
+    assert list(DEFAULT_BOUNDS["alpha"]) == t2["alpha_deg"]
 
 
 def test_labels_are_those_the_report_expects():

@@ -224,7 +224,7 @@ def table2(sizes="paper") -> pd.DataFrame:
     """P2 table 2 (search domain of the fit) and P2's DE settings beside ours.
 
     Ours are read from where the fit defines them: the bounds
-    :data:`aocs_lib.telemetry.fit.P2_BOUNDS` (P2's phi(t0) = 0 form) and
+    :data:`aocs_lib.telemetry.fit.DEFAULT_BOUNDS` (P2's phi(t0) = 0 form) and
     :data:`~aocs_lib.telemetry.fit.SUN_GAUGE_BOUNDS` (the constant-omega fit that
     reaches every observable attitude), :func:`~aocs_lib.telemetry.fit.euler_bounds`
     (the Euler fit, centred on the Sun-gauge solution), F and CR
@@ -267,12 +267,12 @@ def table2(sizes="paper") -> pd.DataFrame:
         k = f"omega_{axis}"
         rows[f"omega_{axis}(t0) [deg/s]"] = (
             rng(t2["omega_deg_s"]),
-            rng(F.P2_BOUNDS[k]),
+            rng(F.DEFAULT_BOUNDS[k]),
             rng(F.SUN_GAUGE_BOUNDS[k]),
             around(k, "Sun-gauge value"),
         )
-    rows["psi(t0) [deg]"] = (rng(t2["psi_deg"]), rng(F.P2_BOUNDS["psi"]), dash, dash)
-    rows["alpha(t0) [deg]"] = (rng(t2["alpha_deg"]), rng(F.P2_BOUNDS["alpha"]), dash, dash)
+    rows["psi(t0) [deg]"] = (rng(t2["psi_deg"]), rng(F.DEFAULT_BOUNDS["psi"]), dash, dash)
+    rows["alpha(t0) [deg]"] = (rng(t2["alpha_deg"]), rng(F.DEFAULT_BOUNDS["alpha"]), dash, dash)
     for k, label in (("beta", "beta(t0) [deg]"), ("lam", "lam(t0) [deg]")):
         rows[label] = (dash, dash, rng(F.SUN_GAUGE_BOUNDS[k]), around(k, "Sun-gauge value"))
     for k in ("mu", "kappa"):

@@ -77,7 +77,7 @@ __all__ = [
     "p2_form_angles",
     "attitude_series",
     "reconstruct_sizes",
-    "P2_BOUNDS",
+    "DEFAULT_BOUNDS",
     "SUN_GAUGE_BOUNDS",
     "DE_MUTATION",
     "DE_RECOMBINATION",
@@ -89,8 +89,11 @@ CHI2_2_999 = 13.8155
 #: the rotation models :func:`fit_interval` fits
 MODELS = ("constant_omega", "euler")
 
-#: P2 table 2 (deg/s, deg)
-P2_BOUNDS = {
+#: the default search box of a fit (deg/s, deg): body rates within +-3 deg/s, the attitude
+#: angles over their whole range; P2 chose the same box (its table 2, which
+#: tests/test_telemetry_p2.py holds these to); pass ``bounds`` to :func:`problem` for
+#: another box
+DEFAULT_BOUNDS = {
     "omega_x": (-3.0, 3.0),
     "omega_y": (-3.0, 3.0),
     "omega_z": (-3.0, 3.0),
@@ -98,8 +101,8 @@ P2_BOUNDS = {
     "alpha": (0.0, 90.0),
 }
 
-#: the Sun gauge (constant omega, every observable attitude): P2's rates, beta and lam
-SUN_GAUGE_BOUNDS = {**P2_BOUNDS, "beta": (0.0, 180.0), "lam": (0.0, 360.0)}
+#: the Sun gauge (constant omega, every observable attitude): the default rates, beta and lam
+SUN_GAUGE_BOUNDS = {**DEFAULT_BOUNDS, "beta": (0.0, 180.0), "lam": (0.0, 360.0)}
 
 #: differential evolution of every fit: F (mutation) and CR (recombination), P2 §2
 DE_MUTATION = 0.5
@@ -145,8 +148,8 @@ class Problem:
 def problem(kind, data, bounds=None, step_s=10.0):
     """Build a :class:`Problem` from an interval's data (``intervals.IntervalData``).
 
-    Default bounds: P2 table 2 for ``p2``; for ``free`` the same rates with
-    beta in [0, 180], lam in [0, 360]; ``euler`` needs explicit bounds.
+    Default bounds: :data:`DEFAULT_BOUNDS` for ``p2`` (P2 table 2's box); for ``free`` the
+    same rates with beta in [0, 180], lam in [0, 360]; ``euler`` needs explicit bounds.
     """
     names = {
         "p2": ("omega_x", "omega_y", "omega_z", "psi", "alpha"),
