@@ -100,6 +100,16 @@ def test_perturbed_inertia_rejects_bad_inputs():
         perturbed_inertia(J, (0, 0, 0), (0, 0))
 
 
+def test_unknown_perturbation_gives_unknown_inertia():
+    """A table row where no member converged holds NaN: its tensor is NaN, not an error
+    (make quick's index builds P1 table 3's spread from such rows)."""
+    J = np.diag([0.14, 0.125, 0.06])
+    dJ, Jp = perturbed_inertia(J, [np.nan] * 3, [np.nan] * 3)
+    assert np.all(np.isnan(Jp)) and np.all(np.isnan(dJ))
+    with pytest.raises(ValueError, match="must be > -1"):
+        perturbed_inertia(J, [np.nan, -1.5, 0.0], [0.0] * 3)
+
+
 def test_validate_inertia_rejects_unphysical_tensor():
     with pytest.raises(ValueError, match="triangle"):
         validate_inertia(np.diag([0.1, 0.1, 0.3]))

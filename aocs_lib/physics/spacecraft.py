@@ -68,7 +68,8 @@ def perturbed_inertia(J, dJ_diag, dphi_deg):
         if x.shape[-1:] != (3,):
             raise ValueError(f"{name} has shape {x.shape}; expected (..., 3)")
     domain = PARAMETERS[INERTIA_ERRORS[0]].domain  # the three share it
-    if not np.all(domain.holds(dJ_diag)):
+    # NaN is "unknown" (a table row where no member converged) and gives NaN, as before
+    if not np.all(domain.holds(dJ_diag) | np.isnan(dJ_diag)):
         raise ValueError(f"dJ_diag = {dJ_diag} must be {domain} (a principal moment stays > 0)")
     rot = dcm_231(dphi[..., 0], dphi[..., 1], dphi[..., 2])
     dJ = np.sqrt(1.0 + dJ_diag)[..., :, None] * rot
