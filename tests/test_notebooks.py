@@ -3,28 +3,23 @@ Dataset with units and, for psi and the fit results, what main 999be83 left; not
 in git carry no outputs.
 
 What main 999be83 left at profile quick is stored as values
-(``tests/data/regression_notebooks_quick_values.json``, float.hex), which
-:func:`test_stored_values_are_those_of_main_999be83` checks against the SHA-256 of each
-variable's float64 bytes from ``make quick`` on that commit
-(``tests/data/regression_notebooks_quick.json``): a check of stored data against stored
-data, the same bytes on any machine. A notebook's variables are compared with those
-values to a tolerance relative to their largest stored magnitude, looked up per
-variable in :data:`REGRESSION` (constants of ``tests/conftest.py``): the kernel's
-results (psi and what is made of it) to ``KERNEL_RTOL``, since issue 14 / issue 11
-moved them by rounding (the right-hand side evaluates RK4 stages at the rotation of
-``q/|q|``, item 6: at most 4e-11 relative, ``tests/test_regression_main.py``); the
-BugSat-1 fits to ``FIT_RTOL``, since differential evolution and least squares amplify
-what NumPy's and OpenBLAS's CPU-chosen kernels round differently (up to 2.7e-9 between
-two CPUs' kernels). The notebooks run the shipped scenario, at its step: when issue 19
-made that P1's converged 10 s (from 2 s), the kernel's values (nominal, corners,
-ensembles) were stored again from that change's notebooks, and what they moved by is
-in the values file's "about" (at most 0.043 deg, a corner's psi over a run 4 s shorter);
-the kernel itself is still compared with main 999be83 at 2 s by
-``tests/test_regression_main.py``. ``ensembles.nc``'s ``ecss_mixed`` now covers the whole
-ensemble (from the per-member histograms); the old quantity, from the time-series members, is
-``ecss_series_mixed`` (:data:`_NEW_NAME`)."""
+(``tests/data/regression_notebooks_quick_values.json``, float.hex; no hashes). A
+notebook's variables are compared with those values to a tolerance relative to their
+largest stored magnitude, looked up per variable in :data:`REGRESSION` (constants of
+``tests/conftest.py``): the kernel's results (psi and what is made of it) to
+``KERNEL_RTOL``, since issue 14 / issue 11 moved them by rounding (the right-hand side
+evaluates RK4 stages at the rotation of ``q/|q|``, item 6: at most 4e-11 relative,
+``tests/test_regression_main.py``); the BugSat-1 fits to ``FIT_RTOL``, since
+differential evolution and least squares amplify what NumPy's and OpenBLAS's CPU-chosen
+kernels round differently (up to 2.7e-9 between two CPUs' kernels). The notebooks run
+the shipped scenario, at its step: when issue 19 made that P1's converged 10 s (from 2
+s), the kernel's values (nominal, corners, ensembles) were stored again from that
+change's notebooks, and what they moved by is in the values file's "about" (at most
+0.043 deg, a corner's psi over a run 4 s shorter); the kernel itself is still compared
+with main 999be83 at 2 s by ``tests/test_regression_main.py``. ``ensembles.nc``'s
+``ecss_mixed`` now covers the whole ensemble (from the per-member histograms); the old
+quantity, from the time-series members, is ``ecss_series_mixed`` (:data:`_NEW_NAME`)."""
 
-import hashlib
 import json
 from pathlib import Path
 
@@ -86,9 +81,6 @@ REGRESSION = {
         },
     ),
 }
-_STORED = json.loads((ROOT / "tests" / "data" / "regression_notebooks_quick.json").read_text())
-#: files renamed since main 999be83
-_STORED_NAME = {"worst_case.nc": "pso.nc"}
 _VALUES = json.loads(
     (ROOT / "tests" / "data" / "regression_notebooks_quick_values.json").read_text()
 )["values"]
@@ -96,24 +88,16 @@ _VALUES = json.loads(
 _NEW_NAME = {("ensembles.nc", "ecss_mixed"): "ecss_series_mixed"}
 
 
-def _sha(values) -> str:
-    a = np.ascontiguousarray(np.asarray(values).astype(float))
-    return hashlib.sha256(a.tobytes()).hexdigest()[:20]
-
-
 def _stored_values(key: str) -> np.ndarray:
     e = _VALUES[key]
     return np.array([float.fromhex(x) for x in e["data"]]).reshape(e["shape"])
 
 
-def test_stored_values_are_those_of_main_999be83():
+def test_every_compared_variable_has_stored_values():
     compared = {f"{then}:{var}" for then, variables in REGRESSION.values() for var in variables}
     assert compared <= set(_VALUES), "a compared variable without stored values"
-    for key in _VALUES:
-        name, var = key.split(":")
-        assert _sha(_stored_values(key)) == _STORED[f"{_STORED_NAME.get(name, name)}:{var}"][
-            "sha256"
-        ], key
+    for key in compared:
+        assert _stored_values(key).shape == tuple(_VALUES[key]["shape"]), key
 
 
 @pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.stem)

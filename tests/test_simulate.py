@@ -294,6 +294,10 @@ def test_error_histogram_counts_every_step_of_psi(short):
     h = ds.angle_histogram
     assert h.dims == ("member", "angle_bin") and h.sizes["angle_bin"] == 360
     e = np.abs(ds.angles).max("angle").where(ds.time >= scn.settle_s, drop=True).values
+    # counts compared exactly where robust: no sample within 1e-9 deg of a bin edge, where
+    # the kernel's comparison and NumPy's floor could round a sample into either bin
+    edge_gap = np.abs(e / 0.5 - np.round(e / 0.5)) * 0.5
+    assert edge_gap.min() > 1e-9, f"a sample lies {edge_gap.min():.3g} deg from a bin edge"
     want = np.stack([np.bincount(np.floor(r / 0.5).astype(int), minlength=360) for r in e])
     np.testing.assert_array_equal(h.values, want)
     np.testing.assert_array_equal(h.sum("angle_bin"), h.attrs["angle_histogram_samples"])
