@@ -1,5 +1,8 @@
 """Orbits and orbital frames: circular Kepler, Kepler + J2, SGP4 (skyfield).
 
+A TLE gives the truth track by SGP4 (:func:`sgp4_track`) and the mean circular orbit a
+design assumes (:func:`tle_circular_elements`); docs/orbit.md.
+
 Positions are in the inertial frame I (GCRS ~ J2000) [m], velocities [m/s],
 time ``t`` in seconds since the scenario epoch.
 
@@ -16,6 +19,7 @@ Both are returned as DCMs ``A_OI`` (rows are the frame's axes in I).
 from __future__ import annotations
 
 import datetime as _dt
+import functools
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -35,6 +39,8 @@ __all__ = [
     "omega_o1",
     "orbital_rate",
     "sgp4_state",
+    "sgp4_track",
+    "tle_circular_elements",
 ]
 
 MU_EARTH = 3.986004418e14  # [m^3/s^2], EGM96 / WGS-84
@@ -227,3 +233,135 @@ def sgp4_state(tle_lines, times_utc):
     r = np.atleast_2d(geo.position.m.T)
     v = np.atleast_2d(geo.velocity.m_per_s.T)
     return r, v
+
+
+def _earth_satellite(tle_lines):
+    from skyfield.api import EarthSatellite
+
+    from aocs_lib.physics.environment import timescale
+
+    return EarthSatellite(tle_lines[0], tle_lines[1], None, timescale())
+
+
+def _sgp4_gcrs(sat, epoch, t):
+    """GCRS position [m] and velocity [m/s] of ``sat`` at ``epoch + t``; an SGP4 failure
+    (decayed orbit, eccentricity out of range) raises naming the time."""
+    from aocs_lib.physics.environment import skyfield_times
+
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    geo = sat.at(skyfield_times(epoch, t))
+    r = np.atleast_2d(geo.position.m.T)
+    v = np.atleast_2d(geo.velocity.m_per_s.T)
+    bad = ~(np.isfinite(r).all(axis=-1) & np.isfinite(v).all(axis=-1))
+    if bad.any():
+        k = int(np.argmax(bad))
+        msg = geo.message[k] if isinstance(geo.message, list) else geo.message
+        raise ValueError(
+            f"SGP4 fails {t[k]:.0f} s after {epoch} (the TLE's epoch is "
+            f"{sat.epoch.utc_iso()}): {msg}"
+        )
+    return r, v
+
+
+def sgp4_track(tle_lines, epoch, t):
+    """The truth orbit of a TLE: SGP4 position, velocity and acceleration in GCRS.
+
+    skyfield's ``EarthSatellite`` (SGP4 with WGS-72 constants: the zonal harmonics J2,
+    J3, J4, the TLE's drag term ``B*``, its mean elements with their eccentricity; the
+    scenario's altitude range keeps it near-Earth, periods under 225 min) gives the TEME state,
+    turned to GCRS by skyfield's ``TEME.rotation_at`` (precession, nutation and the
+    equation of the equinoxes: ``r_I = R(t)^T r_TEME``, ``v_I = R(t)^T v_TEME``; the
+    rotation's own rate, about 1e-11 rad/s, is left out of ``v``, 1e-4 m/s). The
+    acceleration is the derivative of the velocity on the grid,
+    ``a = dv/dt`` (second-order central differences, ``numpy.gradient``), so that the
+    orbital frame's angular velocity (:func:`omega_o1`) is that of this very track.
+
+    Parameters
+    ----------
+    tle_lines : (str, str)
+        The two TLE lines (validated by the caller:
+        :func:`aocs_lib.physics.tle.validate_tle_lines`).
+    epoch : str or datetime
+        UTC of ``t = 0`` (ISO string or tz-aware datetime).
+    t : (n,) array
+        Increasing times since ``epoch`` [s], ``n >= 3``.
+
+    Returns
+    -------
+    r, v, a : (n, 3) arrays
+        Position [m], velocity [m/s], acceleration [m/s^2] in GCRS.
+
+    Raises
+    ------
+    ValueError
+        SGP4 fails at one of the times (the message names it and SGP4's reason).
+    """
+    t = np.asarray(t, dtype=float)
+    r, v = _sgp4_gcrs(_earth_satellite(tle_lines), epoch, t)
+    a = np.gradient(v, t, axis=0, edge_order=2)
+    return r, v, a
+
+
+#: samples of the orbit over which :func:`tle_circular_elements` averages the plane
+PLANE_SAMPLES = 360
+
+
+def tle_circular_elements(tle_lines, epoch, mu=MU_EARTH, earth_radius_m=R_EARTH) -> dict:
+    """The mean circular orbit a TLE implies at ``epoch``: what a design assumes.
+
+    * radius from the mean motion of the argument of latitude,
+      ``n = dM/dt + domega/dt`` (SGP4's secular rates at the TLE's epoch, ``mdot`` and
+      ``argpdot``): ``a = (mu / n^2)^(1/3)``, so that the design's orbital rate
+      ``sqrt(mu / a^3)`` is the rate at which the orbital frame turns on average (the
+      nodal period); ``altitude = a - earth_radius_m``. For BugSat-1 (97.9 deg) this
+      ``n`` is 6e-4 below the TLE's (Kozai) mean motion, 3 km of altitude
+      (docs/orbit.md);
+    * inclination and RAAN of the mean orbit normal ``h = mean(r x v / |r x v|)`` over
+      one mean period centred on ``epoch`` (:data:`PLANE_SAMPLES` SGP4 samples in GCRS;
+      the average removes J2's short-period wobble of the osculating plane):
+      ``i = arccos(h_z)``, ``Omega = atan2(h_x, -h_y)``;
+    * argument of latitude ``u0``: the angle in that plane from the ascending node
+      ``(cos Omega, sin Omega, 0)`` to the SGP4 position at ``epoch``.
+
+    Parameters
+    ----------
+    tle_lines : (str, str)
+    epoch : str or datetime
+        UTC of ``t = 0``.
+    mu, earth_radius_m : float
+        The scenario's gravitational parameter [m^3/s^2] and Earth radius [m].
+
+    Returns
+    -------
+    dict
+        ``altitude_km`` [km], ``inclination_deg``, ``raan_deg`` (in [0, 360)),
+        ``u0_deg`` (in [0, 360)) [deg].
+    """
+    keys = ("altitude_km", "inclination_deg", "raan_deg", "u0_deg")
+    values = _tle_circle(tuple(tle_lines), epoch, float(mu), float(earth_radius_m))
+    return dict(zip(keys, values, strict=True))
+
+
+@functools.lru_cache(maxsize=64)
+def _tle_circle(tle_lines, epoch, mu, earth_radius_m) -> tuple:
+    """:func:`tle_circular_elements` as a tuple, cached (a scenario is validated again at
+    each ``replace``)."""
+    sat = _earth_satellite(tle_lines)
+    n = (sat.model.mdot + sat.model.argpdot) / 60.0  # [rad/min] -> [rad/s]
+    radius = (mu / n**2) ** (1.0 / 3.0)
+    period = 2.0 * np.pi / n
+    t = period * (np.arange(PLANE_SAMPLES) / PLANE_SAMPLES - 0.5)
+    r, v = _sgp4_gcrs(sat, epoch, np.concatenate([[0.0], t]))
+    h = _unit(np.cross(r[1:], v[1:])).mean(axis=0)
+    h = h / np.linalg.norm(h)
+    inc = np.arccos(np.clip(h[2], -1.0, 1.0))
+    raan = np.arctan2(h[0], -h[1])
+    node = np.array([np.cos(raan), np.sin(raan), 0.0])
+    q = np.cross(h, node)
+    u0 = np.arctan2(r[0] @ q, r[0] @ node)
+    return (
+        float((radius - earth_radius_m) / 1e3),
+        float(np.degrees(inc)),
+        float(np.degrees(raan) % 360.0),
+        float(np.degrees(u0) % 360.0),
+    )

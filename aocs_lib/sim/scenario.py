@@ -31,7 +31,8 @@ import numpy as np
 from aocs_lib.io import data_path
 from aocs_lib.limits import check_steps
 from aocs_lib.parameters import PARAMETERS, Domain
-from aocs_lib.physics.orbit import EPS_J2_EARTH, MU_EARTH, R_EARTH
+from aocs_lib.physics.orbit import EPS_J2_EARTH, MU_EARTH, R_EARTH, tle_circular_elements
+from aocs_lib.physics.tle import TLEError, read_tles, validate_tle_lines, warn_tle_age
 from aocs_lib.sim.design_file import check_design, design_name, design_remedy, read_design
 from aocs_lib.space import ParameterSpace
 
@@ -44,6 +45,7 @@ __all__ = [
     "RESERVED_NAMES",
     "Scenario",
     "StepUnresolvedError",
+    "TLE_ELEMENTS",
     "apply_design",
     "design_path",
     "field_table",
@@ -106,10 +108,11 @@ LOST_TRACKING = Domain(0.0, True, "expected 0 < value <= 180 [deg]", 180.0)
 #: ``"auto"``), ``bool`` (a TOML boolean, never a string or a number), ``int`` (a float or
 #: a bool is refused), ``text``, ``choice`` (text from ``choices``), ``numbers`` (``n``
 #: of them; any count for ``n = None``), ``bounds`` (``[lo, hi]`` or ``[]``),
-#: ``uncertainty`` (the ``[uncertainty]`` table) and ``internal`` (not the scenario's
-#: identity: set by the loader, never read from a file)
+#: ``uncertainty`` (the ``[uncertainty]`` table), ``tle`` (the two lines of a TLE, or
+#: ``[]``) and ``internal`` (not the scenario's identity: set by the loader, never read
+#: from a file)
 KINDS = ("number", "step", "bool", "int", "text", "choice", "numbers", "bounds",
-         "uncertainty", "internal")
+         "uncertainty", "tle", "internal")
 
 
 def _field(default=dataclasses.MISSING, *, unit: str = "", kind: str = "number",
@@ -260,6 +263,93 @@ def _checked_epoch(v: str) -> None:
         )
 
 
+#: the circular elements a TLE states: :func:`_checked_orbit_source` sets them to the mean
+#: circle it implies (:func:`aocs_lib.physics.orbit.tle_circular_elements`)
+TLE_ELEMENTS = ("altitude_km", "inclination_deg", "raan_deg", "u0_deg")
+
+
+def _tle_lines(v) -> tuple:
+    """``tle`` as given (a list of the two lines or one text of them, a name line before
+    them allowed), validated: ``(line1, line2)``, or ``()`` for none."""
+    if isinstance(v, str):
+        v = v.splitlines()
+    if not isinstance(v, (list, tuple)) or not all(isinstance(x, str) for x in v):
+        raise ValueError(
+            f'tle = {v!r} is {_kind(v)}; expected the two TLE lines, tle = ["1 ...", "2 ..."]'
+        )
+    lines = [x.strip() for x in v if x.strip()]
+    if len(lines) == 3 and not lines[0].startswith("1 "):
+        lines = lines[1:]  # the name line
+    if lines and len(lines) != 2:
+        raise ValueError(f"tle has {len(lines)} lines; expected the two lines of a TLE")
+    try:
+        validate_tle_lines(*lines) if lines else None
+    except TLEError as exc:
+        raise TLEError(f"tle: {exc}") from None
+    return tuple(lines)
+
+
+def _tle_of_file(scn, key: str):
+    """The TLE of ``tle_file`` nearest the scenario's epoch (one object's history)."""
+    import datetime as _dt
+
+    path = _beside_scenario(scn, scn.tle_file)
+    if path is None:
+        raise FileNotFoundError(
+            f"{key} not found next to the scenario file or in the package data"
+        )
+    try:
+        tles = read_tles(path)
+    except TLEError as exc:
+        raise TLEError(f"{key}: {exc}") from None
+    objects = sorted({t.satnum for t in tles})
+    if len(objects) > 1:
+        raise TLEError(f"{key} holds TLEs of NORAD {objects}; give one object's")
+    when = _dt.datetime.fromisoformat(scn.epoch.strip().replace("Z", "+00:00"))
+    return min(tles, key=lambda t: abs((t.epoch - when).total_seconds()))
+
+
+def _checked_orbit_source(scn) -> None:
+    """``tle`` (or, when it is empty, the TLE of ``tle_file`` nearest ``epoch``): valid,
+    its epoch in :data:`EPOCH_RANGE`, warned about (:class:`~aocs_lib.physics.tle.TLEAgeWarning`)
+    when far from ``epoch``, J2 on (SGP4 has it); the circular elements
+    (:data:`TLE_ELEMENTS`) are set to the mean circle it implies."""
+    import datetime as _dt
+
+    set_ = lambda k, v: object.__setattr__(scn, k, v)  # noqa: E731 (frozen dataclass)
+    set_("tle", _tle_lines(scn.tle))
+    key = "tle"
+    if not scn.tle and scn.tle_file:
+        key = f"tle_file = {scn.tle_file!r}"
+        set_("tle", _tle_of_file(scn, key).lines)
+    if not scn.tle:
+        return
+    epoch = read_tles(list(scn.tle))[0].epoch
+    lo, hi = (_dt.datetime.fromisoformat(x) for x in EPOCH_RANGE)
+    if not lo <= epoch < hi:
+        raise TLEError(
+            f"{key}: the TLE's epoch {epoch.isoformat()} is outside the years the workbench "
+            f"flies (the geomagnetic model's, IGRF-14: {lo.year} to {hi.year})"
+        )
+    if not scn.j2:
+        raise ValueError(
+            f"j2 = false with {key}: SGP4 always includes J2; remove the TLE to fly a Kepler circle"
+        )
+    warn_tle_age(epoch, scn.epoch, f"{key}: the TLE propagated to epoch = {scn.epoch!r}",
+                 "give a TLE near the scenario's epoch, or an epoch near the TLE's",
+                 stacklevel=2)
+    try:
+        mean = tle_circular_elements(scn.tle, scn.epoch, scn.mu_m3_s2, scn.earth_radius_m)
+    except ValueError as exc:
+        raise ValueError(f"{key}: {exc}") from None
+    if not ALTITUDE.holds(mean["altitude_km"]):
+        raise ValueError(
+            f"{key}: its mean altitude is {mean['altitude_km']:.0f} km; {ALTITUDE.why}"
+        )
+    for k, value in mean.items():
+        set_(k, value)
+
+
 def _tuple(x, n=None):
     if isinstance(x, (str, dict)) or hasattr(x, "isoformat"):
         raise ValueError(f"{x!r} is {_kind(x)}; expected {n or 'some'} numbers")
@@ -363,6 +453,9 @@ class Scenario:
     eps_j2_m5_s2: float = _field(EPS_J2_EARTH, unit="m^5/s^2", domain=NONNEGATIVE)
     mu_m3_s2: float = _field(MU_EARTH, unit="m^3/s^2", domain=POSITIVE)
     earth_radius_m: float = _field(R_EARTH, unit="m", domain=POSITIVE)
+    # ---- the orbit as a TLE (issue 22): SGP4 truth; the design flies its mean circle
+    tle: tuple = _field((), kind="tle", design=False)
+    tle_file: str = _field("", kind="text", design=False)
     duration_orbits: float = _field(1.0, unit="orbits", domain=POSITIVE, design=False)
     step_s: float | str = _field(AUTO_STEP, unit="s", kind="step", domain=POSITIVE, design=False)
     psi_tolerance_deg: float = _field(0.01, unit="deg", domain=POSITIVE, design=False)
@@ -423,6 +516,7 @@ class Scenario:
         _checked_label("variant", self.variant, required=False)
         _checked_run_name(self)
         _checked_epoch(self.epoch)
+        _checked_orbit_source(self)
         for f in _fields("numbers"):
             set_(f.name, _checked_tuple(f.name, getattr(self, f.name), f.metadata["n"]))
         if not all(x > 0 for x in self.size_m):
@@ -620,6 +714,11 @@ class Scenario:
             f"  flies {ref}\n"
             f"  gains k_omega = {self.k_omega_N_m_s:.3g} N m s, k_d = {self.k_d_N_m:.3g} N m; "
             f"design key {self.design_key()}"
+        ) + (
+            f"\n  orbit: SGP4 of the TLE of NORAD {self.tle[0][2:7].strip()} "
+            f"({self.tle_file or 'tle'}); the design's mean circle {self.altitude_km:.1f} km, "
+            f"i {self.inclination_deg:.3f}, RAAN {self.raan_deg:.3f}, u0 {self.u0_deg:.3f} deg"
+            if self.tle else ""
         )
 
     def _step_text(self) -> str:
@@ -636,12 +735,26 @@ class Scenario:
             raise ValueError(f"unknown scenario field(s) {sorted(unknown)}")
         if "step_s" in changes and "step_origin" not in changes:
             changes["step_origin"] = ""
+        tle_file = changes.get("tle_file", self.tle_file)
+        stated = sorted(set(changes) & set(TLE_ELEMENTS))
+        if stated and (changes.get("tle", self.tle) or tle_file):
+            raise ValueError(
+                f"{stated}: the orbit is the TLE's (its mean circle, docs/orbit.md); change "
+                "tle or tle_file, or fly a circle with tle=(), tle_file=''"
+            )
+        if {"tle_file", "epoch"} & set(changes) and "tle" not in changes and tle_file:
+            changes["tle"] = ()  # the file's TLE nearest the (new) epoch is read again
         return dataclasses.replace(self, **changes)
+
+    def circular(self) -> Scenario:
+        """The scenario on the mean circular orbit its TLE implies (the same design key:
+        what a design assumes); a scenario without a TLE is returned as it is."""
+        return self.replace(tle=(), tle_file="") if self.tle else self
 
     def to_dict(self) -> dict:
         """Every field that identifies the scenario (:data:`IDENTITY`; ``source`` is not one)."""
         out = dataclasses.asdict(self)
-        return {k: out[k] for k in IDENTITY}
+        return {k: out[k] for k in IDENTITY if k not in SET_IDENTITY or out[k]}
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), sort_keys=True)
@@ -660,6 +773,9 @@ class Scenario:
 #: the fields that identify a scenario (its :meth:`~Scenario.digest`): all but the
 #: ``internal`` ones (where it was read from, how its step was chosen)
 IDENTITY = tuple(f.name for f in dataclasses.fields(Scenario) if f.metadata["kind"] != "internal")
+#: fields of the identity only when set: a circular orbit keeps the digest, and with it the
+#: store and design names, it had before a scenario could give its orbit as a TLE
+SET_IDENTITY = ("tle", "tle_file")
 #: fields that do not change a design (run length and numerics, the truth the
 #: spacecraft meets, noise, and the design's own outputs), declared ``design=False``: a
 #: design made for one value of these fits every other
@@ -697,7 +813,7 @@ def _allowed_text(f) -> str:
         return str(m["domain"])
     return {"number": "finite", "text": "text", "bool": "true, false", "int": "integer",
             "numbers": f"{m['n'] or '3 or 9'} numbers", "bounds": "[lo, hi] or []",
-            "uncertainty": "[lo, hi] per parameter"}[m["kind"]]
+            "uncertainty": "[lo, hi] per parameter", "tle": "2 TLE lines or []"}[m["kind"]]
 
 
 def field_table() -> str:
@@ -822,7 +938,7 @@ def load_scenario(name_or_path="drobysheva2025", *, variant=None, design=None, *
         raise ValueError(f"{p}: 'variants' must be tables [variants.<name>] of overrides")
     if uncertainty is not None and not isinstance(uncertainty, dict):
         raise ValueError(f"{p}: 'uncertainty' must be a table [uncertainty] of bounds")
-    flat = _flatten(raw, p)
+    flat = _orbit_keys(_flatten(raw, p), p)
     if uncertainty is not None:
         flat["uncertainty"] = uncertainty
     where = str(p)
@@ -832,8 +948,14 @@ def load_scenario(name_or_path="drobysheva2025", *, variant=None, design=None, *
                 f"{p}: no variant {variant!r}; the file has {sorted(variants)}"
             )
         where = f"{p} [variants.{variant}]"
-        flat.update(_flatten(variants[variant], where))
+        over = _orbit_keys(_flatten(variants[variant], where), where)
+        if over.get("tle") or over.get("tle_file"):  # the variant's TLE states the orbit
+            for k in ("tle", "tle_file", *TLE_ELEMENTS):
+                flat.pop(k, None)
+        flat.update(over)
         flat["variant"] = str(variant)
+    if _orbit_keys(flat, where).get("tle") or flat.get("tle_file"):
+        flat.update(dict.fromkeys(TLE_ELEMENTS, 0.0))  # the TLE's mean circle replaces them
     known = set(IDENTITY) - {"variant"}  # the variant is named by the loader
     unknown = set(flat) - known - {"variant"}
     if unknown:
@@ -876,6 +998,19 @@ def scenario_path(name_or_path) -> Path:
     return p
 
 
+def _orbit_keys(flat: dict, where) -> dict:
+    """One table of a file gives its orbit as circular elements or as one TLE."""
+    if flat.get("tle") and flat.get("tle_file"):
+        raise ValueError(f"{where}: tle and tle_file both given; give one")
+    stated = sorted(set(TLE_ELEMENTS) & set(flat))
+    if stated and (flat.get("tle") or flat.get("tle_file")):
+        raise ValueError(
+            f"{where}: {stated} beside a TLE; the TLE states the orbit (the design flies its "
+            "mean circle, docs/orbit.md): remove them"
+        )
+    return flat
+
+
 def _flatten(raw: dict, where) -> dict:
     flat: dict = {}
     fields = {f.name for f in dataclasses.fields(Scenario)}
@@ -894,6 +1029,17 @@ def _flatten(raw: dict, where) -> dict:
     return flat
 
 
+def _beside_scenario(scenario: Scenario, rel: str) -> Path | None:
+    """``rel`` resolved relative to the scenario file's folder, else to the package's
+    ``data/``; None when it is in neither."""
+    toml = scenario_path(scenario.source) if scenario.source else None
+    for base in ([toml.parent] if toml else []) + [data_path()]:
+        q = (base / rel).resolve()
+        if q.is_file():
+            return q
+    return None
+
+
 def design_path(scenario: Scenario) -> Path | None:
     """The scenario file's ``design_file``, resolved relative to the TOML's folder (else
     to the package's ``data/``); None when the file names none.
@@ -905,11 +1051,9 @@ def design_path(scenario: Scenario) -> Path | None:
     """
     if not scenario.design_file:
         return None
-    toml = scenario_path(scenario.source) if scenario.source else None
-    for base in ([toml.parent] if toml else []) + [data_path()]:
-        q = (base / scenario.design_file).resolve()
-        if q.is_file():
-            return q
+    q = _beside_scenario(scenario, scenario.design_file)
+    if q is not None:
+        return q
     where = scenario.source or scenario.name
     raise FileNotFoundError(
         f"{where}: design_file {scenario.design_file!r} not found next to the file or in "

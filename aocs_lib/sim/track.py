@@ -24,7 +24,13 @@ from aocs_lib.physics.environment import (
     exponential_density,
     igrf_field_eci,
 )
-from aocs_lib.physics.orbit import circular_orbit_state, frame_o1, kepler_j2_state, omega_o1
+from aocs_lib.physics.orbit import (
+    circular_orbit_state,
+    frame_o1,
+    kepler_j2_state,
+    omega_o1,
+    sgp4_track,
+)
 from aocs_lib.physics.spacecraft import BoxGeometry
 from aocs_lib.sim.scenario import Scenario
 
@@ -76,7 +82,9 @@ def _build_track(scn: Scenario) -> Track:
     inc, raan, u0 = np.radians([scn.inclination_deg, scn.raan_deg, scn.u0_deg])
     mu = scn.mu_m3_s2
     r0, v0 = circular_orbit_state([0.0], scn.radius_m, inc, raan, u0, mu=mu)
-    if scn.j2 and scn.eps_j2_m5_s2 > 0:
+    if scn.tle:  # the real orbit: SGP4 of the scenario's TLE (docs/orbit.md)
+        r, v, a = sgp4_track(scn.tle, scn.epoch, t)
+    elif scn.j2 and scn.eps_j2_m5_s2 > 0:
         r, v, a = kepler_j2_state(t, r0[0], v0[0], scn.eps_j2_m5_s2, mu=mu)
     else:
         r, v = circular_orbit_state(t, scn.radius_m, inc, raan, u0, mu=mu)

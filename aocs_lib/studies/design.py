@@ -441,7 +441,9 @@ def design(
     ----------
     scenario : Scenario
         Spacecraft, orbit and the design's settings (its own reference and gains are
-        ignored; it need not have a design). With ``step_s = "auto"`` the design's runs
+        ignored; it need not have a design). An orbit given as a TLE is designed on the
+        mean circle it implies (:meth:`~aocs_lib.sim.scenario.Scenario.circular`, the
+        same design key; docs/orbit.md). With ``step_s = "auto"`` the design's runs
         take :func:`aocs_lib.sim.convergence.design_step` (the largest hold fraction at
         which the top of the gain box is stable for RK4), recorded in ``design_step_s``.
     profile : str or Profile
@@ -463,6 +465,7 @@ def design(
         provenance. Write it with :func:`aocs_lib.io.write_netcdf`.
     """
     gain_sets = tuple(g for g in GAIN_CHOICES if g in gain_sets)
+    scenario = scenario.circular()  # a TLE's orbit: the design assumes its mean circle
     if scenario.step_s == AUTO_STEP:  # no gains yet to check a step on: the gain box's top
         scenario = scenario.replace(step_s=design_step(scenario))
     choice = scenario.design_gains
