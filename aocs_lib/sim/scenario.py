@@ -1005,8 +1005,8 @@ def _orbit_keys(flat: dict, where) -> dict:
     stated = sorted(set(TLE_ELEMENTS) & set(flat))
     if stated and (flat.get("tle") or flat.get("tle_file")):
         raise ValueError(
-            f"{where}: {stated} beside a TLE; the TLE states the orbit (the design flies its "
-            "mean circle, docs/orbit.md): remove them"
+            f"{where}: {stated} beside {'tle' if flat.get('tle') else 'tle_file'}; the TLE "
+            "states the orbit (the design flies its mean circle, docs/orbit.md): remove them"
         )
     return flat
 
