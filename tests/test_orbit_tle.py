@@ -1,6 +1,7 @@
 """A scenario's orbit given as a TLE (issue 22, item 3): the SGP4 truth track, the mean
 circle the design assumes, bad TLEs and old ones (docs/orbit.md)."""
 
+import dataclasses
 import datetime as dt
 import warnings
 
@@ -23,6 +24,7 @@ from aocs_lib.physics.orbit import (
     tle_circular_elements,
 )
 from aocs_lib.physics.tle import TLE_AGE_WARN_DAYS, TLEAgeWarning, TLEError, format_tle, read_tles
+from aocs_lib.profiles import profile
 from aocs_lib.sim.scenario import load_scenario
 from aocs_lib.sim.simulate import simulate
 from aocs_lib.sim.track import build_track
@@ -170,6 +172,27 @@ def test_the_3u_on_bugsat1s_orbit_flies_the_tle_nearest_its_epoch():
         s.replace(altitude_km=600.0)
     with pytest.raises(TLEError, match=r"tle: TLE line 1 has 3 characters"):
         s.replace(tle=("1 x", "2 y"))
+
+
+def test_orbit_effect_sets_the_sgp4_numbers_beside_the_circles():
+    quick = profile("quick")
+    small = dataclasses.replace(
+        quick, duration_orbits=None,
+        ensemble=dataclasses.replace(quick.ensemble, n=8),
+        worst_case=dataclasses.replace(quick.worst_case, budget=128),
+    )
+    s = load_scenario("cubesat3u", variant="bugsat1_orbit", reference="zero",
+                      duration_orbits=0.05, step_s=10.0)
+    ds = orbit_effect(s, profile=small)
+    assert list(ds["orbit"].values) == ["circular", "sgp4"]
+    for k in ("psi_nominal", "ensemble_median_psi", "worst_case_psi"):
+        d = ds[f"{k}_sgp4_minus_circular"]
+        assert d.attrs["units"] == "deg" and "SGP4" in d.attrs["long_name"]
+        np.testing.assert_allclose(d, ds[k].sel(orbit="sgp4") - ds[k].sel(orbit="circular"))
+    # the circle is what a scenario of the same elements without the TLE flies
+    circle = float(simulate(nominal_scenario(s.circular()))["psi"][0])
+    assert float(ds["psi_nominal"].sel(orbit="circular")) == pytest.approx(circle, rel=1e-12)
+    assert ds.attrs["tle"] == "\n".join(s.tle)
 
 
 def test_orbit_effect_needs_a_tle(tiny):
