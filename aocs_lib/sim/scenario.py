@@ -17,6 +17,7 @@ that makes it.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import itertools
 import json
@@ -282,11 +283,25 @@ def _tle_lines(v) -> tuple:
         lines = lines[1:]  # the name line
     if lines and len(lines) != 2:
         raise ValueError(f"tle has {len(lines)} lines; expected the two lines of a TLE")
+    return _validated_tle(tuple(lines)) if lines else ()
+
+
+@functools.lru_cache(maxsize=64)
+def _validated_tle(lines: tuple) -> tuple:
+    """``lines`` once they pass :func:`~aocs_lib.physics.tle.validate_tle_lines` (cached:
+    a scenario is validated again at each ``replace``; a failure is not cached)."""
     try:
-        validate_tle_lines(*lines) if lines else None
+        validate_tle_lines(*lines)
     except TLEError as exc:
         raise TLEError(f"tle: {exc}") from None
-    return tuple(lines)
+    return lines
+
+
+@functools.lru_cache(maxsize=64)
+def _tle_epoch(lines: tuple):
+    """The UTC epoch of validated TLE lines (cached: a scenario is validated again at each
+    ``replace``)."""
+    return read_tles(list(lines))[0].epoch
 
 
 def _tle_of_file(scn, key: str):
@@ -324,7 +339,7 @@ def _checked_orbit_source(scn) -> None:
         set_("tle", _tle_of_file(scn, key).lines)
     if not scn.tle:
         return
-    epoch = read_tles(list(scn.tle))[0].epoch
+    epoch = _tle_epoch(scn.tle)
     lo, hi = (_dt.datetime.fromisoformat(x) for x in EPOCH_RANGE)
     if not lo <= epoch < hi:
         raise TLEError(
