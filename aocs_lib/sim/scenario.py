@@ -396,6 +396,10 @@ class Scenario:
     ----------
     name, epoch : scenario label; UTC epoch (ISO string), ``t = 0``.
     altitude_km, inclination_deg, raan_deg, u0_deg : circular orbit elements.
+    tle, tle_file : the orbit as a TLE instead (its two lines, or a TLE history relative to
+        the TOML whose TLE nearest ``epoch`` is read into ``tle``): SGP4 flies the truth
+        track, and the four elements are set to the mean circle it implies, what the design
+        assumes (:data:`TLE_ELEMENTS`, :meth:`circular`, docs/orbit.md).
     j2, eps_j2_m5_s2 : J2 in the truth orbit, ``eps = 3/2 J2 mu R^2``.
     mu_m3_s2, earth_radius_m : gravitational parameter and equatorial radius of the Earth
         (default WGS-84), used by the orbit, the gravity gradient (truth and the
