@@ -311,7 +311,8 @@ def _tle_of_file(scn, key: str):
     path = _beside_scenario(scn, scn.tle_file)
     if path is None:
         raise FileNotFoundError(
-            f"{key} not found next to the scenario file or in the package data"
+            f"{key} not found next to the scenario file ({scn.source or 'none'}) or in the "
+            "package data"
         )
     try:
         tles = read_tles(path)
