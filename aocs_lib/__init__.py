@@ -62,6 +62,7 @@ from aocs_lib.explorer import explorer, run_member
 from aocs_lib.io import data_path, package_version, write_netcdf
 from aocs_lib.methods import pso
 from aocs_lib.methods.ensemble import run as run_ensemble
+from aocs_lib.methods.requirements import judge as judge_requirements
 from aocs_lib.methods.sampling import dkw_epsilon, hoeffding_sample_size
 from aocs_lib.papers.p1_exercises import check as check_exercise
 from aocs_lib.parameters import PARAMETERS
@@ -139,6 +140,7 @@ __all__ = [
     "figures_nominal",
     "figures_studies",
     "hoeffding_sample_size",
+    "judge_requirements",
     "load_designed",
     "load_scenario",
     "nominal",

@@ -132,10 +132,16 @@ def cmd_study(a) -> int:
         title=f"{_run_name(scn)}: aocs-workbench study ({a.profile} profile)",
     )
     from aocs_lib.report.index import results_summary
+    from aocs_lib.report.mission import requirement_lines
 
     print("headline results (each psi with its estimated RK4 step error):")
     for line in results_summary(results_dir):
         print("  " + line)
+    verdicts = requirement_lines(results_dir)
+    if verdicts:
+        print("requirements (docs/requirements.md):")
+        for line in verdicts:
+            print("  " + line)
     print(f"report written to {out} ({time.perf_counter() - t0:.0f} s in all)")
     return 0
 

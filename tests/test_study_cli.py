@@ -48,6 +48,18 @@ def test_study_of_the_3u_example_at_quick_profile(tmp_path):
     for text in ("δρ [1]", "at the upper bound", "P(ψ ≤ ξ) [1]", "DKW lower [1]",
                  "50 % (median) of ψ [deg]", 'class="statement"', "Worst case found: psi ="):
         assert text in answer, text
+    # the requirements of the scenario come first: printed, tabled, stored (test_requirements)
+    assert "requirements (docs/requirements.md):" in out.stdout
+    for name in ("pointing", "pointing_time"):
+        line = next(ln for ln in out.stdout.splitlines() if ln.strip().startswith(f"{name} ("))
+        assert re.search(r"-> (MET|NOT MET|UNDECIDED: \d+ more members would decide it)", line)
+    assert "probability " in out.stdout and "margin " in out.stdout
+    assert answer.index('class="requirements"') < answer.index('class="worst-combination"')
+    assert "pointing_time" in answer and "margin [deg]" in answer
+    with xr.open_dataset(res / "ensembles.nc", engine="h5netcdf") as e:
+        assert list(e.requirement.values) == ["pointing", "pointing_time"]
+        for k in ("requirement_verdict", "requirement_lower", "requirement_margin_deg"):
+            assert {"units", "long_name"} <= set(e[k].attrs), k
     # no paper to compare with: no banner saying so; each study figure states its runs
     assert 'id="not-comparable"' not in page
     assert "1 orbit per run, 256 members per case" in page

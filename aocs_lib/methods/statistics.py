@@ -651,6 +651,7 @@ def sobol_indices(
     seed: int | None,
     confidence_level: float | None = None,
     n_resamples: int = 999,
+    responses: tuple[str, ...] = (),
 ) -> xr.Dataset:
     """First-order and total Sobol' indices of ψ over the free parameters of ``space``.
 
@@ -673,12 +674,18 @@ def sobol_indices(
         If given, add bootstrap intervals ``*_lo``/``*_hi`` at this level.
     n_resamples : int
         Bootstrap resamples.
+    responses : tuple of str
+        Names of further responses of the same runs: ``func`` then returns
+        ``(1 + len(responses), rows)``, ψ first, and their indices come from the same
+        design (no more runs), without bootstrap bounds.
 
     Returns
     -------
     Dataset
-        ``first_order`` and ``total_order`` (parameter) [1]; attrs ``n``,
-        ``n_evaluations``, ``method``.
+        ``first_order`` and ``total_order`` (parameter) [1]; with ``responses``, also
+        ``response_first_order`` and ``response_total_order`` (response, parameter), NaN
+        for a response that is constant over the design (no variance to apportion);
+        attrs ``n``, ``n_evaluations``, ``method``.
 
     References
     ----------
@@ -701,18 +708,22 @@ def sobol_indices(
             for name in space.names
         }
         df = pd.DataFrame(cols, index=pd.RangeIndex(m, name="member"))
-        y = np.asarray(func(df), dtype=float).reshape(-1)
-        if y.shape != (m,):
-            raise ValueError(f"func returned {y.shape[0]} values for {m} parameter sets")
+        y = np.asarray(func(df), dtype=float).reshape(1 + len(responses), -1)
+        if y.shape[1] != m:
+            raise ValueError(f"func returned {y.shape[1]} values for {m} parameter sets")
         if not np.all(np.isfinite(y)):
             raise ValueError("func returned non-finite values; Sobol' indices need finite psi")
-        return y[None, :]
+        if responses:
+            spread.append(np.ptp(y, axis=1) > 0)
+        return y
+
+    spread = []  # per call: which outputs vary
 
     res = stats.sobol_indices(func=wrapped, n=n, dists=dists, rng=np.random.default_rng(seed))
     d = len(free)
 
-    def per_parameter(a):  # scipy returns (s, d), or (d,) when s == 1
-        return np.reshape(np.asarray(a, dtype=float), (-1, d))[0]
+    def per_parameter(a, row=0):  # scipy returns (s, d), or (d,) when s == 1
+        return np.reshape(np.asarray(a, dtype=float), (-1, d))[row]
 
     ds = xr.Dataset(
         {
@@ -724,6 +735,16 @@ def sobol_indices(
     )
     ds["first_order"].attrs.update(units="1", long_name="first-order Sobol' index of psi")
     ds["total_order"].attrs.update(units="1", long_name="total Sobol' index of psi")
+    if responses:
+        varies = np.any(spread, axis=0)[1:]
+        ds = ds.assign_coords(response=("response", list(responses)))
+        for key in ("first_order", "total_order"):
+            rows = [per_parameter(getattr(res, key), 1 + i) if varies[i] else np.full(d, np.nan)
+                    for i in range(len(responses))]
+            ds[f"response_{key}"] = (("response", "parameter"), np.array(rows), {
+                "units": "1",
+                "long_name": f"{key.replace('_', '-')} Sobol' index of the response "
+                             "(NaN: constant over the design)"})
     if confidence_level is not None:
         # scipy's SobolResult.bootstrap takes no rng and draws from NumPy's legacy
         # global state: seed that from ``seed`` for the call, then restore it
@@ -732,7 +753,8 @@ def sobol_indices(
             int(np.random.SeedSequence([0 if seed is None else seed, 1]).generate_state(1)[0])
         )
         try:
-            boot = res.bootstrap(confidence_level=confidence_level, n_resamples=n_resamples)
+            with np.errstate(divide="ignore", invalid="ignore"):  # a constant response
+                boot = res.bootstrap(confidence_level=confidence_level, n_resamples=n_resamples)
         finally:
             np.random.set_state(saved)
         for key in ("first_order", "total_order"):

@@ -2,6 +2,13 @@
 asks for, read from the study's Datasets (nothing is computed that the notebooks did not
 store, bar the DKW band and the statement of notebook 04).
 
+- **the requirements** of the scenario, first (``requirement_*`` of ``ensembles.nc`` and
+  ``corners.nc``, :func:`requirement_rows`): each one's verdict, its estimated probability
+  with the one-sided confidence bounds, the members that would decide an undecided one,
+  the worst error found against its bound (the largest of the ensemble's, the corners'
+  and, for ψ, the search's) with the margin, the corners that violate it and the
+  parameters that drive the violations (Sobol' indices and corner main effects of its
+  response);
 - **the worst combination found** (``worst_case.nc``): each parameter's value with its
   unit and bounds, and whether it sits at the lower bound, the upper one or inside
   (:func:`aocs_lib.studies.worst_case.bound_location`);
@@ -29,7 +36,7 @@ import xarray as xr
 from aocs_lib.io import open_netcdf
 from aocs_lib.studies.common import run_orbits
 
-__all__ = ["mission_section", "probability_within"]
+__all__ = ["mission_section", "probability_within", "requirement_lines", "requirement_rows"]
 
 #: one minus the confidence of the DKW band (as the ensembles study stores it: 99 %)
 DKW_P = 0.01
@@ -191,6 +198,160 @@ def _probability_html(ens: xr.Dataset) -> list[str]:
     return h
 
 
+#: parameters named as drivers of a requirement's violations (the largest indices)
+N_DRIVERS = 3
+#: corners listed by index beside the count of those violating a requirement
+N_CORNERS_LISTED = 8
+
+
+def _same_space(d: xr.Dataset | None, space) -> xr.Dataset | None:
+    """``d`` (its only case, if it has a ``case`` dimension) when it ran over ``space``."""
+    if d is None or space is None or d.attrs.get("space") != space:
+        return None
+    if "case" in d.dims:
+        return d.isel(case=0) if d.sizes["case"] == 1 else None
+    return d
+
+
+def _drivers(ens_case: xr.Dataset, corner: xr.Dataset | None, name: str) -> str:
+    """The parameters with the largest total Sobol' index of the requirement's response,
+    then those with the largest corner main effect on it."""
+    from aocs_lib.parameters import symbol
+
+    parts = []
+    if "requirement_sobol_total_order" in ens_case:
+        st = ens_case["requirement_sobol_total_order"].sel(requirement=name).to_series()
+        st = st.dropna().sort_values(ascending=False).head(N_DRIVERS)
+        if st.size:
+            parts.append("Sobol' total: "
+                         + ", ".join(f"{symbol(k)} {v:.2g}" for k, v in st.items()))
+        elif ens_case["requirement_sobol_total_order"].size:
+            parts.append("Sobol': no run of its design violates it")
+    if corner is not None and "requirement_corner_main_effect" in corner:
+        me = corner["requirement_corner_main_effect"].sel(requirement=name).to_series().dropna()
+        me = me[me != 0].reindex(me[me != 0].abs().sort_values(ascending=False).index)
+        if me.size:
+            parts.append("corner effect: " + ", ".join(
+                f"{symbol(k)} {v:+.2g}" for k, v in me.head(N_DRIVERS).items()))
+        else:
+            parts.append("corner effect: none (no corner's response differs)")
+    return "; ".join(parts) or "—"
+
+
+def requirement_rows(results_dir) -> list[dict]:
+    """One row of plain text per requirement and ensemble case, from the study's
+    ``ensembles.nc`` (verdict, probability, bounds, members to decide, Sobol' indices),
+    ``corners.nc`` (violating corners, main effects, their worst error) and
+    ``worst_case.nc`` (the search's worst ψ), each read only when it ran over the same
+    parameter space as the ensemble's case; ``[]`` without requirements."""
+    results_dir = Path(results_dir)
+    ens = _open(results_dir, "ensembles.nc")
+    if ens is None or "requirement_verdict" not in ens:
+        return []
+    corners, wc = _open(results_dir, "corners.nc"), _open(results_dir, "worst_case.nc")
+    rows = []
+    for case in ens["case"].values:
+        e = ens.sel(case=case)
+        space = ens.attrs.get(f"space_{case}")
+        corner = _same_space(corners, space)
+        search = _same_space(wc.sel(case=case) if wc is not None and "case" in wc.dims
+                             and case in wc["case"].values else wc, space)
+        for name in ens["requirement"].values:
+            r = e.sel(requirement=name)
+            angle = str(r["requirement_angle"].values)
+            found = {"ensemble": float(r["requirement_worst_deg"])}
+            if corner is not None and "requirement_corner_worst_deg" in corner:
+                found["corners"] = float(corner["requirement_corner_worst_deg"].sel(
+                    requirement=name))
+            if search is not None and angle == "psi" and "psi_worst" in search:
+                found["search"] = float(search["psi_worst"])
+            found = {k: v for k, v in found.items() if math.isfinite(v)}
+            where = max(found, key=found.get) if found else None
+            worst = found[where] if where else math.nan
+            bound = float(r["requirement_bound_deg"])
+            conf = float(r["requirement_confidence"])
+            more = int(r["requirement_n_more"])
+            verdict = str(r["requirement_verdict"].values)
+            if verdict == "undecided":
+                verdict += (f": {more} more members would decide it at this confidence"
+                            if more > 0 else ": no number of members decides it at this estimate")
+            viol = "—"
+            if corner is not None and "requirement_violated" in corner:
+                bad = np.flatnonzero(corner["requirement_violated"].sel(requirement=name).values
+                                     > 0)
+                listed = ", ".join(map(str, bad[:N_CORNERS_LISTED]))
+                viol = (f"{bad.size} of {corner.sizes['corner']}"
+                        + (f" ({listed}{', …' if bad.size > N_CORNERS_LISTED else ''})"
+                           if bad.size else ""))
+            target = float(r["requirement_target"])
+            interp = str(r["requirement_interpretation"].values)
+            rows.append({
+                "case": str(case),
+                "requirement": str(name),
+                "statement": (f"{angle} ≤ {_g4(bound)}° with probability "
+                              f"{_g4(r['requirement_probability'])} ({interp}"
+                              + (f", for {_g4(target)} of the members" if interp == "temporal"
+                                 else "") + ")"),
+                "verdict": verdict,
+                "confidence": f"{100 * conf:g} %",
+                "estimate": _g4(r["requirement_estimate"]),
+                "lower": _g4(r["requirement_lower"]),
+                "upper": _g4(r["requirement_upper"]),
+                "target": _g4(target),
+                "n_members": str(int(r["requirement_n_members"])),
+                "worst": f"{_g4(worst)} ({where})" if where else "—",
+                "margin": _g4(bound - worst),
+                "corners": viol,
+                "drivers": _drivers(e, corner, name),
+            })
+    return rows
+
+
+#: the columns of the requirements table: (row key, header)
+_REQUIREMENT_COLUMNS = (
+    ("requirement", "requirement"), ("statement", "bound"), ("verdict", "verdict"),
+    ("confidence", "confidence"), ("estimate", "estimated probability [1]"),
+    ("lower", "lower bound [1]"), ("upper", "upper bound [1]"), ("target", "target [1]"),
+    ("n_members", "members"), ("worst", "worst found [deg] (where)"),
+    ("margin", "margin [deg]"), ("corners", "corners violating it"),
+    ("drivers", "what drives the violations"),
+)
+
+
+def requirement_lines(results_dir) -> list[str]:
+    """What ``python -m aocs_lib study`` prints of each requirement (the rows of the
+    report's first table)."""
+    out = []
+    for r in requirement_rows(results_dir):
+        out += [
+            f"{r['requirement']} ({r['case']}): {r['statement']} -> {r['verdict'].upper()}",
+            f"  probability {r['estimate']} (one-sided {r['confidence']} bounds {r['lower']} .. "
+            f"{r['upper']}; target {r['target']}; {r['n_members']} members)",
+            f"  worst found {r['worst']} deg, margin {r['margin']} deg; corners violating it: "
+            f"{r['corners']}",
+            f"  drivers: {r['drivers']}",
+        ]
+    return out
+
+
+def _requirements_html(results_dir: Path) -> list[str]:
+    rows = requirement_rows(results_dir)
+    if not rows:
+        return []
+    many = len({r["case"] for r in rows}) > 1
+    cols = list(_REQUIREMENT_COLUMNS)
+    if many:
+        cols.insert(1, ("case", "case"))
+    return [
+        "<h3>The requirements: met, not met or undecided</h3>",
+        '<p class="note">Verdict: met when the one-sided lower confidence bound of the '
+        "probability reaches the target, not met when the upper one is below it; "
+        "Clopper–Pearson for the ensemble and temporal interpretations, Hoeffding for the "
+        "mixed one (docs/requirements.md).</p>",
+        _table([h for _, h in cols], [[r[k] for k, _ in cols] for r in rows], "requirements"),
+    ]
+
+
 def _match_corners(corners: xr.Dataset | None, worst: xr.Dataset) -> xr.Dataset | None:
     """The case of ``corners.nc`` over the same space as the search (its ``space`` attr)."""
     if corners is None or corners.attrs.get("space") != worst.attrs.get("space"):
@@ -234,6 +395,7 @@ def mission_section(results_dir) -> list[str]:
         return []
     h = ['<h2 id="mission">The answer: worst case, probability, statement</h2>']
     try:
+        h += _requirements_html(results_dir)
         h += _answer(wc, ens, corners)
     except Exception as exc:  # noqa: BLE001 - a Dataset unlike the studies' is named, not fatal
         h.append(

@@ -33,6 +33,7 @@ from aocs_lib.limits import check_steps
 from aocs_lib.parameters import PARAMETERS, Domain
 from aocs_lib.physics.orbit import EPS_J2_EARTH, MU_EARTH, R_EARTH
 from aocs_lib.sim.design_file import check_design, design_name, design_remedy, read_design
+from aocs_lib.sim.requirement import parse_requirements
 from aocs_lib.space import ParameterSpace
 
 __all__ = [
@@ -40,6 +41,7 @@ __all__ = [
     "DESIGN_INDEPENDENT",
     "DesignMissingError",
     "IDENTITY",
+    "NOT_SIMULATED",
     "REQUIRED",
     "RESERVED_NAMES",
     "Scenario",
@@ -109,7 +111,7 @@ LOST_TRACKING = Domain(0.0, True, "expected 0 < value <= 180 [deg]", 180.0)
 #: ``uncertainty`` (the ``[uncertainty]`` table) and ``internal`` (not the scenario's
 #: identity: set by the loader, never read from a file)
 KINDS = ("number", "step", "bool", "int", "text", "choice", "numbers", "bounds",
-         "uncertainty", "internal")
+         "uncertainty", "requirements", "internal")
 
 
 def _field(default=dataclasses.MISSING, *, unit: str = "", kind: str = "number",
@@ -341,6 +343,10 @@ class Scenario:
     uncertainty : ((name, lo, hi), ...) bounds of uncertain parameters that differ from
         the registry's (:data:`aocs_lib.parameters.PARAMETERS`); the TOML's
         ``[uncertainty]`` table (``dJ11 = [-0.03, 0.03]``). See :attr:`space`.
+    requirements : the pointing requirements every study answers
+        (:class:`aocs_lib.sim.requirement.Requirement`), the TOML's
+        ``[requirements.<name>]`` tables (docs/requirements.md); none by default. They
+        change no run: not part of the :meth:`digest` (:data:`NOT_SIMULATED`).
     """
 
     # Each field declares its facts once (:func:`_field`): kind, unit, domain, choices
@@ -408,6 +414,7 @@ class Scenario:
     design_gains: str = _field("floquet", kind="choice", choices=("floquet", "tuned"))
     variant: str = _field("", kind="text", design=False)
     uncertainty: tuple = _field((), kind="uncertainty", design=False)  # the registry's units
+    requirements: tuple = _field((), kind="requirements", design=False)  # judged, not flown
     # ---- kernel status criterion (issue 11, item 5)
     lost_tracking_deg: float = _field(90.0, unit="deg", domain=LOST_TRACKING, design=False)
     #: where the scenario was read from (not part of its identity)
@@ -433,6 +440,7 @@ class Scenario:
                 f"the box size_m = {list(self.size_m)} (|offset| <= size / 2 per axis)"
             )
         set_("uncertainty", _checked_uncertainty(self.uncertainty))
+        set_("requirements", parse_requirements(self.requirements))
         for f in _fields("bounds"):
             k, b = f.name, getattr(self, f.name)
             if not isinstance(b, (list, tuple, np.ndarray)):
@@ -647,8 +655,10 @@ class Scenario:
         return json.dumps(self.to_dict(), sort_keys=True)
 
     def digest(self) -> str:
-        """Short SHA-256 of the scenario JSON (identifies stores and caches)."""
-        return hashlib.sha256(self.to_json().encode()).hexdigest()[:16]
+        """Short SHA-256 of the scenario JSON but :data:`NOT_SIMULATED` (identifies stores
+        and caches: a new requirement reuses the runs)."""
+        d = {k: v for k, v in self.to_dict().items() if k not in NOT_SIMULATED}
+        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
     def design_key(self) -> str:
         """Short SHA-256 of the fields a design depends on (all but
@@ -665,6 +675,10 @@ IDENTITY = tuple(f.name for f in dataclasses.fields(Scenario) if f.metadata["kin
 #: design made for one value of these fits every other
 DESIGN_INDEPENDENT = frozenset(
     f.name for f in dataclasses.fields(Scenario) if f.name in IDENTITY and not f.metadata["design"]
+)
+#: fields that change no run, only how its results are judged: outside the digest
+NOT_SIMULATED = frozenset(
+    f.name for f in dataclasses.fields(Scenario) if f.metadata["kind"] == "requirements"
 )
 #: the fields every scenario states (they have no default)
 REQUIRED = frozenset(
@@ -697,7 +711,8 @@ def _allowed_text(f) -> str:
         return str(m["domain"])
     return {"number": "finite", "text": "text", "bool": "true, false", "int": "integer",
             "numbers": f"{m['n'] or '3 or 9'} numbers", "bounds": "[lo, hi] or []",
-            "uncertainty": "[lo, hi] per parameter"}[m["kind"]]
+            "uncertainty": "[lo, hi] per parameter",
+            "requirements": "`[requirements.<name>]` tables (docs/requirements.md)"}[m["kind"]]
 
 
 def field_table() -> str:
@@ -818,13 +833,18 @@ def load_scenario(name_or_path="drobysheva2025", *, variant=None, design=None, *
         raise ValueError(f"{p}: not UTF-8 text, so not a TOML file ({exc.reason})") from None
     variants = raw.pop("variants", {})
     uncertainty = raw.pop("uncertainty", None)
+    requirements = raw.pop("requirements", None)
     if not isinstance(variants, dict) or not all(isinstance(v, dict) for v in variants.values()):
         raise ValueError(f"{p}: 'variants' must be tables [variants.<name>] of overrides")
     if uncertainty is not None and not isinstance(uncertainty, dict):
         raise ValueError(f"{p}: 'uncertainty' must be a table [uncertainty] of bounds")
+    if requirements is not None and not isinstance(requirements, dict):
+        raise ValueError(f"{p}: 'requirements' must be tables [requirements.<name>]")
     flat = _flatten(raw, p)
     if uncertainty is not None:
         flat["uncertainty"] = uncertainty
+    if requirements is not None:
+        flat["requirements"] = requirements
     where = str(p)
     if variant is not None:
         if variant not in variants:
@@ -886,7 +906,7 @@ def _flatten(raw: dict, where) -> dict:
         for kk, vv in items:
             if kk in flat:
                 raise ValueError(f"{where}: key {kk!r} given twice")
-            if isinstance(vv, dict) and kk != "uncertainty":
+            if isinstance(vv, dict) and kk not in ("uncertainty", "requirements"):
                 raise ValueError(
                     f"{where}: [{k}.{kk}] is a table; sections only group keys, one level deep"
                 )

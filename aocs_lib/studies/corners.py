@@ -8,7 +8,8 @@ import pandas as pd
 import xarray as xr
 
 from aocs_lib.io import provenance
-from aocs_lib.methods import statistics
+from aocs_lib.methods import requirements, statistics
+from aocs_lib.methods.ensemble import HISTOGRAM_DEG
 from aocs_lib.sim.convergence import resolve_step
 from aocs_lib.sim.scenario import Scenario
 from aocs_lib.sim.simulate import converged, simulate
@@ -44,7 +45,10 @@ def corner_sweep(scenario: Scenario, space: ParameterSpace | None = None) -> xr.
         step_check`) over ``checked``: the nominal member and the
         :data:`CHECKED_CORNERS` worst corners (``checked_corner``, -1 for the nominal),
         ``psi_step_error_deg`` [deg], ``psi_nominal_step_error_deg`` and
-        ``worst_psi_step_error_deg``, the worst corner's.
+        ``worst_psi_step_error_deg``, the worst corner's. With requirements in the
+        scenario, the corners that violate each and the main effects on its response
+        (:func:`aocs_lib.methods.requirements.corner_answers`: ``requirement_*``; each
+        corner's ``angle_histogram`` too when one is temporal or mixed).
 
     References
     ----------
@@ -53,7 +57,9 @@ def corner_sweep(scenario: Scenario, space: ParameterSpace | None = None) -> xr.
     space = ParameterSpace.default() if space is None else space
     scenario = resolve_step(scenario)
     corners = space.corners()
-    sim = simulate(scenario, corners).rename(member="corner")
+    reqs = scenario.requirements
+    hist = HISTOGRAM_DEG if requirements.needs_histograms(reqs) else None
+    sim = simulate(scenario, corners, angle_histogram_deg=hist).rename(member="corner")
     sim = sim.assign_coords(corner=np.arange(len(corners)))
     sim["corner"].attrs.update(
         units="1", long_name="corner index (binary: bit set = upper bound, first free slowest)"
@@ -106,5 +112,8 @@ def corner_sweep(scenario: Scenario, space: ParameterSpace | None = None) -> xr.
             fe[c] = fe[c].astype(object)
             fe[c].attrs.update(units="1", long_name="parameter name")
         out = xr.merge([out, fe], combine_attrs="override")
+    if reqs:
+        out = xr.merge([out, requirements.corner_answers(reqs, sim)],
+                       combine_attrs="override")
     out.attrs = attrs
     return out

@@ -28,7 +28,7 @@ import pandas as pd
 import xarray as xr
 
 from aocs_lib.checks import agree
-from aocs_lib.methods import ensemble, statistics
+from aocs_lib.methods import ensemble, requirements, statistics
 from aocs_lib.methods.sampling import hoeffding_sample_size
 from aocs_lib.parameters import PARAMETERS
 from aocs_lib.profiles import ENSEMBLE_CHUNK, EnsembleSizes
@@ -417,11 +417,33 @@ def step_checks(scenario: Scenario, members: Mapping[str, xr.Dataset]) -> xr.Dat
 
 def sensitivity(scenario: Scenario, space: ParameterSpace, n: int, seed: int) -> xr.Dataset:
     """Sobol' first-order and total indices of ψ over ``space`` (Saltelli design of
-    ``n * (d + 2)`` runs, 95 % bootstrap bounds); ``sobol_*`` over ``parameter``."""
+    ``n * (d + 2)`` runs, 95 % bootstrap bounds); ``sobol_*`` over ``parameter``.
+
+    With requirements in the scenario, the same runs give the indices of each one's
+    response (:func:`aocs_lib.methods.requirements.violation`, e.g. ``1[psi > bound]``):
+    ``requirement_sobol_first_order`` and ``requirement_sobol_total_order`` (requirement,
+    parameter), NaN where no run of the design violates it (nothing to apportion).
+    """
+    reqs = scenario.requirements
+    hist = ensemble.HISTOGRAM_DEG if requirements.needs_histograms(reqs) else None
+
+    def responses(df):
+        ds = simulate(scenario, df, angle_histogram_deg=hist)
+        return np.vstack([psi_or_nan(ds), *(requirements.violation(r, ds) for r in reqs)])
+
     sob = statistics.sobol_indices(
-        lambda df: psi_or_nan(simulate(scenario, df)), space, n, seed, confidence_level=0.95
+        responses, space, n, seed, confidence_level=0.95,
+        responses=tuple(r.name for r in reqs),
     )
-    out = xr.Dataset({f"sobol_{k}": sob[k] for k in sob.data_vars})
+    out = xr.Dataset({f"sobol_{k}": sob[k] for k in sob.data_vars if k.startswith(
+        ("first", "total"))})
+    if reqs:
+        for k in ("first_order", "total_order"):
+            da = sob[f"response_{k}"].rename(response="requirement").drop_vars("requirement")
+            out[f"requirement_sobol_{k}"] = da
+            out[f"requirement_sobol_{k}"].attrs["long_name"] = (
+                f"{k.replace('_', '-')} Sobol' index of the requirement's response (NaN: no "
+                "run of the design violates it)")
     out["parameter"] = out["parameter"].astype(object)
     out["parameter"].attrs.update(units="1", long_name="parameter name")
     out.attrs = {
@@ -476,7 +498,10 @@ def ensembles(
     Returns
     -------
     summary : Dataset (see :func:`summarize`) plus ``ecss_*`` over ``xi`` and
-        ``sobol_*`` over ``parameter``; attrs provenance and the sizes.
+        ``sobol_*`` over ``parameter``; with requirements in the scenario, each one's
+        verdict per case (``requirement_*`` over ``case, requirement``,
+        :func:`aocs_lib.methods.requirements.judge`) and the Sobol' indices of its
+        response (:func:`sensitivity`); attrs provenance and the sizes.
     members : dict of the member Datasets by case, plus ``"timeseries"``.
 
     Raises
@@ -506,6 +531,14 @@ def ensembles(
     steps = step_checks(scenario, members)
     summary = xr.merge([summary, steps], combine_attrs="override")
     last = list(cases)[-1]
+    if scenario.requirements:
+        verdicts = xr.concat([requirements.judge(scenario.requirements, members[c])
+                              for c in cases], dim="case", combine_attrs="override",
+                             coords="minimal", data_vars="all")
+        verdicts["case"] = summary["case"]
+        for k in requirements.STATED:  # the requirement's own facts: one per requirement
+            verdicts[k] = verdicts[k].isel(case=0, drop=True)
+        summary = xr.merge([summary, verdicts], combine_attrs="override")
     attrs = study_provenance(
         scenario,
         "statistical ensembles",
@@ -521,6 +554,8 @@ def ensembles(
         **summary.attrs,
         step_s=float(scenario.step_s),
         **{k: steps.attrs[k] for k in STEP_ATTRS},
+        **({"requirement_bounds": verdicts.attrs["requirement_bounds"]}
+           if scenario.requirements else {}),
     )
     if sizes.n_timeseries:
         ecss, ts = time_statistics(
