@@ -222,8 +222,12 @@ def _drivers(ens_case: xr.Dataset, corner: xr.Dataset | None, name: str) -> str:
     if "requirement_sobol_total_order" in ens_case:
         st = ens_case["requirement_sobol_total_order"].sel(requirement=name).to_series()
         st = st.dropna().sort_values(ascending=False).head(N_DRIVERS)
+        runs = ""
+        if "requirement_sobol_n_violating" in ens_case:
+            runs = (f" (from {int(ens_case['requirement_sobol_n_violating'].sel(requirement=name))}"
+                    f" violating runs of {int(ens_case.attrs.get('sobol_n_evaluations', 0))})")
         if st.size:
-            parts.append("Sobol' total: "
+            parts.append(f"Sobol' total{runs}: "
                          + ", ".join(f"{symbol(k)} {v:.2g}" for k, v in st.items()))
         elif ens_case["requirement_sobol_total_order"].size:
             parts.append("Sobol': no run of its design violates it")
@@ -272,9 +276,10 @@ def requirement_rows(results_dir) -> list[dict]:
             conf = float(r["requirement_confidence"])
             more = int(r["requirement_n_more"])
             verdict = str(r["requirement_verdict"].values)
+            decide = ""
             if verdict == "undecided":
-                verdict += (f": {more} more members would decide it at this confidence"
-                            if more > 0 else ": no number of members decides it at this estimate")
+                decide = (f"{more} more members would decide it at this confidence"
+                          if more > 0 else "no number of members decides it at this estimate")
             viol = "—"
             if corner is not None and "requirement_violated" in corner:
                 bad = np.flatnonzero(corner["requirement_violated"].sel(requirement=name).values
@@ -292,7 +297,9 @@ def requirement_rows(results_dir) -> list[dict]:
                               f"{_g4(r['requirement_probability'])} ({interp}"
                               + (f", for {_g4(target)} of the members" if interp == "temporal"
                                  else "") + ")"),
-                "verdict": verdict,
+                "verdict": verdict + (f": {decide}" if decide else ""),
+                "verdict_word": verdict,
+                "decide": decide,
                 "confidence": f"{100 * conf:g} %",
                 "estimate": _g4(r["requirement_estimate"]),
                 "lower": _g4(r["requirement_lower"]),
@@ -324,7 +331,8 @@ def requirement_lines(results_dir) -> list[str]:
     out = []
     for r in requirement_rows(results_dir):
         out += [
-            f"{r['requirement']} ({r['case']}): {r['statement']} -> {r['verdict'].upper()}",
+            f"{r['requirement']} ({r['case']}): {r['statement']} -> {r['verdict_word'].upper()}"
+            + (f": {r['decide']}" if r["decide"] else ""),
             f"  probability {r['estimate']} (one-sided {r['confidence']} bounds {r['lower']} .. "
             f"{r['upper']}; target {r['target']}; {r['n_members']} members)",
             f"  worst found {r['worst']} deg, margin {r['margin']} deg; corners violating it: "

@@ -422,14 +422,19 @@ def sensitivity(scenario: Scenario, space: ParameterSpace, n: int, seed: int) ->
     With requirements in the scenario, the same runs give the indices of each one's
     response (:func:`aocs_lib.methods.requirements.violation`, e.g. ``1[psi > bound]``):
     ``requirement_sobol_first_order`` and ``requirement_sobol_total_order`` (requirement,
-    parameter), NaN where no run of the design violates it (nothing to apportion).
+    parameter), NaN where no run of the design violates it (nothing to apportion), and
+    ``requirement_sobol_n_violating``, the runs that do (few: the indices are rough).
     """
     reqs = scenario.requirements
     hist = ensemble.HISTOGRAM_DEG if requirements.needs_histograms(reqs) else None
 
+    violating = np.zeros(len(reqs), np.int64)  # runs of the design violating each
+
     def responses(df):
         ds = simulate(scenario, df, angle_histogram_deg=hist)
-        return np.vstack([psi_or_nan(ds), *(requirements.violation(r, ds) for r in reqs)])
+        viol = [requirements.violation(r, ds) for r in reqs]
+        violating[:] += np.array([np.sum(v > 0) for v in viol], dtype=np.int64)
+        return np.vstack([psi_or_nan(ds), *viol])
 
     sob = statistics.sobol_indices(
         responses, space, n, seed, confidence_level=0.95,
@@ -444,6 +449,10 @@ def sensitivity(scenario: Scenario, space: ParameterSpace, n: int, seed: int) ->
             out[f"requirement_sobol_{k}"].attrs["long_name"] = (
                 f"{k.replace('_', '-')} Sobol' index of the requirement's response (NaN: no "
                 "run of the design violates it)")
+        out["requirement_sobol_n_violating"] = (
+            "requirement", violating,
+            {"units": "1", "long_name": "runs of the Sobol' design violating the requirement "
+             "(the indices of its response rest on them)"})
     out["parameter"] = out["parameter"].astype(object)
     out["parameter"].attrs.update(units="1", long_name="parameter name")
     out.attrs = {
