@@ -52,7 +52,8 @@ def test_study_of_the_3u_example_at_quick_profile(tmp_path):
     assert "requirements (docs/requirements.md):" in out.stdout
     for name in ("pointing", "pointing_time"):
         line = next(ln for ln in out.stdout.splitlines() if ln.strip().startswith(f"{name} ("))
-        assert re.search(r"-> (MET|NOT MET|UNDECIDED: \d+ more members would decide it)", line), line
+        verdict = r"-> (MET|NOT MET|UNDECIDED: \d+ more members would decide it)"
+        assert re.search(verdict, line), line
     assert "probability " in out.stdout and "margin " in out.stdout
     assert answer.index('class="requirements"') < answer.index('class="worst-combination"')
     assert "pointing_time" in answer and "margin [deg]" in answer
