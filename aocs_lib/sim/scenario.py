@@ -628,7 +628,7 @@ class Scenario:
             f"  flies {ref}\n"
             f"  gains k_omega = {self.k_omega_N_m_s:.3g} N m s, k_d = {self.k_d_N_m:.3g} N m; "
             f"design key {self.design_key()}"
-        )
+        ) + "".join(f"\n  requirement {r.describe()}" for r in self.requirements)
 
     def _step_text(self) -> str:
         if self.step_s == AUTO_STEP:
