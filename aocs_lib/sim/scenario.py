@@ -35,6 +35,7 @@ from aocs_lib.parameters import PARAMETERS, Domain
 from aocs_lib.physics.orbit import EPS_J2_EARTH, MU_EARTH, R_EARTH, tle_circular_elements
 from aocs_lib.physics.tle import TLEError, read_tles, validate_tle_lines, warn_tle_age
 from aocs_lib.sim.design_file import check_design, design_name, design_remedy, read_design
+from aocs_lib.sim.requirement import parse_requirements
 from aocs_lib.space import ParameterSpace
 
 __all__ = [
@@ -42,6 +43,7 @@ __all__ = [
     "DESIGN_INDEPENDENT",
     "DesignMissingError",
     "IDENTITY",
+    "NOT_SIMULATED",
     "REQUIRED",
     "RESERVED_NAMES",
     "Scenario",
@@ -113,7 +115,7 @@ LOST_TRACKING = Domain(0.0, True, "expected 0 < value <= 180 [deg]", 180.0)
 #: ``[]``) and ``internal`` (not the scenario's identity: set by the loader, never read
 #: from a file)
 KINDS = ("number", "step", "bool", "int", "text", "choice", "numbers", "bounds",
-         "uncertainty", "tle", "internal")
+         "uncertainty", "tle", "requirements", "internal")
 
 
 def _field(default=dataclasses.MISSING, *, unit: str = "", kind: str = "number",
@@ -451,6 +453,10 @@ class Scenario:
     uncertainty : ((name, lo, hi), ...) bounds of uncertain parameters that differ from
         the registry's (:data:`aocs_lib.parameters.PARAMETERS`); the TOML's
         ``[uncertainty]`` table (``dJ11 = [-0.03, 0.03]``). See :attr:`space`.
+    requirements : the pointing requirements every study answers
+        (:class:`aocs_lib.sim.requirement.Requirement`), the TOML's
+        ``[requirements.<name>]`` tables (docs/requirements.md); none by default. They
+        change no run: not part of the :meth:`digest` (:data:`NOT_SIMULATED`).
     """
 
     # Each field declares its facts once (:func:`_field`): kind, unit, domain, choices
@@ -521,6 +527,7 @@ class Scenario:
     design_gains: str = _field("floquet", kind="choice", choices=("floquet", "tuned"))
     variant: str = _field("", kind="text", design=False)
     uncertainty: tuple = _field((), kind="uncertainty", design=False)  # the registry's units
+    requirements: tuple = _field((), kind="requirements", design=False)  # judged, not flown
     # ---- kernel status criterion (issue 11, item 5)
     lost_tracking_deg: float = _field(90.0, unit="deg", domain=LOST_TRACKING, design=False)
     #: where the scenario was read from (not part of its identity)
@@ -547,6 +554,7 @@ class Scenario:
                 f"the box size_m = {list(self.size_m)} (|offset| <= size / 2 per axis)"
             )
         set_("uncertainty", _checked_uncertainty(self.uncertainty))
+        set_("requirements", parse_requirements(self.requirements))
         for f in _fields("bounds"):
             k, b = f.name, getattr(self, f.name)
             if not isinstance(b, (list, tuple, np.ndarray)):
@@ -739,7 +747,7 @@ class Scenario:
             f"({self.tle_file or 'tle'}); the design's mean circle {self.altitude_km:.1f} km, "
             f"i {self.inclination_deg:.3f}, RAAN {self.raan_deg:.3f}, u0 {self.u0_deg:.3f} deg"
             if self.tle else ""
-        )
+        ) + "".join(f"\n  requirement {r.describe()}" for r in self.requirements)
 
     def _step_text(self) -> str:
         if self.step_s == AUTO_STEP:
@@ -780,8 +788,10 @@ class Scenario:
         return json.dumps(self.to_dict(), sort_keys=True)
 
     def digest(self) -> str:
-        """Short SHA-256 of the scenario JSON (identifies stores and caches)."""
-        return hashlib.sha256(self.to_json().encode()).hexdigest()[:16]
+        """Short SHA-256 of the scenario JSON but :data:`NOT_SIMULATED` (identifies stores
+        and caches: a new requirement reuses the runs)."""
+        d = {k: v for k, v in self.to_dict().items() if k not in NOT_SIMULATED}
+        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
     def design_key(self) -> str:
         """Short SHA-256 of the fields a design depends on (all but
@@ -801,6 +811,10 @@ SET_IDENTITY = ("tle", "tle_file")
 #: design made for one value of these fits every other
 DESIGN_INDEPENDENT = frozenset(
     f.name for f in dataclasses.fields(Scenario) if f.name in IDENTITY and not f.metadata["design"]
+)
+#: fields that change no run, only how its results are judged: outside the digest
+NOT_SIMULATED = frozenset(
+    f.name for f in dataclasses.fields(Scenario) if f.metadata["kind"] == "requirements"
 )
 #: the fields every scenario states (they have no default)
 REQUIRED = frozenset(
@@ -833,7 +847,8 @@ def _allowed_text(f) -> str:
         return str(m["domain"])
     return {"number": "finite", "text": "text", "bool": "true, false", "int": "integer",
             "numbers": f"{m['n'] or '3 or 9'} numbers", "bounds": "[lo, hi] or []",
-            "uncertainty": "[lo, hi] per parameter", "tle": "2 TLE lines or []"}[m["kind"]]
+            "uncertainty": "[lo, hi] per parameter", "tle": "2 TLE lines or []",
+            "requirements": "`[requirements.<name>]` tables (docs/requirements.md)"}[m["kind"]]
 
 
 def field_table() -> str:
@@ -954,13 +969,18 @@ def load_scenario(name_or_path="drobysheva2025", *, variant=None, design=None, *
         raise ValueError(f"{p}: not UTF-8 text, so not a TOML file ({exc.reason})") from None
     variants = raw.pop("variants", {})
     uncertainty = raw.pop("uncertainty", None)
+    requirements = raw.pop("requirements", None)
     if not isinstance(variants, dict) or not all(isinstance(v, dict) for v in variants.values()):
         raise ValueError(f"{p}: 'variants' must be tables [variants.<name>] of overrides")
     if uncertainty is not None and not isinstance(uncertainty, dict):
         raise ValueError(f"{p}: 'uncertainty' must be a table [uncertainty] of bounds")
+    if requirements is not None and not isinstance(requirements, dict):
+        raise ValueError(f"{p}: 'requirements' must be tables [requirements.<name>]")
     flat = _orbit_keys(_flatten(raw, p), p)
     if uncertainty is not None:
         flat["uncertainty"] = uncertainty
+    if requirements is not None:
+        flat["requirements"] = requirements
     where = str(p)
     if variant is not None:
         if variant not in variants:
@@ -1041,7 +1061,7 @@ def _flatten(raw: dict, where) -> dict:
         for kk, vv in items:
             if kk in flat:
                 raise ValueError(f"{where}: key {kk!r} given twice")
-            if isinstance(vv, dict) and kk != "uncertainty":
+            if isinstance(vv, dict) and kk not in ("uncertainty", "requirements"):
                 raise ValueError(
                     f"{where}: [{k}.{kk}] is a table; sections only group keys, one level deep"
                 )
