@@ -180,8 +180,14 @@ def test_notebook_runs_at_quick_profile(nb, tmp_path):
                 what = f"{now}:{var} (main 999be83's {then} at profile quick)"
                 if var.endswith("_ours"):  # P1's table: rows of other quantities, last axis
                     assert got.shape == old.shape, what
-                    for j, row in enumerate(have[have.dims[-1]].values):
-                        assert_close_to_stored(f"{what} {row}", got[..., j], old[..., j], rtol)
+                    rows = [str(r) for r in have[have.dims[-1]].values]
+                    for j, row in enumerate(rows):
+                        # a step error is a difference of two psi (Richardson): its
+                        # rounding is psi's, so it is compared at psi's scale
+                        scale = (float(np.nanmax(np.abs(old[..., rows.index("psi_deg")])))
+                                 if "step_error" in row else None)
+                        assert_close_to_stored(f"{what} {row}", got[..., j], old[..., j], rtol,
+                                               scale=scale)
                 else:
                     assert_close_to_stored(what, got, old, rtol)
 
