@@ -69,7 +69,7 @@ bench: $(STAMP)
 # uv is a maintainer's tool, installed into the project's venv (not part of the lock)
 lock: $(STAMP)
 	$(PY) -m pip install --quiet --disable-pip-version-check uv
-	$(VENV)/bin/uv pip compile pyproject.toml --extra test --extra build --generate-hashes \
+	$(VENV)/bin/uv pip compile pyproject.toml --extra test --extra build --extra docs --generate-hashes \
 		--python-version 3.11 --no-header --quiet -o environment.lock
 
 fetch-bugsat1: $(STAMP)
