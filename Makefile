@@ -10,7 +10,7 @@ PROFILE ?= paper
 export PYTHONHASHSEED := 0
 export MPLBACKEND := Agg
 
-.PHONY: setup test quick reproduce lab bench lock fetch-bugsat1 lint clean help
+.PHONY: setup test quick reproduce lab bench lock fetch-bugsat1 lint docs clean help
 
 help:
 	@echo "make reproduce  run every notebook at paper scale into reports/ (+ reports/index.html)"
@@ -18,6 +18,7 @@ help:
 	@echo "make lint       ruff and the import layers (lint-imports)"
 	@echo "make quick      every notebook at quick profile into reports/quick/"
 	@echo "make lab        JupyterLab on the project's environment"
+	@echo "make docs       the documentation site -> docs/_build/html/index.html"
 	@echo "make bench      kernel benchmark -> reports/bench.json"
 	@echo "make lock       regenerate environment.lock from pyproject.toml"
 	@echo "make fetch-bugsat1  download real BugSat-1 frames and TLEs (network, SATNOGS_DB_TOKEN)"
@@ -59,6 +60,12 @@ reproduce: reports/index.html
 
 quick: reports/quick/index.html
 
+# the site (docs/conf.py): API reference, docs/*.md, the notebooks of the last
+# reproduce/quick as executed; warnings are errors, as in .ci/run
+docs: $(STAMP)
+	$(PY) -m sphinx -W --keep-going -q -b html docs docs/_build/html
+	@echo "docs/_build/html/index.html"
+
 lab: $(STAMP)
 	$(VENV)/bin/jupyter lab --notebook-dir=notebooks
 
@@ -76,4 +83,4 @@ fetch-bugsat1: $(STAMP)
 	$(PY) -m aocs_lib fetch --out data/bugsat1/raw
 
 clean:
-	rm -rf reports results
+	rm -rf reports results docs/_build docs/api docs/guide docs/notebooks

@@ -320,7 +320,7 @@ def _fmt_vec(v, nd=3):
 
 
 def table3(ds):
-    """P2 table 3 for one model: |omega|, omega, delta omega, psi, alpha, sigma_J, delta_S."""
+    """P2 table 3 for one model: ``|omega|``, omega, delta omega, psi, alpha, sigma_J, delta_S."""
     rows = []
     for i in range(ds.sizes["interval"]):
         r = {
