@@ -1,7 +1,9 @@
 """The project cites what it ships: no specification outside the repository is cited,
 every section of docs/conventions.md that code, notebooks or docs cite exists, the
-table of scenario keys in docs/scenarios.md is the one the fields declare, and
-docs/choices.md names the field model P1's scenario file and its variant set."""
+table of scenario keys in docs/scenarios.md is the one the fields declare,
+docs/choices.md names the field model P1's scenario file and its variant set, and the
+README cites both papers in full as data/reference_values.json does and names the make
+targets it tells a reader to run."""
 
 import re
 from pathlib import Path
@@ -53,3 +55,22 @@ def test_the_field_choice_says_what_p1s_scenario_and_its_variant_fly():
     assert p1.truth_field == "dipole" and "`drobysheva2025.toml` sets the dipole" in row
     assert beyond.truth_field == "igrf"
     assert f"`beyond_p1` sets IGRF-14 degree {beyond.igrf_degree}" in row
+
+
+def test_the_readme_cites_both_papers_as_the_data_file_does():
+    import json
+
+    readme = " ".join((ROOT / "README.md").read_text("utf-8").split())
+    values = json.loads((ROOT / "data" / "reference_values.json").read_text("utf-8"))
+    for paper in ("P1", "P2"):
+        citation = " ".join(values[paper]["citation"].split())
+        assert f"**{paper}**: {citation}" in readme, f"README lacks {paper}'s full reference"
+
+
+def test_every_make_target_the_readme_names_exists():
+    readme = (ROOT / "README.md").read_text("utf-8")
+    makefile = (ROOT / "Makefile").read_text("utf-8")
+    targets = set(re.findall(r"^([\w-]+):", makefile, re.M))
+    named = set(re.findall(r"`make ([\w-]+)", readme))
+    assert {"reproduce", "test", "quick", "docs"} <= named
+    assert named <= targets, f"README names make targets the Makefile lacks: {named - targets}"
