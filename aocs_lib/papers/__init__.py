@@ -10,6 +10,10 @@ no paper.
 - :mod:`~aocs_lib.papers.p2` — Belokonov & Lomaka (2023), BugSat-1 rotation from
   sun-sensor telemetry.
 
+The runs a study notebook shows side by side (a paper's runs for a paper's scenario,
+else the scenario alone), their labels, profiles, results files and scenarios:
+:func:`runs` (:mod:`~aocs_lib.papers.side_by_side`).
+
 A comparison table is stored in a Dataset as three variables ``tableN_ours``,
 ``tableN_paper``, ``tableN_abs_diff`` over the dimension ``tableN_row`` (see
 :func:`table_variables`); :func:`label_tables` marks them for the report.
@@ -31,14 +35,17 @@ import pandas as pd
 import xarray as xr
 
 from aocs_lib.io import data_path
+from aocs_lib.papers.side_by_side import Runs, runs
 
 __all__ = [
     "LaidTable",
+    "Runs",
     "compare_with_paper",
     "label_tables",
     "of",
     "printed_values",
     "report_tables",
+    "runs",
     "table_frame",
     "table_variables",
 ]
