@@ -10,6 +10,7 @@ reused; without Sphinx (the ``docs`` extra, in the lock) the tests skip by the s
 - the index: its title, the user guide, the notebooks and the API reference in the
   header, every image decoded, no console error; the user guide's navigation holds every
   page of docs/;
+- the API index: its summary tables within the column (no sideways scrolling);
 - the API page of ``simulate``, reached from the API index: the signature shows every
   parameter of ``aocs_lib.simulate`` and the page its numpydoc sections;
 - one rendered notebook: its title, the note of the run it shows, and, when an executed
@@ -122,6 +123,20 @@ def test_the_api_page_of_simulate_shows_its_signature(browser, site):  # noqa: F
         assert name in text, f"parameter {name!r} missing from the shown signature {text!r}"
     body = page.locator("dl.py.function > dd").first.inner_text()
     assert "Parameters" in body and "Returns" in body
+    assert errors == []
+
+
+def test_the_api_index_fits_its_column(browser, site):  # noqa: F811
+    """Every summary table of the API index within the article's width: no name or
+    summary reached only by scrolling sideways."""
+    errors: list[str] = []
+    page = _open(browser, (site / "api" / "index.html").as_uri(), errors)
+    tables = page.locator("article table.autosummary")
+    assert tables.count() == 2  # the public face, the papers
+    column = page.locator("article").first.evaluate("el => el.clientWidth")
+    for i in range(tables.count()):
+        width = tables.nth(i).evaluate("el => el.scrollWidth")
+        assert width <= column, f"API summary table {i} is {width} px wide in a {column} px column"
     assert errors == []
 
 
