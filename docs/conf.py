@@ -256,7 +256,8 @@ def write_notebooks() -> None:
     intro = (
         "The study notebooks as executed by the last `make reproduce` (profile `paper`), or "
         "else by the last `make quick` (profile `quick`, whose numbers are not comparable "
-        "with the papers'). Each page says which run it shows."
+        "with the papers'). Each page says which run it shows; a notebook neither has run "
+        "shows its code without outputs."
         if executed_any else
         "```{note}\nNo notebook of this checkout has been executed (`make reproduce` or "
         "`make quick` writes them into `reports/`): the pages show the notebooks without "
