@@ -97,7 +97,7 @@ def relative_angles(runs, orbital_period_s: float) -> Figure:
     Returns
     -------
     Figure
-        One axes per run, titled with its label and ψ [deg]; the largest |angle| of each
+        One axes per run, titled with its label and ψ [deg]; the largest ``|angle|`` of each
         run marked by a dotted line at ±ψ.
     """
     labels = list(runs)

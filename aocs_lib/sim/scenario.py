@@ -393,9 +393,10 @@ class Scenario:
     Each field declares its kind, unit, domain, choices and whether a design depends
     on it once, in its ``field(metadata=...)`` (:func:`_field`); the type and domain
     checks, :data:`IDENTITY` (the digest), :data:`DESIGN_INDEPENDENT`, :data:`REQUIRED`
-    and the table of docs/scenarios.md (:func:`field_table`) are read from there.
+    and the table of docs/scenarios.md (:func:`field_table`) are read from there. Units
+    are in the names; angles are in degrees only at this boundary.
 
-    Attributes (units in names; angles in degrees only at this boundary)
+    Attributes
     ----------
     name, epoch : scenario label; UTC epoch (ISO string), ``t = 0``.
     altitude_km, inclination_deg, raan_deg, u0_deg : circular orbit elements.
