@@ -33,8 +33,10 @@ class Page(HTMLParser):
         super().__init__(convert_charrefs=True)
         self.stack, self.errors = [], []
         self.ids, self.hrefs, self.srcs, self.h3 = [], [], [], []
-        self.tables = []  # per paper table: (label, rows of (tag, text, colspan))
+        self.tables = []  # per table: (label, rows of (tag, text, colspan))
+        self.captions = []  # per table (as self.tables): its <caption>, "" without one
         self._text, self._in_h3, self._table, self._row, self._cell = [], False, None, None, None
+        self._caption = None
 
     def handle_starttag(self, tag, attrs):
         a = dict(attrs)
@@ -53,6 +55,9 @@ class Page(HTMLParser):
         if tag == "table" and self._table is None:
             label = a.get("data-paper-label") or getattr(self, "_figure_label", "")
             self._table = (label, [])
+            self.captions.append("")
+        if tag == "caption" and self._table is not None:
+            self._caption = []
         if tag == "tr" and self._table is not None:
             self._row = []
         if tag in ("td", "th") and self._row is not None:
@@ -71,6 +76,9 @@ class Page(HTMLParser):
         if tag == "h3":
             self._in_h3 = False
             self.h3.append("".join(self._text).strip())
+        if tag == "caption" and self._caption is not None:
+            self.captions[-1] = "".join(self._caption).strip()
+            self._caption = None
         if tag in ("td", "th") and self._cell is not None and self._row is not None:
             kind, text, span = self._cell
             self._row.append((kind, "".join(text).strip(), span))
@@ -89,6 +97,17 @@ class Page(HTMLParser):
             self._text.append(data)
         if self._cell is not None:
             self._cell[1].append(data)
+        if self._caption is not None:
+            self._caption.append(data)
+
+    def blocks(self, label: str) -> dict[str, list]:
+        """The tables of one paper label by their captions (a laid table's cases, or its
+        column groups, one block each)."""
+        return {
+            cap: rows
+            for (lab, rows), cap in zip(self.tables, self.captions, strict=True)
+            if lab == label
+        }
 
 
 def _grid(rows):
@@ -197,14 +216,18 @@ def test_small_index_parses_resolves_and_labels_each_item_once(small_index):
 
 def test_p2_tables_are_laid_out_with_our_values_beside_p2s(small_index):
     page = check_index(small_index)
-    by_label = {label: rows for label, rows in page.tables if label}
     for label in ("P2 table 1", "P2 table 2", "P2 table 3", "P2 table 4"):
-        assert label in by_label, f"{label} not laid out"
-        paths, body = _grid(by_label[label])
-        assert any(p[-1] == "ours" for p in paths) and len(body) >= 3
-    paths, body = _grid(by_label["P2 table 3"])
-    omega = [j for j, p in enumerate(paths) if p[0].startswith("ω(t₀)") and p[-1] == "ours"]
-    assert body[0][omega[0]] == "(0.500, 0.500, 0.500)"  # one vector, not rows [1..15]
+        blocks = page.blocks(label)
+        assert blocks, f"{label} not laid out"
+        for rows in blocks.values():
+            paths, body = _grid(rows)
+            assert any(p[-1] == "ours" for p in paths) and len(body) >= 3
+    # table 3 one block per column group of P2's, each over P2's five intervals
+    blocks = page.blocks("P2 table 3")
+    omega = next(rows for cap, rows in blocks.items() if cap.startswith("ω(t₀)"))
+    paths, body = _grid(omega)
+    ours = [p[-1] for p in paths].index("ours")
+    assert body[0][ours] == "(0.5, 0.5, 0.5)"  # one vector, not rows [1..15]
     assert len(body) == 5  # P2's five intervals
 
 

@@ -33,11 +33,14 @@ import xarray as xr
 from aocs_lib.io import data_path
 
 __all__ = [
+    "FIELD_MODELS",
     "LaidTable",
     "compare_with_paper",
     "label_tables",
     "of",
     "printed_values",
+    "readable",
+    "reader_labels",
     "report_tables",
     "table_frame",
     "table_variables",
@@ -50,8 +53,11 @@ class LaidTable:
 
     ``frame``: rows as printed (row labels carry their unit), columns ``P1``/``P2`` (the
     printed value), ours per run, the signed difference in the row's unit, the spread
-    over the paper's open inputs and a verdict; several cases side by side as a column
-    MultiIndex. ``note``: what a reader should know beside the table.
+    over the paper's open inputs and a verdict; several cases (or column groups) as the
+    first level of a column MultiIndex, which the report stacks one block per case.
+    ``note``: what a reader should know beside the table. ``folded``: ``(summary, row
+    labels)`` pairs of rows the report folds away under ``summary`` (a matrix's nine
+    entries), in the order given.
     """
 
     label: str
@@ -59,6 +65,39 @@ class LaidTable:
     frame: pd.DataFrame
     note: str = ""
     sources: tuple = ()  # result files it is read from (none: from the scenario files)
+    folded: tuple = ()  # (summary, row labels): rows shown folded, e.g. a 3 x 3 matrix
+
+
+#: the truth field models a scenario chooses from (``Scenario.truth_field``), as a reader
+#: reads them: spelled one way in every table, caption and legend
+FIELD_MODELS = {"igrf": "IGRF", "dipole": "dipole"}
+
+
+@functools.lru_cache(maxsize=1)
+def reader_labels() -> Mapping[str, str]:
+    """Every internal key a reader could meet (a case, a corner sweep, a run, a field
+    model), with its reader's name: the papers' own mappings (:data:`p1.LABELS
+    <aocs_lib.papers.p1.LABELS>`) and :data:`FIELD_MODELS`. Keys spelled as their
+    label (``"dipole"``) are left out."""
+    from types import MappingProxyType
+
+    from aocs_lib.papers import p1
+
+    merged = {**FIELD_MODELS, **p1.LABELS}
+    return MappingProxyType({k: v for k, v in merged.items() if k != v})
+
+
+def readable(key) -> str:
+    """The reader's name of ``key`` (:func:`reader_labels`), or ``key`` itself when it
+    has none; a comma-separated list of keys is read key by key
+    (``"seven_params, psi"`` -> ``"7 parameters, psi"``)."""
+    text = str(key)
+    labels = reader_labels()
+    if text in labels:
+        return labels[text]
+    if ", " in text:
+        return ", ".join(labels.get(part, part) for part in text.split(", "))
+    return text
 
 
 def report_tables(results_dir) -> list[LaidTable]:

@@ -32,6 +32,7 @@ from aocs_lib.space import ParameterSpace
 __all__ = [
     "CASES",
     "FIGURES",
+    "LABELS",
     "SCENARIO",
     "TABLE3_ANGLE_BOUND_DEG",
     "TABLES",
@@ -112,6 +113,28 @@ def corner_cases() -> dict[str, ParameterSpace]:
     """The two corner sweeps: P1's box as printed (``paper_bounds``) and with the
     misalignment its table 3 actually used (:data:`TABLE3_ANGLE_BOUND_DEG`)."""
     return {"paper_bounds": space(), "p1_effective_0.0873deg": space(TABLE3_ANGLE_BOUND_DEG)}
+
+
+def _labels() -> MappingProxyType:
+    """:data:`LABELS`, each read from what it names (the case's space, the sweep's bound)."""
+    box = reference()["table2"]["dphi_deg"]
+    sweeps = {
+        "paper_bounds": f"box as printed (±{float(box[1]):g}°)",
+        "p1_effective_0.0873deg": f"±{TABLE3_ANGLE_BOUND_DEG:g}°",
+    }
+    if set(sweeps) != set(corner_cases()):
+        raise ValueError(
+            f"LABELS names sweeps {sorted(sweeps)}, corner_cases {sorted(corner_cases())}"
+        )
+    return MappingProxyType(
+        {**{c: s.title for c, s in cases().items()}, **sweeps, **VARIANT_LABELS}
+    )
+
+
+#: the reader's name of each key of P1's runs -- its cases ("6 parameters, δρ = 1.25"),
+#: its corner sweeps ("box as printed (±5°)", "±0.0873°") and our two runs ("ours, P1
+#: methods"): the one mapping every table, caption and legend of P1 reads
+LABELS = _labels()
 
 
 def ensemble_max_deg() -> dict[str, float]:

@@ -80,14 +80,37 @@ _MATRIX = ("dJ", "J_pert")
 _NOT_A_SWARM = "— (not a swarm)"
 
 
+#: P1 table 3's two corner sweeps (keys of :func:`p1.corner_cases`): the like-for-like
+#: one (the misalignment P1 computed with) and the box as printed
+_LIKE_FOR_LIKE, _AS_PRINTED = "p1_effective_0.0873deg", "paper_bounds"
+
+#: the matrices of the worst-member tables: (quantity key, symbol, unit, what it is)
+_MATRICES = (
+    ("dJ", "δJ", "1", "δJ = diag(√(1 + δJ_ii)) D(δφ)"),
+    ("J_pert", "J̃", "kg m²", "J̃ = δJᵀ J δJ, the perturbed inertia"),
+)
+
+
+def _row_label(sym: str, unit: str) -> str:
+    return f"{sym} [{unit}]"
+
+
 def _rows() -> list[tuple[str, str, str]]:
     """(label, quantity, unit) of the worst-member tables, in P1's order."""
     rows = [("Ψ", "psi_deg", "deg"), ("δρ", "drho", "1")]
     rows += [(PARAMETERS[n].symbol, n, PARAMETERS[n].unit) for n in MISALIGNMENTS]
     rows += [(PARAMETERS[n].symbol, n, PARAMETERS[n].unit) for n in INERTIA_ERRORS]
-    rows += [(f"δJ[{i},{j}]", f"dJ[{i},{j}]", "1") for i in (1, 2, 3) for j in (1, 2, 3)]
-    rows += [(f"J̃[{i},{j}]", f"J_pert[{i},{j}]", "kg m²") for i in (1, 2, 3) for j in (1, 2, 3)]
+    for key, sym, unit, _ in _MATRICES:
+        rows += [(f"{sym}[{i},{j}]", f"{key}[{i},{j}]", unit) for i in (1, 2, 3) for j in (1, 2, 3)]
     return rows
+
+
+#: the matrix rows the report folds away, one block of nine per matrix
+_FOLDED = tuple(
+    (f"{sym}, entry by entry ({what}) [{unit}]",
+     tuple(_row_label(s, u) for s, q, u in _rows() if q.startswith(f"{key}[")))
+    for key, sym, unit, what in _MATRICES
+)
 
 
 def _open(results_dir: Path, name: str) -> xr.Dataset | None:
@@ -152,7 +175,7 @@ def _worst_table(label, caption, runs, printed, fid_prefix, fid_sel, fid) -> Lai
     spread = _spread(fid, fid_prefix, fid_sel)
     frame = []
     for sym, q, unit in _rows():
-        row = {"": f"{sym} [{unit}]", "P1": printed.get(q, np.nan)}
+        row = {"": _row_label(sym, unit), "P1": printed.get(q, np.nan)}
         for col, values in runs.items():
             row[col] = values.get(q, np.nan) if values else np.nan
         first = next(iter(runs.values())) or {}
@@ -232,16 +255,13 @@ def report_tables(results_dir) -> list[LaidTable]:
     tables = [_table1(), _table2()]
     corners = _variant_files(results_dir, "corners")
     if corners["p1_methods"] is not None:
+        lab = p1.LABELS
         runs3 = {
-            "ours, P1 methods, ±0.0873°": _case_values(
-                corners["p1_methods"], "p1_effective_0.0873deg", "worst_corner"
-            ),
-            "ours, P1 methods, ±5°": _case_values(
-                corners["p1_methods"], "paper_bounds", "worst_corner"
-            ),
-            "ours, beyond P1, ±5°": _case_values(
-                corners["beyond_p1"], "paper_bounds", "worst_corner"
-            ),
+            f"{lab[run]}, {lab[box]}": _case_values(corners[run], box, "worst_corner")
+            for run, box in (
+                ("p1_methods", _LIKE_FOR_LIKE), ("p1_methods", _AS_PRINTED),
+                ("beyond_p1", _AS_PRINTED),
+            )
         }
         t3 = _worst_table(
             "P1 table 3",
@@ -249,7 +269,7 @@ def report_tables(results_dir) -> list[LaidTable]:
             runs3,
             p1.paper_worst_values(ref["table3"]),
             "corner_worst_",
-            {"corner_box": "p1_effective_0.0873deg"},
+            {"corner_box": _LIKE_FOR_LIKE},
             fid,
         )
         tables.append(
@@ -257,8 +277,9 @@ def report_tables(results_dir) -> list[LaidTable]:
                 "P1 table 3",
                 f"the worst corner of the box ({corners['p1_methods'].sizes['corner']} corners)",
                 t3,
-                NOTES["P1 table 3"],
+                " ".join(filter(None, (run_note(corners), NOTES["P1 table 3"]))),
                 ("corners.nc", "corners-beyond_p1.nc"),
+                _FOLDED,
             )
         )
     for label, stem, prefix, what, index, printed in (
@@ -297,7 +318,9 @@ def report_tables(results_dir) -> list[LaidTable]:
         frame = pd.concat(_titled(parts), axis=1, names=["case", ""])
         note = " ".join(filter(None, (run_note(dss), NOTES[label])))
         tables.append(
-            LaidTable(label, what, frame, note, (f"{stem}.nc", f"{stem}-beyond_p1.nc"))
+            LaidTable(
+                label, what, frame, note, (f"{stem}.nc", f"{stem}-beyond_p1.nc"), _FOLDED
+            )
         )
         if label == "P1 table 4":
             t5 = _table5(results_dir)
@@ -307,9 +330,8 @@ def report_tables(results_dir) -> list[LaidTable]:
 
 
 def _titled(parts: dict) -> dict:
-    """P1's cases by their titles ("6 parameters, δρ = 1.25"), not their keys."""
-    titles = {c: sp.title for c, sp in p1.cases().items()}
-    return {titles.get(c, c): frame for c, frame in parts.items()}
+    """P1's cases by their reader's names ("6 parameters, δρ = 1.25"), not their keys."""
+    return {p1.LABELS.get(c, c): frame for c, frame in parts.items()}
 
 
 def _table1() -> LaidTable:

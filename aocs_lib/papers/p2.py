@@ -25,6 +25,7 @@ import json
 import numpy as np
 import pandas as pd
 
+from aocs_lib.display import number, vector
 from aocs_lib.papers import printed_values
 
 __all__ = [
@@ -412,21 +413,20 @@ NOTES = {
 }
 
 
-def _pm(value, sigma=None, nd=3) -> str:
+def _pm(value, sigma=None, nd=None) -> str:
+    """``value ± sigma`` for the report, each by :func:`aocs_lib.display.number` (``nd``
+    is ignored: one formatter for every table)."""
     if value is None or not np.all(np.isfinite(value)):
         return ""
-    text = f"{value:.{nd}f}"
+    text = number(float(value))
     if sigma is not None and np.isfinite(sigma):
-        text += f" ± {sigma:.{nd}f}"
+        text += f" ± {number(float(sigma))}"
     return text
 
 
-def _vec(v, nd=3, sign=False) -> str:
-    v = np.asarray(v, dtype=float)
-    if not np.all(np.isfinite(v)):
-        return ""
-    f = f"{{:{'+' if sign else ''}.{nd}f}}"
-    return "(" + ", ".join(f.format(x) for x in v) + ")"
+def _vec(v, nd=None, sign=False) -> str:
+    """A vector ``(a, b, c)`` by :func:`aocs_lib.display.vector` (``nd`` ignored)."""
+    return vector(np.asarray(v, dtype=float), sign=sign)
 
 
 def _by_model(ds):
@@ -443,7 +443,7 @@ def _diff(ours, printed, nd=3, angle=False) -> str:
     d = ours - printed
     if angle:
         d = -((-d + 180.0) % 360.0 - 180.0)
-    return f"{round(d, nd) + 0.0:+.{nd}f}"
+    return number(d + 0.0, sign=True)
 
 
 def report_tables(results_dir) -> list:
@@ -540,7 +540,7 @@ def _table3(ds, euler, printed) -> pd.DataFrame:
         pws = np.asarray(p["domega_1e-3_deg_s"], float) * 1e-3
         ok = bool(ds["alpha_range_ok"].values[i]) if "alpha_range_ok" in ds else True
         r = {
-            ("|ω| [deg/s]", "P2"): f"{p['omega_norm_deg_s']:.3f}",
+            ("|ω| [deg/s]", "P2"): f"{p['omega_norm_deg_s']:g}",
             ("|ω| [deg/s]", "ours"): _pm(float(ds["omega_norm"].values[i])),
             ("|ω| [deg/s]", "ours − P2"): _diff(
                 float(ds["omega_norm"].values[i]), p["omega_norm_deg_s"]

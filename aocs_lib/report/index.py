@@ -40,6 +40,7 @@ from urllib.parse import quote
 import numpy as np
 import pandas as pd
 
+from aocs_lib.display import DIGITS, number
 from aocs_lib.io import atomic_write_text, open_netcdf
 from aocs_lib.papers import p1, p2
 from aocs_lib.studies.common import run_facts as _run_facts
@@ -157,26 +158,13 @@ def save_paper_figure(fig, figures_dir, label: str | None, name: str = "", capti
 
 # --------------------------------------------------------------------------- tables
 def _plain(x) -> str:
-    """A cell's text, not yet escaped."""
-    if isinstance(x, bool | np.bool_):
-        return str(x)
-    if isinstance(x, int | np.integer):
-        return str(int(x))
-    if isinstance(x, float | np.floating):
-        return "" if math.isnan(x) else f"{x:.6g}"
-    return str(x)
+    """A cell's text, not yet escaped (numbers by :func:`aocs_lib.display.number`)."""
+    return number(x) if isinstance(x, bool | np.bool_ | int | float | np.number) else str(x)
 
 
 def _fmt(x) -> str:
     """A cell's text, escaped for HTML."""
     return html.escape(_plain(x))
-
-
-def _fmt4(x) -> str:
-    """Four significant digits for a reader's table (the papers print three to five)."""
-    if isinstance(x, float | np.floating) and not isinstance(x, bool):
-        return "" if math.isnan(x) else f"{x:.4g}"
-    return _fmt(x)
 
 
 def _pct(x) -> str:
@@ -650,8 +638,11 @@ img{max-width:100%;border:1px solid #eee} .missing li{color:#8a1010}
 nav.contents{background:#f7f7f7;padding:.5em 1em;border-radius:4px}
 nav.contents ol{margin:.2em 0} ol.labels{columns:3;font-size:90%}
 td.outside{color:#8a1010} td.inside{color:#185c18}
-figure.paper-table{overflow-x:auto} figure.paper-table td{white-space:nowrap}
-figure.paper-table th{text-align:left}
+figure.paper-table{max-width:100%} figure.paper-table td{white-space:nowrap}
+figure.paper-table th{text-align:left} table.laid{margin:.8em 0 .3em}
+table.laid caption{text-align:left;font-weight:bold;padding:.2em 0}
+figure.paper-table details{margin:0 0 .6em} figure.paper-table summary{cursor:pointer}
+ol.reasons{font-size:85%;color:#555;padding-left:1.5em}
 """
 
 
@@ -683,7 +674,7 @@ def _merge_spread(frame: pd.DataFrame) -> pd.DataFrame:
         text = [
             ""
             if not (np.isfinite(a) and np.isfinite(b))
-            else f"{_fmt4(float(a))} … {_fmt4(float(b))}"
+            else f"{number(float(a))} … {number(float(b))}"
             for a, b in zip(out[lo], out[hi], strict=True)
         ]
         pos = list(out.columns).index(lo)
@@ -701,49 +692,112 @@ def _is_comparison(column) -> bool:
     return name == "verdict" or bool(re.search(r"− P[12]$", name))
 
 
+def _printed(x) -> str:
+    """A paper's printed value with the digits it was printed with (at least
+    :data:`~aocs_lib.display.DIGITS`): the print is not rounded again."""
+    if isinstance(x, float | np.floating) and np.isfinite(x) and x != 0:
+        mant = f"{abs(float(x))!r}".split("e")[0].replace(".", "").lstrip("0")
+        return number(x, max(DIGITS, len(mant)))
+    return number(x)
+
+
+def _cell_text(column, v) -> str:
+    """A laid table's cell, not yet escaped: a paper's print as printed, a difference
+    signed, every other number by :func:`aocs_lib.display.number`."""
+    name = str(column)
+    if name in ("P1", "P2"):
+        return _printed(v)
+    return number(v, sign=_is_comparison(name) and name != "verdict")
+
+
+def _blocks(frame: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
+    """A frame's cases one below the other: ``(title, frame)`` per first-level group of a
+    column MultiIndex (a group's columns those it has), or ``("", frame)``."""
+    if not isinstance(frame.columns, pd.MultiIndex):
+        return [("", frame)]
+    groups = list(dict.fromkeys(c[0] for c in frame.columns))
+    out = []
+    for g in groups:
+        sub = frame.loc[:, [c for c in frame.columns if c[0] == g]]
+        sub.columns = [c[1] for c in sub.columns]
+        out.append((str(g), sub))
+    return out
+
+
+def _block_html(
+    title: str, frame: pd.DataFrame, reasons: dict, head: str = "", anchor: str = ""
+) -> str:
+    """One block of a laid table: a ``<table>`` with the block's title as its caption,
+    one header row, and its rows; a verdict's reason becomes a numbered note (its number
+    from ``reasons``, which this fills in order of first use)."""
+    out = ['<table class="laid">']
+    if title:
+        out.append(f"<caption>{html.escape(title)}</caption>")
+    out.append(
+        f"<thead><tr><th>{html.escape(head)}</th>"
+        + "".join(f"<th>{html.escape(str(c))}</th>" for c in frame.columns)
+        + "</tr></thead><tbody>"
+    )
+    for idx, row in frame.iterrows():
+        cells = []
+        for col, v in zip(frame.columns, row.values, strict=True):
+            if isinstance(v, str) and v.startswith("outside"):
+                why = v.partition(":")[2].strip()
+                mark = ""
+                if why:
+                    n = reasons.setdefault(why, len(reasons) + 1)
+                    mark = f' <sup><a href="#{anchor}-note-{n}">{n}</a></sup>'
+                cells.append(f'<td class="outside">outside{mark}</td>')
+            elif isinstance(v, str) and v == "inside":
+                cells.append('<td class="inside">inside</td>')
+            else:
+                cells.append(f"<td>{html.escape(_cell_text(col, v))}</td>")
+        out.append(f"<tr><th>{html.escape(str(idx))}</th>{''.join(cells)}</tr>")
+    out.append("</tbody></table>")
+    return "".join(out)
+
+
 def laid_table_html(table, compare: bool = True) -> str:
-    """A paper's table as the paper prints it (:class:`aocs_lib.papers.LaidTable`): its rows,
-    its columns (cases side by side), ours beside the paper's, the signed difference in the
-    row's unit, the spread over the paper's open inputs and a verdict.
+    """A paper's table as the paper prints it (:class:`aocs_lib.papers.LaidTable`), laid
+    out to fit a page's column: its cases (column groups) one block below the other, the
+    rows the table folds (a matrix's entries) under a ``<details>``, the verdicts'
+    reasons as numbered notes under the table, numbers by
+    :func:`aocs_lib.display.number` with their units in the row or column header.
 
     ``compare`` False (a run at a profile that is not the paper's): the differences and
     verdicts are left out, since such numbers are not comparable with the paper's."""
     frame = _merge_spread(table.frame)
     if not compare:
         frame = frame.loc[:, [not _is_comparison(c) for c in frame.columns]]
-    multi = isinstance(frame.columns, pd.MultiIndex)
+    anchor = _anchor(table.label)
+    folded = [(summary, [r for r in rows if r in frame.index])
+              for summary, rows in getattr(table, "folded", ())]
+    hidden = {r for _, rows in folded for r in rows}
+    head = str(frame.index.name or "")
+    reasons: dict[str, int] = {}
     out = [
         f'<figure class="paper-table" data-paper-label="{html.escape(table.label)}">'
         f"<figcaption><b>{html.escape(table.label)}</b> — {html.escape(table.caption)}"
-        "</figcaption><table>"
+        "</figcaption>"
     ]
-    if multi:
-        groups = list(dict.fromkeys(c[0] for c in frame.columns))
-        out.append(
-            "<tr><th></th>"
-            + "".join(
-                f'<th colspan="{sum(c[0] == g for c in frame.columns)}">{html.escape(str(g))}</th>'
-                for g in groups
-            )
-            + "</tr>"
+    for title, block in _blocks(frame):
+        shown = block.loc[[r for r in block.index if r not in hidden]]
+        out.append(_block_html(title, shown, reasons, head, anchor))
+        for summary, rows in folded:
+            if rows:
+                sub = block.loc[rows]
+                text = f"{summary} — {title}" if title else summary
+                out.append(
+                    f"<details><summary>{html.escape(text)}</summary>"
+                    f"{_block_html('', sub, reasons, head, anchor)}</details>"
+                )
+    if reasons:
+        out.append('<ol class="reasons">')
+        out.extend(
+            f'<li id="{anchor}-note-{n}">{html.escape(why)}</li>'
+            for why, n in sorted(reasons.items(), key=lambda kv: kv[1])
         )
-        heads = [c[1] for c in frame.columns]
-    else:
-        heads = list(frame.columns)
-    out.append(
-        "<tr><th></th>" + "".join(f"<th>{html.escape(str(h))}</th>" for h in heads) + "</tr>"
-    )
-    for idx, row in frame.iterrows():
-        cells = []
-        for v in row.values:
-            cls = ""
-            if isinstance(v, str) and v.startswith("outside"):
-                cls = ' class="outside"'
-            elif isinstance(v, str) and v == "inside":
-                cls = ' class="inside"'
-            cells.append(f"<td{cls}>{_fmt4(v)}</td>")
-        out.append(f"<tr><th>{html.escape(str(idx))}</th>{''.join(cells)}</tr>")
-    out.append("</table>")
+        out.append("</ol>")
     if table.note:
         out.append(f'<p class="note">{html.escape(table.note)}</p>')
     out.append("</figure>")
