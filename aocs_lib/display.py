@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import numbers
 
-__all__ = ["DIGITS", "number", "vector"]
+__all__ = ["DIGITS", "number", "vector", "with_error"]
 
 #: significant figures of a computed value in a reader's table (the papers print 3 to 5)
 DIGITS = 4
@@ -78,9 +78,44 @@ def number(x, digits: int = DIGITS, sign: bool = False) -> str:
     return plus + f"{mant}×10{str(e).translate(_SUPERSCRIPT)}"
 
 
+def _exponent(x: float, digits: int) -> int:
+    """``e`` of ``x`` rounded to ``digits`` significant figures (``x = m × 10^e``)."""
+    return int(f"{x:.{digits - 1}e}".split("e")[1])
+
+
 def vector(values, digits: int = DIGITS, sign: bool = False) -> str:
-    """A vector as ``(a, b, c)``, each entry by :func:`number`; ``""`` if any is missing."""
-    items = [number(v, digits, sign) for v in values]
-    if any(s in ("", "inf", "-inf", "+inf") for s in items):
+    """A vector as ``(a, b, c)``: its largest entry to ``digits`` significant figures and
+    every entry to the same decimal place (a vector's entries share their precision), or
+    each by :func:`number` when the largest lies outside 10⁻³ … 10⁵; ``""`` if any entry
+    is missing."""
+    v = [float(x) for x in values]
+    if not v or not all(math.isfinite(x) for x in v):
         return ""
+    top = max(abs(x) for x in v)
+    e = _exponent(top, digits) if top else 0
+    if top and -3 <= e < 5:
+        decimals = max(digits - 1 - e, 0)
+        items = [f"{x:{'+' if sign else ''}.{decimals}f}" for x in v]
+    else:
+        items = [number(x, digits, sign) for x in v]
     return "(" + ", ".join(items) + ")"
+
+
+def with_error(value, sigma, digits: int = DIGITS) -> str:
+    """``value ± sigma``: ``sigma`` to two significant figures and ``value`` to the same
+    decimal place (by :func:`number` alone where ``sigma`` is missing or zero); ``""``
+    where ``value`` is missing.
+
+    E.g. ``with_error(354.02, 0.3085) == "354.02 ± 0.31"``.
+    """
+    if value is None or not math.isfinite(float(value)):
+        return ""
+    value = float(value)
+    if sigma is None or not math.isfinite(float(sigma)) or float(sigma) == 0.0:
+        return number(value, digits)
+    sigma = abs(float(sigma))
+    e = _exponent(sigma, 2)
+    if not -3 <= e < 5:
+        return f"{number(value, digits)} ± {number(sigma, 2)}"
+    decimals = max(1 - e, 0)
+    return f"{value:.{decimals}f} ± {sigma:.{decimals}f}"

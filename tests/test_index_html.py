@@ -227,7 +227,7 @@ def test_p2_tables_are_laid_out_with_our_values_beside_p2s(small_index):
     omega = next(rows for cap, rows in blocks.items() if cap.startswith("ω(t₀)"))
     paths, body = _grid(omega)
     ours = [p[-1] for p in paths].index("ours")
-    assert body[0][ours] == "(0.5, 0.5, 0.5)"  # one vector, not rows [1..15]
+    assert body[0][ours] == "(0.5000, 0.5000, 0.5000)"  # one vector, not rows [1..15]
     assert len(body) == 5  # P2's five intervals
 
 

@@ -25,7 +25,7 @@ import json
 import numpy as np
 import pandas as pd
 
-from aocs_lib.display import number, vector
+from aocs_lib.display import number, vector, with_error
 from aocs_lib.papers import printed_values
 
 __all__ = [
@@ -414,14 +414,11 @@ NOTES = {
 
 
 def _pm(value, sigma=None, nd=None) -> str:
-    """``value ± sigma`` for the report, each by :func:`aocs_lib.display.number` (``nd``
+    """``value ± sigma`` for the report, by :func:`aocs_lib.display.with_error` (``nd``
     is ignored: one formatter for every table)."""
     if value is None or not np.all(np.isfinite(value)):
         return ""
-    text = number(float(value))
-    if sigma is not None and np.isfinite(sigma):
-        text += f" ± {number(float(sigma))}"
-    return text
+    return with_error(float(value), sigma)
 
 
 def _vec(v, nd=None, sign=False) -> str:

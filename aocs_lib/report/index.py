@@ -42,7 +42,7 @@ import pandas as pd
 
 from aocs_lib.display import DIGITS, number
 from aocs_lib.io import atomic_write_text, open_netcdf
-from aocs_lib.papers import p1, p2
+from aocs_lib.papers import p1, p2, readable
 from aocs_lib.studies.common import run_facts as _run_facts
 
 __all__ = [
@@ -498,7 +498,7 @@ class Headline:
     tolerance: float | None = None  # [deg], the scenario's psi_tolerance_deg
 
     def text(self) -> str:
-        """``worst psi (seven_params): 49.65 deg, RK4 step error 3.1e-04 deg``."""
+        """``worst psi (7 parameters): 49.65 deg, RK4 step error 3.1e-04 deg``."""
         case = f" ({self.case})" if self.case else ""
         out = f"{self.long_name or self.variable}{case}: {_fmt(self.value)} {self.units}"
         if self.step_error is not None:
@@ -519,7 +519,7 @@ def headline_rows(ds) -> list[Headline]:
         v = ds[k]
         e = STEP_ERROR_OF.get(k)
         err = ds[e] if e in ds.data_vars and ds[e].dims == v.dims else None
-        cases = [""] if v.ndim == 0 else [str(c) for c in ds[v.dims[0]].values]
+        cases = [""] if v.ndim == 0 else [readable(c) for c in ds[v.dims[0]].values]
         values = np.ravel(v.values)
         errs = np.ravel(err.values) if err is not None else [None] * len(cases)
         for case, x, ex in zip(cases, values, errs, strict=True):
@@ -554,7 +554,7 @@ def _element_names(ds, v) -> list[str]:
     axes = []
     for d in v.dims:
         vals = ds[d].values if d in ds.coords else np.arange(v.sizes[d])
-        axes.append([str(x) for x in np.ravel(vals)])
+        axes.append([readable(x) for x in np.ravel(vals)])
     return [", ".join(ix) for ix in itertools.product(*axes)]
 
 
@@ -693,10 +693,14 @@ def _is_comparison(column) -> bool:
 
 
 def _printed(x) -> str:
-    """A paper's printed value with the digits it was printed with (at least
-    :data:`~aocs_lib.display.DIGITS`): the print is not rounded again."""
+    """A paper's printed value as transcribed (``0.11874``, ``-0.0009``): the print is
+    not rounded again; one the transcription holds in exponent form by
+    :func:`aocs_lib.display.number` with the transcription's digits."""
     if isinstance(x, float | np.floating) and np.isfinite(x) and x != 0:
-        mant = f"{abs(float(x))!r}".split("e")[0].replace(".", "").lstrip("0")
+        text = repr(float(x))
+        if "e" not in text:
+            return text.removesuffix(".0")
+        mant = text.split("e")[0].lstrip("-").replace(".", "").lstrip("0")
         return number(x, max(DIGITS, len(mant)))
     return number(x)
 
@@ -708,6 +712,11 @@ def _cell_text(column, v) -> str:
     if name in ("P1", "P2"):
         return _printed(v)
     return number(v, sign=_is_comparison(name) and name != "verdict")
+
+
+def _has_value(column, values) -> bool:
+    """Does any cell of ``column`` show something?"""
+    return any(_cell_text(column, v) for v in values)
 
 
 def _blocks(frame: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
@@ -781,6 +790,8 @@ def laid_table_html(table, compare: bool = True) -> str:
         "</figcaption>"
     ]
     for title, block in _blocks(frame):
+        # a column with no value in the block (the spread without its study) takes no room
+        block = block.loc[:, [_has_value(c, block[c]) for c in block.columns]]
         shown = block.loc[[r for r in block.index if r not in hidden]]
         out.append(_block_html(title, shown, reasons, head, anchor))
         for summary, rows in folded:
@@ -965,7 +976,7 @@ def _figure_runs(figure: str, figures, product: str, datasets) -> str:
     chosen = chosen or mine
     if len({d.runs for d in chosen}) == 1:
         return chosen[0].runs
-    return "; ".join(f"{d.attrs.get('run', d.name)}: {d.runs}" for d in chosen)
+    return "; ".join(f"{readable(d.attrs.get('run', d.name))}: {d.runs}" for d in chosen)
 
 
 def build_index(
