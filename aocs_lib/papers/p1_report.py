@@ -16,7 +16,7 @@ import pandas as pd
 import xarray as xr
 
 from aocs_lib.io import open_netcdf
-from aocs_lib.papers import LaidTable, p1
+from aocs_lib.papers import FIELD_MODELS, LaidTable, p1
 from aocs_lib.parameters import INERTIA_ERRORS, MISALIGNMENTS, PARAMETERS
 from aocs_lib.physics.spacecraft import perturbed_inertia
 from aocs_lib.studies.common import run_facts
@@ -355,7 +355,8 @@ def _table2() -> LaidTable:
         return {p1.VARIANT_LABELS[k]: fn(s) for k, s in scns.items()}
 
     rows = [
-        ("field model (truth)", t2["truth_field"], ours(lambda s: s.truth_field)),
+        ("field model (truth)", t2["truth_field"],
+         ours(lambda s: FIELD_MODELS.get(s.truth_field, s.truth_field))),
         ("δρ [1]", t2["drho"], ours(lambda s: list(box.bounds_of("drho")))),
         ("δJ_ii [1]", t2["dJ_ii"], ours(lambda s: list(box.bounds_of("dJ11")))),
         ("δφ_i [deg]", t2["dphi_deg"], ours(lambda s: list(box.bounds_of("dphi1_deg")))),

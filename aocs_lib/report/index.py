@@ -8,7 +8,7 @@ report (:func:`build_index`) reads all three; it holds no numbers of its own:
   index finds it in the executed notebook's JSON;
 - **figures** -- written with :func:`save_paper_figure` into ``figures_dir`` as
   ``P1_fig7_<name>.png`` + ``.svg`` (the label is in the file name); every other PNG
-  there is shown as well, under "other figures";
+  there is shown as well, under the heading of the notebook that wrote it;
 - **Datasets** -- ``*.nc`` files and ``*.zarr`` stores in ``results_dir`` with the
   provenance attrs of docs/conventions.md §5; a variable with attrs ``paper_label`` and
   ``paper_value`` is compared with the paper in the report too.
@@ -70,6 +70,19 @@ PRODUCTS = {
     "05_bugsat1": "bugsat1.nc",
     "06_worst_case_search": "search_benchmark.nc",
     "07_fidelity": "fidelity.nc",
+}
+
+#: the heading of the figures without a paper label, by the notebook that writes them
+FIGURE_SECTIONS = {
+    "00_overview": "The explorer",
+    "01_nominal": "Nominal runs",
+    "02_boundary_sweep": "Corners: the effect of each parameter",
+    "03_ensembles": "Ensembles",
+    "04_pso_worst_case": "Swarm: convergence of the searches",
+    "05_bugsat1": "BugSat-1 reconstruction",
+    "06_worst_case_search": "Benchmark of the worst-case searches",
+    "07_fidelity": "Spread over what P1 leaves open",
+    "08_exercises": "Exercises",
 }
 
 #: the notebooks of a checkout (absent in an installed wheel)
@@ -834,7 +847,7 @@ def _comparison_html(label, rows, compare: bool = True) -> str:
             row = names[i] if len(names) == len(paper) else str(i + 1)
             name = f"{var} [{row}]" if row else var
             out.append(
-                f"<tr><td>{html.escape(ds_name)}</td><td>{html.escape(name)}</td>"
+                f"<tr><td><code>{html.escape(ds_name)}</code></td><td>{html.escape(name)}</td>"
                 f"<td>{_fmt(o)}</td><td>{_fmt(p)}</td>"
                 + (f"<td>{_pct(rel)}</td>" if compare else "")
                 + "</tr>"
@@ -1031,7 +1044,7 @@ def build_index(
     mission = [] if expected else mission_section(results_dir)
     page = [
         *_heading(title, p, reports_dir, results_dir, bool(expected)),
-        _contents(t_labels, f_labels, bool(p.other), bool(mission)),
+        _contents(t_labels, f_labels, [t for t, _ in _other_sections(p)], bool(mission)),
         *mission,
         *_notebooks_section(p, base),
         *_results_section(p),
@@ -1119,7 +1132,7 @@ def _notebooks_section(p: _Products, base: Path) -> list:
             f"<td>{html.escape(str(r.record.get('profile', '')))}</td>"
             f"<td>{_fmt(r.record.get('wall_s', ''))}</td>"
             f"<td>{html.escape(str(r.record.get('finished', '')))}</td>"
-            f"<td>{html.escape(d.name if d else '')}</td>"
+            f"<td><code>{html.escape(d.name if d else '')}</code></td>"
             + "".join(
                 f"<td>{html.escape(str(a.get(k, '')))}</td>"
                 for k in ("package_version", "git_revision", "scenario_digest", "seed")
@@ -1153,7 +1166,7 @@ def _results_section(p: _Products) -> list:
                 f" <b>(above the tolerance {r.tolerance:g})</b>" if above else ""
             )
         h.append(
-            f"<tr><td>{html.escape(d.name)}</td><td title='{html.escape(r.variable)}'>"
+            f"<tr><td><code>{html.escape(d.name)}</code></td><td title='{html.escape(r.variable)}'>"
             f"{html.escape(r.long_name or r.variable)}</td><td>{html.escape(r.case)}</td>"
             f"<td>{_fmt(r.value)}</td><td>{html.escape(r.units)}</td><td>{err}</td></tr>"
         )
@@ -1198,7 +1211,7 @@ def _figures_section(p: _Products, f_labels, base: Path, expected) -> list:
     figures without a paper label."""
     h = ['<h2 id="figures">Figures</h2>']
     if not expected and not p.figures:
-        h.append("<p>No paper figure: this study's figures are under Other figures.</p>")
+        h.append("<p>No paper figure: this study's figures follow, by notebook.</p>")
     for lab in f_labels:
         h.append(f'<section id="{_anchor(lab)}"><h3>{html.escape(lab)}</h3>')
         if lab not in p.figures:
@@ -1216,10 +1229,35 @@ def _figures_section(p: _Products, f_labels, base: Path, expected) -> list:
             )
             + ".</p>"
         )
-    if p.other:
-        h.append('<h3 id="other-figures">Other figures</h3>')
-        h.extend(_figure_html(png, base, None, p.facts.get(png)) for png in p.other)
+    for title, pngs in _other_sections(p):
+        h.append(f'<h3 id="{_figure_anchor(title)}">{html.escape(title)}</h3>')
+        h.extend(_figure_html(png, base, None, p.facts.get(png)) for png in pngs)
     return h
+
+
+def _figure_anchor(title: str) -> str:
+    return "figures-" + _anchor(title)
+
+
+def _other_sections(p: _Products) -> list[tuple[str, list[Path]]]:
+    """The figures without a paper label, under the heading of the notebook that wrote
+    them (:data:`FIGURE_SECTIONS`, or the notebook's name); those no run record lists
+    last, under "Figures of no run record"."""
+    writer = {}
+    for r in p.runs:
+        for name in r.record.get("figures", []):
+            writer.setdefault(str(name), r.name)
+    sections: dict[str, list[Path]] = {}
+    fig_dirs = {png.parent for png in p.other}
+    for png in p.other:
+        rel = next((png.relative_to(d).as_posix() for d in fig_dirs if png.is_relative_to(d)),
+                   png.name)
+        nb = writer.get(rel) or writer.get(png.name)
+        title = FIGURE_SECTIONS.get(nb, nb) if nb else "Figures of no run record"
+        sections.setdefault(title, []).append(png)
+    order = list(FIGURE_SECTIONS.values())
+    return sorted(sections.items(), key=lambda kv: (
+        kv[0] not in order, order.index(kv[0]) if kv[0] in order else 0, kv[0]))
 
 
 def _datasets_section(p: _Products) -> list:
@@ -1232,7 +1270,10 @@ def _datasets_section(p: _Products) -> list:
             "" if d.complete else f' <span class="status-failed">({html.escape(d.detail)})</span>'
         )
         dims = ", ".join(f"{k}={v}" for k, v in d.dims.items())
-        h.append(f"<h3>{html.escape(d.name)}{state}</h3><p>dimensions: {html.escape(dims)}</p>")
+        h.append(
+            f"<h3><code>{html.escape(d.name)}</code>{state}</h3>"
+            f"<p>dimensions: <code>{html.escape(dims)}</code></p>"
+        )
         prov = "".join(
             f"<tr><td>{k}</td><td>{html.escape(str(d.attrs[k]))}</td></tr>"
             for k in PROVENANCE_ATTRS
@@ -1246,7 +1287,11 @@ def _datasets_section(p: _Products) -> list:
                 "<th>dims</th><th>units</th><th>long_name</th></tr>"
             )
             h.extend(
-                "<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in row) + "</tr>"
+                "<tr>" + "".join(
+                    f"<td><code>{html.escape(str(x))}</code></td>" if i < 2
+                    else f"<td>{html.escape(str(x))}</td>"
+                    for i, x in enumerate(row)
+                ) + "</tr>"
                 for row in d.variables
             )
             h.append("</table></details>")
@@ -1292,7 +1337,7 @@ def is_workbench_index(path) -> bool:
     return GENERATOR in head[:400] or (head.startswith("<!DOCTYPE html>") and legacy in head)
 
 
-def _contents(t_labels, f_labels, other: bool, mission: bool = False) -> str:
+def _contents(t_labels, f_labels, other=(), mission: bool = False) -> str:
     """The contents: every section, and every table and figure, one link each."""
 
     def items(labels):
@@ -1307,7 +1352,9 @@ def _contents(t_labels, f_labels, other: bool, mission: bool = False) -> str:
         '<li><a href="#results">Results</a></li>'
         f'<li><a href="#tables">Tables</a><ol class="labels">{items(t_labels)}</ol></li>'
         f'<li><a href="#figures">Figures</a><ol class="labels">{items(f_labels)}'
-        + ('<li><a href="#other-figures">Other figures</a></li>' if other else "")
+        + "".join(
+            f'<li><a href="#{_figure_anchor(t)}">{html.escape(t)}</a></li>' for t in other
+        )
         + "</ol></li>"
         '<li><a href="#datasets">Datasets</a></li>'
         '<li><a href="#missing">Missing or failed</a></li></ol></nav>'
