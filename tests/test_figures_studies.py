@@ -70,3 +70,26 @@ def test_a_space_titles_itself_by_free_count_and_fixed_symbols():
         "six_params": "6 parameters, δρ = 1.25",
         "seven_params": "7 parameters",
     }
+
+
+def test_pso_convergence_draws_the_swarm_diameter_only_for_a_swarm():
+    search = xr.Dataset(
+        {"best_so_far": ("simulation", [1.0, 2.0, 2.0]), "method": ((), "cmaes_edges")}
+    )
+    fig = figures_studies.pso_convergence({"ours": search})
+    assert [a.get_label() for a in fig.axes] == ["best"]  # no empty 0-1 panel
+    it, part, par = np.arange(3), np.arange(4), ["a", "b"]
+    pos = np.linspace(0.0, 1.0, 24).reshape(3, 4, 2)
+    swarm = xr.Dataset(
+        {
+            "best_value": ("iteration", [1.0, 2.0, 3.0]),
+            "n_particles": ((), 4),
+            "position": (("iteration", "particle", "parameter"), pos),
+            "lower": ("parameter", [0.0, 0.0]),
+            "upper": ("parameter", [1.0, 1.0]),
+        },
+        coords={"iteration": it, "particle": part, "parameter": par},
+    )
+    fig = figures_studies.pso_convergence({"ours": search, "swarm": swarm})
+    axes = {a.get_label(): a for a in fig.axes}
+    assert set(axes) == {"best", "spread"} and len(axes["spread"].lines) == 1

@@ -85,3 +85,15 @@ def test_tidy_members_weights_count_diverged_members_in_n():
     assert list(frame.columns[:4]) == ["ensemble", "psi", "ok", "weight"] and "drho" in frame
     assert frame["weight"].sum() == pytest.approx(1.0)
     assert int((~frame["ok"]).sum()) == 3  # two NaN psi inside the three non-zero status
+
+
+def test_fig7_legend_lies_outside_the_data():
+    dss = [fake_ensemble(300, 2, drho=1.25), fake_ensemble(400, 3)]
+    fig = fig7_histograms(dss, ["a", "b"], paper_max_deg=[45.7, None])
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    fig.draw_without_rendering()
+    for ax in axes_by_label(fig, "histogram"):
+        box, panel = ax.get_legend().get_window_extent(renderer), ax.get_window_extent(renderer)
+        assert box.x0 >= panel.x1, "the legend overlaps the panel it explains"

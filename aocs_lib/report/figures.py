@@ -203,7 +203,7 @@ def fig7_histograms(
     if len(marks) != len(ds_list):
         raise ValueError(f"{len(ds_list)} datasets but {len(marks)} paper_max_deg values")
     frame = tidy_members(dict(zip(labels, ds_list, strict=True)))
-    fig = Figure(figsize=(8, 3.2 * len(ds_list)), layout="constrained")
+    fig = Figure(figsize=(10, 3.2 * len(ds_list)), layout="constrained")
     axes = np.atleast_1d(fig.subplots(len(ds_list), 1, squeeze=False, sharex=True)[:, 0])
     for ax, ds, label, mark in zip(axes, ds_list, labels, marks, strict=True):
         psi, ok = _ok_psi(ds)
@@ -255,8 +255,10 @@ def fig7_histograms(
         _diverged_note(ax, h.attrs["n_nonfinite"], "counted in n, no bar")
         handles = ax.get_legend_handles_labels()
         thandles = twin.get_legend_handles_labels()
+        # beside the panel, right of the CDF's axis: inside, it covered the CDF
         ax.legend(
-            handles[0] + thandles[0], handles[1] + thandles[1], loc="center right", fontsize="small"
+            handles[0] + thandles[0], handles[1] + thandles[1], loc="upper left",
+            bbox_to_anchor=(1.1, 1.0), borderaxespad=0.0, fontsize="small",
         )
     return fig
 

@@ -107,7 +107,8 @@ def pso_convergence(
     results: Mapping[str, xr.Dataset], marks: Mapping[str, tuple[float, float]] | None = None
 ) -> Figure:
     """Best ψ so far against the simulations spent, one line per search, and for the
-    particle swarms the spread of the swarm per iteration.
+    particle swarms the spread of the swarm per iteration (that panel only where a
+    search is a swarm).
 
     Parameters
     ----------
@@ -117,8 +118,10 @@ def pso_convergence(
     marks : mapping of label to (simulations, ψ [deg]), optional
         Reference results drawn as stars, e.g. a paper's swarm (P1 tables 5–6).
     """
-    fig = Figure(figsize=(11, 5.2), layout="constrained")
-    ax_b, ax_s = fig.subplots(1, 2)
+    swarms = [ds for ds in results.values() if "simulation" not in ds.dims]
+    fig = Figure(figsize=(11 if swarms else 6.5, 5.2), layout="constrained")
+    # the swarm diameter only where a search is a swarm: no empty panel
+    ax_b, ax_s = fig.subplots(1, 2) if swarms else (fig.subplots(), None)
     for (label, (n_sim, psi)), marker in zip((marks or {}).items(), ("*", "P", "X"),
                                              strict=False):
         ax_b.scatter([n_sim], [psi], marker=marker, s=140, color="k", zorder=5,
@@ -136,18 +139,18 @@ def pso_convergence(
         spread = (span.max("particle") - span.min("particle")).max("parameter")
         ax_s.semilogy(it, np.maximum(spread.values, 1e-6), label=label)
     ax_b.set(xlabel="simulations", ylabel="best ψ so far [deg]", title="best found", xscale="log")
-    ax_s.set(
-        xlabel="swarm iteration",
-        ylabel="largest normalised spread",
-        title="swarm diameter (1 = whole box)",
-    )
     if ax_b.lines or ax_b.collections:  # below both axes: the curves fill the box
         fig.legend(*ax_b.get_legend_handles_labels(), loc="outside lower center", ncols=2,
                    fontsize="small", markerscale=0.6)
-    if ax_s.lines:
-        ax_s.legend(fontsize="small")
     ax_b.set_label("best")
-    ax_s.set_label("spread")
+    if ax_s is not None:
+        ax_s.set(
+            xlabel="swarm iteration",
+            ylabel="largest normalised spread",
+            title="swarm diameter (1 = whole box)",
+        )
+        ax_s.legend(fontsize="small")
+        ax_s.set_label("spread")
     return fig
 
 
