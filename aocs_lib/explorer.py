@@ -80,6 +80,7 @@ class Explorer:
     _image: object = field(default=None, repr=False)
     _label: object = field(default=None, repr=False)
     _values_text: object = field(default=None, repr=False)
+    reset: object = field(default=None, repr=False)  # the "nominal" button
 
     # ------------------------------------------------------------------ values
     def values(self) -> dict:
@@ -198,8 +199,9 @@ def explorer(scenario: Scenario | str | None = None, orbits: float = 1.0, update
 
     base = explorer_scenario(scenario, orbits)
     ex = Explorer(base=base)
-    style = {"description_width": "8em"}
-    layout = w.Layout(width="28em")
+    # wide enough for the longest label, "log₁₀ k_ω [N m s]", whole
+    style = {"description_width": "10.5em"}
+    layout = w.Layout(width="31em")
     for k, (lo, hi, step, desc) in SLIDERS.items():
         ex.sliders[k] = w.FloatSlider(
             value=PARAMETERS[k].nominal,
@@ -212,11 +214,12 @@ def explorer(scenario: Scenario | str | None = None, orbits: float = 1.0, update
             style=style,
             layout=layout,
         )
+    nominal = {k: PARAMETERS[k].nominal for k in SLIDERS}  # what "nominal" sets
     for k, value, gain in (
         ("log10_k_omega", base.k_omega_N_m_s, CONTROL["k_omega"]),
         ("log10_k_d", base.k_d_N_m, CONTROL["k_d"]),
     ):
-        c = math.log10(value)
+        c = nominal[k] = math.log10(value)  # the scenario's gain
         ex.sliders[k] = w.FloatSlider(
             value=c,
             min=c - GAIN_DECADES,
@@ -250,18 +253,21 @@ def explorer(scenario: Scenario | str | None = None, orbits: float = 1.0, update
     ex._fig, ex._ax = fig, ax
     ex._image = w.Image(format="png")
     ex._label = w.HTML()
-    reset = w.Button(description="nominal", tooltip="reset the perturbations")
+    reset = w.Button(
+        description="nominal", tooltip="reset the perturbations and the scenario's gains"
+    )
 
     def _reset(_):
-        ex._quiet = True  # one update, not seven
+        ex._quiet = True  # one update, not nine
         try:
-            for k in SLIDERS:
-                ex.sliders[k].value = PARAMETERS[k].nominal
+            for k, v in nominal.items():
+                ex.sliders[k].value = v
         finally:
             ex._quiet = False
         ex.update()
 
     reset.on_click(_reset)
+    ex.reset = reset
     controls = w.VBox([*ex.sliders.values(), reset])
     ex.widget = w.VBox([w.HBox([controls, ex._image]), ex._label])
     for s in ex.sliders.values():

@@ -41,3 +41,17 @@ def test_gain_slider_is_log10_of_the_gain(ex):
     assert ex.values()["k_d"] == pytest.approx(10 * base)
     assert ex.psi != before
     ex.sliders["log10_k_d"].value = math.log10(base)
+
+
+def test_nominal_button_resets_the_perturbations_and_the_gains(ex):
+    from aocs_lib.parameters import PARAMETERS
+
+    start = ex.psi
+    ex.sliders["dphi2_deg"].value = 4.0
+    ex.sliders["log10_k_omega"].value = math.log10(ex.base.k_omega_N_m_s) - 1.5
+    assert ex.psi != start
+    ex.reset.click()
+    assert ex.values()["k_omega"] == pytest.approx(ex.base.k_omega_N_m_s)
+    assert ex.values()["k_d"] == pytest.approx(ex.base.k_d_N_m)
+    assert all(ex.sliders[k].value == PARAMETERS[k].nominal for k in SLIDERS)
+    assert ex.psi == pytest.approx(start, abs=1e-12)
