@@ -9,10 +9,15 @@ which turns the skip into a failure.
 
 - the index: every image decodes, no console error, each section and each table and
   figure reachable from the contents;
+- the reports (the small index, and the last ``make quick`` / ``make reproduce``): no
+  table wider than its column, no internal key in the visible text, the "not comparable"
+  banner where (and only where) the profile is not the paper's;
 - JupyterLab: each notebook, at quick profile (papermill writes the parameters, nothing
   executed), runs all its cells from the Lab's "Run All Cells" without an error output;
-  in 00_overview the explorer shows 9 sliders, its picture and the ψ line, and moving
-  the δρ slider ten steps changes ψ and the picture.
+  in 00_overview the explorer shows 9 sliders with their labels whole, its picture and
+  the ψ line, and moving the δρ slider ten steps changes ψ and the picture; in
+  08_exercises no answer cell prints until ``show_answers`` is set, and then every one
+  does.
 """
 
 from __future__ import annotations
@@ -31,6 +36,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9]*.ipynb"))
+#: the notebook of exercises: its cells tagged "answer" print nothing until show_answers
+EXERCISES = "08_exercises"
 HOW = (
     "no Chromium for the browser tests: `sudo apt-get install chromium` (Debian/Ubuntu), "
     "or point AOCS_CHROMIUM at a Chrome/Chromium binary"
@@ -89,6 +96,110 @@ def index_html(tmp_path_factory):
     )
 
 
+def _fresh_index(sub: str) -> Path | None:
+    """``<sub>/index.html`` of the last run, if newer than every library source."""
+    index = ROOT / sub / "index.html"
+    newest = max(p.stat().st_mtime for p in (ROOT / "aocs_lib").rglob("*.py"))
+    return index if index.is_file() and index.stat().st_mtime >= newest else None
+
+
+#: the reports a reader opens: the small index test_index_html builds, and the last
+#: ``make quick`` / ``make reproduce`` (skipped when there is none newer than the library)
+REPORTS = {"small": None, "small-quick": None, "quick": "reports/quick", "paper": "reports"}
+
+
+@pytest.fixture(scope="module", params=list(REPORTS))
+def report(request, tmp_path_factory):
+    sub = REPORTS[request.param]
+    if sub is None:
+        sys.path.insert(0, str(Path(__file__).parent))
+        import test_index_html
+
+        index = test_index_html.small_index.__wrapped__(tmp_path_factory)
+        if request.param == "small-quick":  # the same, from a notebook run at quick profile
+            from aocs_lib.report.index import build_index
+
+            rep = index.parent
+            (rep / "05_bugsat1.ipynb").write_text(json.dumps({"cells": [], "metadata": {}}))
+            (rep / "05_bugsat1.run.json").write_text(
+                json.dumps({"status": "ok", "profile": "quick", "figures": []})
+            )
+            index = build_index(rep, rep.parent / "results", index, notebooks_dir=[])
+        return request.param, index
+    index = _fresh_index(sub)
+    if index is None:
+        pytest.skip(f"no {sub}/index.html newer than the library: run make "
+                    f"{'quick' if request.param == 'quick' else 'reproduce'} first")
+    return request.param, index
+
+
+def _open_report(browser, index: Path, errors: list):
+    """The page of ``index``, every ``<details>`` opened (a folded table is measured too)."""
+    page = _page(browser, errors)
+    page.goto(index.as_uri())
+    page.wait_for_load_state("load")
+    page.evaluate("document.querySelectorAll('details').forEach(d => d.open = true)")
+    return page
+
+
+def test_no_table_is_wider_than_its_column(browser, report):
+    """Every table fits the column it stands in (1 200 px of the report's body at a
+    1 400 px window), and nothing scrolls sideways."""
+    _, index = report
+    errors: list[str] = []
+    page = _open_report(browser, index, errors)
+    too_wide = page.evaluate(
+        """() => [...document.querySelectorAll('table')].map(t => {
+            const box = t.parentElement.getBoundingClientRect();
+            const w = t.getBoundingClientRect().width;
+            const label = t.closest('[data-paper-label]')?.dataset.paperLabel
+                || t.closest('section, details, figure')?.id || '';
+            return {label, caption: t.caption ? t.caption.innerText : '',
+                    width: Math.round(w), column: Math.round(box.width),
+                    scroll: t.scrollWidth - t.clientWidth};
+        }).filter(t => t.width > t.column + 1 || t.scroll > 1)"""
+    )
+    assert too_wide == [], too_wide[:5]
+    widths = page.evaluate("[document.documentElement.scrollWidth, window.innerWidth]")
+    assert widths[0] <= widths[1], f"the page scrolls sideways: {widths}"
+    assert page.evaluate("document.body.clientWidth") <= 1240  # the 75em column
+    page.close()
+
+
+def test_no_internal_key_in_the_visible_text(browser, report):
+    """No key of the runs' mapping (``six_params``, ``p1_effective_0.0873deg``,
+    ``igrf`` ...: :func:`aocs_lib.papers.reader_labels`, read, not retyped) in what a
+    reader sees; file and variable names (``<code>``) are names, not text."""
+    from aocs_lib.papers import reader_labels
+
+    keys = list(reader_labels())
+    assert {"six_params", "seven_params", "paper_bounds"} <= set(keys)  # the mapping is read
+    _, index = report
+    errors: list[str] = []
+    page = _open_report(browser, index, errors)
+    page.evaluate("document.querySelectorAll('code').forEach(c => c.remove())")
+    text = page.evaluate("document.body.innerText")
+    found = {k: text[max(0, text.find(k) - 60): text.find(k) + 60] for k in keys if k in text}
+    assert found == {}, found
+    page.close()
+
+
+def test_the_quick_report_says_it_is_not_comparable(browser, report):
+    """At the quick profile a banner says the numbers are not the papers'; at the paper
+    profile (and in the small index, whose notebooks have no profile) there is none."""
+    name, index = report
+    errors: list[str] = []
+    page = _open_report(browser, index, errors)
+    banner = page.locator("#not-comparable")
+    if name.endswith("quick"):
+        assert banner.count() == 1 and banner.is_visible()
+        assert "Not comparable with the papers" in banner.inner_text()
+        assert "quick" in banner.inner_text()
+    else:
+        assert banner.count() == 0
+    page.close()
+
+
 def test_index_images_decode_no_console_error_every_section_reachable(browser, index_html):
     errors: list[str] = []
     page = _page(browser, errors)
@@ -136,11 +247,16 @@ def lab(browser, tmp_path_factory):
             "results_dir": str(root / "results" / nb.stem),
             "figures_dir": str(root / "figures" / nb.stem),
         }
-        nb_obj = pm.iorw.load_notebook_node(str(nb))
-        nb_obj = pm.parameterize.parameterize_notebook(nb_obj, params)
         import nbformat
 
-        nbformat.write(nb_obj, nb_dir / nb.name)
+        nb_obj = pm.iorw.load_notebook_node(str(nb))
+        nbformat.write(pm.parameterize.parameterize_notebook(nb_obj, params), nb_dir / nb.name)
+        if nb.stem == EXERCISES:  # and a copy whose answers are asked for
+            nb_obj = pm.iorw.load_notebook_node(str(nb))
+            nbformat.write(
+                pm.parameterize.parameterize_notebook(nb_obj, {**params, "show_answers": True}),
+                nb_dir / f"{nb.stem}_answers.ipynb",
+            )
     port, token = _free_port(), "aocs-browser-test"
     env = dict(
         os.environ,
@@ -278,6 +394,35 @@ def test_notebook_runs_all_cells_in_jupyterlab_without_an_error(browser, lab, nb
     assert tracebacks.count() == 0, tracebacks.first.inner_text()[:2000]
     if nb.stem == "00_overview":
         _explorer_moves(page)
+    if nb.stem == EXERCISES:  # Run All, as a student would: no answer shows
+        answers = _answer_cells(code)
+        assert answers, "no cell tagged 'answer'"
+        shown = [_source(c)[:80] for c in answers if c.get("outputs")]
+        assert shown == [], f"answer cells printed with show_answers = False: {shown}"
+    page.close()
+    _shut_down_kernels(lab)
+
+
+def _answer_cells(code) -> list[dict]:
+    return [c for c in code if "answer" in c.get("metadata", {}).get("tags", [])]
+
+
+def _source(cell) -> str:
+    return "".join(cell["source"]) if isinstance(cell["source"], list) else cell["source"]
+
+
+def test_exercise_answers_show_once_show_answers_is_set(browser, lab):
+    """The same notebook with ``show_answers = True`` (the parameter a teacher sets): Run
+    All prints every answer, each checked right."""
+    errors: list[str] = []
+    name = f"{EXERCISES}_answers.ipynb"
+    page, code = _open_and_run_all(browser, lab, name, errors)
+    failed = [o for c in code for o in c.get("outputs", []) if o["output_type"] == "error"]
+    assert not failed, "\n".join(failed[0]["traceback"])[-2000:]
+    answers = _answer_cells(code)
+    assert answers and all(c.get("outputs") for c in answers), [
+        _source(c)[:80] for c in answers if not c.get("outputs")
+    ]
     page.close()
     _shut_down_kernels(lab)
 
@@ -306,6 +451,10 @@ def _explorer_moves(page):
     box.scroll_into_view_if_needed()
     sliders = box.locator(".widget-slider")
     assert sliders.count() == 9
+    cut = box.locator(".widget-slider .widget-label").evaluate_all(
+        "ls => ls.filter(l => l.scrollWidth > l.clientWidth + 1).map(l => l.innerText)"
+    )
+    assert cut == [], f"slider labels cut: {cut}"
     label = box.locator(".widget-html-content", has_text="ψ =").first
     assert "(ok) over 1 orbit(s); update" in label.inner_text()
     image = box.locator("img").first

@@ -87,16 +87,33 @@ def reader_labels() -> Mapping[str, str]:
     return MappingProxyType({k: v for k, v in merged.items() if k != v})
 
 
+@functools.lru_cache(maxsize=1)
+def _names() -> Mapping[str, str]:
+    """:func:`reader_labels`, the quantities of the papers' tables
+    (:data:`p1_report.QUANTITY_LABELS <aocs_lib.papers.p1_report.QUANTITY_LABELS>`) and
+    the registry's inputs (``"dJ11"`` -> ``"δJ₁₁ [1]"``)."""
+    from aocs_lib.papers import p1_report
+    from aocs_lib.parameters import INPUTS
+
+    return {
+        **{k: p.label for k, p in INPUTS.items()},
+        **p1_report.QUANTITY_LABELS,
+        **reader_labels(),
+    }
+
+
 def readable(key) -> str:
-    """The reader's name of ``key`` (:func:`reader_labels`), or ``key`` itself when it
-    has none; a comma-separated list of keys is read key by key
+    """The reader's name of ``key``: of a case, a run or a field model
+    (:func:`reader_labels`), of a quantity of a paper's table (``"J_pert[1,1]"`` ->
+    ``"J̃[1,1] [kg m²]"``) or of a registered input (``"dJ11"`` -> ``"δJ₁₁ [1]"``);
+    ``key`` itself when it has none. A comma-separated list of keys is read key by key
     (``"seven_params, psi"`` -> ``"7 parameters, psi"``)."""
     text = str(key)
-    labels = reader_labels()
-    if text in labels:
-        return labels[text]
+    names = _names()
+    if text in names:
+        return names[text]
     if ", " in text:
-        return ", ".join(labels.get(part, part) for part in text.split(", "))
+        return ", ".join(names.get(part, part) for part in text.split(", "))
     return text
 
 

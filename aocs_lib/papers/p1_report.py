@@ -21,7 +21,7 @@ from aocs_lib.parameters import INERTIA_ERRORS, MISALIGNMENTS, PARAMETERS
 from aocs_lib.physics.spacecraft import perturbed_inertia
 from aocs_lib.studies.common import run_facts
 
-__all__ = ["NOTES", "REASONS", "report_tables", "run_note", "sign_match"]
+__all__ = ["NOTES", "QUANTITY_LABELS", "REASONS", "report_tables", "run_note", "sign_match"]
 
 #: what a reader should know beside each table (reaches the report)
 NOTES = {
@@ -104,6 +104,10 @@ def _rows() -> list[tuple[str, str, str]]:
         rows += [(f"{sym}[{i},{j}]", f"{key}[{i},{j}]", unit) for i in (1, 2, 3) for j in (1, 2, 3)]
     return rows
 
+
+#: the reader's name of each quantity of a worst-member row (:func:`p1.worst_values`):
+#: ``"J_pert[1,1]"`` -> ``"J̃[1,1] [kg m²]"``, ``"psi_deg"`` -> ``"Ψ [deg]"``
+QUANTITY_LABELS = {q: _row_label(sym, unit) for sym, q, unit in _rows()}
 
 #: the matrix rows the report folds away, one block of nine per matrix
 _FOLDED = tuple(

@@ -54,6 +54,7 @@ __all__ = [
     "paper_comparison",
     "paper_figure_stem",
     "paper_table",
+    "reader_table",
     "save_paper_figure",
 ]
 
@@ -211,6 +212,8 @@ class PaperTable:
             border=0,
             classes="paper-table",
         )
+        if not self.label:  # a table of ours (reader_table): not collected by the report
+            return body
         # tag the <table> itself, so the label survives any re-wrapping
         body = body.replace("<table", f'<table data-paper-label="{html.escape(self.label)}"', 1)
         cap = f"<b>{html.escape(self.label)}</b>"
@@ -265,6 +268,43 @@ def paper_comparison(ours, paper, label: str, caption: str = "", note: str = "")
     from aocs_lib.papers import compare_with_paper
 
     return paper_table(compare_with_paper(ours, paper), label, caption, note)
+
+
+def reader_table(frame: pd.DataFrame, ds=None) -> PaperTable:
+    """A table of ours for a reader (no paper label): its column and row names readable,
+    its numbers by :func:`aocs_lib.display.number`.
+
+    Parameters
+    ----------
+    frame : DataFrame
+        E.g. ``ds[["ecss_ensemble", ...]].to_dataframe()``.
+    ds : Dataset, optional
+        Where a column or row is a variable of ``ds``, its name becomes
+        ``"<long_name> [<units>]"`` (the variable's attrs); every other name, and every
+        index value, is read by :func:`aocs_lib.papers.readable` (``"seven_params"`` ->
+        ``"7 parameters"``, ``"J_pert[1,1]"`` -> ``"J̃[1,1] [kg m²]"``).
+
+    Returns
+    -------
+    PaperTable
+        Without a label (the report does not collect it); ``.df`` is the renamed frame.
+    """
+    if not isinstance(frame, pd.DataFrame):
+        raise TypeError(f"reader_table needs a DataFrame, got {type(frame).__name__}")
+
+    def name(key):
+        if isinstance(key, tuple):
+            return tuple(name(k) for k in key)
+        if ds is not None and isinstance(key, str) and key in ds.variables:
+            a = ds[key].attrs
+            if a.get("long_name"):
+                return f"{a['long_name']} [{a.get('units', '1')}]"
+        return readable(key)
+
+    out = frame.rename(columns=name, index=name)
+    out.columns = out.columns.set_names([readable(n) if n else n for n in out.columns.names])
+    out.index = out.index.set_names([readable(n) if n else n for n in out.index.names])
+    return PaperTable(out, "")
 
 
 # --------------------------------------------------------------------------- reading
