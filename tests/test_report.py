@@ -477,3 +477,103 @@ def test_run_record_lists_the_figures_the_run_wrote(tmp_path):
                        results_dir=str(tmp_path / "res"), figures_dir=str(fig))
     assert rec["figures"] == ["new.png"]
     assert json.loads((tmp_path / "out" / "nb.run.json").read_text())["figures"] == ["new.png"]
+
+
+# ------------------------------------------------------------------ a reader's numbers
+@pytest.mark.parametrize(
+    "x, text",
+    [
+        (-7.30215e-06, "-7.302×10⁻⁶"),
+        (0.0001635, "1.635×10⁻⁴"),
+        (2.63326922072e25, "2.633×10²⁵"),
+        (41.2649, "41.26"),
+        (1.25, "1.25"),
+        (-145.0, "-145"),
+        (31416.0, "31416"),  # a whole value is not rounded away
+        (123456.7, "1.235×10⁵"),
+        (0.001, "0.001"),
+        (float("nan"), ""),
+        (None, ""),
+        (7, "7"),
+        ("text", "text"),
+    ],
+)
+def test_one_formatter_writes_four_significant_figures(x, text):
+    from aocs_lib.display import number
+
+    assert number(x) == text
+
+
+def test_vectors_share_a_decimal_place_and_errors_round_the_value():
+    from aocs_lib.display import number, vector, with_error
+
+    assert vector([2.315e-4, 1.982, 0.001829]) == "(0.000, 1.982, 0.002)"
+    assert vector([0.5, -0.25, 0.1], sign=True) == "(+0.5000, -0.2500, +0.1000)"
+    assert vector([1.0, float("nan"), 0.0]) == ""
+    assert with_error(354.02, 0.3085) == "354.02 ± 0.31"
+    assert with_error(0.1234, None) == number(0.1234)
+    assert number(0.5, sign=True) == "+0.5" and number(-0.5, sign=True) == "-0.5"
+    with pytest.raises(ValueError, match="digits = 0"):
+        number(1.0, digits=0)
+
+
+def test_laid_table_stacks_its_cases_folds_its_matrices_and_numbers_its_reasons():
+    from aocs_lib.papers import LaidTable
+    from aocs_lib.report.index import laid_table_html
+
+    rows = pd.Index(["Ψ [deg]", "δJ[1,1] [1]", "δJ[1,2] [1]"], name="")
+    cases = {}
+    for case, why in (("6 parameters, δρ = 1.25", "reason A"), ("7 parameters", "reason B")):
+        cases[case] = pd.DataFrame(
+            {"P1": [41.26, 1.0247, -0.0016], "ours, P1 methods": [45.3821, 1.025, -7.3e-6],
+             "verdict": [f"outside: {why}", "inside", "outside: reason A"]},
+            index=rows,
+        )
+    frame = pd.concat(cases, axis=1)
+    t = LaidTable("P1 table 4", "worst member", frame,
+                  folded=(("δJ, entry by entry", ("δJ[1,1] [1]", "δJ[1,2] [1]")),))
+    page = laid_table_html(t)
+    # one block per case, one below the other, each its own narrow table
+    assert page.count("<caption>") == 2 and page.count("<table") == 4
+    assert page.index("6 parameters, δρ = 1.25") < page.index("7 parameters")
+    assert page.count("<details><summary>δJ, entry by entry") == 2
+    # the matrix rows live in the <details>, not in the blocks' main tables
+    main = page.split("<details>")[0]
+    assert "Ψ [deg]" in main and "δJ[1,1]" not in main
+    # each reason once, numbered in order of first use, referenced from its verdict
+    assert page.count("<li") == 2 and "reason A" in page and "reason B" in page
+    assert page.index("reason A</li>") < page.index("reason B</li>")
+    assert page.count('href="#p1-table-4-note-1"') == 3  # reason A: three verdicts
+    assert ">45.38<" in page and ">-7.3×10⁻⁶<" in page and ">41.26<" in page
+
+
+def test_field_models_are_the_scenarios_choices_and_keys_read_as_labels():
+    import dataclasses
+
+    from aocs_lib.papers import FIELD_MODELS, p1, readable, reader_labels
+    from aocs_lib.sim.scenario import Scenario
+
+    field = next(f for f in dataclasses.fields(Scenario) if f.name == "truth_field")
+    assert set(FIELD_MODELS) == set(field.metadata["choices"])
+    assert readable("six_params") == p1.cases()["six_params"].title == "6 parameters, δρ = 1.25"
+    assert readable("p1_effective_0.0873deg") == f"±{p1.TABLE3_ANGLE_BOUND_DEG:g}°"
+    assert readable("paper_bounds") == "box as printed (±5°)"
+    assert readable("igrf") == "IGRF" and readable("J_pert[1,1]") == "J̃[1,1] [kg m²]"
+    assert readable("seven_params, psi") == "7 parameters, psi"
+    assert "dipole" not in reader_labels()  # spelled as its label: not a key to hide
+
+
+def test_reader_table_names_columns_by_long_name_and_rows_by_label():
+    from aocs_lib.report.index import reader_table
+
+    ds = xr.Dataset(
+        {"ecss_ensemble": ("case", [0.5, 0.25], {"long_name": "P(psi <= xi)", "units": "1"})},
+        coords={"case": ["six_params", "seven_params"]},
+    )
+    t = reader_table(ds.to_dataframe(), ds)
+    assert list(t.df.columns) == ["P(psi <= xi) [1]"]
+    assert list(t.df.index) == ["6 parameters, δρ = 1.25", "7 parameters"]
+    html_ = t.to_html()
+    assert "data-paper-label" not in html_ and "paper-table:begin" not in html_
+    with pytest.raises(TypeError, match="needs a DataFrame"):
+        reader_table(ds)

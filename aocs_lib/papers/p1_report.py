@@ -433,6 +433,6 @@ def _table5(results_dir) -> LaidTable | None:
         "P1 table 5",
         "the swarm searches",
         pd.concat(_titled(parts), axis=1),
-        NOTES["P1 table 5"],
+        " ".join(filter(None, (run_note(dss), NOTES["P1 table 5"]))),
         ("worst_case.nc", "worst_case-beyond_p1.nc"),
     )
