@@ -413,16 +413,15 @@ NOTES = {
 }
 
 
-def _pm(value, sigma=None, nd=None) -> str:
-    """``value ± sigma`` for the report, by :func:`aocs_lib.display.with_error` (``nd``
-    is ignored: one formatter for every table)."""
+def _pm(value, sigma=None) -> str:
+    """``value ± sigma`` for the report, by :func:`aocs_lib.display.with_error`."""
     if value is None or not np.all(np.isfinite(value)):
         return ""
     return with_error(float(value), sigma)
 
 
-def _vec(v, nd=None, sign=False) -> str:
-    """A vector ``(a, b, c)`` by :func:`aocs_lib.display.vector` (``nd`` ignored)."""
+def _vec(v, sign=False) -> str:
+    """A vector ``(a, b, c)`` by :func:`aocs_lib.display.vector`."""
     return vector(np.asarray(v, dtype=float), sign=sign)
 
 
@@ -433,7 +432,7 @@ def _by_model(ds):
     return {str(ds.attrs.get("model", "constant_omega")): ds}
 
 
-def _diff(ours, printed, nd=3, angle=False) -> str:
+def _diff(ours, printed, angle=False) -> str:
     """``ours - printed`` signed, in the column's unit; an angle's wrapped to (-180, 180]."""
     if not (np.isfinite(ours) and np.isfinite(printed)):
         return ""
@@ -546,7 +545,7 @@ def _table3(ds, euler, printed) -> pd.DataFrame:
             ("ω(t₀) [deg/s]", "ours"): _vec(w),
             ("ω(t₀) [deg/s]", "ours − P2"): _vec(w - pw, sign=True),
             ("δω [10⁻³ deg/s]", "P2"): "(" + ", ".join(f"{x:g}" for x in pws * 1e3) + ")",
-            ("δω [10⁻³ deg/s]", "ours"): _vec(ws * 1e3, 3),
+            ("δω [10⁻³ deg/s]", "ours"): _vec(ws * 1e3),
         }
         for col, key, sig, var, var_sig in (
             ("ψ(t₀) [deg]", "psi_deg", "dpsi_deg", "psi", "psi_sigma"),
@@ -554,18 +553,18 @@ def _table3(ds, euler, printed) -> pd.DataFrame:
         ):
             o, os_ = float(ds[var].values[i]), float(ds[var_sig].values[i])
             r[(col, "P2")] = f"{float(p[key]):g} ± {float(p[sig]):g}"
-            r[(col, "ours")] = _pm(o, os_, 1) + ("" if ok else " †")
-            r[(col, "ours − P2")] = _diff(o, float(p[key]), 1, angle=col.startswith("ψ"))
-        for col, key, var, nd in (
-            ("σ_J [1]", "sigma_J", "sigma_J", 3),
-            ("δ_S [deg]", "delta_S_deg", "delta_S", 2),
+            r[(col, "ours")] = _pm(o, os_) + ("" if ok else " †")
+            r[(col, "ours − P2")] = _diff(o, float(p[key]), angle=col.startswith("ψ"))
+        for col, key, var in (
+            ("σ_J [1]", "sigma_J", "sigma_J"),
+            ("δ_S [deg]", "delta_S_deg", "delta_S"),
         ):
             o = float(ds[var].values[i])
             r[(col, "P2")] = f"{float(p[key]):g}"
-            r[(col, "ours")] = _pm(o, None, nd)
-            r[(col, "ours − P2")] = _diff(o, float(p[key]), nd)
+            r[(col, "ours")] = _pm(o)
+            r[(col, "ours − P2")] = _diff(o, float(p[key]))
             if euler is not None:
-                r[(col, "ours, Euler (beyond P2)")] = _pm(float(euler[var].values[i]), None, nd)
+                r[(col, "ours, Euler (beyond P2)")] = _pm(float(euler[var].values[i]))
         rows[f"interval {i + 1}"] = r
     return _group_frame(rows)
 
@@ -581,21 +580,21 @@ def _table4(ds, printed) -> pd.DataFrame:
             if "precession_rate_p2_definition" in ds
             else "precession_rate"
         )
-        for col, key, var, nd in (
-            ("α_k [deg]", "alpha_k_deg", "alpha_k", 2),
-            ("precession rate, P2's |ω| [deg/s]", "precession_rate_deg_s", rate, 3),
-            ("ε, angle K–Sun [deg]", "epsilon_deg", "epsilon", 1),
+        for col, key, var in (
+            ("α_k [deg]", "alpha_k_deg", "alpha_k"),
+            ("precession rate, P2's |ω| [deg/s]", "precession_rate_deg_s", rate),
+            ("ε, angle K–Sun [deg]", "epsilon_deg", "epsilon"),
         ):
             o = float(ds[var].values[i])
             r[(col, "P2")] = f"{float(p[key]):g}"
-            r[(col, "ours")] = _pm(o, None, nd)
-            r[(col, "ours − P2")] = _diff(o, float(p[key]), nd)
+            r[(col, "ours")] = _pm(o)
+            r[(col, "ours − P2")] = _diff(o, float(p[key]))
             if var == rate and rate != "precession_rate":
-                r[(col, "ours, Y about K")] = _pm(float(ds["precession_rate"].values[i]), None, nd)
+                r[(col, "ours, Y about K")] = _pm(float(ds["precession_rate"].values[i]))
         mu = float(ds["mu"].values[i]) if "mu" in ds else float(ds["mu_p2_formula"].values[i])
         mu_s = ds["mu_sigma"].values[i] if "mu_sigma" in ds else ds["mu_p2_formula_sigma"].values[i]
-        r[("μ [1]", "P2")] = _pm(float(p["mu_mean"]), float(p["mu_sigma"]), 3)
-        r[("μ [1]", "ours")] = _pm(mu, float(mu_s), 3)
-        r[("μ [1]", "ours − P2")] = _diff(mu, float(p["mu_mean"]), 3)
+        r[("μ [1]", "P2")] = _pm(float(p["mu_mean"]), float(p["mu_sigma"]))
+        r[("μ [1]", "ours")] = _pm(mu, float(mu_s))
+        r[("μ [1]", "ours − P2")] = _diff(mu, float(p["mu_mean"]))
         rows[f"interval {i + 1}"] = r
     return _group_frame(rows)
