@@ -577,3 +577,17 @@ def test_reader_table_names_columns_by_long_name_and_rows_by_label():
     assert "data-paper-label" not in html_ and "paper-table:begin" not in html_
     with pytest.raises(TypeError, match="needs a DataFrame"):
         reader_table(ds)
+
+
+def test_laid_table_keeps_a_missing_run_and_drops_a_spread_never_computed():
+    from aocs_lib.papers import LaidTable
+    from aocs_lib.report.index import laid_table_html
+
+    frame = pd.DataFrame(
+        {"P1": [41.26], "ours, P1 methods": [40.0], "ours, beyond P1": [np.nan],
+         "spread lo": [np.nan], "spread hi": [np.nan], "verdict": [""]},
+        index=pd.Index(["Ψ [deg]"], name=""),
+    )
+    page = laid_table_html(LaidTable("P1 table 3", "worst corner", frame))
+    assert "ours, beyond P1" in page  # its empty cell says the run is missing
+    assert "spread" not in page and "verdict" not in page  # no fidelity study: no column

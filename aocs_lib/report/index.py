@@ -768,7 +768,11 @@ def _cell_text(column, v) -> str:
 
 
 def _has_value(column, values) -> bool:
-    """Does any cell of ``column`` show something?"""
+    """Does any cell of ``column`` show something? Asked of the spread and the verdict
+    only: an empty column of ours stays, so that a missing result shows as missing."""
+    name = str(column)
+    if not (name.startswith("spread") or name == "verdict"):
+        return True
     return any(_cell_text(column, v) for v in values)
 
 
@@ -843,7 +847,7 @@ def laid_table_html(table, compare: bool = True) -> str:
         "</figcaption>"
     ]
     for title, block in _blocks(frame):
-        # a column with no value in the block (the spread without its study) takes no room
+        # the spread and verdict without their study (fidelity.nc) take no room
         block = block.loc[:, [_has_value(c, block[c]) for c in block.columns]]
         shown = block.loc[[r for r in block.index if r not in hidden]]
         out.append(_block_html(title, shown, reasons, head, anchor))
