@@ -97,3 +97,25 @@ def test_fig7_legend_lies_outside_the_data():
     for ax in axes_by_label(fig, "histogram"):
         box, panel = ax.get_legend().get_window_extent(renderer), ax.get_window_extent(renderer)
         assert box.x0 >= panel.x1, "the legend overlaps the panel it explains"
+
+
+def test_p2_sun_fit_legend_lies_outside_the_panels():
+    import xarray as xr
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from aocs_lib.report.telemetry_figures import sun_fit
+
+    k = np.linspace(0.0, 6.0, 40)
+    sun = np.stack([np.cos(k), 0.1 * np.sin(k), np.sin(k)], axis=-1)[None]
+    ds = xr.Dataset(
+        {"n_vectors": ("interval", [40]), "sun_meas": (("interval", "k", "axis"), sun),
+         "sun_model": (("interval", "k", "axis"), sun)},
+        attrs={"data_source": "synthetic"},
+    )
+    fig = sun_fit(ds, 0, label="constant omega")
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    fig.draw_without_rendering()
+    (legend,) = fig.legends
+    box = legend.get_window_extent(renderer)
+    for ax in fig.axes:
+        assert not box.overlaps(ax.get_window_extent(renderer)), "legend covers a panel"

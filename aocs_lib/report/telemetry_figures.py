@@ -127,8 +127,9 @@ def sun_fit(ds, i, ds_other=None, label="", other_label="", title=None):
         ax.set_ylabel(f"S_{a} [1]")
         ax.set_ylim(-1.05, 1.05)
         ax.grid(alpha=0.3)
-    # below the panels: inside, it covered the measured points
-    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", ncol=3,
+    # right of the panels: inside, it covered the measured points (below them is the
+    # SYNTHETIC mark)
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside right center",
                fontsize="small")
     axes[-1].set_xlabel("Sun vector number (gaps between passes cut)")
     fig.suptitle(title or f"interval {i + 1}: Sun vector in body axes")
