@@ -38,12 +38,15 @@ from aocs_lib.io import data_path
 from aocs_lib.papers.side_by_side import Runs, runs
 
 __all__ = [
+    "FIELD_MODELS",
     "LaidTable",
     "Runs",
     "compare_with_paper",
     "label_tables",
     "of",
     "printed_values",
+    "readable",
+    "reader_labels",
     "report_tables",
     "runs",
     "table_frame",
@@ -57,8 +60,11 @@ class LaidTable:
 
     ``frame``: rows as printed (row labels carry their unit), columns ``P1``/``P2`` (the
     printed value), ours per run, the signed difference in the row's unit, the spread
-    over the paper's open inputs and a verdict; several cases side by side as a column
-    MultiIndex. ``note``: what a reader should know beside the table.
+    over the paper's open inputs and a verdict; several cases (or column groups) as the
+    first level of a column MultiIndex, which the report stacks one block per case.
+    ``note``: what a reader should know beside the table. ``folded``: ``(summary, row
+    labels)`` pairs of rows the report folds away under ``summary`` (a matrix's nine
+    entries), in the order given.
     """
 
     label: str
@@ -66,6 +72,56 @@ class LaidTable:
     frame: pd.DataFrame
     note: str = ""
     sources: tuple = ()  # result files it is read from (none: from the scenario files)
+    folded: tuple = ()  # (summary, row labels): rows shown folded, e.g. a 3 x 3 matrix
+
+
+#: the truth field models a scenario chooses from (``Scenario.truth_field``), as a reader
+#: reads them: spelled one way in every table, caption and legend
+FIELD_MODELS = {"igrf": "IGRF", "dipole": "dipole"}
+
+
+@functools.lru_cache(maxsize=1)
+def reader_labels() -> Mapping[str, str]:
+    """Every internal key a reader could meet (a case, a corner sweep, a run, a field
+    model), with its reader's name: the papers' own mappings (:data:`p1.LABELS
+    <aocs_lib.papers.p1.LABELS>`) and :data:`FIELD_MODELS`. Keys spelled as their
+    label (``"dipole"``) are left out."""
+    from types import MappingProxyType
+
+    from aocs_lib.papers import p1
+
+    merged = {**FIELD_MODELS, **p1.LABELS}
+    return MappingProxyType({k: v for k, v in merged.items() if k != v})
+
+
+@functools.lru_cache(maxsize=1)
+def _names() -> Mapping[str, str]:
+    """:func:`reader_labels`, the quantities of the papers' tables
+    (:data:`p1_report.QUANTITY_LABELS <aocs_lib.papers.p1_report.QUANTITY_LABELS>`) and
+    the registry's inputs (``"dJ11"`` -> ``"δJ₁₁ [1]"``)."""
+    from aocs_lib.papers import p1_report
+    from aocs_lib.parameters import INPUTS
+
+    return {
+        **{k: p.label for k, p in INPUTS.items()},
+        **p1_report.QUANTITY_LABELS,
+        **reader_labels(),
+    }
+
+
+def readable(key) -> str:
+    """The reader's name of ``key``: of a case, a run or a field model
+    (:func:`reader_labels`), of a quantity of a paper's table (``"J_pert[1,1]"`` ->
+    ``"J̃[1,1] [kg m²]"``) or of a registered input (``"dJ11"`` -> ``"δJ₁₁ [1]"``);
+    ``key`` itself when it has none. A comma-separated list of keys is read key by key
+    (``"seven_params, psi"`` -> ``"7 parameters, psi"``)."""
+    text = str(key)
+    names = _names()
+    if text in names:
+        return names[text]
+    if ", " in text:
+        return ", ".join(names.get(part, part) for part in text.split(", "))
+    return text
 
 
 def report_tables(results_dir) -> list[LaidTable]:

@@ -8,7 +8,7 @@ report (:func:`build_index`) reads all three; it holds no numbers of its own:
   index finds it in the executed notebook's JSON;
 - **figures** -- written with :func:`save_paper_figure` into ``figures_dir`` as
   ``P1_fig7_<name>.png`` + ``.svg`` (the label is in the file name); every other PNG
-  there is shown as well, under "other figures";
+  there is shown as well, under the heading of the notebook that wrote it;
 - **Datasets** -- ``*.nc`` files and ``*.zarr`` stores in ``results_dir`` with the
   provenance attrs of docs/conventions.md §5; a variable with attrs ``paper_label`` and
   ``paper_value`` is compared with the paper in the report too.
@@ -40,8 +40,9 @@ from urllib.parse import quote
 import numpy as np
 import pandas as pd
 
+from aocs_lib.display import DIGITS, number
 from aocs_lib.io import atomic_write_text, open_netcdf
-from aocs_lib.papers import p1, p2
+from aocs_lib.papers import p1, p2, readable
 from aocs_lib.studies.common import run_facts as _run_facts
 
 __all__ = [
@@ -53,6 +54,7 @@ __all__ = [
     "paper_comparison",
     "paper_figure_stem",
     "paper_table",
+    "reader_table",
     "save_paper_figure",
 ]
 
@@ -69,6 +71,19 @@ PRODUCTS = {
     "05_bugsat1": "bugsat1.nc",
     "06_worst_case_search": "search_benchmark.nc",
     "07_fidelity": "fidelity.nc",
+}
+
+#: the heading of the figures without a paper label, by the notebook that writes them
+FIGURE_SECTIONS = {
+    "00_overview": "The explorer",
+    "01_nominal": "Nominal runs",
+    "02_boundary_sweep": "Corners: the effect of each parameter",
+    "03_ensembles": "Ensembles",
+    "04_pso_worst_case": "Swarm: convergence of the searches",
+    "05_bugsat1": "BugSat-1 reconstruction",
+    "06_worst_case_search": "Benchmark of the worst-case searches",
+    "07_fidelity": "Spread over what P1 leaves open",
+    "08_exercises": "Exercises",
 }
 
 #: the notebooks of a checkout (absent in an installed wheel)
@@ -157,26 +172,13 @@ def save_paper_figure(fig, figures_dir, label: str | None, name: str = "", capti
 
 # --------------------------------------------------------------------------- tables
 def _plain(x) -> str:
-    """A cell's text, not yet escaped."""
-    if isinstance(x, bool | np.bool_):
-        return str(x)
-    if isinstance(x, int | np.integer):
-        return str(int(x))
-    if isinstance(x, float | np.floating):
-        return "" if math.isnan(x) else f"{x:.6g}"
-    return str(x)
+    """A cell's text, not yet escaped (numbers by :func:`aocs_lib.display.number`)."""
+    return number(x) if isinstance(x, bool | np.bool_ | int | float | np.number) else str(x)
 
 
 def _fmt(x) -> str:
     """A cell's text, escaped for HTML."""
     return html.escape(_plain(x))
-
-
-def _fmt4(x) -> str:
-    """Four significant digits for a reader's table (the papers print three to five)."""
-    if isinstance(x, float | np.floating) and not isinstance(x, bool):
-        return "" if math.isnan(x) else f"{x:.4g}"
-    return _fmt(x)
 
 
 def _pct(x) -> str:
@@ -210,6 +212,8 @@ class PaperTable:
             border=0,
             classes="paper-table",
         )
+        if not self.label:  # a table of ours (reader_table): not collected by the report
+            return body
         # tag the <table> itself, so the label survives any re-wrapping
         body = body.replace("<table", f'<table data-paper-label="{html.escape(self.label)}"', 1)
         cap = f"<b>{html.escape(self.label)}</b>"
@@ -264,6 +268,43 @@ def paper_comparison(ours, paper, label: str, caption: str = "", note: str = "")
     from aocs_lib.papers import compare_with_paper
 
     return paper_table(compare_with_paper(ours, paper), label, caption, note)
+
+
+def reader_table(frame: pd.DataFrame, ds=None) -> PaperTable:
+    """A table of ours for a reader (no paper label): its column and row names readable,
+    its numbers by :func:`aocs_lib.display.number`.
+
+    Parameters
+    ----------
+    frame : DataFrame
+        E.g. ``ds[["ecss_ensemble", ...]].to_dataframe()``.
+    ds : Dataset, optional
+        Where a column or row is a variable of ``ds``, its name becomes
+        ``"<long_name> [<units>]"`` (the variable's attrs); every other name, and every
+        index value, is read by :func:`aocs_lib.papers.readable` (``"seven_params"`` ->
+        ``"7 parameters"``, ``"J_pert[1,1]"`` -> ``"J̃[1,1] [kg m²]"``).
+
+    Returns
+    -------
+    PaperTable
+        Without a label (the report does not collect it); ``.df`` is the renamed frame.
+    """
+    if not isinstance(frame, pd.DataFrame):
+        raise TypeError(f"reader_table needs a DataFrame, got {type(frame).__name__}")
+
+    def name(key):
+        if isinstance(key, tuple):
+            return tuple(name(k) for k in key)
+        if ds is not None and isinstance(key, str) and key in ds.variables:
+            a = ds[key].attrs
+            if a.get("long_name"):
+                return f"{a['long_name']} [{a.get('units', '1')}]"
+        return readable(key)
+
+    out = frame.rename(columns=name, index=name)
+    out.columns = out.columns.set_names([readable(n) if n else n for n in out.columns.names])
+    out.index = out.index.set_names([readable(n) if n else n for n in out.index.names])
+    return PaperTable(out, "")
 
 
 # --------------------------------------------------------------------------- reading
@@ -510,7 +551,7 @@ class Headline:
     tolerance: float | None = None  # [deg], the scenario's psi_tolerance_deg
 
     def text(self) -> str:
-        """``worst psi (seven_params): 49.65 deg, RK4 step error 3.1e-04 deg``."""
+        """``worst psi (7 parameters): 49.65 deg, RK4 step error 3.1e-04 deg``."""
         case = f" ({self.case})" if self.case else ""
         out = f"{self.long_name or self.variable}{case}: {_fmt(self.value)} {self.units}"
         if self.step_error is not None:
@@ -531,7 +572,7 @@ def headline_rows(ds) -> list[Headline]:
         v = ds[k]
         e = STEP_ERROR_OF.get(k)
         err = ds[e] if e in ds.data_vars and ds[e].dims == v.dims else None
-        cases = [""] if v.ndim == 0 else [str(c) for c in ds[v.dims[0]].values]
+        cases = [""] if v.ndim == 0 else [readable(c) for c in ds[v.dims[0]].values]
         values = np.ravel(v.values)
         errs = np.ravel(err.values) if err is not None else [None] * len(cases)
         for case, x, ex in zip(cases, values, errs, strict=True):
@@ -566,7 +607,7 @@ def _element_names(ds, v) -> list[str]:
     axes = []
     for d in v.dims:
         vals = ds[d].values if d in ds.coords else np.arange(v.sizes[d])
-        axes.append([str(x) for x in np.ravel(vals)])
+        axes.append([readable(x) for x in np.ravel(vals)])
     return [", ".join(ix) for ix in itertools.product(*axes)]
 
 
@@ -650,8 +691,11 @@ img{max-width:100%;border:1px solid #eee} .missing li{color:#8a1010}
 nav.contents{background:#f7f7f7;padding:.5em 1em;border-radius:4px}
 nav.contents ol{margin:.2em 0} ol.labels{columns:3;font-size:90%}
 td.outside{color:#8a1010} td.inside{color:#185c18}
-figure.paper-table{overflow-x:auto} figure.paper-table td{white-space:nowrap}
-figure.paper-table th{text-align:left}
+figure.paper-table{max-width:100%} figure.paper-table td{white-space:nowrap}
+figure.paper-table th{text-align:left} table.laid{margin:.8em 0 .3em}
+table.laid caption{text-align:left;font-weight:bold;padding:.2em 0}
+figure.paper-table details{margin:0 0 .6em} figure.paper-table summary{cursor:pointer}
+ol.reasons{font-size:85%;color:#555;padding-left:1.5em}
 """
 
 
@@ -683,7 +727,7 @@ def _merge_spread(frame: pd.DataFrame) -> pd.DataFrame:
         text = [
             ""
             if not (np.isfinite(a) and np.isfinite(b))
-            else f"{_fmt4(float(a))} … {_fmt4(float(b))}"
+            else f"{number(float(a))} … {number(float(b))}"
             for a, b in zip(out[lo], out[hi], strict=True)
         ]
         pos = list(out.columns).index(lo)
@@ -701,49 +745,127 @@ def _is_comparison(column) -> bool:
     return name == "verdict" or bool(re.search(r"− P[12]$", name))
 
 
+def _printed(x) -> str:
+    """A paper's printed value as transcribed (``0.11874``, ``-0.0009``): the print is
+    not rounded again; one the transcription holds in exponent form by
+    :func:`aocs_lib.display.number` with the transcription's digits."""
+    if isinstance(x, float | np.floating) and np.isfinite(x) and x != 0:
+        text = repr(float(x))
+        if "e" not in text:
+            return text.removesuffix(".0")
+        mant = text.split("e")[0].lstrip("-").replace(".", "").lstrip("0")
+        return number(x, max(DIGITS, len(mant)))
+    return number(x)
+
+
+def _cell_text(column, v) -> str:
+    """A laid table's cell, not yet escaped: a paper's print as printed, a difference
+    signed, every other number by :func:`aocs_lib.display.number`."""
+    name = str(column)
+    if name in ("P1", "P2"):
+        return _printed(v)
+    return number(v, sign=_is_comparison(name) and name != "verdict")
+
+
+def _has_value(column, values) -> bool:
+    """Does any cell of ``column`` show something? Asked of the spread and the verdict
+    only: an empty column of ours stays, so that a missing result shows as missing."""
+    name = str(column)
+    if not (name.startswith("spread") or name == "verdict"):
+        return True
+    return any(_cell_text(column, v) for v in values)
+
+
+def _blocks(frame: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
+    """A frame's cases one below the other: ``(title, frame)`` per first-level group of a
+    column MultiIndex (a group's columns those it has), or ``("", frame)``."""
+    if not isinstance(frame.columns, pd.MultiIndex):
+        return [("", frame)]
+    groups = list(dict.fromkeys(c[0] for c in frame.columns))
+    out = []
+    for g in groups:
+        sub = frame.loc[:, [c for c in frame.columns if c[0] == g]]
+        sub.columns = [c[1] for c in sub.columns]
+        out.append((str(g), sub))
+    return out
+
+
+def _block_html(
+    title: str, frame: pd.DataFrame, reasons: dict, head: str = "", anchor: str = ""
+) -> str:
+    """One block of a laid table: a ``<table>`` with the block's title as its caption,
+    one header row, and its rows; a verdict's reason becomes a numbered note (its number
+    from ``reasons``, which this fills in order of first use)."""
+    out = ['<table class="laid">']
+    if title:
+        out.append(f"<caption>{html.escape(title)}</caption>")
+    out.append(
+        f"<thead><tr><th>{html.escape(head)}</th>"
+        + "".join(f"<th>{html.escape(str(c))}</th>" for c in frame.columns)
+        + "</tr></thead><tbody>"
+    )
+    for idx, row in frame.iterrows():
+        cells = []
+        for col, v in zip(frame.columns, row.values, strict=True):
+            if isinstance(v, str) and v.startswith("outside"):
+                why = v.partition(":")[2].strip()
+                mark = ""
+                if why:
+                    n = reasons.setdefault(why, len(reasons) + 1)
+                    mark = f' <sup><a href="#{anchor}-note-{n}">{n}</a></sup>'
+                cells.append(f'<td class="outside">outside{mark}</td>')
+            elif isinstance(v, str) and v == "inside":
+                cells.append('<td class="inside">inside</td>')
+            else:
+                cells.append(f"<td>{html.escape(_cell_text(col, v))}</td>")
+        out.append(f"<tr><th>{html.escape(str(idx))}</th>{''.join(cells)}</tr>")
+    out.append("</tbody></table>")
+    return "".join(out)
+
+
 def laid_table_html(table, compare: bool = True) -> str:
-    """A paper's table as the paper prints it (:class:`aocs_lib.papers.LaidTable`): its rows,
-    its columns (cases side by side), ours beside the paper's, the signed difference in the
-    row's unit, the spread over the paper's open inputs and a verdict.
+    """A paper's table as the paper prints it (:class:`aocs_lib.papers.LaidTable`), laid
+    out to fit a page's column: its cases (column groups) one block below the other, the
+    rows the table folds (a matrix's entries) under a ``<details>``, the verdicts'
+    reasons as numbered notes under the table, numbers by
+    :func:`aocs_lib.display.number` with their units in the row or column header.
 
     ``compare`` False (a run at a profile that is not the paper's): the differences and
     verdicts are left out, since such numbers are not comparable with the paper's."""
     frame = _merge_spread(table.frame)
     if not compare:
         frame = frame.loc[:, [not _is_comparison(c) for c in frame.columns]]
-    multi = isinstance(frame.columns, pd.MultiIndex)
+    anchor = _anchor(table.label)
+    folded = [(summary, [r for r in rows if r in frame.index])
+              for summary, rows in getattr(table, "folded", ())]
+    hidden = {r for _, rows in folded for r in rows}
+    head = str(frame.index.name or "")
+    reasons: dict[str, int] = {}
     out = [
         f'<figure class="paper-table" data-paper-label="{html.escape(table.label)}">'
         f"<figcaption><b>{html.escape(table.label)}</b> — {html.escape(table.caption)}"
-        "</figcaption><table>"
+        "</figcaption>"
     ]
-    if multi:
-        groups = list(dict.fromkeys(c[0] for c in frame.columns))
-        out.append(
-            "<tr><th></th>"
-            + "".join(
-                f'<th colspan="{sum(c[0] == g for c in frame.columns)}">{html.escape(str(g))}</th>'
-                for g in groups
-            )
-            + "</tr>"
+    for title, block in _blocks(frame):
+        # the spread and verdict without their study (fidelity.nc) take no room
+        block = block.loc[:, [_has_value(c, block[c]) for c in block.columns]]
+        shown = block.loc[[r for r in block.index if r not in hidden]]
+        out.append(_block_html(title, shown, reasons, head, anchor))
+        for summary, rows in folded:
+            if rows:
+                sub = block.loc[rows]
+                text = f"{summary} — {title}" if title else summary
+                out.append(
+                    f"<details><summary>{html.escape(text)}</summary>"
+                    f"{_block_html('', sub, reasons, head, anchor)}</details>"
+                )
+    if reasons:
+        out.append('<ol class="reasons">')
+        out.extend(
+            f'<li id="{anchor}-note-{n}">{html.escape(why)}</li>'
+            for why, n in sorted(reasons.items(), key=lambda kv: kv[1])
         )
-        heads = [c[1] for c in frame.columns]
-    else:
-        heads = list(frame.columns)
-    out.append(
-        "<tr><th></th>" + "".join(f"<th>{html.escape(str(h))}</th>" for h in heads) + "</tr>"
-    )
-    for idx, row in frame.iterrows():
-        cells = []
-        for v in row.values:
-            cls = ""
-            if isinstance(v, str) and v.startswith("outside"):
-                cls = ' class="outside"'
-            elif isinstance(v, str) and v == "inside":
-                cls = ' class="inside"'
-            cells.append(f"<td{cls}>{_fmt4(v)}</td>")
-        out.append(f"<tr><th>{html.escape(str(idx))}</th>{''.join(cells)}</tr>")
-    out.append("</table>")
+        out.append("</ol>")
     if table.note:
         out.append(f'<p class="note">{html.escape(table.note)}</p>')
     out.append("</figure>")
@@ -769,7 +891,7 @@ def _comparison_html(label, rows, compare: bool = True) -> str:
             row = names[i] if len(names) == len(paper) else str(i + 1)
             name = f"{var} [{row}]" if row else var
             out.append(
-                f"<tr><td>{html.escape(ds_name)}</td><td>{html.escape(name)}</td>"
+                f"<tr><td><code>{html.escape(ds_name)}</code></td><td>{html.escape(name)}</td>"
                 f"<td>{_fmt(o)}</td><td>{_fmt(p)}</td>"
                 + (f"<td>{_pct(rel)}</td>" if compare else "")
                 + "</tr>"
@@ -911,7 +1033,7 @@ def _figure_runs(figure: str, figures, product: str, datasets) -> str:
     chosen = chosen or mine
     if len({d.runs for d in chosen}) == 1:
         return chosen[0].runs
-    return "; ".join(f"{d.attrs.get('run', d.name)}: {d.runs}" for d in chosen)
+    return "; ".join(f"{readable(d.attrs.get('run', d.name))}: {d.runs}" for d in chosen)
 
 
 def build_index(
@@ -966,7 +1088,7 @@ def build_index(
     mission = [] if expected else mission_section(results_dir)
     page = [
         *_heading(title, p, reports_dir, results_dir, bool(expected)),
-        _contents(t_labels, f_labels, bool(p.other), bool(mission)),
+        _contents(t_labels, f_labels, [t for t, _ in _other_sections(p)], bool(mission)),
         *mission,
         *_notebooks_section(p, base),
         *_results_section(p),
@@ -1054,7 +1176,7 @@ def _notebooks_section(p: _Products, base: Path) -> list:
             f"<td>{html.escape(str(r.record.get('profile', '')))}</td>"
             f"<td>{_fmt(r.record.get('wall_s', ''))}</td>"
             f"<td>{html.escape(str(r.record.get('finished', '')))}</td>"
-            f"<td>{html.escape(d.name if d else '')}</td>"
+            f"<td><code>{html.escape(d.name if d else '')}</code></td>"
             + "".join(
                 f"<td>{html.escape(str(a.get(k, '')))}</td>"
                 for k in ("package_version", "git_revision", "scenario_digest", "seed")
@@ -1088,7 +1210,7 @@ def _results_section(p: _Products) -> list:
                 f" <b>(above the tolerance {r.tolerance:g})</b>" if above else ""
             )
         h.append(
-            f"<tr><td>{html.escape(d.name)}</td><td title='{html.escape(r.variable)}'>"
+            f"<tr><td><code>{html.escape(d.name)}</code></td><td title='{html.escape(r.variable)}'>"
             f"{html.escape(r.long_name or r.variable)}</td><td>{html.escape(r.case)}</td>"
             f"<td>{_fmt(r.value)}</td><td>{html.escape(r.units)}</td><td>{err}</td></tr>"
         )
@@ -1133,7 +1255,7 @@ def _figures_section(p: _Products, f_labels, base: Path, expected) -> list:
     figures without a paper label."""
     h = ['<h2 id="figures">Figures</h2>']
     if not expected and not p.figures:
-        h.append("<p>No paper figure: this study's figures are under Other figures.</p>")
+        h.append("<p>No paper figure: this study's figures follow, by notebook.</p>")
     for lab in f_labels:
         h.append(f'<section id="{_anchor(lab)}"><h3>{html.escape(lab)}</h3>')
         if lab not in p.figures:
@@ -1151,10 +1273,35 @@ def _figures_section(p: _Products, f_labels, base: Path, expected) -> list:
             )
             + ".</p>"
         )
-    if p.other:
-        h.append('<h3 id="other-figures">Other figures</h3>')
-        h.extend(_figure_html(png, base, None, p.facts.get(png)) for png in p.other)
+    for title, pngs in _other_sections(p):
+        h.append(f'<h3 id="{_figure_anchor(title)}">{html.escape(title)}</h3>')
+        h.extend(_figure_html(png, base, None, p.facts.get(png)) for png in pngs)
     return h
+
+
+def _figure_anchor(title: str) -> str:
+    return "figures-" + _anchor(title)
+
+
+def _other_sections(p: _Products) -> list[tuple[str, list[Path]]]:
+    """The figures without a paper label, under the heading of the notebook that wrote
+    them (:data:`FIGURE_SECTIONS`, or the notebook's name); those no run record lists
+    last, under "Figures of no run record"."""
+    writer = {}
+    for r in p.runs:
+        for name in r.record.get("figures", []):
+            writer.setdefault(str(name), r.name)
+    sections: dict[str, list[Path]] = {}
+    fig_dirs = {png.parent for png in p.other}
+    for png in p.other:
+        rel = next((png.relative_to(d).as_posix() for d in fig_dirs if png.is_relative_to(d)),
+                   png.name)
+        nb = writer.get(rel) or writer.get(png.name)
+        title = FIGURE_SECTIONS.get(nb, nb) if nb else "Figures of no run record"
+        sections.setdefault(title, []).append(png)
+    order = list(FIGURE_SECTIONS.values())
+    return sorted(sections.items(), key=lambda kv: (
+        kv[0] not in order, order.index(kv[0]) if kv[0] in order else 0, kv[0]))
 
 
 def _datasets_section(p: _Products) -> list:
@@ -1167,7 +1314,10 @@ def _datasets_section(p: _Products) -> list:
             "" if d.complete else f' <span class="status-failed">({html.escape(d.detail)})</span>'
         )
         dims = ", ".join(f"{k}={v}" for k, v in d.dims.items())
-        h.append(f"<h3>{html.escape(d.name)}{state}</h3><p>dimensions: {html.escape(dims)}</p>")
+        h.append(
+            f"<h3><code>{html.escape(d.name)}</code>{state}</h3>"
+            f"<p>dimensions: <code>{html.escape(dims)}</code></p>"
+        )
         prov = "".join(
             f"<tr><td>{k}</td><td>{html.escape(str(d.attrs[k]))}</td></tr>"
             for k in PROVENANCE_ATTRS
@@ -1181,7 +1331,11 @@ def _datasets_section(p: _Products) -> list:
                 "<th>dims</th><th>units</th><th>long_name</th></tr>"
             )
             h.extend(
-                "<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in row) + "</tr>"
+                "<tr>" + "".join(
+                    f"<td><code>{html.escape(str(x))}</code></td>" if i < 2
+                    else f"<td>{html.escape(str(x))}</td>"
+                    for i, x in enumerate(row)
+                ) + "</tr>"
                 for row in d.variables
             )
             h.append("</table></details>")
@@ -1227,7 +1381,7 @@ def is_workbench_index(path) -> bool:
     return GENERATOR in head[:400] or (head.startswith("<!DOCTYPE html>") and legacy in head)
 
 
-def _contents(t_labels, f_labels, other: bool, mission: bool = False) -> str:
+def _contents(t_labels, f_labels, other=(), mission: bool = False) -> str:
     """The contents: every section, and every table and figure, one link each."""
 
     def items(labels):
@@ -1242,7 +1396,9 @@ def _contents(t_labels, f_labels, other: bool, mission: bool = False) -> str:
         '<li><a href="#results">Results</a></li>'
         f'<li><a href="#tables">Tables</a><ol class="labels">{items(t_labels)}</ol></li>'
         f'<li><a href="#figures">Figures</a><ol class="labels">{items(f_labels)}'
-        + ('<li><a href="#other-figures">Other figures</a></li>' if other else "")
+        + "".join(
+            f'<li><a href="#{_figure_anchor(t)}">{html.escape(t)}</a></li>' for t in other
+        )
         + "</ol></li>"
         '<li><a href="#datasets">Datasets</a></li>'
         '<li><a href="#missing">Missing or failed</a></li></ol></nav>'
