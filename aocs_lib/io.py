@@ -102,9 +102,13 @@ def git_revision() -> str:
 DISTRIBUTION = "aocs-workbench"
 
 
+@functools.lru_cache(maxsize=1)
 def package_version() -> str:
     """The installed version of the workbench (pyproject.toml's, read from the package
-    metadata), ``"unknown"`` when the source tree runs uninstalled."""
+    metadata), ``"unknown"`` when the source tree runs uninstalled.
+
+    Cached like :func:`git_revision`: reading the metadata costs milliseconds, and every
+    ``simulate`` call records it."""
     try:
         return importlib.metadata.version(DISTRIBUTION)
     except importlib.metadata.PackageNotFoundError:

@@ -217,20 +217,26 @@ class ParameterSpace:
         b = np.array([self.bounds_of(n) for n in self.free_names], dtype=float).reshape(-1, 2)
         return b[:, 0], b[:, 1]
 
+    def values(self, free_values) -> np.ndarray:
+        """Rows of free-parameter values ``(m, dim)`` -> ``(m, len(names))`` array of every
+        parameter in canonical order (:attr:`names`, fixed ones filled): the array twin of
+        :meth:`frame`, what :func:`aocs_lib.sim.simulate.simulate_psi` takes."""
+        free_values = np.atleast_2d(np.asarray(free_values, dtype=float))
+        out = np.empty((free_values.shape[0], len(self.names)))
+        fixed = self.fixed_values
+        free = list(self.free_names)
+        for j, name in enumerate(self.names):
+            out[:, j] = fixed[name] if name in fixed else free_values[:, free.index(name)]
+        return out
+
     def frame(self, free_values, index_name: str = "member") -> pd.DataFrame:
         """Rows of free-parameter values ``(m, dim)`` -> DataFrame with every parameter
         column in canonical order (fixed ones filled), index named ``index_name``."""
-        free_values = np.atleast_2d(np.asarray(free_values, dtype=float))
-        n = free_values.shape[0]
-        fixed = self.fixed_values
-        cols = {}
-        free = list(self.free_names)
-        for name in self.names:
-            if name in fixed:
-                cols[name] = np.full(n, fixed[name])
-            else:
-                cols[name] = free_values[:, free.index(name)]
-        return pd.DataFrame(cols, index=pd.RangeIndex(n, name=index_name))
+        v = self.values(free_values)
+        return pd.DataFrame(
+            {name: v[:, j] for j, name in enumerate(self.names)},
+            index=pd.RangeIndex(v.shape[0], name=index_name),
+        )
 
     # ------------------------------------------------------------------ point sets
     def corners(self) -> pd.DataFrame:

@@ -644,7 +644,14 @@ class Scenario:
         return {k: out[k] for k in IDENTITY}
 
     def to_json(self) -> str:
-        return json.dumps(self.to_dict(), sort_keys=True)
+        """The identity fields as sorted JSON; computed once per scenario (every field is
+        immutable) and kept on the instance, since every ``simulate`` call keys its caches
+        by it (:meth:`digest`)."""
+        text = self.__dict__.get("_json")
+        if text is None:
+            text = json.dumps(self.to_dict(), sort_keys=True)
+            self.__dict__["_json"] = text  # not a field: equality and replace() ignore it
+        return text
 
     def digest(self) -> str:
         """Short SHA-256 of the scenario JSON (identifies stores and caches)."""

@@ -10,7 +10,14 @@ Structure (docs/conventions.md §2.4)
    truth dynamics ``J~ w' = -w x J~w + M_grav(J~) + M_aero(drho rho) + M_ctrl-actual
    + M_res + M_dist`` and the kinematics ``q' = 1/2 q (x) (0, w)`` (``A_BI = A(q)``,
    ``A' = -[w]x A``) with fixed-step RK4, renormalising ``q`` after every step.
-3. :func:`simulate` wraps it: parameters in (DataFrame or Dataset), Dataset out.
+3. :func:`simulate` wraps it: parameters in (DataFrame or Dataset), Dataset out;
+   :func:`simulate_psi` is its array path (an array of members in, ψ out, no Dataset):
+   what searches and studies that make many small calls use. Both go through one
+   :func:`_integrate`, so their numbers are the same bits. What depends only on the
+   scenario (the track in the kernel's layout, the model constants, the initial state of
+   a member that gives none, the common noise realisation) is built once per scenario and
+   kept by its digest (:func:`prepared`); a call then costs the checks of its inputs, the
+   packing of its members and the integration (docs/speed.md, "Per-call cost").
 
 :func:`rhs_reference` is the same right-hand side in plain NumPy for one member,
 composed of the NumPy models whose scalar twins the kernel composes; the tests check
@@ -22,6 +29,8 @@ from __future__ import annotations
 import functools
 import json
 import math
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,20 +54,25 @@ from aocs_lib.physics.torques import noise_realisation
 from aocs_lib.sim import kernel
 from aocs_lib.sim.scenario import AUTO_STEP, Scenario
 from aocs_lib.sim.stability import step_too_coarse
-from aocs_lib.sim.track import Track, _scenario_key, build_track
+from aocs_lib.sim.track import Track, _scenario_key, build_track  # noqa: F401 (_packed's key)
 
 __all__ = [
     "DEFAULT_TIMESERIES",
     "ENGINES",
+    "PREPARED_CACHE_SIZE",
+    "Prepared",
     "STATUS_LONG_NAME",
     "TIMESERIES_VARIABLES",
     "Track",
     "build_track",
     "converged",
+    "kernel_arguments",
     "member_inputs",
+    "prepared",
     "psi_or_nan",
     "rhs_reference",
     "simulate",
+    "simulate_psi",
 ]
 
 #: columns a member may have: the registry's inputs and its noise realisation
@@ -153,15 +167,17 @@ def _unknown(names, allowed) -> str:
     return ", ".join(parts)
 
 
-def _params_frame(params, scenario=None) -> pd.DataFrame:
-    """The members as a DataFrame, every input checked (the column and row named).
+class _Columns(dict):
+    """Checked member inputs: input name -> (M,) float64 array, every name of
+    :data:`PARAMETERS` present (missing ones at their nominal value); ``n`` = M."""
 
-    Checks: known columns only (a misspelt one is refused, with the nearest name);
-    numbers, finite (NaN allowed where it means "not given": the initial state);
-    ``dJ > -1`` (the axis scales by ``sqrt(1 + dJ)``); ``drho >= 0``; gains ``>= 0``;
-    ``noise_member`` a non-negative integer. With ``scenario``, members whose truth
-    inertia breaks the triangle inequality get an :class:`UnphysicalInertiaWarning`.
-    """
+    def __init__(self, columns: dict, n: int):
+        super().__init__(columns)
+        self.n = int(n)
+
+
+def _frame_columns(params) -> tuple[dict, int]:
+    """A DataFrame, Dataset or dict of members as ``(columns, M)``, names and types checked."""
     if params is None or (isinstance(params, dict) and not params):
         params = pd.DataFrame(index=[0])
     if isinstance(params, xr.Dataset):
@@ -184,37 +200,53 @@ def _params_frame(params, scenario=None) -> pd.DataFrame:
         params = pd.DataFrame(params, index=None if np.ndim(next(iter(params.values()))) else [0])
     if not isinstance(params, pd.DataFrame):
         raise TypeError(f"params must be a DataFrame, Dataset or dict, got {type(params)}")
-    allowed = _INPUT_COLUMNS
-    unknown = [c for c in params.columns if c not in allowed]
-    if unknown:
-        raise ValueError(
-            f"unknown parameter column(s) {_unknown(unknown, allowed)}; expected some of "
-            f"{sorted(allowed)}"
-        )
+    _known(params.columns)
     if len(params) < 1:
         raise ValueError("params has no rows; give at least one member")
-    out = params.reset_index(drop=True).copy()
-    for c in out.columns:
-        if out[c].dtype.kind not in "iuf":
+    for c in params.columns:
+        if params[c].dtype.kind not in "iuf":
             raise ValueError(
-                f"params column {c!r} holds {out[c].dtype} values (e.g. {out[c].iloc[0]!r}); "
-                "expected numbers"
+                f"params column {c!r} holds {params[c].dtype} values (e.g. "
+                f"{params[c].iloc[0]!r}); expected numbers"
             )
+    return {c: params[c].to_numpy(float) for c in params.columns}, len(params)
+
+
+def _known(names) -> None:
+    unknown = [c for c in names if c not in _INPUT_COLUMNS]
+    if unknown:
+        raise ValueError(
+            f"unknown parameter column(s) {_unknown(unknown, _INPUT_COLUMNS)}; expected some "
+            f"of {sorted(_INPUT_COLUMNS)}"
+        )
+
+
+def _checked_columns(cols: dict, n: int) -> _Columns:
+    """Every input checked (the column and member named), missing parameters nominal.
+
+    Checks: numbers, finite (NaN allowed where it means "not given": the initial state);
+    each input's physical domain as the registry declares it (``dJ > -1``: the axis
+    scales by ``sqrt(1 + dJ)``; ``drho >= 0``; gains ``>= 0``); ``noise_member`` a
+    non-negative integer.
+    """
+    if n < 1:
+        raise ValueError("params has no rows; give at least one member")
+    out = _Columns({k: np.array(v, dtype=float) for k, v in cols.items()}, n)
     for k, par in PARAMETERS.items():
         if k not in out:
-            out[k] = par.nominal
-    vals = out[list(PARAMETERS)].to_numpy(float)
+            out[k] = np.full(n, par.nominal, dtype=float)
+    vals = np.stack([out[k] for k in PARAMETERS], axis=1)
     if not np.all(np.isfinite(vals)):
         col, row = _first(~np.isfinite(vals), list(PARAMETERS))
         raise ValueError(
             f"params contain NaN or infinite values (column {col!r}, member {row}: "
-            f"{out[col].iloc[row]!r})"
+            f"{out[col][row]!r})"
         )
     for k, par in INPUTS.items():  # each input's physical domain, as the registry declares it
         if par.domain is not None and k in out:
             _bound(out, (k,), par.domain.holds, par.domain.why)
     if "noise_member" in out:
-        v = out["noise_member"].to_numpy(float)
+        v = out["noise_member"]
         bad = ~(np.isfinite(v) & (v >= 0) & (v == np.round(v)))
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
@@ -222,9 +254,37 @@ def _params_frame(params, scenario=None) -> pd.DataFrame:
                 f"params column 'noise_member', member {i}: {float(v[i])!r}; expected an "
                 "integer >= 0"
             )
-    if scenario is not None:
-        _warn_unphysical(scenario, out)
     return out
+
+
+def _input_columns(params) -> _Columns:
+    """The members of a DataFrame, Dataset or dict as checked columns (:func:`simulate`)."""
+    return _checked_columns(*_frame_columns(params))
+
+
+def _array_columns(values, names) -> _Columns:
+    """The members of an ``(M, len(names))`` array as checked columns (:func:`simulate_psi`)."""
+    names = list(PARAMETERS) if names is None else [str(k) for k in names]
+    _known(names)
+    if len(set(names)) != len(names):
+        raise ValueError(f"names {names} repeat a parameter; give each at most once")
+    try:
+        v = np.asarray(values, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"values must be an (M, {len(names)}) array of numbers: {err}") from None
+    if v.ndim == 1 and v.shape[0] == len(names):
+        v = v[None, :]
+    if v.ndim != 2 or v.shape[1] != len(names):
+        raise ValueError(
+            f"values has shape {v.shape}; expected (members, {len(names)}), one column per "
+            f"name of {names}"
+        )
+    return _checked_columns({k: v[:, j] for j, k in enumerate(names)}, v.shape[0])
+
+
+def _params_frame(params) -> pd.DataFrame:
+    """The members as a DataFrame, every input checked (:func:`_checked_columns`)."""
+    return pd.DataFrame(dict(_input_columns(params)))
 
 
 def _first(mask: np.ndarray, cols) -> tuple[str, int]:
@@ -232,10 +292,10 @@ def _first(mask: np.ndarray, cols) -> tuple[str, int]:
     return cols[j], int(row)
 
 
-def _bound(out: pd.DataFrame, cols, ok, why: str) -> None:
+def _bound(out, cols, ok, why: str) -> None:
     """Refuse the first member of ``cols`` where ``ok`` fails, saying ``why``."""
     for c in cols:
-        v = out[c].to_numpy(float)
+        v = np.asarray(out[c], dtype=float)
         bad = ~ok(v)
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
@@ -245,26 +305,27 @@ def _bound(out: pd.DataFrame, cols, ok, why: str) -> None:
             )
 
 
-def _warn_unphysical(scn: Scenario, p: pd.DataFrame) -> None:
+def _warn_unphysical(scn: Scenario, Jt: np.ndarray) -> None:
+    """An :class:`UnphysicalInertiaWarning` (once per scenario) for members whose truth
+    inertia ``Jt`` (M, 3, 3) breaks the triangle inequality."""
     import warnings
 
-    _, Jt = perturbed_inertia(
-        scn.inertia, p[list(INERTIA_ERRORS)].to_numpy(float), p[list(MISALIGNMENTS)].to_numpy(float)
-    )
     m = np.linalg.eigvalsh(Jt)
     bad = m[:, 0] + m[:, 1] < m[:, 2] * (1.0 - 1e-9)
+    if not bad.any():
+        return
     key = scn.digest()
-    if bad.any() and key not in _WARNED_UNPHYSICAL:
+    if key not in _WARNED_UNPHYSICAL:
         _WARNED_UNPHYSICAL.add(key)
         i = int(np.flatnonzero(bad)[0])
         warnings.warn(
-            f"simulate: {int(bad.sum())} of {len(p)} member(s) of scenario {scn.name!r} have a "
+            f"simulate: {int(bad.sum())} of {len(Jt)} member(s) of scenario {scn.name!r} have a "
             f"truth inertia that breaks the triangle inequality J1 + J2 >= J3 (member {i}: "
             f"principal moments {np.round(m[i], 6).tolist()} kg m^2), which no real mass "
             "distribution has; they are integrated as given. Narrow the scenario's dJ bounds "
             "to keep every member physical (warned once per scenario)",
             UnphysicalInertiaWarning,
-            stacklevel=3,
+            stacklevel=4,
         )
 
 
@@ -282,16 +343,20 @@ class MemberInputs:
     m_res: np.ndarray  # (R, 3)
 
 
-def _given(params: pd.DataFrame, names) -> np.ndarray:
+def _columns(params) -> _Columns:
+    return params if isinstance(params, _Columns) else _input_columns(params)
+
+
+def _given(params: _Columns, names) -> np.ndarray:
     """(M, len(names)) bool: the column exists and the member's value is not NaN."""
-    M = len(params)
+    M = params.n
     return np.stack(
-        [params[k].notna().to_numpy() if k in params else np.zeros(M, bool) for k in names],
+        [~np.isnan(params[k]) if k in params else np.zeros(M, bool) for k in names],
         axis=1,
     )
 
 
-def _initial_state(params: pd.DataFrame, track: Track):
+def _initial_state(params, track: Track):
     """Initial ``q_BI`` (M, 4) and absolute body rate (M, 3) [rad/s] of every member.
 
     A member gives its initial state relative to R (:data:`INITIAL_STATE`: 2-3-1 angles
@@ -299,6 +364,7 @@ def _initial_state(params: pd.DataFrame, track: Track):
     or in inertial terms (:data:`INERTIAL_STATE`: all of ``init_q0..init_q3`` and
     ``init_omega_x..init_omega_z``), never both; NaN means "not given".
     """
+    params = _columns(params)
     rel, inr = list(INITIAL_STATE), list(INERTIAL_STATE)
     rel_given, inr_given = _given(params, rel), _given(params, inr)
     inertial = inr_given.any(axis=1)
@@ -321,21 +387,21 @@ def _initial_state(params: pd.DataFrame, track: Track):
         )
     # relative form: B = D0 R with D0 the 2-3-1 matrix of the angles, w = D0 w_R + w_rel
     angles, rates = rel[:3], rel[3:]
-    M = len(params)
+    M = params.n
     init = np.zeros((M, 3))
     for i, k in enumerate(angles):
         if k in params:
-            init[:, i] = np.radians(np.where(rel_given[:, i], params[k].to_numpy(float), 0.0))
+            init[:, i] = np.radians(np.where(rel_given[:, i], params[k], 0.0))
     D0 = dcm_231(init[:, 0], init[:, 1], init[:, 2])
     A0 = D0 @ track.A_RI[0]
     q0 = quat_from_dcm(A0)
     w0 = np.einsum("mij,j->mi", D0, track.w_R[0])
     for i, k in enumerate(rates):
         if k in params:
-            w0[:, i] += np.where(rel_given[:, 3 + i], params[k].to_numpy(float), 0.0)
+            w0[:, i] += np.where(rel_given[:, 3 + i], params[k], 0.0)
     if inertial.any():
-        q = params[inr[:4]].to_numpy(float)[inertial]
-        w = params[inr[4:]].to_numpy(float)[inertial]
+        q = np.stack([params[k] for k in inr[:4]], axis=1)[inertial]
+        w = np.stack([params[k] for k in inr[4:]], axis=1)[inertial]
         norm = np.linalg.norm(q, axis=1)
         bad = ~(np.abs(norm - 1.0) <= UNIT_QUATERNION_TOL) | ~np.isfinite(w).all(axis=1)
         if bad.any():
@@ -350,49 +416,60 @@ def _initial_state(params: pd.DataFrame, track: Track):
     return q0, w0
 
 
-def member_inputs(scn: Scenario, params: pd.DataFrame, track: Track, seed=None) -> MemberInputs:
+#: every input that sets a member's initial state
+_STATE_COLUMNS = frozenset(INITIAL_STATE) | frozenset(INERTIAL_STATE)
+
+
+def member_inputs(scn: Scenario, params, track: Track, seed=None) -> MemberInputs:
     """Per-member arrays: truth inertia, gains, initial state, noise realisations.
 
-    The initial state comes relative to R or in inertial terms (:func:`_initial_state`).
+    ``params``: a DataFrame (or dict) of members, or the checked columns of
+    :func:`_input_columns`. The initial state comes relative to R or in inertial terms
+    (:func:`_initial_state`); members that give none start on R at rest relative to it,
+    the state of :attr:`Prepared.q0` / :attr:`Prepared.w0`, computed once per scenario.
 
     Noise (docs/conventions.md §2.4): realisation ``j`` is drawn from ``SeedSequence([seed, j])``;
     by default every member uses realisation 0 (common random numbers), with
     ``noise="per_member"`` member ``i`` uses realisation ``noise_member`` (default
-    its row number), so a member reruns alone from its stored parameters.
+    its row number), so a member reruns alone from its stored parameters. The common
+    realisation is drawn once per scenario and seed (:meth:`Prepared.common_noise`).
     """
+    params = _columns(params)
+    prep = prepared(scn)
     seed = scn.seed if seed is None else int(seed)
-    M = len(params)
-    dJd = params[list(INERTIA_ERRORS)].to_numpy(float)
-    dphi = params[list(MISALIGNMENTS)].to_numpy(float)
+    M = params.n
+    dJd = np.stack([params[k] for k in INERTIA_ERRORS], axis=1)
+    dphi = np.stack([params[k] for k in MISALIGNMENTS], axis=1)
     _, Jt = perturbed_inertia(scn.inertia, dJd, dphi)
     Jt = np.ascontiguousarray(Jt)
-    kw = params["k_omega"].to_numpy(float) if "k_omega" in params else np.full(M, scn.k_omega_N_m_s)
-    kd = params["k_d"].to_numpy(float) if "k_d" in params else np.full(M, scn.k_d_N_m)
-    q0, w0 = _initial_state(params, track)
-    hold = int(round(scn.disturbance_hold_s / scn.step_s))
-    n_hold = -(-scn.n_steps // hold)
+    kw = params["k_omega"] if "k_omega" in params else np.full(M, scn.k_omega_N_m_s)
+    kd = params["k_d"] if "k_d" in params else np.full(M, scn.k_d_N_m)
+    if _STATE_COLUMNS.isdisjoint(params) and track is prep.track:
+        q0, w0 = np.repeat(prep.q0, M, axis=0), np.repeat(prep.w0, M, axis=0)
+    else:
+        q0, w0 = _initial_state(params, track)
     if scn.noise == "common":
-        real = np.zeros(1, dtype=np.int64)
         noise_index = np.zeros(M, dtype=np.int64)
+        m_res, dist_u = prep.common_noise(seed)
     else:
         ids = (
-            params["noise_member"].to_numpy(np.int64)
+            params["noise_member"].astype(np.int64)
             if "noise_member" in params
             else np.arange(M, dtype=np.int64)
         )
         real, noise_index = np.unique(ids, return_inverse=True)
         noise_index = noise_index.astype(np.int64)
-    dist_u = np.zeros((len(real), n_hold, 3))
-    m_res = np.zeros((len(real), 3))
-    for j, rid in enumerate(real):
-        m_res[j], dist_u[j] = noise_realisation(
-            seed, rid, n_hold, scn.random_torque_fraction, scn.residual_dipole_A_m2
-        )
+        dist_u = np.zeros((len(real), prep.n_hold, 3))
+        m_res = np.zeros((len(real), 3))
+        for j, rid in enumerate(real):
+            m_res[j], dist_u[j] = noise_realisation(
+                seed, rid, prep.n_hold, scn.random_torque_fraction, scn.residual_dipole_A_m2
+            )
     return MemberInputs(
         J=Jt,
         J_inv=np.ascontiguousarray(np.linalg.inv(Jt)),
         # writable C-contiguous copies, so every call hits one compiled signature
-        drho=np.array(params["drho"].to_numpy(float)),
+        drho=np.array(params["drho"], dtype=float),
         k_omega=np.array(kw, dtype=float),
         k_d=np.array(kd, dtype=float),
         q0=np.ascontiguousarray(q0),
@@ -403,7 +480,7 @@ def member_inputs(scn: Scenario, params: pd.DataFrame, track: Track, seed=None) 
     )
 
 
-# --------------------------------------------------------------------------- kernel
+# --------------------------------------------------------------------------- scenario cache
 def _flags(scn: Scenario) -> int:
     return (
         kernel.FLAG_GRAV * scn.gravity_gradient
@@ -416,10 +493,68 @@ def _flags(scn: Scenario) -> int:
     )
 
 
-@functools.lru_cache(maxsize=8)
-def _packed(key: str):
-    """Kernel-layout shared array and model constants of a scenario (cached with the track)."""
-    scn = Scenario(**json.loads(key))
+@dataclass(frozen=True, eq=False)
+class Prepared:
+    """What every :func:`simulate` call on one scenario shares, whatever its members:
+    built once per scenario (:func:`prepared`, cached by :meth:`Scenario.digest`).
+
+    ``track`` is :func:`build_track`'s (however it computes the track); ``shared`` and
+    ``model`` are the track and the scenario in the kernel's layout; ``q0`` (1, 4) and
+    ``w0`` (1, 3) the initial state of a member that gives none (on R, at rest relative
+    to it: ``q_BI = q(A_RI(0))``, ``w = w_R(0)``).
+    """
+
+    scenario: Scenario
+    track: Track
+    shared: np.ndarray
+    model: kernel.Model
+    hold: int  # RK4 steps per hold of the random torque
+    n_hold: int  # holds over the run
+    trace_lost: float  # 1 + 2 cos(lost_tracking_deg): trace of D below which tracking is lost
+    q0: np.ndarray
+    w0: np.ndarray
+    _noise: dict  # seed -> common realisation (m_res (1, 3), dist_u (1, n_hold, 3))
+
+    def common_noise(self, seed: int):
+        """Realisation 0 for ``seed``, ``(m_res (1, 3), dist_u (1, n_hold, 3))``: what
+        every member uses under ``noise = "common"`` (drawn once per seed)."""
+        hit = self._noise.get(seed)
+        if hit is None:
+            scn = self.scenario
+            m_res, u = noise_realisation(
+                seed, 0, self.n_hold, scn.random_torque_fraction, scn.residual_dipole_A_m2
+            )
+            hit = (np.ascontiguousarray(m_res[None]), np.ascontiguousarray(u[None]))
+            if len(self._noise) >= PREPARED_CACHE_SIZE:
+                self._noise.pop(next(iter(self._noise)))
+            self._noise[seed] = hit
+        return hit
+
+
+#: scenarios whose :class:`Prepared` is kept (least recently used dropped first)
+PREPARED_CACHE_SIZE = 8
+_PREPARED: OrderedDict = OrderedDict()
+_PREPARED_LOCK = threading.Lock()
+
+
+def prepared(scn: Scenario) -> Prepared:
+    """The scenario's :class:`Prepared`, built on first use and kept by digest
+    (:data:`PREPARED_CACHE_SIZE` scenarios). ``scn`` must have a numeric step."""
+    key = scn.digest()
+    with _PREPARED_LOCK:
+        hit = _PREPARED.get(key)
+        if hit is not None:
+            _PREPARED.move_to_end(key)
+            return hit
+    hit = _prepare(scn)
+    with _PREPARED_LOCK:
+        _PREPARED[key] = hit
+        while len(_PREPARED) > PREPARED_CACHE_SIZE:
+            _PREPARED.popitem(last=False)
+    return hit
+
+
+def _prepare(scn: Scenario) -> Prepared:
     track = build_track(scn)
     K = track.t.shape[0]
     shared = kernel.pack_shared(
@@ -443,7 +578,26 @@ def _packed(key: str):
             normal=track.faces_n, area=track.faces_area, centre=track.faces_rc
         ),
     )
-    return shared, model
+    hold = int(round(scn.disturbance_hold_s / scn.step_s))
+    q0, w0 = _initial_state(_Columns({}, 1), track)
+    return Prepared(
+        scenario=scn,
+        track=track,
+        shared=shared,
+        model=model,
+        hold=hold,
+        n_hold=-(-scn.n_steps // hold),
+        trace_lost=1.0 + 2.0 * math.cos(math.radians(scn.lost_tracking_deg)),
+        q0=q0,
+        w0=w0,
+        _noise={},
+    )
+
+
+def _packed(key: str):
+    """Kernel-layout shared array and model constants of a scenario given by its JSON."""
+    p = prepared(Scenario(**json.loads(key)))
+    return p.shared, p.model
 
 
 def histogram_bins(bin_deg: float) -> np.ndarray:
@@ -456,6 +610,13 @@ def histogram_bins(bin_deg: float) -> np.ndarray:
     return bin_deg * np.arange(limits.check_histogram_bins(bin_deg))
 
 
+@functools.lru_cache(maxsize=8)
+def _bin_bounds(bin_deg: float) -> np.ndarray:
+    """(bins, 3) kernel bounds of the histogram's lower edges (:func:`angle_bound_jit`)."""
+    edges = np.radians(histogram_bins(bin_deg))
+    return np.array([angle_bound_jit(e) for e in edges], dtype=float).reshape(-1, 3)
+
+
 def _check_sizes(scn: Scenario, members: int, timeseries, angle_histogram_deg) -> None:
     """Refuse outputs too large for memory before anything is built (aocs_lib.limits)."""
     if timeseries is not None:
@@ -466,41 +627,46 @@ def _check_sizes(scn: Scenario, members: int, timeseries, angle_histogram_deg) -
 
 #: where :func:`simulate` integrates: numba on the CPU cores, or a CUDA GPU
 ENGINES = ("cpu", "cuda")
+#: the kernel's histogram bounds when no histogram is asked for
+_NO_BINS = np.zeros((0, 3))
 
 
-def _run_kernel(
-    scn: Scenario, track: Track, mi: MemberInputs, decimate_s=None, bins_deg=None, engine="cpu"
-):
-    """Pack the members, run :func:`kernel.integrate`, return its outputs for M members."""
+def kernel_arguments(scn: Scenario, mi: MemberInputs, decimate_s=None, bins_deg=None):
+    """The arguments of :func:`kernel.integrate` for these members, and the decimation.
+
+    The members are padded to a multiple of :data:`kernel.LANES` (the tail block repeats
+    the last member); ``bins_deg``: the histogram's bin width [deg] (None: none). Returns
+    ``((stepping, model, shared, members, noise, out), decimate)``; the first M rows of
+    ``out`` are the members' (what :func:`_run_kernel` returns). ``benchmarks/bench.py``
+    times the kernel on them alone, to tell a call's fixed cost from its integration.
+    """
+    prep = prepared(scn)
     M = mi.J.shape[0]
     h = scn.step_s
     dec, n_out = 1, 0
     if decimate_s is not None:
         dec = max(1, int(round(decimate_s / h)))
         n_out = scn.n_steps // dec + 1
-    shared, model = _packed(_scenario_key(scn))
-    idx = kernel.pad_members(M)  # the tail block repeats the last member
+    idx = kernel.pad_members(M)
     Mp = idx.size
     stepping = kernel.Stepping(
         h=float(h),
         n_steps=int(scn.n_steps),
         settle_step=scn.settle_step,
         decimate=int(dec),
-        hold=int(round(scn.disturbance_hold_s / h)),
-        trace_lost=1.0 + 2.0 * math.cos(math.radians(scn.lost_tracking_deg)),
-        bins=np.array(
-            [angle_bound_jit(e) for e in np.radians(() if bins_deg is None else bins_deg)],
-            dtype=float,
-        ).reshape(-1, 3),
+        hold=prep.hold,
+        trace_lost=prep.trace_lost,
+        bins=_NO_BINS if bins_deg is None else _bin_bounds(float(bins_deg)),
     )
+    pad = (lambda a: a) if Mp == M else (lambda a: a[idx])  # noqa: E731
     members = kernel.Members(
         params=kernel.pack_members(
-            J=mi.J[idx], J_inv=mi.J_inv[idx], drho=mi.drho[idx], k_omega=mi.k_omega[idx],
-            k_d=mi.k_d[idx],
+            J=pad(mi.J), J_inv=pad(mi.J_inv), drho=pad(mi.drho), k_omega=pad(mi.k_omega),
+            k_d=pad(mi.k_d),
         ),
-        q0=np.ascontiguousarray(mi.q0[idx], dtype=float),
-        w0=np.ascontiguousarray(mi.w0[idx], dtype=float),
-        noise_index=np.ascontiguousarray(mi.noise_index[idx], dtype=np.int64),
+        q0=np.ascontiguousarray(pad(mi.q0), dtype=float),
+        w0=np.ascontiguousarray(pad(mi.w0), dtype=float),
+        noise_index=np.ascontiguousarray(pad(mi.noise_index), dtype=np.int64),
     )
     noise = kernel.Noise(u_dist=mi.dist_u, m_res=mi.m_res)
     out = kernel.Outputs(
@@ -511,13 +677,23 @@ def _run_kernel(
         series=np.full((Mp, n_out, kernel.N_SERIES), np.nan),
         histogram=np.zeros((Mp, stepping.bins.shape[0]), dtype=np.int32),
     )
+    return (stepping, prep.model, prep.shared, members, noise, out), dec
+
+
+def _run_kernel(
+    scn: Scenario, track: Track, mi: MemberInputs, decimate_s=None, bins_deg=None, engine="cpu"
+):
+    """Run :func:`kernel.integrate` (or the GPU's) on the members of :func:`kernel_arguments`,
+    return its outputs for the M members and the decimation."""
+    args, dec = kernel_arguments(scn, mi, decimate_s, bins_deg)
     if engine == "cuda":
         from aocs_lib.sim import gpu
 
-        gpu.integrate(stepping, model, shared, members, noise, out)
+        gpu.integrate(*args)
     else:
-        kernel.integrate(stepping, model, shared, members, noise, out)
-    return kernel.Outputs(*(a[:M] for a in out)), dec
+        kernel.integrate(*args)
+    M = mi.J.shape[0]
+    return kernel.Outputs(*(a[:M] for a in args[-1])), dec
 
 
 def _timeseries_names(timeseries_vars):
@@ -622,56 +798,130 @@ def simulate(
         ``psi`` is NaN when no sample was counted (e.g. diverged at ``t = 0``). Treat
         only status 0 as a result (:func:`aocs_lib.studies.common.psi_or_nan`).
     """
-    scn = scenario
-    if scn.step_s == AUTO_STEP:  # the converged step (cached per scenario)
-        from aocs_lib.sim.convergence import resolve_step
-
-        scn = resolve_step(scn)
+    scn = _numeric_step(scenario)
     if engine not in ENGINES:
         raise ValueError(f"engine = {engine!r}; expected one of {ENGINES}")
     if engine == "cuda" and timeseries is not None:
         raise ValueError("engine='cuda' returns summaries only; use engine='cpu' for "
                          f"timeseries={timeseries}")
     names = _timeseries_names(timeseries_vars) if timeseries is not None else ()
-    p = _params_frame(params, scn)
-    _check_sizes(scn, len(p), timeseries, angle_histogram_deg)
-    track = build_track(scn)
-    mi = member_inputs(scn, p, track, seed)
-    bins_deg = None if angle_histogram_deg is None else histogram_bins(angle_histogram_deg)
-    out, dec = _run_kernel(scn, track, mi, timeseries, bins_deg, engine)
+    run = _integrate(scn, _input_columns(params), seed, timeseries, angle_histogram_deg, engine)
+    return _dataset(run, names, timeseries, return_final, angle_histogram_deg, engine)
+
+
+def _numeric_step(scn: Scenario) -> Scenario:
+    if scn.step_s == AUTO_STEP:  # the converged step (cached per scenario)
+        from aocs_lib.sim.convergence import resolve_step
+
+        return resolve_step(scn)
+    return scn
+
+
+@dataclass(frozen=True, eq=False)
+class _Run:
+    """One kernel call: the scenario, its members' columns and inputs, the outputs."""
+
+    scenario: Scenario
+    columns: _Columns
+    inputs: MemberInputs
+    out: kernel.Outputs
+    decimate: int
+    seed: int
+
+
+def _integrate(scn, cols: _Columns, seed, timeseries, angle_histogram_deg, engine) -> _Run:
+    """Everything of :func:`simulate` but the Dataset: sizes checked, the members' inputs
+    built, the kernel run, status 3 set; both :func:`simulate` and :func:`simulate_psi`
+    come through here, so their numbers are the same bits."""
+    _check_sizes(scn, cols.n, timeseries, angle_histogram_deg)
+    track = prepared(scn).track
+    mi = member_inputs(scn, cols, track, seed)
+    _warn_unphysical(scn, mi.J)
+    out, dec = _run_kernel(scn, track, mi, timeseries, angle_histogram_deg, engine)
     coarse = step_too_coarse(mi.J, mi.k_omega, mi.k_d, scn.step_s, scn.actuator)
     out.status[coarse] = kernel.STATUS_COARSE  # whatever the kernel made of it: not physics
     out.histogram[coarse] = 0  # no sample of such a member is within any bound
-    M = len(p)
+    return _Run(scn, cols, mi, out, dec, scn.seed if seed is None else int(seed))
+
+
+def simulate_psi(scenario: Scenario, values, names=None, *, seed=None, engine="cpu"):
+    """ψ [deg] of every member, NaN unless it converged: the array path of :func:`simulate`
+    for searches and studies that make many small calls.
+
+    The same integration as ``psi_or_nan(simulate(scenario, frame))`` (bit for bit), with
+    the members given as an array and no Dataset built: the fixed cost of a call is that
+    of checking the inputs and packing the members (docs/speed.md, "Per-call cost"); the
+    track and everything else that depends only on the scenario is built once and kept
+    by its digest (:func:`prepared`).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    values : (M, len(names)) array
+        One row per member (a 1-d array of ``len(names)`` is one member).
+    names : sequence of str, optional
+        The input each column holds (names of :data:`aocs_lib.parameters.INPUTS` or
+        ``noise_member``, as :func:`simulate`'s ``params`` columns; missing parameters
+        take nominal values); default every name of :data:`~aocs_lib.parameters.PARAMETERS`
+        in canonical order, which is what
+        :meth:`ParameterSpace.values <aocs_lib.space.ParameterSpace.values>` gives for
+        the default space (use ``space.names`` for any space).
+    seed : int, optional
+        Noise seed (default ``scenario.seed``).
+    engine : {"cpu", "cuda"}
+        As :func:`simulate`'s.
+
+    Returns
+    -------
+    (M,) float array
+        ``psi`` [deg] = max over ``t >= settle_time_s`` of ``max(|alpha|, |beta|, |gamma|)``
+        where ``status == 0`` and ψ is finite (:func:`converged`), else NaN.
+    """
+    if engine not in ENGINES:
+        raise ValueError(f"engine = {engine!r}; expected one of {ENGINES}")
+    scn = _numeric_step(scenario)
+    run = _integrate(scn, _array_columns(values, names), seed, None, None, engine)
+    psi = run.out.max_angles.max(axis=1)
+    ok = np.isfinite(psi) & (run.out.status == kernel.STATUS_OK)
+    return np.degrees(np.where(ok, psi, np.nan))
+
+
+def _dataset(run: _Run, names, timeseries, return_final, angle_histogram_deg, engine):
+    """The Dataset of :func:`simulate` from one run, built in one constructor call."""
+    scn, p, mi, out = run.scenario, run.columns, run.inputs, run.out
     deg = np.degrees(out.max_angles)
-    seed_used = scn.seed if seed is None else int(seed)
-    ds = xr.Dataset(
-        coords={"member": ("member", np.arange(M), {"units": "1", "long_name": "member index"})}
-    )
+    # one dict in the order of the variables (the coordinates among them, where they
+    # were first assigned), one constructor call: no merge per variable
+    var = {"member": ("member", np.arange(p.n), {"units": "1", "long_name": "member index"})}
+    coord_names = ["member"]
     for k, par in PARAMETERS.items():
-        ds[k] = ("member", p[k].to_numpy(float), {"units": par.unit, "long_name": par.long_name})
+        var[k] = ("member", p[k], {"units": par.unit, "long_name": par.long_name})
     for k, v in (("k_omega", mi.k_omega), ("k_d", mi.k_d)):
-        ds[k] = ("member", v, {"units": CONTROL[k].unit, "long_name": CONTROL[k].long_name})
+        var[k] = ("member", v, {"units": CONTROL[k].unit, "long_name": CONTROL[k].long_name})
     for i, ax in enumerate(("alpha", "beta", "gamma")):
-        ds[f"psi_{ax}"] = (
+        var[f"psi_{ax}"] = (
             "member",
             deg[:, i],
             {"units": "deg", "long_name": f"max |{ax}| of B relative to R (2-3-1)"},
         )
-    ds["psi"] = (
+    var["psi"] = (
         "member",
         deg.max(axis=1),
         {"units": "deg", "long_name": "worst relative attitude angle over the run (P1 psi)"},
     )
-    ds["status"] = ("member", out.status, {"units": "1", "long_name": STATUS_LONG_NAME})
-    if bins_deg is not None:
+    var["status"] = ("member", out.status, {"units": "1", "long_name": STATUS_LONG_NAME})
+    if angle_histogram_deg is not None:
         w = float(angle_histogram_deg)
+        bins_deg = histogram_bins(w)
         hi = np.minimum(bins_deg + w, 180.0)
-        ds = ds.assign_coords(
-            angle_bin=("angle_bin", bins_deg, {"units": "deg", "long_name": "lower bin edge"}),
-            angle_bin_hi=("angle_bin", hi, {"units": "deg", "long_name": "upper bin edge"}),
+        coord_names += ["angle_bin", "angle_bin_hi"]
+        var["angle_bin"] = (
+            "angle_bin", bins_deg, {"units": "deg", "long_name": "lower bin edge"}
         )
-        ds["angle_histogram"] = (
+        var["angle_bin_hi"] = (
+            "angle_bin", hi, {"units": "deg", "long_name": "upper bin edge"}
+        )
+        var["angle_histogram"] = (
             ("member", "angle_bin"),
             out.histogram,
             {
@@ -683,40 +933,42 @@ def simulate(
             },
         )
     if return_final:
-        ds["q_final"] = (
+        var["q_final"] = (
             ("member", "quat"),
             out.q,
             {"units": "1", "long_name": "final q_BI (scalar first)"},
         )
-        ds["omega_final"] = (
+        var["omega_final"] = (
             ("member", "axis"),
             out.omega,
             {"units": "rad/s", "long_name": "final body rate"},
         )
     if timeseries is not None:
         ts = out.series
-        t_out = scn.step_s * dec * np.arange(ts.shape[1])
-        ds = ds.assign_coords(_time_coords(scn, t_out))
+        t_out = scn.step_s * run.decimate * np.arange(ts.shape[1])
+        time_coords = _time_coords(scn, t_out)
+        var.update(time_coords)
+        coord_names += list(time_coords)
         for name in names:
-            var = TIMESERIES_VARIABLES[name]
-            cols = kernel.SER._asdict()[var.column]
-            width = dict(kernel.SERIES_FIELDS)[var.column]
+            series = TIMESERIES_VARIABLES[name]
+            cols = kernel.SER._asdict()[series.column]
+            width = dict(kernel.SERIES_FIELDS)[series.column]
             values = ts[:, :, cols : cols + width]
-            ds[name] = (
-                ("member", "time", var.axis),
-                np.degrees(values) if var.degrees else values,
-                {"units": var.units, "long_name": var.long_name},
+            var[name] = (
+                ("member", "time", series.axis),
+                np.degrees(values) if series.degrees else values,
+                {"units": series.units, "long_name": series.long_name},
             )
-    ds = ds.assign_coords(
-        {
-            d: (d, lab, {"units": "1", "long_name": name})
-            for d, (lab, name) in _AXIS_LABELS.items()
-            if d in ds.dims
-        }
-    )
-    ds.attrs.update(provenance(scn, seed=seed_used, noise=scn.noise, step_s=scn.step_s,
-                               engine=engine))
-    return ds
+    dims = {d for v in var.values() for d in ((v[0],) if isinstance(v[0], str) else v[0])}
+    labels = {
+        d: (d, lab, {"units": "1", "long_name": name})
+        for d, (lab, name) in _AXIS_LABELS.items()
+        if d in dims
+    }
+    var.update(labels)
+    coord_names += list(labels)
+    attrs = provenance(scn, seed=run.seed, noise=scn.noise, step_s=scn.step_s, engine=engine)
+    return xr.Dataset(var, attrs=attrs).set_coords(coord_names)
 
 
 # --------------------------------------------------------------------------- reference
