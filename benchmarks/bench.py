@@ -11,8 +11,11 @@ issue 19) on all threads; the full 26 492-member ensemble with its error histogr
 on two cores); per-member cost against
 duration; the scipy ``solve_ivp`` reference (benchmarks/baseline_scipy.py) for a few
 members with psi agreement and the speed ratio; optionally the dask LocalCluster path;
-the CUDA path when a GPU is present (``engine="cuda"``). Writes ``reports/bench.json``
-and prints a table.  Not a unit test.
+the CUDA path when a GPU is present (``engine="cuda"``); the per-call cost against
+members (1 to 1 024) on P1's scenario, of ``simulate``, of its array path ``simulate_psi``
+and of the kernel alone (``--per-call-only`` for just that table; run it with the
+library of another checkout on PYTHONPATH to time that one the same way). Writes
+``reports/bench.json`` and prints a table.  Not a unit test.
 
 On a shared machine compare kernels by the minimum of several repeats after a warm-up,
 e.g. ``python benchmarks/bench.py --members 1024 --repeat 5 --kernel-only`` once per
@@ -38,12 +41,17 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 warnings.simplefilter("ignore", UserWarning)
 
+from aocs_lib.sim import simulate as _sim  # noqa: E402
 from aocs_lib.sim.scenario import load_scenario  # noqa: E402
 from aocs_lib.sim.simulate import build_track, simulate  # noqa: E402
 from aocs_lib.space import ParameterSpace  # noqa: E402
 
 #: the scenario's default step before issue 19 made the converged step the default [s]
 FORMER_DEFAULT_STEP_S = 2.0
+#: member counts of the per-call cost (issue 23: a search generation is 10-20 members)
+PER_CALL_MEMBERS = (1, 16, 64, 256, 1024)
+#: repeats of each per-call timing (the minimum is kept)
+PER_CALL_REPEAT = 7
 
 
 def _cpu():
@@ -84,6 +92,42 @@ def _row(scn, n, wall, ds, threads, repeat):
             "not_ok": int(np.count_nonzero(ds.status.values))}
 
 
+def _best(fn, repeat):
+    fn()  # warm: the first call of a member count may allocate
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def per_call_cost(scn, space, members=PER_CALL_MEMBERS, repeat=PER_CALL_REPEAT):
+    """Wall time of one call against its members (minimum of ``repeat``) [ms]: ``simulate``
+    (the Dataset), ``simulate_psi`` (the array path) and the kernel alone on the same
+    packed members; ``fixed_ms`` = array path - kernel (what a call costs besides the
+    integration). A checkout without the array path (before issue 23) gives ``simulate``
+    only, so the same script times both."""
+    rows = []
+    lean = hasattr(_sim, "simulate_psi")
+    for n in members:
+        p = space.sample(n, seed=1)
+        row = {"members": n, "repeat": repeat, "load_avg_1min": os.getloadavg()[0],
+               "simulate_ms": 1e3 * _best(lambda p=p: simulate(scn, p), repeat)}
+        if lean:
+            v = p[list(space.names)].to_numpy()
+            row["simulate_psi_ms"] = 1e3 * _best(
+                lambda v=v: _sim.simulate_psi(scn, v, space.names), repeat)
+            mi = _sim.member_inputs(scn, _sim._input_columns(p), _sim.prepared(scn).track)
+            args, _ = _sim.kernel_arguments(scn, mi)
+            row["kernel_ms"] = 1e3 * _best(lambda args=args: _sim.kernel.integrate(*args),
+                                           repeat)
+            row["fixed_ms"] = row["simulate_psi_ms"] - row["kernel_ms"]
+        rows.append({k: round(v, 3) if isinstance(v, float) else v for k, v in row.items()})
+        print("per call, " + ", ".join(f"{k} {v}" for k, v in rows[-1].items()))
+    return rows
+
+
 def compile_time():
     code = (
         "import time, warnings; warnings.simplefilter('ignore');"
@@ -119,17 +163,26 @@ def main(argv=None):  # noqa: C901 - one measurement after the other
     ap.add_argument("--kernel-only", action="store_true",
                     help="only the member table: no compile, default step, ensemble, "
                          "duration, scipy, dask, GPU")
+    ap.add_argument("--per-call-only", action="store_true",
+                    help="only the per-call cost against members on P1's scenario "
+                         f"({', '.join(map(str, PER_CALL_MEMBERS))} members, minimum of "
+                         f"{PER_CALL_REPEAT})")
     a = ap.parse_args(argv)
 
+    if a.per_call_only:
+        p1 = load_scenario("drobysheva2025")
+        simulate(p1, ParameterSpace.default().sample(64, seed=1))  # compile / page in
+        _write(a.out, {"machine": _machine(), "per_call": {
+            "scenario": p1.name, "digest": p1.digest(), "step_s": p1.step_s,
+            "rows": per_call_cost(p1, ParameterSpace.default())}})
+        return
     base = load_scenario("drobysheva2025", variant="beyond_p1")  # = main 999be83 scenario
     scn = base if a.step is None else base.replace(step_s=a.step)
     former = base.replace(step_s=FORMER_DEFAULT_STEP_S)
     space = ParameterSpace.default()
     max_threads = numba.config.NUMBA_NUM_THREADS
     res = {
-        "machine": {"cpu": _cpu(), "cores": os.cpu_count(), "python": platform.python_version(),
-                    "numba": numba.__version__, "numpy": np.__version__,
-                    "threads": max_threads, "load_avg": os.getloadavg()},
+        "machine": _machine(),
         "scenario": {"name": scn.name, "digest": base.digest(), "default_step_s": base.step_s,
                      "step_s": scn.step_s, "former_default_step_s": FORMER_DEFAULT_STEP_S,
                      "n_steps": scn.n_steps,
@@ -164,6 +217,10 @@ def main(argv=None):  # noqa: C901 - one measurement after the other
     if a.kernel_only:
         _write(a.out, res)
         return
+
+    p1 = load_scenario("drobysheva2025")
+    res["per_call"] = {"scenario": p1.name, "digest": p1.digest(), "step_s": p1.step_s,
+                       "rows": per_call_cost(p1, space)}
 
     build_track(former)
     default = []
@@ -269,6 +326,12 @@ def main(argv=None):  # noqa: C901 - one measurement after the other
             print(f"dask LocalCluster(2): {t_dask:.1f} s vs threaded {t_threads:.1f} s")
 
     _write(a.out, res)
+
+
+def _machine():
+    return {"cpu": _cpu(), "cores": os.cpu_count(), "python": platform.python_version(),
+            "numba": numba.__version__, "numpy": np.__version__,
+            "threads": numba.config.NUMBA_NUM_THREADS, "load_avg": os.getloadavg()}
 
 
 def _write(out, res):

@@ -30,16 +30,17 @@ import xarray as xr
 from aocs_lib.io import open_netcdf, provenance, write_netcdf
 from aocs_lib.papers import p1
 from aocs_lib.profiles import profile as library_profile
-from aocs_lib.progress import tqdm
 from aocs_lib.sim.scenario import apply_design, load_scenario
 from aocs_lib.studies.common import combine_cases
 from aocs_lib.studies.design import design
 from aocs_lib.studies.headlines import headlines
+from aocs_lib.studies.parallel import map_processes
 
 __all__ = [
     "HEADLINES",
     "OPEN_INPUTS",
     "PHI_TOLERANCE",
+    "WORKERS",
     "OpenInput",
     "open_inputs",
     "run_spread",
@@ -174,6 +175,12 @@ def _design_for(variant: OpenInput, base, profile, cache_dir):
     return apply_design(base, d), d
 
 
+#: variants computed at once, each in a process of its own (every variant flies its own
+#: scenario, so no two share a track and a kernel call): the two cores of the machine
+#: the README times on; 1 runs them one after the other in this process
+WORKERS = 2
+
+
 def run_spread(
     profile="paper",
     variants=OPEN_INPUTS,
@@ -181,6 +188,7 @@ def run_spread(
     cache_dir=None,
     progress=True,
     seed: int = 2025,
+    workers: int = WORKERS,
 ) -> xr.Dataset:
     """Headline numbers of every variant, over the dimension ``variant``.
 
@@ -196,6 +204,11 @@ def run_spread(
     seed : int
         Seed of the ensembles and of the swarms (the same for every variant: common
         random numbers, so variants differ by their input only).
+    workers : int
+        Variants computed at once, on a process pool
+        (:func:`aocs_lib.studies.parallel.map_processes`; the cores shared among them).
+        Every variant is deterministic in its inputs and seeds, so the numbers are those
+        of ``workers=1`` (one after the other, here); only ``wall_s`` differs.
 
     Returns
     -------
@@ -205,47 +218,16 @@ def run_spread(
         ``max_abs_multiplier`` of each variant's design and ``meets_p1_criteria``.
     """
     prof = p1.profile(profile)
-    rows = {}
-    for v in tqdm(list(variants), desc="spread", disable=not progress):
-        base = load_scenario("drobysheva2025", design=False).replace(**v.changes)
-        scn, d = _design_for(v, base, prof, cache_dir)
-        if d is None:
-            with open_netcdf(p1_design_path()) as ds:
-                d = ds.load()
-        scn = scn.replace(**prof.scenario_changes(scn))
-        done = None
-        if cache_dir is not None:  # a killed spread resumes at the variant it was in
-            done = Path(cache_dir) / f"headlines-{scn.digest()}-{prof.name}-seed{seed}.nc"
-        if done is not None and done.is_file():
-            with open_netcdf(done) as ds:
-                rows[v.key] = ds.load()
-            continue
-        h = headlines(
-            scn,
-            p1.corner_cases(),
-            p1.cases(),
-            profile=prof,
-            ensemble_seed=seed,
-            worst_case_seed=seed,
-        )
-        h["phi"] = (
-            (),
-            float(d["phi"]),
-            {"units": "N m", "long_name": "Phi (eq. 16) of the design"},
-        )
-        h["phi_zero"] = (
-            (),
-            float(d["phi_zero"]),
-            {"units": "N m", "long_name": "Phi of the zero reference, same grid"},
-        )
-        h["max_abs_multiplier"] = (
-            (),
-            float(d["max_abs_multiplier"]),
-            {"units": "1", "long_name": "largest |Floquet multiplier|"},
-        )
-        if done is not None:
-            write_netcdf(h, done)
-        rows[v.key] = h
+    variants = list(variants)
+    done = map_processes(
+        _variant_headlines,
+        [(v, prof, cache_dir, seed) for v in variants],
+        workers=workers,
+        desc="spread",
+        progress=progress,
+    )
+    rows = {v.key: h for v, (h, _) in zip(variants, done, strict=True)}
+    scn = done[-1][1]
     out = combine_cases(rows, dim="variant")
     out = out.assign_coords(
         open_input=(
@@ -274,6 +256,50 @@ def run_spread(
         step_s=float(scn.step_s),
     )
     return out
+
+
+def _variant_headlines(job):
+    """One variant's headline numbers and its scenario: ``job = (variant, profile,
+    cache_dir, seed)`` (a module-level function, so that a worker process can run it)."""
+    v, prof, cache_dir, seed = job
+    base = load_scenario("drobysheva2025", design=False).replace(**v.changes)
+    scn, d = _design_for(v, base, prof, cache_dir)
+    if d is None:
+        with open_netcdf(p1_design_path()) as ds:
+            d = ds.load()
+    scn = scn.replace(**prof.scenario_changes(scn))
+    done = None
+    if cache_dir is not None:  # a killed spread resumes at the variant it was in
+        done = Path(cache_dir) / f"headlines-{scn.digest()}-{prof.name}-seed{seed}.nc"
+    if done is not None and done.is_file():
+        with open_netcdf(done) as ds:
+            return ds.load(), scn
+    h = headlines(
+        scn,
+        p1.corner_cases(),
+        p1.cases(),
+        profile=prof,
+        ensemble_seed=seed,
+        worst_case_seed=seed,
+    )
+    h["phi"] = (
+        (),
+        float(d["phi"]),
+        {"units": "N m", "long_name": "Phi (eq. 16) of the design"},
+    )
+    h["phi_zero"] = (
+        (),
+        float(d["phi_zero"]),
+        {"units": "N m", "long_name": "Phi of the zero reference, same grid"},
+    )
+    h["max_abs_multiplier"] = (
+        (),
+        float(d["max_abs_multiplier"]),
+        {"units": "1", "long_name": "largest |Floquet multiplier|"},
+    )
+    if done is not None:
+        write_netcdf(h, done)
+    return h, scn
 
 
 def p1_design_path():
