@@ -93,36 +93,42 @@ def _row(scn, n, wall, ds, threads, repeat):
 
 
 def _best(fn, repeat):
+    """Minimum wall time and minimum CPU time (all threads) of ``repeat`` calls [s]; on a
+    shared machine the CPU time moves far less with the load than the wall time."""
     fn()  # warm: the first call of a member count may allocate
-    best = np.inf
+    wall = cpu = np.inf
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+        wall = min(wall, time.perf_counter() - t0)
+        cpu = min(cpu, time.process_time() - c0)
+    return wall, cpu
 
 
 def per_call_cost(scn, space, members=PER_CALL_MEMBERS, repeat=PER_CALL_REPEAT):
-    """Wall time of one call against its members (minimum of ``repeat``) [ms]: ``simulate``
-    (the Dataset), ``simulate_psi`` (the array path) and the kernel alone on the same
-    packed members; ``fixed_ms`` = array path - kernel (what a call costs besides the
-    integration). A checkout without the array path (before issue 23) gives ``simulate``
-    only, so the same script times both."""
+    """Cost of one call against its members (minimum of ``repeat``) [ms], wall and CPU
+    time: ``simulate`` (the Dataset), ``simulate_psi`` (the array path) and the kernel
+    alone on the same packed members; ``fixed`` = array path - kernel (what a call costs
+    besides the integration). A checkout without the array path (before issue 23) gives
+    ``simulate`` only, so the same script times both."""
     rows = []
     lean = hasattr(_sim, "simulate_psi")
     for n in members:
         p = space.sample(n, seed=1)
-        row = {"members": n, "repeat": repeat, "load_avg_1min": os.getloadavg()[0],
-               "simulate_ms": 1e3 * _best(lambda p=p: simulate(scn, p), repeat)}
+        row = {"members": n, "repeat": repeat, "load_avg_1min": os.getloadavg()[0]}
+        calls = {"simulate": lambda p=p: simulate(scn, p)}
         if lean:
             v = p[list(space.names)].to_numpy()
-            row["simulate_psi_ms"] = 1e3 * _best(
-                lambda v=v: _sim.simulate_psi(scn, v, space.names), repeat)
             mi = _sim.member_inputs(scn, _sim._input_columns(p), _sim.prepared(scn).track)
             args, _ = _sim.kernel_arguments(scn, mi)
-            row["kernel_ms"] = 1e3 * _best(lambda args=args: _sim.kernel.integrate(*args),
-                                           repeat)
+            calls["simulate_psi"] = lambda v=v: _sim.simulate_psi(scn, v, space.names)
+            calls["kernel"] = lambda args=args: _sim.kernel.integrate(*args)
+        for k, fn in calls.items():
+            wall, cpu = _best(fn, repeat)
+            row[f"{k}_ms"], row[f"{k}_cpu_ms"] = 1e3 * wall, 1e3 * cpu
+        if lean:
             row["fixed_ms"] = row["simulate_psi_ms"] - row["kernel_ms"]
+            row["fixed_cpu_ms"] = row["simulate_psi_cpu_ms"] - row["kernel_cpu_ms"]
         rows.append({k: round(v, 3) if isinstance(v, float) else v for k, v in row.items()})
         print("per call, " + ", ".join(f"{k} {v}" for k, v in rows[-1].items()))
     return rows
