@@ -175,10 +175,12 @@ def _design_for(variant: OpenInput, base, profile, cache_dir):
     return apply_design(base, d), d
 
 
-#: variants computed at once, each in a process of its own (every variant flies its own
-#: scenario, so no two share a track and a kernel call): the two cores of the machine
-#: the README times on; 1 runs them one after the other in this process
-WORKERS = 2
+#: variants computed at once per profile, each in a process of its own (every variant
+#: flies its own scenario, so no two share a track and a kernel call): the two cores of
+#: the machine the README times on where a variant takes tens of seconds; serial
+#: elsewhere, since starting a worker (imports, the kernel's cache) costs seconds: notebook
+#: 07 at profile quick took 43 s on the pool against 31 s serial (2 shared cores, load 7)
+WORKERS = MappingProxyType({"paper": 2})
 
 
 def run_spread(
@@ -188,7 +190,7 @@ def run_spread(
     cache_dir=None,
     progress=True,
     seed: int = 2025,
-    workers: int = WORKERS,
+    workers: int | None = None,
 ) -> xr.Dataset:
     """Headline numbers of every variant, over the dimension ``variant``.
 
@@ -204,9 +206,10 @@ def run_spread(
     seed : int
         Seed of the ensembles and of the swarms (the same for every variant: common
         random numbers, so variants differ by their input only).
-    workers : int
+    workers : int, optional
         Variants computed at once, on a process pool
-        (:func:`aocs_lib.studies.parallel.map_processes`; the cores shared among them).
+        (:func:`aocs_lib.studies.parallel.map_processes`; the cores shared among them);
+        default :data:`WORKERS` of the profile (1: one after the other, here).
         Every variant is deterministic in its inputs and seeds, so the numbers are those
         of ``workers=1`` (one after the other, here); only ``wall_s`` differs.
 
@@ -222,7 +225,7 @@ def run_spread(
     done = map_processes(
         _variant_headlines,
         [(v, prof, cache_dir, seed) for v in variants],
-        workers=workers,
+        workers=WORKERS.get(prof.name, 1) if workers is None else workers,
         desc="spread",
         progress=progress,
     )
