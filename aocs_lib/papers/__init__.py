@@ -36,6 +36,7 @@ import xarray as xr
 
 from aocs_lib.io import data_path
 from aocs_lib.papers.side_by_side import Runs, runs
+from aocs_lib.sim.scenario import TRUTH_FIELD_NAMES
 
 __all__ = [
     "FIELD_MODELS",
@@ -76,8 +77,8 @@ class LaidTable:
 
 
 #: the truth field models a scenario chooses from (``Scenario.truth_field``), as a reader
-#: reads them: spelled one way in every table, caption and legend
-FIELD_MODELS = {"igrf": "IGRF", "dipole": "dipole"}
+#: reads them: spelled one way in every table, caption and legend (defined with the field)
+FIELD_MODELS = TRUTH_FIELD_NAMES
 
 
 @functools.lru_cache(maxsize=1)

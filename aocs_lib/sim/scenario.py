@@ -49,6 +49,7 @@ __all__ = [
     "Scenario",
     "StepUnresolvedError",
     "TLE_ELEMENTS",
+    "TRUTH_FIELD_NAMES",
     "apply_design",
     "design_path",
     "field_table",
@@ -114,6 +115,9 @@ LOST_TRACKING = Domain(0.0, True, "expected 0 < value <= 180 [deg]", 180.0)
 #: ``uncertainty`` (the ``[uncertainty]`` table), ``tle`` (the two lines of a TLE, or
 #: ``[]``) and ``internal`` (not the scenario's identity: set by the loader, never read
 #: from a file)
+#: the truth field models (``truth_field``) by their key in a scenario file, with the name a
+#: reader reads (tables, captions, :meth:`Scenario.describe`): one spelling everywhere
+TRUTH_FIELD_NAMES = MappingProxyType({"igrf": "IGRF", "dipole": "dipole"})
 KINDS = ("number", "step", "bool", "int", "text", "choice", "numbers", "bounds",
          "uncertainty", "tle", "requirements", "internal")
 
@@ -497,7 +501,8 @@ class Scenario:
     specular_fraction: float = _field(0.1, unit="1", domain=FRACTION)
     reemission_speed_ratio: float = _field(0.1, unit="1", domain=NONNEGATIVE)
     corotating_atmosphere: bool = _field(True, kind="bool")
-    truth_field: str = _field("igrf", kind="choice", choices=("igrf", "dipole"), design=False)
+    truth_field: str = _field("igrf", kind="choice", choices=tuple(TRUTH_FIELD_NAMES),
+                              design=False)
     igrf_degree: int = _field(13, unit="1", kind="int", domain=IGRF_DEGREE, design=False)
     gravity_gradient: bool = _field(True, kind="bool")
     aerodynamic: bool = _field(True, kind="bool")
@@ -738,7 +743,8 @@ class Scenario:
             ref = f"reference coefficients [deg] {np.round(self.reference_coeffs_deg, 3).tolist()}"
         return (
             f"scenario {name}: {self.duration_orbits:g} orbits of {self.orbital_period_s:.0f} s, "
-            f"RK4 step {self._step_text()}, truth field {self.truth_field}, noise {self.noise!r} "
+            f"RK4 step {self._step_text()}, truth field {TRUTH_FIELD_NAMES[self.truth_field]}, "
+            f"noise {self.noise!r} "
             f"(seed {self.seed})\n"
             f"  flies {ref}\n"
             f"  gains k_omega = {self.k_omega_N_m_s:.3g} N m s, k_d = {self.k_d_N_m:.3g} N m; "
