@@ -76,10 +76,11 @@ FUNCTIONS = {"bowl": (bowl, 10.0), "edge": (edge, 13.0), "bumps": (bumps, _bumps
 BUDGET = 2000
 TOLERANCE = {"random": 0.05, "sobol": 0.05, "de": 5e-3}
 DEFAULT_TOLERANCE = 1e-3
-#: cmaes_edges searches the boundary first (corners, edges, a local CMA-ES run); the narrow
-#: interior bump is found by its global restarts, the first of which comes after about
-#: 1 000 simulations here (and for some seeds not within 6 000: docs/worst_case.md)
-BUDGETS = {("cmaes_edges", "bumps"): 4000}
+#: cmaes_edges and cmaes_lines search the boundary first (corners, edges, a local CMA-ES
+#: run); the narrow interior bump is found by their global restarts, the first of which
+#: comes after about 1 000 simulations here (and for some seeds not within 6 000:
+#: docs/worst_case.md)
+BUDGETS = {("cmaes_edges", "bumps"): 4000, ("cmaes_lines", "bumps"): 4000}
 
 
 @pytest.mark.parametrize("fname", list(FUNCTIONS))
@@ -137,6 +138,89 @@ def test_seeds_reproduce_bit_for_bit(method):
     c = search.search(bumps, BOX, method=method, budget=200, seed=8).history
     same = np.array_equal(a["psi"].values, c["psi"].values)
     assert same == search.OPTIMIZERS[method].deterministic
+
+
+def test_lockstep_gives_every_search_its_own_history_row_for_row():
+    """run_together: one objective call per round for the populations of every running
+    search, and each search's history that of search() alone (wall time aside)."""
+    specs = [(m, seed) for m in search.OPTIMIZERS for seed in (0, 5)]
+    alone = [search.search(bumps, BOX, method=m, budget=157, seed=s) for m, s in specs]
+    calls = []
+
+    def fun(x):
+        calls.append(x.shape[0])
+        return bumps(x)
+
+    asks = [search.AskTell(BOX, method=m, budget=157, seed=s) for m, s in specs]
+    together = search.run_together(fun, asks)
+    for (m, s), a, b in zip(specs, alone, together, strict=True):
+        xr.testing.assert_identical(a.history.drop_vars("wall_s"), b.history.drop_vars("wall_s"))
+        assert np.all(np.diff(b.history["wall_s"].values) >= 0), (m, s)
+    rounds = max(int(r.history["batch"].max()) + 1 for r in alone)
+    assert len(calls) == rounds and sum(calls) == sum(r.n_simulations for r in alone)
+    # chunks split a round without changing a row
+    again = search.run_together(
+        bumps, [search.AskTell(BOX, method="cmaes_lines", budget=157, seed=5)], chunk=7
+    )[0]
+    xr.testing.assert_identical(
+        again.history.drop_vars("wall_s"),
+        alone[specs.index(("cmaes_lines", 5))].history.drop_vars("wall_s"),
+    )
+
+
+def test_ask_tell_protocol_and_its_errors():
+    s = search.AskTell(BOX, method="random", budget=100, seed=1)
+    with pytest.raises(RuntimeError, match="without a pending ask"):
+        s.tell(np.zeros(50))
+    x = s.ask()
+    assert x.shape == (50, 3) and np.array_equal(s.ask(), x)  # asked again: the same rows
+    s.tell(edge(x))
+    s.tell(edge(s.ask()))
+    assert s.ask() is None and s.result.n_simulations == 100
+    assert s.result.fun == pytest.approx(float(np.max(s.result.history["psi"])))
+    with pytest.raises(ValueError, match="unknown optimiser"):  # checked before it runs
+        search.AskTell(BOX, method="cma")
+    bad = search.AskTell(BOX, method="random", budget=100)
+    bad.ask()
+    bad.tell(np.zeros(3))  # the wrong shape: raised at the next ask
+    with pytest.raises(ValueError, match="fun returned an array of shape"):
+        bad.ask()
+    stopped = search.AskTell(BOX, method="dual_annealing", budget=500)
+    stopped.ask()
+    stopped.close()  # its thread unwinds
+    assert not stopped._thread.is_alive() and stopped.result is None
+
+
+def needle(x):
+    """7 parameters (the box of BOX, repeated): main effects and interactions whose 4th
+    best corner has, along one edge, a ramp rising to a narrow peak (width 2 % of the
+    range) before a cliff -- the shape of psi beyond P1 along dphi3 (docs/worst_case.md)."""
+    lo = np.resize(LO, 7)
+    hi = np.resize(HI, 7)
+    u = (np.asarray(x) - lo) / (hi - lo)
+    c = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # the corner of the peak
+    base = 10.0 + u @ np.array([-1.0, 1.0, -1.0, -1.0, 0.3, 0.2, -0.45])
+    off = np.delete(u - c, 5, axis=1)
+    along = u[:, 5]
+    ramp = np.where(along < 0.56, 3.0 * along, 3.0 * 0.56 - 40.0 * (along - 0.56))
+    peak = 6.0 * np.exp(-0.5 * ((along - 0.56) / 0.02) ** 2)
+    return base + (ramp + peak) * np.exp(-0.5 * np.sum((off / 0.15) ** 2, axis=1))
+
+
+def test_cmaes_lines_finds_a_narrow_peak_on_an_edge_of_the_4th_best_corner_in_300():
+    box = [BOX[k % 3] for k in range(7)]
+    lo, hi = np.array(box).T
+    peak = lo + np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.56, 0.0]) * (hi - lo)
+    fmax = float(needle(peak[None])[0])
+    corners = needle(lo + search.corner_points(7) * (hi - lo))
+    at_c = float(needle(np.where(np.arange(7) == 1, hi, lo)[None])[0])
+    assert np.sort(corners)[-4] == at_c  # the peak's corner is the 4th best
+    assert corners.max() < 0.9 * fmax
+    found = [
+        search.search(needle, box, method="cmaes_lines", budget=300, seed=s).fun
+        for s in range(20)
+    ]
+    assert sum(f >= 0.99 * fmax for f in found) >= 19, found
 
 
 def test_corner_start_visits_every_corner_first():

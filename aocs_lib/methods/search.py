@@ -32,6 +32,8 @@ CEC 2005, 1769 (IPOP restarts); Storn & Price (1997), J. Glob. Optim. 11, 341
 from __future__ import annotations
 
 import math
+import queue
+import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -47,11 +49,13 @@ from aocs_lib.methods.pso import check_box
 from aocs_lib.progress import tqdm
 
 __all__ = [
+    "AskTell",
     "OPTIMIZERS",
     "Optimizer",
     "SearchResult",
     "check_box",
     "corner_points",
+    "run_together",
     "search",
 ]
 
@@ -146,12 +150,13 @@ class _BudgetSpent(Exception):
 class _Ledger:
     """Counts, records and scales every objective row of one search (internal)."""
 
-    def __init__(self, fun, lo, hi, budget, progress):
+    def __init__(self, fun, lo, hi, budget, progress, clock=None):
         self.fun, self.lo, self.hi, self.budget = fun, lo, hi, int(budget)
         self.limit = self.budget
         self.rows_u, self.values, self.batches, self.stages, self.walls = [], [], [], [], []
         self.n, self.n_batches, self.stage = 0, 0, ""
-        self.t0 = time.perf_counter()
+        t0 = time.perf_counter()
+        self.clock = (lambda: time.perf_counter() - t0) if clock is None else clock
         self.best = -np.inf
         self.worst_internal = 0.0
         self.bar = tqdm(total=self.budget, disable=not progress, desc="search", unit="sim")
@@ -175,7 +180,7 @@ class _Ledger:
                 f"fun returned an array of shape {raw.shape}; expected ({x.shape[0]},) "
                 f"for a batch of shape {x.shape}"
             )
-        wall = time.perf_counter() - self.t0
+        wall = self.clock()
         m = x.shape[0]
         self.rows_u.append(u.copy())
         self.values.append(raw.copy())
@@ -373,6 +378,124 @@ def _run_cmaes_edges(
         lam *= inc_popsize
 
 
+def _unique_edges(corners):
+    """The edges leaving each of ``corners`` (rows of 0/1), each edge once: ``(corner,
+    k)`` pairs, the corner the first of ``corners`` the edge leaves, in that order."""
+    seen, out = set(), []
+    for c in corners:
+        for k in range(c.size):
+            key = (k, tuple(np.delete(c, k)))
+            if key not in seen:
+                seen.add(key)
+                out.append((c, k))
+    return out
+
+
+def _on_edge(corner, k, t):
+    """Points of the edge leaving ``corner`` along parameter ``k``, at the fractions
+    ``t`` of its range from the corner: ``(len(t), n_dim)``."""
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    p = np.repeat(corner[None, :], t.size, axis=0)
+    p[:, k] = np.abs(corner[k] - t)
+    return p
+
+
+def _line_search(evaluate, corner, k, known_t, known_v, half_width, n_dense, rng, xatol):
+    """Refine one edge: ``n_dense`` stratified points within ``half_width`` of the best
+    point known on it, then a bounded Brent search (golden section and parabolic steps,
+    scipy ``minimize_scalar``) between the best point on the edge and its two
+    neighbours (``known_t``, ``known_v``: fractions along the edge and internal values
+    of the points already run on it)."""
+    t_best = known_t[int(np.argmin(known_v))]
+    lo, hi = max(0.0, t_best - half_width), min(1.0, t_best + half_width)
+    t = lo + (np.arange(n_dense) + rng.random(n_dense)) * (hi - lo) / n_dense
+    v = evaluate(_on_edge(corner, k, t))
+    t_all = np.concatenate([known_t, t])
+    v_all = np.concatenate([known_v, v])
+    order = np.argsort(t_all, kind="stable")
+    t_all, v_all = t_all[order], v_all[order]
+    j = int(np.argmin(v_all))
+    a = t_all[j - 1] if j > 0 else 0.0
+    b = t_all[j + 1] if j + 1 < t_all.size else 1.0
+    if b - a <= 2 * xatol:
+        return
+    optimize.minimize_scalar(
+        lambda s: float(evaluate(_on_edge(corner, k, s))[0]),
+        bounds=(a, b),
+        method="bounded",
+        options={"xatol": xatol},
+    )
+
+
+def _run_cmaes_lines(
+    evaluate,
+    n_dim,
+    rng,
+    top=4,
+    near=0.03,
+    n_scan=3,
+    n_lines=3,
+    n_dense=10,
+    xatol=1e-3,
+    popsize=None,
+    sigma0=0.05,
+    sigma_global=0.3,
+    tolfun=1e-6,
+    inc_popsize=2,
+):
+    """Corners, edge scans, line searches, then IPOP-CMA-ES.
+
+    1. The 2^d corners.
+    2. Every edge leaving the ``top`` best corners (each edge once): a point ``near``
+       (a fraction of the range) from each of those corners, and ``n_scan`` stratified
+       random points along the edge (one uniform in each ``1/n_scan`` of it).
+    3. On the ``n_lines`` edges with the best scanned point: ``n_dense`` stratified
+       points within ``1/n_scan`` of the range either side of that point, then a
+       bounded Brent line search (to ``xatol``) around the best of them.
+    4. IPOP-CMA-ES from the best points so far, as ``cmaes_edges`` (restarts
+       alternating local, ``sigma0``, and global, ``sigma_global``).
+
+    The maximum of ψ found on P1's scenario beyond P1 with 7 free parameters is a
+    narrow peak in the middle of an edge of the 4th-best corner (docs/worst_case.md):
+    steps 2-3 look along every edge of the best corners, not only near them.
+    """
+    corners = corner_points(n_dim)
+    evaluate.stage = "corners"
+    v_c = evaluate(corners)
+    best = corners[np.argsort(v_c, kind="stable")[:top]]
+    edges = _unique_edges(best)
+    near_pts = np.concatenate([_on_edge(c, k, near) for c in best for k in range(n_dim)])
+    scan_t = (np.arange(n_scan)[None, :] + rng.random((len(edges), n_scan))) / n_scan
+    scan_pts = np.concatenate([_on_edge(c, k, t) for (c, k), t in zip(edges, scan_t, strict=True)])
+    evaluate.stage = "edges"
+    evaluate(near_pts)
+    v_s = evaluate(scan_pts).reshape(len(edges), n_scan)
+    evaluate.stage = "lines"
+    index = {tuple(c): i for i, c in enumerate(corners)}
+    for e in np.argsort(v_s.min(axis=1), kind="stable")[:n_lines]:
+        c, k = edges[e]
+        other = c.copy()
+        other[k] = 1.0 - c[k]
+        known_t = np.concatenate([[0.0, 1.0], scan_t[e]])
+        known_v = np.concatenate([[v_c[index[tuple(c)]], v_c[index[tuple(other)]]], v_s[e]])
+        _line_search(evaluate, c, k, known_t, known_v, 1.0 / n_scan, n_dense, rng, xatol)
+    u_all = np.concatenate(evaluate.rows_u)
+    v_all = -np.concatenate(evaluate.values)
+    v_all = np.where(np.isfinite(v_all), v_all, np.inf)
+    order = np.argsort(v_all, kind="stable")
+    lam = _cma_popsize(n_dim, popsize)
+    for r in range(10**6):
+        (child,) = _children(rng, 1)
+        if r % 2:
+            evaluate.stage = f"cma {r} (global)"
+            x0, sigma = child.random(n_dim), sigma_global
+        else:
+            evaluate.stage = f"cma {r}"
+            x0, sigma = u_all[order[(r // 2) % order.size]], sigma0
+        _cma_run(evaluate, n_dim, child, x0, sigma, lam, tolfun)
+        lam *= inc_popsize
+
+
 def _de_population(n_dim, popsize=6, **_):
     return int(popsize) * n_dim
 
@@ -503,6 +626,15 @@ OPTIMIZERS = _optimizers(
         corner_starts=True,
     ),
     Optimizer(
+        "cmaes_lines",
+        _run_cmaes_lines,
+        "the 2^d corners; every edge of the 4 best scanned (3 % from each of those corners "
+        "and 3 stratified points); line searches (10 stratified points, then bounded Brent) "
+        "on the 3 best edges; then IPOP-CMA-ES as cmaes_edges",
+        _corner_population,
+        corner_starts=True,
+    ),
+    Optimizer(
         "de",
         _run_de,
         "differential evolution (scipy, best1bin, population 6d, vectorised, no polish), "
@@ -605,6 +737,43 @@ def search(
     """
     if not callable(fun):
         raise TypeError(f"fun must be callable, got {type(fun).__name__}")
+    plan = _plan(
+        bounds,
+        method,
+        budget,
+        seed,
+        names,
+        units,
+        limits,
+        polish,
+        options,
+        value_name,
+        value_units,
+    )
+    return _execute(plan, fun, progress)
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """A validated search: what :func:`search` and :class:`AskTell` run (internal)."""
+
+    opt: Optimizer
+    box: np.ndarray
+    names: list
+    units: list
+    budget: int
+    main_budget: int
+    seed: int
+    options: dict
+    polish: float
+    value_name: str
+    value_units: str
+
+
+def _plan(
+    bounds, method, budget, seed, names, units, limits, polish, options, value_name, value_units
+) -> _Plan:
+    """Check every input of a search (the errors of :func:`search`) and return its plan."""
     if method not in OPTIMIZERS:
         raise ValueError(f"unknown optimiser {method!r}; expected one of {tuple(OPTIMIZERS)}")
     opt = OPTIMIZERS[method]
@@ -626,18 +795,35 @@ def search(
             f"than one population of {method!r} in {n_dim} dimensions ({pop}); "
             f"expected budget >= {pop}"
         )
-    lo, hi = b[:, 0], b[:, 1]
-    ledger = _Ledger(fun, lo, hi, budget, progress)
-    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    return _Plan(
+        opt,
+        b,
+        names,
+        units,
+        budget,
+        main_budget,
+        seed,
+        options,
+        float(polish),
+        value_name,
+        value_units,
+    )
+
+
+def _execute(plan: _Plan, fun, progress=False, clock=None) -> SearchResult:
+    """Run a plan against ``fun`` (``clock``: seconds spent so far, for ``wall_s``)."""
+    lo, hi = plan.box[:, 0], plan.box[:, 1]
+    ledger = _Ledger(fun, lo, hi, plan.budget, progress, clock)
+    rng = np.random.default_rng(np.random.SeedSequence(plan.seed))
     stop_reason = "finished"
     try:
-        ledger.limit = main_budget
+        ledger.limit = plan.main_budget
         try:
-            opt.run(ledger, n_dim, rng, **options)
+            plan.opt.run(ledger, lo.size, rng, **plan.options)
         except _BudgetSpent:
             stop_reason = "budget"
-        if polish > 0.0 and ledger.n > 0:
-            ledger.limit = budget
+        if plan.polish > 0.0 and ledger.n > 0:
+            ledger.limit = plan.budget
             stop_reason = "finished"
             try:
                 _polish(ledger, _best_u(ledger))
@@ -647,17 +833,214 @@ def search(
         ledger.close()
     return _result(
         ledger,
-        opt,
-        names,
-        units,
-        budget,
-        seed,
+        plan.opt,
+        plan.names,
+        plan.units,
+        plan.budget,
+        plan.seed,
         stop_reason,
-        options,
-        polish,
-        value_name,
-        value_units,
+        plan.options,
+        plan.polish,
+        plan.value_name,
+        plan.value_units,
     )
+
+
+class _Cancelled(Exception):
+    """Raised inside an :class:`AskTell` search that is closed before it ends."""
+
+
+class AskTell:
+    """One search of :func:`search`, driven from outside: :meth:`ask` for the rows to
+    simulate, :meth:`tell` their values.
+
+    Every optimiser of :data:`OPTIMIZERS` gets this form, the scipy ones (which call
+    their objective themselves) included: the optimiser runs in a thread of its own
+    that stops at each objective call until the values are told. The optimiser's
+    state, draws and decisions are those of :func:`search` with the same arguments, so
+    the history is the same row for row whatever evaluates the rows, and with them
+    (one call for the populations of many searches, :func:`run_together`).
+
+    Parameters
+    ----------
+    bounds, method, budget, seed, names, units, limits, polish, options, value_name, value_units
+        As for :func:`search` (and checked here, with its errors).
+
+    Notes
+    -----
+    ``history["wall_s"]`` counts the search's own time: its optimiser's between a
+    :meth:`tell` and the next :meth:`ask`, plus the ``cost_s`` told with each batch
+    (its share of the simulator's time).
+    """
+
+    def __init__(
+        self,
+        bounds,
+        *,
+        method="cmaes",
+        budget=300,
+        seed=0,
+        names=None,
+        units=None,
+        limits=None,
+        polish=0.0,
+        options=None,
+        value_name="psi",
+        value_units="deg",
+    ):
+        self.plan = _plan(
+            bounds,
+            method,
+            budget,
+            seed,
+            names,
+            units,
+            limits,
+            polish,
+            options,
+            value_name,
+            value_units,
+        )
+        self._requests = queue.SimpleQueue()
+        self._replies = queue.SimpleQueue()
+        self._pending = None
+        self._spent = 0.0
+        self._resumed = time.perf_counter()
+        self.result: SearchResult | None = None
+        self._thread = threading.Thread(target=self._main, daemon=True)
+        self._thread.start()
+
+    def _clock(self):
+        return self._spent + (time.perf_counter() - self._resumed)
+
+    def _fun(self, x):
+        self._spent += time.perf_counter() - self._resumed
+        self._requests.put(("ask", x))
+        kind, values, cost_s = self._replies.get()
+        if kind == "stop":
+            raise _Cancelled
+        self._spent += cost_s
+        self._resumed = time.perf_counter()
+        return values
+
+    def _main(self):
+        try:
+            res = _execute(self.plan, self._fun, clock=self._clock)
+        except _Cancelled:
+            self._requests.put(("cancelled", None))
+        except BaseException as exc:  # noqa: BLE001 - handed to the caller of ask()
+            self._requests.put(("error", exc))
+        else:
+            self._requests.put(("done", res))
+
+    def ask(self) -> np.ndarray | None:
+        """The rows to evaluate next, ``(m, n_dim)`` in the units of ``bounds``; ``None``
+        once the search has ended (its :class:`SearchResult` is then :attr:`result`).
+        Asking again before :meth:`tell` returns the same rows."""
+        if self.result is not None:
+            return None
+        if self._pending is None:
+            kind, payload = self._requests.get()
+            if kind == "error":
+                raise payload
+            if kind == "done":
+                self.result = payload
+                self._thread.join()
+                return None
+            self._pending = payload
+        return self._pending
+
+    def tell(self, values, cost_s: float = 0.0) -> None:
+        """The values of the rows :meth:`ask` gave (``(m,)``, NaN for a failed run) and
+        the seconds they cost this search."""
+        if self._pending is None:
+            raise RuntimeError("tell() without a pending ask(); call ask() first")
+        self._pending = None
+        self._replies.put(("values", np.asarray(values), float(cost_s)))
+
+    def close(self) -> None:
+        """Stop the search if it is still running (its thread unwinds)."""
+        if self.result is None and self._thread.is_alive():
+            if self._pending is None:
+                kind, payload = self._requests.get()
+                if kind != "ask":
+                    self._thread.join()
+                    return
+            self._pending = None
+            self._replies.put(("stop", None, 0.0))
+            self._thread.join()
+
+
+def run_together(fun, searches, *, progress=False, desc="searches", chunk=None):
+    """Run many :class:`AskTell` searches in lockstep: each round, the rows every
+    running search asks for go to ``fun`` in one call, and each search is told its own.
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(x) -> values`` over the rows of all the searches (they must share the
+        parameters' meaning: one space).
+    searches : sequence of AskTell
+    progress : bool
+        A bar over the sum of the budgets (its time-left estimate included).
+    chunk : int, optional
+        Most rows per call of ``fun`` (a larger round is split).
+
+    Returns
+    -------
+    list of SearchResult
+        In the order of ``searches``; each identical (``wall_s`` aside) to
+        :func:`search` run alone with the same arguments, for a ``fun`` that evaluates
+        each row on its own.
+    """
+    searches = list(searches)
+    total = sum(s.plan.budget for s in searches)
+    bar = tqdm(total=total, disable=not progress, desc=desc, unit="sim")
+    t0, done = time.perf_counter(), 0
+    try:
+        running = list(searches)
+        while running:
+            asks = [(s, s.ask()) for s in running]
+            for s, x in asks:
+                if x is None:  # ended: what it did not spend counts as done
+                    left = s.plan.budget - s.result.n_simulations
+                    done += left
+                    bar.update(left)
+            asks = [(s, x) for s, x in asks if x is not None]
+            running = [s for s, _ in asks]
+            if not asks:
+                break
+            rows = np.concatenate([x for _, x in asks])
+            t1 = time.perf_counter()
+            if chunk is None or rows.shape[0] <= chunk:
+                values = np.asarray(fun(rows), dtype=float)
+            else:
+                values = np.concatenate(
+                    [
+                        np.asarray(fun(rows[i : i + chunk]), dtype=float)
+                        for i in range(0, rows.shape[0], chunk)
+                    ]
+                )
+            cost = (time.perf_counter() - t1) / rows.shape[0]
+            if values.shape != (rows.shape[0],):
+                raise ValueError(
+                    f"fun returned an array of shape {values.shape}; expected "
+                    f"({rows.shape[0]},) for the rows of {len(asks)} searches"
+                )
+            k = 0
+            for s, x in asks:
+                m = x.shape[0]
+                s.tell(values[k : k + m], cost_s=cost * m)
+                k += m
+            done += rows.shape[0]
+            bar.update(rows.shape[0])
+            elapsed = time.perf_counter() - t0
+            bar.set_postfix(left=f"~{elapsed / done * (total - done):.0f} s", refresh=False)
+    finally:
+        for s in searches:
+            s.close()
+        bar.close()
+    return [s.result for s in searches]
 
 
 def _best_u(ledger):

@@ -39,6 +39,7 @@ import xarray as xr
 from aocs_lib.io import open_netcdf, provenance, write_netcdf
 from aocs_lib.methods import pso
 from aocs_lib.methods import search as search_mod
+from aocs_lib.profiles import ENSEMBLE_CHUNK
 from aocs_lib.progress import tqdm
 from aocs_lib.sim.simulate import simulate
 from aocs_lib.space import ParameterSpace
@@ -110,6 +111,9 @@ def configurations(paper_sizes=None) -> dict[str, Configuration]:
 
 
 def _objective(scenario, space):
+    """ψ [deg] of the rows of ``x`` (the free parameters of ``space``), NaN for a lost
+    member: the one place the benchmark calls the simulator."""
+
     def psi(x):
         return psi_or_nan(simulate(scenario, space.frame(x)))
 
@@ -124,10 +128,19 @@ def run_case(
     budget: int,
     seeds: Sequence[int],
     progress: bool = True,
+    lockstep: bool = True,
+    chunk: int = ENSEMBLE_CHUNK,
 ) -> xr.Dataset:
     """Every configuration over every seed on one space, each run to ``budget``.
 
-    A deterministic optimiser (DIRECT) runs once; its run stands for every seed.
+    With ``lockstep`` (the default) every run is an
+    :class:`~aocs_lib.methods.search.AskTell` search and all of them advance together
+    (:func:`~aocs_lib.methods.search.run_together`): each round, the populations of
+    every running search go to the simulator in one call (at most ``chunk`` members a
+    call). Each run's history is the one it has alone (``lockstep=False``: one search
+    after another), row for row; only ``wall_s`` differs, which counts the run's own
+    optimiser time and its share of each simulator call. A deterministic optimiser
+    (DIRECT) runs once; its run stands for every seed.
 
     Returns
     -------
@@ -146,40 +159,49 @@ def run_case(
     psi_best = np.full((n_opt, n_seed), np.nan)
     x_best = np.full((n_opt, n_seed, len(free)), np.nan)
     n_sim = np.zeros((n_opt, n_seed), dtype=int)
-    total = sum(
-        1 if search_mod.OPTIMIZERS[c.method].deterministic else n_seed for c in configs.values()
-    )
-    bar = tqdm(total=total, disable=not progress, desc="benchmark", unit="run")
-    for i, cfg in enumerate(configs.values()):
-        det = search_mod.OPTIMIZERS[cfg.method].deterministic
-        for j, seed in enumerate(seeds):
-            if det and j > 0:
-                best[i, j], wall[i, j] = best[i, 0], wall[i, 0]
-                psi_best[i, j], x_best[i, j], n_sim[i, j] = (
-                    psi_best[i, 0],
-                    x_best[i, 0],
-                    n_sim[i, 0],
+    runs = [
+        (i, j, cfg, int(seed))
+        for i, cfg in enumerate(configs.values())
+        for j, seed in enumerate(seeds)
+        if j == 0 or not search_mod.OPTIMIZERS[cfg.method].deterministic
+    ]
+    kw = {"budget": budget, "names": free}
+    if lockstep:
+        results = search_mod.run_together(
+            fun,
+            [
+                search_mod.AskTell(
+                    bounds, method=c.method, seed=seed, options=dict(c.options), **kw
                 )
-                continue
-            r = search_mod.search(
-                fun,
-                bounds,
-                method=cfg.method,
-                budget=budget,
-                seed=int(seed),
-                names=free,
-                options=dict(cfg.options),
+                for _, _, c, seed in runs
+            ],
+            progress=progress,
+            desc=f"benchmark, {space.dim} free",
+            chunk=chunk,
+        )
+    else:
+        bar = tqdm(total=len(runs), disable=not progress, desc="benchmark", unit="run")
+        results = []
+        for _, _, c, seed in runs:
+            results.append(
+                search_mod.search(
+                    fun, bounds, method=c.method, seed=seed, options=dict(c.options), **kw
+                )
             )
-            h = r.history
-            n = r.n_simulations
-            best[i, j, :n] = h["best_so_far"].values
-            wall[i, j, :n] = h["wall_s"].values
-            if 0 < n < budget:  # ended on its own: its best stays what it was
-                best[i, j, n:] = best[i, j, n - 1]
-            psi_best[i, j], x_best[i, j], n_sim[i, j] = r.fun, r.x, n
             bar.update(1)
-            bar.set_postfix(opt=cfg.label, best=f"{r.fun:.3f}", refresh=False)
-    bar.close()
+        bar.close()
+    for (i, j, _, _), r in zip(runs, results, strict=True):
+        h = r.history
+        n = r.n_simulations
+        best[i, j, :n] = h["best_so_far"].values
+        wall[i, j, :n] = h["wall_s"].values
+        if 0 < n < budget:  # ended on its own: its best stays what it was
+            best[i, j, n:] = best[i, j, n - 1]
+        psi_best[i, j], x_best[i, j], n_sim[i, j] = r.fun, r.x, n
+    for i, cfg in enumerate(configs.values()):  # a deterministic run stands for every seed
+        if search_mod.OPTIMIZERS[cfg.method].deterministic:
+            best[i, 1:], wall[i, 1:] = best[i, 0], wall[i, 0]
+            psi_best[i, 1:], x_best[i, 1:], n_sim[i, 1:] = psi_best[i, 0], x_best[i, 0], n_sim[i, 0]
     units = [space.units_of(k) for k in free]
     ds = xr.Dataset(
         {
@@ -576,4 +598,3 @@ def print_table(ds):
             f"({ds.star_found_by.sel(case=c).item()}) at",
             dict(zip(ds.parameter.values, np.round(ds.x_star.sel(case=c).values, 4), strict=True)),
         )
-
