@@ -25,6 +25,7 @@ __all__ = [
     "PROFILES",
     "Profile",
     "ReconstructSizes",
+    "SearchBenchmarkSizes",
     "WorstCaseSizes",
     "profile",
 ]
@@ -84,6 +85,21 @@ class WorstCaseSizes:
 
 
 @dataclass(frozen=True)
+class SearchBenchmarkSizes:
+    """The worst-case search benchmark (notebook 06, ``search-benchmark``).
+
+    ``seeds`` runs per optimiser, ``budgets`` the budgets reported [simulations] (every
+    run goes to the largest), ``duration_orbits`` a shortened run after the settle window
+    (None: the scenario's), ``skip`` the optimiser labels left out.
+    """
+
+    seeds: int
+    budgets: tuple
+    duration_orbits: float | None = None
+    skip: tuple = ()
+
+
+@dataclass(frozen=True)
 class DESizes:
     """One differential-evolution fit: population, iterations, independent starts."""
 
@@ -121,6 +137,7 @@ class Profile:
     ensemble: EnsembleSizes
     worst_case: WorstCaseSizes
     reconstruct: ReconstructSizes
+    search_benchmark: SearchBenchmarkSizes
     comparable: bool = field(default=True)
 
     def scenario_changes(self, scenario=None, nominal: bool = False) -> dict:
@@ -146,13 +163,14 @@ PROFILES = MappingProxyType(
             design=DesignSizes(n_particles=24, max_iter=150),
             ensemble=EnsembleSizes(n=None, n_timeseries=256, sobol_n=512),
             worst_case=WorstCaseSizes(
-                MappingProxyType({}), max_iter=150, restarts=4, method="cmaes_edges", budget=1000
+                MappingProxyType({}), max_iter=150, restarts=4, method="cmaes_lines", budget=1000
             ),
             reconstruct=ReconstructSizes(
                 constant=DESizes(popsize=20, maxiter=400, n_starts=3),
                 euler=DESizes(popsize=20, maxiter=400, n_starts=4),
                 n_mc=200,
             ),
+            search_benchmark=SearchBenchmarkSizes(seeds=20, budgets=(100, 300, 1000)),
         ),
         "quick": Profile(
             name="quick",
@@ -165,13 +183,16 @@ PROFILES = MappingProxyType(
                 MappingProxyType({6: 8, 7: 8}),
                 max_iter=5,
                 restarts=1,
-                method="cmaes_edges",
+                method="cmaes_lines",
                 budget=300,
             ),
             reconstruct=ReconstructSizes(
                 constant=DESizes(popsize=12, maxiter=200, n_starts=2),
                 euler=DESizes(popsize=15, maxiter=200, n_starts=3),
                 n_mc=50,
+            ),
+            search_benchmark=SearchBenchmarkSizes(
+                seeds=2, budgets=(100, 300), duration_orbits=0.25, skip=("dual_annealing",)
             ),
             comparable=False,
         ),

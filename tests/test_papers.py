@@ -55,7 +55,7 @@ def test_p1_methods_search_with_one_table_5_swarm_beyond_p1_with_the_library_sea
     ) == pso.swarm_size(7, aocs_lib.profile("quick").worst_case.n_particles)
     for name in ("paper", "quick"):
         assert p1.profile(name, "beyond_p1") == aocs_lib.profile(name)
-    assert aocs_lib.profile("paper").worst_case.method == "cmaes_edges"
+    assert aocs_lib.profile("paper").worst_case.method == "cmaes_lines"
     assert aocs_lib.profile("paper").worst_case.budget == 1000
 
 

@@ -13,6 +13,10 @@ one is one function and one entry. Every optimiser works in the unit cube
 ``u = (x - lo) / (hi - lo)``; its settings therefore mean the same thing for every
 parameter whatever its units.
 
+Every search also has an ask/tell form (:class:`AskTell`: the rows to simulate, then
+their values), and :func:`run_together` runs many of them in lockstep, the populations
+of all in one objective call per round, each history the one it has alone.
+
 The budget is exact: every objective row is counted, a batch that would overrun the
 budget is cut to what is left, and the optimiser is stopped (an internal exception)
 as soon as the budget is spent. A method that ends before its budget (DIRECT at its
@@ -93,8 +97,10 @@ class SearchResult:
         variable per parameter (units as given), the objective (``value_name``, NaN
         kept), ``best_so_far`` (running maximum of the finite values), ``batch``
         (objective call the row came in), ``stage`` (``"corners"``, ``"cma 0"``,
-        ``"polish"``, ...), ``wall_s`` (seconds since the search began, at the end of
-        the row's batch); ``lower``/``upper`` over ``parameter``; settings in attrs.
+        ``"polish"``, ...), ``wall_s`` (seconds the search had spent at the end of the
+        row's batch: since it began for :func:`search`, its own optimiser time and its
+        share of the simulator for :class:`AskTell`); ``lower``/``upper`` over
+        ``parameter``; settings in attrs.
     """
 
     method: str
@@ -479,6 +485,7 @@ def _run_cmaes_lines(
         known_t = np.concatenate([[0.0, 1.0], scan_t[e]])
         known_v = np.concatenate([[v_c[index[tuple(c)]], v_c[index[tuple(other)]]], v_s[e]])
         _line_search(evaluate, c, k, known_t, known_v, 1.0 / n_scan, n_dense, rng, xatol)
+    # every point so far (the ledger's record), best first: the local restarts' starts
     u_all = np.concatenate(evaluate.rows_u)
     v_all = -np.concatenate(evaluate.values)
     v_all = np.where(np.isfinite(v_all), v_all, np.inf)
@@ -1100,7 +1107,7 @@ def _result(
         wall,
         {
             "units": "s",
-            "long_name": "wall time since the search began, at the end of the simulation's batch",
+            "long_name": "seconds the search had spent at the end of the simulation's batch",
         },
     )
     data["lower"] = (

@@ -213,7 +213,11 @@ def run_case(
             "wall_s": (
                 ("optimizer", "seed", "simulation"),
                 wall,
-                {"units": "s", "long_name": "wall time of the run up to this simulation"},
+                {
+                    "units": "s",
+                    "long_name": "seconds the run had spent up to this simulation (its "
+                    "optimiser and its share of the simulator calls)",
+                },
             ),
             "psi_best": (
                 ("optimizer", "seed"),

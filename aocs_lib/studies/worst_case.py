@@ -39,9 +39,9 @@ __all__ = [
 ]
 
 #: the default optimiser and its budget [simulations]: the full-size profile's, the one
-#: the search benchmark supports (docs/worst_case.md: on P1's scenario within 1 % of the
-#: best-known worst case for 20 of 20 seeds in 98 simulations with 6 free parameters,
-#: by 1 000 with 7)
+#: the search benchmark supports (docs/worst_case.md: ``cmaes_lines``, on P1's scenario
+#: within 1 % of the best-known worst case for 20 of 20 seeds within 300 simulations in
+#: both runs with 6 and with 7 free parameters)
 DEFAULT_METHOD = PROFILES["paper"].worst_case.method
 DEFAULT_BUDGET = PROFILES["paper"].worst_case.budget
 #: every method :func:`worst_case` accepts, each name one algorithm: P1 §6's swarm as
