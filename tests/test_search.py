@@ -8,6 +8,7 @@ import warnings
 import numpy as np
 import pytest
 import xarray as xr
+from conftest import KERNEL_RTOL
 
 import aocs_lib
 from aocs_lib.__main__ import main as cli
@@ -444,6 +445,25 @@ def test_benchmark_runs_end_to_end_with_units_and_rejects_unknown_optimisers(tin
             seeds=1,
             optimizers=["cmaes_corners"],
         )
+
+
+def test_benchmark_in_lockstep_equals_one_search_after_another_on_p1s_scenario(tiny):
+    """The lockstep benchmark (every run's populations in one simulate call a round,
+    split into chunks) gives every run the history it has alone, to the kernel's
+    rounding; seeds reproduce."""
+    cases = p1.cases()
+    configs = {
+        k: c
+        for k, c in bench.configurations().items()
+        if k in ("random", "pso", "cmaes_lines", "de", "direct", "dual_annealing")
+    }
+    kw = {"budget": 100, "seeds": [0, 3], "progress": False}
+    alone = bench.run_case(tiny, cases["six_params"], configs, lockstep=False, **kw)
+    together = bench.run_case(tiny, cases["six_params"], configs, chunk=50, **kw)
+    for var in ("best_so_far", "psi_best", "x_best"):
+        np.testing.assert_allclose(together[var], alone[var], rtol=KERNEL_RTOL, err_msg=var)
+    np.testing.assert_array_equal(together["n_simulations"], alone["n_simulations"])
+    assert (together["psi_best"].sel(seed=0) != together["psi_best"].sel(seed=3)).any()
 
 
 def test_combined_benchmarks_recompute_the_best_known_worst_case_over_all_runs():
