@@ -170,7 +170,11 @@ PROFILES = MappingProxyType(
                 euler=DESizes(popsize=20, maxiter=400, n_starts=4),
                 n_mc=200,
             ),
-            search_benchmark=SearchBenchmarkSizes(seeds=20, budgets=(100, 300, 1000)),
+            # the sampling baselines (0/20 within 1 % at 1 000 in all four spaces,
+            # docs/worst_case.md) are left to the command line: a fifth of the simulations
+            search_benchmark=SearchBenchmarkSizes(
+                seeds=20, budgets=(100, 300, 1000), skip=("random", "sobol")
+            ),
         ),
         "quick": Profile(
             name="quick",
