@@ -177,13 +177,13 @@ def test_diverged_members_are_flagged_counted_and_shown(tiny):
 
 def test_worst_case_batches_the_swarm(tiny, monkeypatch):
     calls = []
-    real = wc_mod.simulate
+    real = wc_mod.simulate_psi  # the search's objective: the array path
 
-    def counting(scenario, params, **kw):
-        calls.append(len(params))
-        return real(scenario, params, **kw)
+    def counting(scenario, values, names=None, **kw):
+        calls.append(len(values))
+        return real(scenario, values, names, **kw)
 
-    monkeypatch.setattr(wc_mod, "simulate", counting)
+    monkeypatch.setattr(wc_mod, "simulate_psi", counting)
     space = ParameterSpace.default().fix(drho=1.25)
     ds = worst_case(tiny, space, sizes=WorstCaseSizes({6: 5}, 3, 1), seed=1, progress=False)
     nit = int(ds["n_iterations"])

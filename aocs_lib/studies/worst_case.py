@@ -16,7 +16,7 @@ from aocs_lib.profiles import PROFILES, RESTARTED_SWARM, WorstCaseSizes
 from aocs_lib.profiles import profile as get_profile
 from aocs_lib.sim.convergence import resolve_step
 from aocs_lib.sim.scenario import Scenario
-from aocs_lib.sim.simulate import simulate
+from aocs_lib.sim.simulate import simulate, simulate_psi
 from aocs_lib.space import ParameterSpace
 from aocs_lib.studies.common import (
     STEP_ATTRS,
@@ -39,9 +39,9 @@ __all__ = [
 ]
 
 #: the default optimiser and its budget [simulations]: the full-size profile's, the one
-#: the search benchmark supports (docs/worst_case.md: on P1's scenario within 1 % of the
-#: best-known worst case for 20 of 20 seeds in 98 simulations with 6 free parameters,
-#: by 1 000 with 7)
+#: the search benchmark supports (docs/worst_case.md: ``cmaes_lines``, on P1's scenario
+#: within 1 % of the best-known worst case for 20 of 20 seeds within 300 simulations in
+#: both runs with 6 and with 7 free parameters)
 DEFAULT_METHOD = PROFILES["paper"].worst_case.method
 DEFAULT_BUDGET = PROFILES["paper"].worst_case.budget
 #: every method :func:`worst_case` accepts, each name one algorithm: P1 §6's swarm as
@@ -248,7 +248,7 @@ def _objective(scenario, space):
     """ψ of the batched simulator at rows of free parameters (NaN: not a result)."""
 
     def objective(x):
-        return psi_or_nan(simulate(scenario, space.frame(x)))
+        return simulate_psi(scenario, space.values(x), space.names)
 
     return objective
 
