@@ -79,16 +79,20 @@ def _refuse(what: str, requested, unit: str, field: str, memory: float) -> None:
         )
 
 
-def check_steps(duration_orbits: float, period_s: float, step_s: float) -> None:
+def check_steps(duration_orbits: float, period_s: float, step_s: float,
+                period_from: str = "") -> None:
     """Refuse a run of more than ``LIMITS.steps_per_run`` RK4 steps.
 
     Computed in floating point, so an absurd ``duration_orbits`` (1e300) is refused
-    before any integer of its size is made.
+    before any integer of its size is made. ``period_from`` names the inputs the period
+    is computed from, so that a message about a long run names them too (an absurd
+    ``mu_m3_s2`` makes the period, not the duration, long).
     """
     steps = duration_orbits * period_s / step_s
     if steps > LIMITS.steps_per_run:
+        origin = f" (the orbital period from {period_from})" if period_from else ""
         _refuse(
-            f"duration_orbits = {duration_orbits:g} of {period_s:.1f} s at step_s = "
+            f"duration_orbits = {duration_orbits:g} of {period_s:.1f} s{origin} at step_s = "
             f"{step_s:g} s make",
             int(round(steps)) if steps < 1e18 else steps,
             "RK4 steps",

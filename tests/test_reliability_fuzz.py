@@ -12,7 +12,7 @@ import warnings
 
 import pytest
 from conftest import SHORT_P1_TEXT
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from aocs_lib.io import data_path
@@ -94,6 +94,7 @@ def _with(key, value) -> str:
 
 @FUZZ
 @given(key=st.sampled_from(FIELDS + ["uncertainty", "variants", "stepsize"]), value=values)
+@example(key="mu_m3_s2", value=1)  # found by CI: an orbital period of 1.1e11 s, too many steps
 def test_fuzz_scenario_values_fail_only_with_the_file_and_the_key(tmp_path, key, value):
     p = tmp_path / "fuzz.toml"
     p.write_text(_with(key, value), encoding="utf-8")

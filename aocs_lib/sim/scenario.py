@@ -115,6 +115,8 @@ LOST_TRACKING = Domain(0.0, True, "expected 0 < value <= 180 [deg]", 180.0)
 #: ``uncertainty`` (the ``[uncertainty]`` table), ``tle`` (the two lines of a TLE, or
 #: ``[]``) and ``internal`` (not the scenario's identity: set by the loader, never read
 #: from a file)
+#: the keys the orbital period is computed from, named by a message about a run's length
+PERIOD_FROM = "altitude_km, earth_radius_m and mu_m3_s2"
 #: the truth field models (``truth_field``) by their key in a scenario file, with the name a
 #: reader reads (tables, captions, :meth:`Scenario.describe`): one spelling everywhere
 TRUTH_FIELD_NAMES = MappingProxyType({"igrf": "IGRF", "dipole": "dipole"})
@@ -591,7 +593,8 @@ class Scenario:
         _checked_domains(self)
         auto = self.step_s == AUTO_STEP  # 'auto' starts from the hold: its fewest steps
         check_steps(self.duration_orbits, self.orbital_period_s,
-                    self.disturbance_hold_s if auto else self.step_s)  # memory
+                    self.disturbance_hold_s if auto else self.step_s,  # memory
+                    period_from=PERIOD_FROM)
         run_s = self.duration_orbits * self.orbital_period_s
         if auto:
             self._check_settle(run_s)
@@ -604,8 +607,8 @@ class Scenario:
             raise ValueError(
                 f"step_s = {self.step_s:g} s leaves {self.n_steps} RK4 step(s) in the run of "
                 f"{run_s:.1f} s (duration_orbits = {self.duration_orbits:g} of the orbital "
-                f"period {self.orbital_period_s:.1f} s from altitude_km, earth_radius_m and "
-                f"mu_m3_s2); expected at least {MIN_STEPS}: a shorter step or a longer run"
+                f"period {self.orbital_period_s:.1f} s from {PERIOD_FROM}); expected at least "
+                f"{MIN_STEPS}: a shorter step or a longer run"
             )
         if abs(self.duration_s - run_s) > RUN_LENGTH_TOLERANCE * run_s:
             n = max(self.n_steps, 1)
