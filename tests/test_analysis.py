@@ -239,3 +239,28 @@ def test_sobol_bootstrap_bounds_are_reproducible_from_the_seed():
     state = np.random.get_state()[1].copy()
     sobol_indices(func, space, n=64, seed=3, confidence_level=0.9, n_resamples=20)
     np.testing.assert_array_equal(np.random.get_state()[1], state)  # ... and is restored
+
+
+@pytest.mark.filterwarnings("ignore:The BCa confidence interval cannot be calculated")
+@pytest.mark.filterwarnings("ignore:invalid value encountered in divide:RuntimeWarning")
+def test_sobol_indices_of_psi_with_a_lost_member_are_nan_not_made_up():
+    # a member that did not converge has no psi: its indices are undefined, and a response
+    # that stays finite (a requirement's indicator: a lost member violates) keeps its own
+    space = ParameterSpace.default().fix(drho=1.0)
+
+    def func(df):
+        psi = 10 * df["dJ11"].to_numpy()
+        psi[df["dJ11"].to_numpy() > 0.049] = np.nan  # lost near one bound
+        return np.vstack([psi, (df["dphi1_deg"].to_numpy() > 0).astype(float)])
+
+    with pytest.raises(ValueError, match="non-finite"):
+        sobol_indices(func, space, n=256, seed=0, responses=("viol",))
+    r = sobol_indices(func, space, n=256, seed=0, responses=("viol",), nonfinite="nan",
+                      confidence_level=0.9, n_resamples=20)
+    assert r.attrs["n_nonfinite"] > 0
+    assert r["first_order"].isnull().all() and r["total_order"].isnull().all()
+    assert r["total_order_lo"].isnull().all() and r["total_order_hi"].isnull().all()
+    viol = r["response_total_order"].sel(response="viol").to_series()
+    assert viol["dphi1_deg"] == pytest.approx(1.0, abs=0.1)
+    with pytest.raises(ValueError, match="nonfinite"):
+        sobol_indices(func, space, n=256, seed=0, nonfinite="zero")

@@ -652,6 +652,7 @@ def sobol_indices(
     confidence_level: float | None = None,
     n_resamples: int = 999,
     responses: tuple[str, ...] = (),
+    nonfinite: str = "raise",
 ) -> xr.Dataset:
     """First-order and total Sobol' indices of ψ over the free parameters of ``space``.
 
@@ -678,6 +679,11 @@ def sobol_indices(
         Names of further responses of the same runs: ``func`` then returns
         ``(1 + len(responses), rows)``, ψ first, and their indices come from the same
         design (no more runs), without bootstrap bounds.
+    nonfinite : {"raise", "nan"}
+        A non-finite value (a member that did not converge: lost tracking, step too
+        coarse) raises ``ValueError`` (``"raise"``), or makes the indices of that output
+        NaN (``"nan"``): its variance over the box is undefined where the output is, so
+        no index is estimated in its place; ``attrs["n_nonfinite"]`` counts such runs of ψ.
 
     Returns
     -------
@@ -711,13 +717,24 @@ def sobol_indices(
         y = np.asarray(func(df), dtype=float).reshape(1 + len(responses), -1)
         if y.shape[1] != m:
             raise ValueError(f"func returned {y.shape[1]} values for {m} parameter sets")
-        if not np.all(np.isfinite(y)):
-            raise ValueError("func returned non-finite values; Sobol' indices need finite psi")
+        finite = np.isfinite(y)
+        if not np.all(finite):
+            if nonfinite != "nan":
+                raise ValueError(
+                    "func returned non-finite values; Sobol' indices need finite psi "
+                    "(nonfinite='nan' gives NaN indices instead)")
+            bad[:] |= ~finite.all(axis=1)
+            n_bad[0] += int(np.sum(~finite[0]))
+            y = np.where(finite, y, 0.0)  # scipy needs numbers; the output's indices go NaN
         if responses:
             spread.append(np.ptp(y, axis=1) > 0)
         return y
 
+    if nonfinite not in ("raise", "nan"):
+        raise ValueError(f"nonfinite = {nonfinite!r}; expected 'raise' or 'nan'")
     spread = []  # per call: which outputs vary
+    bad = np.zeros(1 + len(responses), bool)  # outputs with a non-finite value
+    n_bad = [0]  # runs whose psi is not finite
 
     res = stats.sobol_indices(func=wrapped, n=n, dists=dists, rng=np.random.default_rng(seed))
     d = len(free)
@@ -731,16 +748,20 @@ def sobol_indices(
             "total_order": ("parameter", per_parameter(res.total_order)),
         },
         coords={"parameter": list(free)},
-        attrs={"n": n, "n_evaluations": n * (len(free) + 2), "method": "saltelli_2010"},
+        attrs={"n": n, "n_evaluations": n * (len(free) + 2), "method": "saltelli_2010",
+               "n_nonfinite": n_bad[0]},
     )
+    if bad[0]:
+        ds["first_order"][:] = np.nan
+        ds["total_order"][:] = np.nan
     ds["first_order"].attrs.update(units="1", long_name="first-order Sobol' index of psi")
     ds["total_order"].attrs.update(units="1", long_name="total Sobol' index of psi")
     if responses:
         varies = np.any(spread, axis=0)[1:]
         ds = ds.assign_coords(response=("response", list(responses)))
         for key in ("first_order", "total_order"):
-            rows = [per_parameter(getattr(res, key), 1 + i) if varies[i] else np.full(d, np.nan)
-                    for i in range(len(responses))]
+            rows = [per_parameter(getattr(res, key), 1 + i) if varies[i] and not bad[1 + i]
+                    else np.full(d, np.nan) for i in range(len(responses))]
             ds[f"response_{key}"] = (("response", "parameter"), np.array(rows), {
                 "units": "1",
                 "long_name": f"{key.replace('_', '-')} Sobol' index of the response "
@@ -759,8 +780,8 @@ def sobol_indices(
             np.random.set_state(saved)
         for key in ("first_order", "total_order"):
             ci = getattr(boot, key).confidence_interval
-            ds[f"{key}_lo"] = ("parameter", per_parameter(ci.low))
-            ds[f"{key}_hi"] = ("parameter", per_parameter(ci.high))
+            ds[f"{key}_lo"] = ("parameter", per_parameter(ci.low) + (np.nan if bad[0] else 0))
+            ds[f"{key}_hi"] = ("parameter", per_parameter(ci.high) + (np.nan if bad[0] else 0))
             for side, word in (("lo", "lower"), ("hi", "upper")):
                 ds[f"{key}_{side}"].attrs.update(
                     units="1",

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -438,8 +439,14 @@ def sensitivity(scenario: Scenario, space: ParameterSpace, n: int, seed: int) ->
 
     sob = statistics.sobol_indices(
         responses, space, n, seed, confidence_level=0.95,
-        responses=tuple(r.name for r in reqs),
+        responses=tuple(r.name for r in reqs), nonfinite="nan",
     )
+    if sob.attrs["n_nonfinite"]:
+        warnings.warn(
+            f"Sobol' design of {scenario.name!r}: {sob.attrs['n_nonfinite']} of "
+            f"{sob.attrs['n_evaluations']} runs did not converge (lost tracking or step too "
+            "coarse): the Sobol' indices of psi are undefined there and are NaN",
+            RuntimeWarning, stacklevel=2)
     out = xr.Dataset({f"sobol_{k}": sob[k] for k in sob.data_vars if k.startswith(
         ("first", "total"))})
     if reqs:
@@ -459,6 +466,7 @@ def sensitivity(scenario: Scenario, space: ParameterSpace, n: int, seed: int) ->
         "sobol_n": int(n),
         "sobol_seed": int(seed),
         "sobol_n_evaluations": int(sob.attrs["n_evaluations"]),
+        "sobol_n_nonfinite": int(sob.attrs["n_nonfinite"]),
     }
     return out
 
