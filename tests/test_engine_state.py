@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import KERNEL_RTOL
 
 from aocs_lib.parameters import INERTIAL_STATE
 from aocs_lib.physics.environment import exponential_density
@@ -154,4 +155,4 @@ def test_earth_radius_sets_the_orbit_radius_and_the_altitude_of_the_density(pape
     alt = np.linalg.norm(track.r, axis=-1) - 6371e3
     want = exponential_density(alt, scn.density_kg_m3, 1e3 * scn.altitude_km,
                                1e3 * scn.scale_height_km)
-    np.testing.assert_array_equal(track.rho, want)
+    np.testing.assert_allclose(track.rho, want, rtol=KERNEL_RTOL)  # NumPy's exp: a libm

@@ -8,6 +8,7 @@ common noise) equal to what they replace."""
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import KERNEL_RTOL
 
 from aocs_lib.physics.rotations import dcm_from_quat, quat_normalize
 from aocs_lib.sim import kernel
@@ -368,7 +369,7 @@ def test_array_path_takes_any_columns_and_the_space_values(lean_run):
     assert _same_bits(simulate_psi(lean_run, full[1], space.names), want[1:2])  # one 1-d row
     # the fixed value matters: without it dJ33 is nominal and psi moves
     free = simulate_psi(lean_run, x, space.free_names)
-    assert not np.array_equal(free, want)
+    assert np.nanmax(np.abs(free - want)) > KERNEL_RTOL * np.nanmax(np.abs(want))
 
 
 def test_initial_state_and_noise_shortcuts_equal_the_general_path(lean_run):
