@@ -117,6 +117,7 @@ def cmd_study(a) -> int:
                 results_dir=str(results_dir),
                 figures_dir=str(reports_dir / "figures"),
                 cwd=a.cwd,
+                echo=_echo(nb),
             )
         except RuntimeError as e:
             print(f"study: {e}", file=sys.stderr)
@@ -161,13 +162,20 @@ def _redesign(a, nb: Path) -> dict:
     return {"redesign": True} if a.redesign and nb.stem == STUDY_NOTEBOOKS[0] else {}
 
 
+def _echo(notebook):
+    """Print a running notebook's progress lines, named by the notebook (two notebooks
+    may run at once: ``make -j``)."""
+    name = Path(notebook).stem
+    return lambda line: print(f"  {name}: {line}", flush=True)
+
+
 def cmd_run(a) -> int:
     from aocs_lib.report.runner import run_notebook
 
     params = dict(a.param or [])
     try:
         rec = run_notebook(a.notebook, a.output, profile=a.profile, kernel=a.kernel,
-                           parameters=params)
+                           parameters=params, echo=_echo(a.notebook))
     except RuntimeError as e:  # the notebook failed (ValueError, OSError: see main)
         print(f"run: {e}", file=sys.stderr)
         return 1

@@ -12,7 +12,11 @@ final summary line, ``ensemble: 1000/1000 member in 31 s``) when
 - or no one is watching: no Jupyter kernel and standard error not a terminal (a log
   file, CI).
 
-``AOCS_PROGRESS="bar"`` forces the live bar, ``"off"`` silences both.
+``AOCS_PROGRESS="bar"`` forces the live bar, ``"off"`` silences both. A line written
+while a bar runs with a known total ends with the time left at the rate so far
+(``about 240 s left``). Where ``AOCS_PROGRESS_ECHO`` names a file, every text line is
+also appended there: the papermill runner follows that file and prints the lines as they
+come, so that ``make reproduce`` shows a long notebook's progress live, not only at its end.
 """
 
 from __future__ import annotations
@@ -21,10 +25,12 @@ import os
 import sys
 import time
 
-__all__ = ["ENV", "TextProgress", "mode", "tqdm"]
+__all__ = ["ECHO_ENV", "ENV", "TextProgress", "mode", "tqdm"]
 
 #: the environment variable that chooses the form ("bar", "text", "off")
 ENV = "AOCS_PROGRESS"
+#: the environment variable naming a file every text line is appended to as well
+ECHO_ENV = "AOCS_PROGRESS_ECHO"
 #: seconds between two intermediate lines of the text form
 TEXT_INTERVAL_S = 30.0
 
@@ -107,10 +113,22 @@ class TextProgress:
         resumed = f", resumed at {self.initial}" if self.initial else ""
         state = "" if final else " so far"
         post = f", {self.postfix}" if self.postfix else ""
-        return f"{head}{self.n}{total} {self.unit}{state} in {elapsed:.0f} s{rate}{resumed}{post}"
+        left = ""
+        if not final and self.total and done > 0 and self.n < self.total:
+            # at the rate so far: (total - n) / (done / elapsed)
+            left = f", about {(self.total - self.n) * elapsed / done:.0f} s left"
+        return (f"{head}{self.n}{total} {self.unit}{state} in {elapsed:.0f} s{rate}{resumed}"
+                f"{post}{left}")
 
     def _write(self, text: str) -> None:
         print(text, file=self._file or sys.stdout, flush=True)
+        echo = os.environ.get(ECHO_ENV)
+        if echo:
+            try:
+                with open(echo, "a", encoding="utf-8") as f:  # one line, appended whole
+                    f.write(text + "\n")
+            except OSError:
+                pass  # the echo is a convenience: a run never fails for it
 
     def update(self, n: int = 1) -> None:
         if self.disable:

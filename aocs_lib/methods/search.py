@@ -1003,16 +1003,13 @@ def run_together(fun, searches, *, progress=False, desc="searches", chunk=None):
     searches = list(searches)
     total = sum(s.plan.budget for s in searches)
     bar = tqdm(total=total, disable=not progress, desc=desc, unit="sim")
-    t0, done = time.perf_counter(), 0
     try:
         running = list(searches)
         while running:
             asks = [(s, s.ask()) for s in running]
             for s, x in asks:
                 if x is None:  # ended: what it did not spend counts as done
-                    left = s.plan.budget - s.result.n_simulations
-                    done += left
-                    bar.update(left)
+                    bar.update(s.plan.budget - s.result.n_simulations)
             asks = [(s, x) for s, x in asks if x is not None]
             running = [s for s, _ in asks]
             if not asks:
@@ -1039,10 +1036,7 @@ def run_together(fun, searches, *, progress=False, desc="searches", chunk=None):
                 m = x.shape[0]
                 s.tell(values[k : k + m], cost_s=cost * m)
                 k += m
-            done += rows.shape[0]
-            bar.update(rows.shape[0])
-            elapsed = time.perf_counter() - t0
-            bar.set_postfix(left=f"~{elapsed / done * (total - done):.0f} s", refresh=False)
+            bar.update(rows.shape[0])  # the bar says the time left (aocs_lib.progress)
     finally:
         for s in searches:
             s.close()

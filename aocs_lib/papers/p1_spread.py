@@ -227,6 +227,7 @@ def run_spread(
         [(v, prof, cache_dir, seed) for v in variants],
         workers=WORKERS.get(prof.name, 1) if workers is None else workers,
         desc="spread",
+        unit="variant",
         progress=progress,
     )
     rows = {v.key: h for v, (h, _) in zip(variants, done, strict=True)}

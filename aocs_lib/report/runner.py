@@ -34,6 +34,7 @@ import time
 from pathlib import Path
 
 from aocs_lib.io import atomic_write_text, refuse_link
+from aocs_lib.progress import ECHO_ENV as _ECHO_ENV
 from aocs_lib.progress import ENV as _PROGRESS_ENV
 
 __all__ = ["run_notebook"]
@@ -139,8 +140,12 @@ def _remove_our_index(folder: Path) -> None:
 
 
 def run_notebook(notebook, output, *, profile="paper", parameters=None, kernel="python3",
-                 cwd=None, results_dir=None, figures_dir=None, log_output=False):
+                 cwd=None, results_dir=None, figures_dir=None, log_output=False, echo=None):
     """Execute ``notebook`` with papermill into ``output``.
+
+    ``echo``, a callable taking one string, receives the notebook's progress lines as they
+    are written (:data:`aocs_lib.progress.ECHO_ENV`; within about a second), so that a
+    caller can show a long run live; they are in the executed notebook either way.
 
     Returns the sidecar record (dict).
 
@@ -199,6 +204,10 @@ def run_notebook(notebook, output, *, profile="paper", parameters=None, kernel="
     # the kernel inherits it: progress as text lines, never a widget frozen in the output
     before = os.environ.get(_PROGRESS_ENV)
     os.environ[_PROGRESS_ENV] = "text"
+    follow = None
+    if echo is not None:
+        follow = _Follow(tmp.with_name(tmp.name + ".progress"), echo)
+        os.environ[_ECHO_ENV] = str(follow.path)
     try:
         try:
             pm.execute_notebook(
@@ -218,6 +227,9 @@ def run_notebook(notebook, output, *, profile="paper", parameters=None, kernel="
         sidecar.unlink(missing_ok=True)
         os.replace(tmp, output)
     finally:
+        if follow is not None:
+            os.environ.pop(_ECHO_ENV, None)
+            follow.stop()  # the last lines, then the file (ours) is removed
         with contextlib.suppress(OSError):
             tmp.unlink()  # any other failure (a kernel that died, Ctrl-C): ours to remove
         with contextlib.suppress(OSError):
@@ -243,3 +255,39 @@ def run_notebook(notebook, output, *, profile="paper", parameters=None, kernel="
     }
     atomic_write_text(sidecar, json.dumps(record, indent=1))
     return record
+
+
+class _Follow:
+    """Pass each whole line appended to ``path`` to ``echo``, from a thread polling it
+    every ``interval_s``; :meth:`stop` passes the rest and removes the file."""
+
+    def __init__(self, path: Path, echo, interval_s: float = 1.0):
+        import threading
+
+        self.path, self._echo, self._offset, self._tail = Path(path), echo, 0, ""
+        self._done = threading.Event()
+        self._thread = threading.Thread(target=self._run, args=(interval_s,), daemon=True)
+        self._thread.start()
+
+    def _read(self) -> None:
+        try:
+            with open(self.path, encoding="utf-8", errors="replace") as f:
+                f.seek(self._offset)
+                text = f.read()
+                self._offset = f.tell()
+        except FileNotFoundError:
+            return
+        *lines, self._tail = (self._tail + text).split("\n")
+        for line in lines:
+            self._echo(line)
+
+    def _run(self, interval_s: float) -> None:
+        while not self._done.wait(interval_s):
+            self._read()
+
+    def stop(self) -> None:
+        self._done.set()
+        self._thread.join()
+        self._read()
+        with contextlib.suppress(OSError):
+            self.path.unlink()

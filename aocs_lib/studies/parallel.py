@@ -56,6 +56,7 @@ def map_processes(
     *,
     workers: int,
     desc: str = "",
+    unit: str = "item",
     progress: bool = True,
 ) -> list:
     """``[fn(item) for item in items]``, on ``workers`` processes when ``workers > 1``.
@@ -70,6 +71,8 @@ def map_processes(
         Processes; 1 runs the items here, one after the other.
     desc : str
         Label of the progress bar (one step per item finished).
+    unit : str
+        What an item is, on the bar (``"variant"``).
 
     Returns
     -------
@@ -79,7 +82,7 @@ def map_processes(
     """
     items = list(items)
     workers = max(1, min(int(workers), len(items)))
-    bar = tqdm(total=len(items), desc=desc, disable=not progress)
+    bar = tqdm(total=len(items), desc=desc, unit=unit, disable=not progress)
     try:
         if workers == 1:
             out = []
