@@ -33,8 +33,11 @@ $(STAMP): environment.lock pyproject.toml
 
 setup: $(STAMP)
 
+# the test files spread over the cores (pytest-xdist; a file's tests and its module
+# fixtures stay on one worker): TEST_JOBS=0 runs them in this process, one after another
+TEST_JOBS ?= auto
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q $(if $(filter 0,$(TEST_JOBS)),,-n $(TEST_JOBS) --dist loadfile)
 
 # ruff, then the layers of pyproject.toml's [tool.importlinter] (README.md, "Layout")
 lint: $(STAMP)
