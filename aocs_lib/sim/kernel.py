@@ -88,7 +88,7 @@ __all__ = [
     "rhs_lanes",
 ]
 
-LANES = 8
+LANES = 16
 DIVERGED_RATE = 1.0  # [rad/s]; far beyond anything a 1 A m^2 torquer can spin up
 #: member status codes (``out.status``); the kernel sets 0-2, :func:`aocs_lib.sim.simulate.simulate`
 #: sets 3 for a member whose step is too coarse for its closed loop (:mod:`aocs_lib.sim.stability`)
