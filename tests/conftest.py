@@ -84,13 +84,37 @@ def max_rel_diff(have, want, scale=None) -> float:
     return diff / scale if scale > 0 else (0.0 if diff == 0 else np.inf)
 
 
+def assert_same_discrete(name, have, want):
+    """``have`` is ``want`` exactly, for discrete data only: integers, booleans, dates,
+    strings, or floats holding whole numbers (a table's counts). A count or a flag has no
+    rounding to tolerate (where one is decided by a float near its threshold, the caller
+    states that margin); anything else is refused here, to be compared to a tolerance
+    (:func:`assert_close_to_stored`). NaN equals NaN."""
+    have, want = np.asarray(have), np.asarray(want)
+    assert have.shape == want.shape, f"{name}: shape {have.shape} != {want.shape}"
+    for a in (have, want):
+        if a.dtype.kind in "fc":
+            whole = a[np.isfinite(a)]
+            assert np.all(whole == np.round(whole)), (
+                f"{name}: not whole numbers, compare them to a tolerance"
+            )
+        else:
+            assert a.dtype.kind in "biuMmUSO", f"{name}: dtype {a.dtype} is not discrete"
+    same = (have == want) | (_nan(have) & _nan(want))
+    assert np.all(same), f"{name}: {int(np.size(same) - np.count_nonzero(same))} entries differ"
+
+
+def _nan(a):
+    return np.isnan(a) if a.dtype.kind in "fc" else np.zeros(a.shape, bool)
+
+
 def assert_close_to_stored(name, have, want, rtol, *, scale=None):
     """``have`` is the stored ``want`` to ``rtol`` of the quantity's scale: the largest
     stored magnitude, or ``scale`` where that is no scale (a quantity that is zero but
     for rounding). Same shape, NaN where the stored value is NaN."""
     have, want = np.asarray(have), np.asarray(want)
     assert have.shape == want.shape, f"{name}: shape {have.shape} != stored {want.shape}"
-    assert np.array_equal(np.isnan(have), np.isnan(want)), f"{name}: NaN pattern differs"
+    assert_same_discrete(f"{name}: NaN pattern", np.isnan(have), np.isnan(want))
     if scale is None:
         scale = float(np.nanmax(np.abs(want))) if np.isfinite(want).any() else 0.0
     diff = float(np.nanmax(np.abs(have - want))) if np.isfinite(want).any() else 0.0

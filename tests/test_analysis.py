@@ -4,6 +4,7 @@
 import numpy as np
 import pytest
 import xarray as xr
+from conftest import assert_same_discrete
 from matplotlib.cbook import boxplot_stats
 
 from aocs_lib.methods.sampling import dkw_epsilon
@@ -238,7 +239,7 @@ def test_sobol_bootstrap_bounds_are_reproducible_from_the_seed():
     xr.testing.assert_identical(a, b)
     state = np.random.get_state()[1].copy()
     sobol_indices(func, space, n=64, seed=3, confidence_level=0.9, n_resamples=20)
-    np.testing.assert_array_equal(np.random.get_state()[1], state)  # ... and is restored
+    assert_same_discrete("global RNG state", np.random.get_state()[1], state)  # ... restored
 
 
 @pytest.mark.filterwarnings("ignore:The BCa confidence interval cannot be calculated")

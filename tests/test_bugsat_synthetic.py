@@ -10,7 +10,7 @@ import json
 
 import numpy as np
 import xarray as xr
-from conftest import TRUTH_RTOL, assert_close_to_stored
+from conftest import TRUTH_RTOL, assert_close_to_stored, assert_same_discrete
 
 from aocs_lib.io import data_path
 from aocs_lib.papers import p2
@@ -71,7 +71,7 @@ def test_regenerating_the_shipped_set_gives_the_same_files(tmp_path):
             if old[v].dtype.kind == "f":
                 assert_close_to_stored(f"truth {v}", new[v].values, old[v].values, TRUTH_RTOL)
             else:
-                assert np.array_equal(new[v].values, old[v].values), v
+                assert_same_discrete(f"truth {v}", new[v].values, old[v].values)
         # the frames hold round(16384 s) of each sunlit truth Sun vector s: no s lies
         # within the tolerance of a rounding boundary, so the frames' integers are exact
         s = 16384.0 * old["beacon_sun_body"].values[~old["beacon_eclipse"].values]

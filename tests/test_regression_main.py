@@ -56,6 +56,7 @@ from conftest import (
     LINALG_RTOL,
     assert_close_to_stored,
     assert_same_choice,
+    assert_same_discrete,
     decision_margin,
 )
 
@@ -364,7 +365,7 @@ def _check_table(key, have, want, rows, choice=None):
         if group == "member":
             continue
         if group in TABLE_COUNTS:
-            assert np.array_equal(have[idx], want[idx], equal_nan=True), name
+            assert_same_discrete(name, have[idx], want[idx])
         elif group == "psi_deg" or same_member:
             assert_close_to_stored(name, have[idx], want[idx], KERNEL_RTOL)
 

@@ -1,6 +1,7 @@
 """Rotation conventions of docs/conventions.md §1, against P1 eq. (3) and by property tests."""
 
 import numpy as np
+from conftest import assert_same_discrete
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -188,6 +189,6 @@ def test_angle_bound_test_without_inverse_trigonometry_is_the_angle_comparison()
         got = np.array([angles_231_reach_jit(tuple(d.ravel()), c, s, sb) for d in D])
         want = angles_231_reach(D, E)
         near = np.abs(err - E) < 1e-12  # within rounding of the bound either answer is right
-        np.testing.assert_array_equal(got[~near], want[~near])
+        assert_same_discrete(f"reach at {E:.3g} rad", got[~near], want[~near])  # booleans
         n += int(got.sum())
     assert 0 < n < D.shape[0] * bounds.size  # both answers occur

@@ -8,7 +8,7 @@ common noise) equal to what they replace."""
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import KERNEL_RTOL
+from conftest import KERNEL_RTOL, assert_same_discrete
 
 from aocs_lib.physics.rotations import dcm_from_quat, quat_normalize
 from aocs_lib.sim import kernel
@@ -307,8 +307,10 @@ def test_error_histogram_counts_every_step_of_psi(short):
     edge_gap = np.abs(e / 0.5 - np.round(e / 0.5)) * 0.5
     assert edge_gap.min() > 1e-9, f"a sample lies {edge_gap.min():.3g} deg from a bin edge"
     want = np.stack([np.bincount(np.floor(r / 0.5).astype(int), minlength=360) for r in e])
-    np.testing.assert_array_equal(h.values, want)
-    np.testing.assert_array_equal(h.sum("angle_bin"), h.attrs["angle_histogram_samples"])
+    assert_same_discrete("angle_histogram", h.values, want)  # counts, not floats
+    total = h.sum("angle_bin").values  # every member: the attribute's sample count
+    assert_same_discrete("samples", total, np.broadcast_to(h.attrs["angle_histogram_samples"],
+                                                           total.shape))
     top = (h > 0).values[:, ::-1].argmax(axis=1)  # psi lies in the highest occupied bin
     np.testing.assert_array_equal(np.floor(ds.psi.values / 0.5), 359 - top)
     part = simulate(scn, p.iloc[4:7], angle_histogram_deg=0.5)

@@ -20,6 +20,7 @@ from conftest import (
     TRUTH_RTOL,
     assert_close_to_stored,
     assert_same_choice,
+    assert_same_discrete,
     decision_margin,
     max_rel_diff,
 )
@@ -167,3 +168,14 @@ def test_decision_margin_finds_the_closest_comparison_of_a_swarm():
     assert decision_margin(first) < 1e-11 and decision_margin(first, sign=-1.0) > 0.5
     # the same value again (a particle on a wall) compares equal everywhere: no margin
     assert decision_margin(np.array([[1.0, 2.0], [1.0, 2.0]])) == 0.5
+
+
+def test_exact_comparison_is_only_for_discrete_data():
+    # counts (also as a table's floats), flags and NaN compare exactly ...
+    assert_same_discrete("counts", np.array([3.0, np.nan, 0.0]), np.array([3.0, np.nan, 0.0]))
+    assert_same_discrete("flags", np.array([True, False]), np.array([True, False]))
+    with pytest.raises(AssertionError, match="1 entries differ"):
+        assert_same_discrete("counts", np.array([3, 4]), np.array([3, 5]))
+    # ... a float that is not a whole number never does: it needs a tolerance
+    with pytest.raises(AssertionError, match="compare them to a tolerance"):
+        assert_same_discrete("psi", np.array([1.5]), np.array([1.5]))
