@@ -77,3 +77,37 @@ def test_regenerating_the_shipped_set_gives_the_same_files(tmp_path):
         s = 16384.0 * old["beacon_sun_body"].values[~old["beacon_eclipse"].values]
         margin = np.abs(s - np.floor(s) - 0.5).min()
         assert margin > 16384.0 * TRUTH_RTOL, margin
+        _eclipse_flags_are_clear_of_the_shadow_edge(old)
+
+
+def _eclipse_flags_are_clear_of_the_shadow_edge(truth):
+    """The eclipse flags (compared exactly above) and the beacons drawn by them are
+    decided by the cylindrical shadow test of telemetry.geometry.in_eclipse on floats:
+    no candidate beacon of the generator (every beacon period of an interval) lies within
+    1e-9 Earth radii (6 mm) of the shadow's edge, so no CPU's rounding flips one."""
+    import datetime as dt
+
+    from aocs_lib.physics.environment import sun_position_eci
+    from aocs_lib.physics.orbit import R_EARTH
+    from aocs_lib.telemetry.geometry import geometry
+
+    period = int(json.loads(truth.attrs["config"])["beacon_period_s"])
+    m = 1e-9 * R_EARTH
+    for k in range(truth.sizes["interval"]):
+        start = dt.datetime.fromtimestamp(
+            truth["start"].values[k].astype("datetime64[s]").astype(int), dt.timezone.utc
+        )
+        mine = truth["beacon_interval"].values == k
+        t_kept = truth["beacon_rtc_s"].values[mine] - start.timestamp()
+        t = np.arange(int(t_kept[0]) % period, truth["duration_s"].values[k], period, float)
+        tle = (str(truth["tle_line1"].values[k]), str(truth["tle_line2"].values[k]))
+        geo = geometry(tle, start, t)
+        kept = np.searchsorted(t, t_kept)
+        assert_same_discrete(f"eclipse, interval {k + 1}", geo.eclipse[kept],
+                             truth["beacon_eclipse"].values[mine])  # the same test, remade
+        sun = sun_position_eci(start, t)
+        s = sun / np.linalg.norm(sun, axis=1, keepdims=True)
+        along = np.sum(geo.r * s, axis=1)
+        off = np.linalg.norm(geo.r - along[:, None] * s, axis=1) - R_EARTH
+        clear = (off > m) | (along > m) | ((np.abs(along) > m) & (np.abs(off) > m))
+        assert clear.all(), f"interval {k + 1}: a beacon within {m:.3g} km of the shadow edge"
