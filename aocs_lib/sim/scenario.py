@@ -804,17 +804,26 @@ class Scenario:
             self.__dict__["_json"] = text  # not a field: equality and replace() ignore it
         return text
 
+    def _key(self, memo: str, left_out) -> str:
+        """Short SHA-256 of the identity fields but ``left_out``, computed once per
+        scenario and kept on the instance as ``memo`` (like :meth:`to_json`)."""
+        key = self.__dict__.get(memo)
+        if key is None:
+            d = {k: v for k, v in json.loads(self.to_json()).items() if k not in left_out}
+            key = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+            self.__dict__[memo] = key  # not a field: equality and replace() ignore it
+        return key
+
     def digest(self) -> str:
         """Short SHA-256 of the scenario JSON but :data:`NOT_SIMULATED` (identifies stores
-        and caches: a new requirement reuses the runs)."""
-        d = {k: v for k, v in self.to_dict().items() if k not in NOT_SIMULATED}
-        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+        and caches: a new requirement reuses the runs); once per scenario, since every
+        ``simulate`` call keys its caches by it."""
+        return self._key("_digest", NOT_SIMULATED)
 
     def design_key(self) -> str:
         """Short SHA-256 of the fields a design depends on (all but
         :data:`DESIGN_INDEPENDENT`): a design made for this key fits the scenario."""
-        d = {k: v for k, v in self.to_dict().items() if k not in DESIGN_INDEPENDENT}
-        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+        return self._key("_design_key", DESIGN_INDEPENDENT)
 
 
 #: the fields that identify a scenario (its :meth:`~Scenario.digest`): all but the
