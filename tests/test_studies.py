@@ -123,6 +123,23 @@ def test_each_ensemble_statistic_can_be_called_alone(ens, tiny):
     np.testing.assert_array_equal(ts["psi"].values, members["timeseries"]["psi"].values)
 
 
+def test_ensembles_without_histograms_give_the_same_statistics_and_refuse_where_counted(tiny):
+    """The headline numbers of a spread need no member histograms: without them the
+    summary is the same (the same kernel in one process: the same bits); where the whole
+    ensemble's ECSS statistics count them (time-series members asked for), None is
+    refused instead of silently counting fewer members."""
+    sizes = EnsembleSizes(n=24, n_timeseries=0, sobol_n=0)
+    with_h, kept = ensembles(tiny, TWO_CASES, sizes=sizes, seed=3, progress=False)
+    without, members = ensembles(
+        tiny, TWO_CASES, sizes=sizes, seed=3, progress=False, angle_histogram_deg=None
+    )
+    assert "angle_histogram" in kept["box"] and "angle_histogram" not in members["box"]
+    for k in ("psi_median", "psi_max", "worst_psi", "probability", "wilks_quantile"):
+        xr.testing.assert_equal(without[k], with_h[k])
+    with pytest.raises(ValueError, match=r"angle_histogram_deg = None.*n_timeseries = 8"):
+        ensembles(tiny, TWO_CASES, sizes=SMALL, seed=3, progress=False, angle_histogram_deg=None)
+
+
 @pytest.mark.parametrize("kw", [{"eps": 0.0}, {"eps": 1.5}, {"p": 0.0}, {"p": 1.0}])
 def test_ensembles_pass_eps_and_p_checks_through(tiny, kw):
     with pytest.raises(ValueError, match="open interval"):

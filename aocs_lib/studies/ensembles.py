@@ -91,12 +91,15 @@ def run_cases(
     client=None,
     timeseries: float | None = None,
     progress: bool = True,
+    angle_histogram_deg: float | None = ensemble.HISTOGRAM_DEG,
 ) -> dict[str, xr.Dataset]:
     """One ensemble of ``n`` members per case, all drawn with the same ``seed``.
 
     With the same seed the cases use the same uniform numbers, so cases that differ
     only in a fixed parameter differ only in that column. ``store_dir``: stream each
     ensemble to :func:`store_path` (resumed when it exists; never deleted).
+    ``angle_histogram_deg``: each member's error histogram (:func:`ensemble.run`;
+    ``None``: none, ~5 % less kernel time).
     """
     out = {}
     for case, space in cases.items():
@@ -113,6 +116,7 @@ def run_cases(
             client=client,
             timeseries=timeseries,
             progress=progress,
+            angle_histogram_deg=angle_histogram_deg,
         )
     return out
 
@@ -487,6 +491,7 @@ def ensembles(
     wilks_confidence: float = 0.99,
     sobol_seed: int = 7,
     progress: bool = True,
+    angle_histogram_deg: float | None = ensemble.HISTOGRAM_DEG,
 ) -> tuple[xr.Dataset, dict[str, xr.Dataset]]:
     """Seeded ensembles of each case and their statistics (P1 §7-8).
 
@@ -511,6 +516,11 @@ def ensembles(
     xi_deg, bin_deg, wilks_confidence, sobol_seed, progress
         Requirements for the ECSS interpretations [deg], histogram bin [deg], Wilks
         confidence, Sobol' seed, progress bars.
+    angle_histogram_deg : float or None
+        Bin width [deg] of each member's error histogram, from which the whole
+        ensemble's ECSS statistics and a requirement's time interpretations are
+        counted (:func:`aocs_lib.methods.ensemble.run`); ``None`` keeps none, for a
+        caller that needs neither (~5 % less kernel time, no ψ changes).
 
     Returns
     -------
@@ -525,9 +535,17 @@ def ensembles(
     ------
     ValueError
         ``eps`` or ``p`` outside (0, 1), ``n < 1``, a store of another run, a Sobol'
-        size that is not a power of two.
+        size that is not a power of two, no histograms where they are counted.
     """
     sizes = get_profile(profile).ensemble if sizes is None else sizes
+    if angle_histogram_deg is None and (
+        sizes.n_timeseries or requirements.needs_histograms(scenario.requirements)
+    ):
+        raise ValueError(
+            "angle_histogram_deg = None, but the whole ensemble's ECSS statistics "
+            f"(n_timeseries = {sizes.n_timeseries}) or a requirement's time interpretation "
+            "count the members' histograms; give a bin width or set n_timeseries = 0"
+        )
     scenario = resolve_step(scenario)
     cases = {"all": ParameterSpace.default()} if cases is None else dict(cases)
     n_hoeffding = hoeffding_sample_size(eps, p)
@@ -541,6 +559,7 @@ def ensembles(
         chunk=sizes.chunk,
         client=client,
         progress=progress,
+        angle_histogram_deg=angle_histogram_deg,
     )
     summary = summarize(
         members, scenario.inertia, bin_deg=bin_deg, p=p, wilks_confidence=wilks_confidence

@@ -16,6 +16,7 @@ import numpy as np
 import xarray as xr
 
 from aocs_lib.io import provenance
+from aocs_lib.methods import ensemble, requirements
 from aocs_lib.profiles import profile as get_profile
 from aocs_lib.sim.convergence import resolve_step
 from aocs_lib.sim.scenario import Scenario
@@ -112,8 +113,12 @@ def headlines(
                 "long_name": f"{n} of the worst corner",
             },
         )
+    # the headlines read no histogram: the members keep one only for a requirement's
+    # verdict on the time interpretations (~5 % of the ensembles' kernel time)
+    hist = ensemble.HISTOGRAM_DEG if requirements.needs_histograms(scenario.requirements) else None
     summary, members = ensembles(
-        scenario, cases, sizes=sizes, seed=ensemble_seed, progress=progress
+        scenario, cases, sizes=sizes, seed=ensemble_seed, progress=progress,
+        angle_histogram_deg=hist,
     )
     out = out.assign_coords(case=("case", list(cases), {"units": "1", "long_name": "case"}))
     out["ensemble_max_psi"] = (
