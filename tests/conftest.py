@@ -7,6 +7,10 @@ be shortened freely; ``p1_methods`` is the scenario as loaded (P1 by P1's method
 after the first orbit).
 """
 
+import os
+import shutil
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -71,6 +75,19 @@ FIT_RTOL = 1e-7
 #: 1e-11, whose step sequence a rounding change alters): 5000x the 2e-13 that 4 ulps on
 #: the spin rates moved it (another CPU's kernels 1.3e-13); 1e-6 on them moved it 2e-4
 TRUTH_RTOL = 1e-9
+
+
+def chromium() -> str | None:
+    """The Chromium of the browser tests: ``$AOCS_CHROMIUM`` or the first of ``chromium``,
+    ``chromium-browser``, ``google-chrome`` on the PATH (None: none)."""
+    env = os.environ.get("AOCS_CHROMIUM")
+    if env:
+        return env if Path(env).is_file() else None
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        found = shutil.which(name)
+        if found:
+            return found
+    return None
 
 
 def max_rel_diff(have, want, scale=None) -> float:

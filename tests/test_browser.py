@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import socket
 import subprocess
 import sys
@@ -33,6 +32,7 @@ import urllib.request
 from pathlib import Path
 
 import pytest
+from conftest import chromium
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9]*.ipynb"))
@@ -42,17 +42,6 @@ HOW = (
     "no Chromium for the browser tests: `sudo apt-get install chromium` (Debian/Ubuntu), "
     "or point AOCS_CHROMIUM at a Chrome/Chromium binary"
 )
-
-
-def _chromium() -> str | None:
-    env = os.environ.get("AOCS_CHROMIUM")
-    if env:
-        return env if Path(env).is_file() else None
-    for name in ("chromium", "chromium-browser", "google-chrome"):
-        found = shutil.which(name)
-        if found:
-            return found
-    return None
 
 
 def _skip(reason: str):
@@ -67,7 +56,7 @@ def browser():
         from playwright.sync_api import sync_playwright
     except ImportError:
         _skip("playwright is not installed (it is in the lock: `make setup`)")
-    exe = _chromium()
+    exe = chromium()
     if exe is None:
         _skip(HOW)
     with sync_playwright() as p:
@@ -355,16 +344,28 @@ def _open_and_run_all(browser, lab, name, errors, timeout_s=None):
         time.sleep(0.5)
     page.locator(".jp-Notebook-ExecutionIndicator[data-status='idle']").wait_for()
     deadline = time.monotonic() + timeout_s
-    started = None
+    started, rerun = None, ""
+    progress = (-1, time.monotonic())  # (cells done, when that count last changed)
+    reruns: list[str] = []  # why Run All was clicked again, for the failure message
     while True:
-        if started is None or (
+        if started is None or rerun or (
             time.monotonic() - started > 30 and not any(
                 c.get("execution_count") is not None for c in _saved(lab, name)
             )
         ):  # Run All (again, if a click before the kernel was ready ran nothing)
+            if rerun:
+                reruns.append(rerun)
+                print(f"{name}: Run All again: {rerun}")  # in the test's captured output
+                if len(reruns) > 2:
+                    raise AssertionError(f"{name}: Run All failed three times: {reruns}; "
+                                         f"dialogs: {dialogs}")
+                # the stopped run's counts and errors go, so the file says how far this got
+                page.get_by_role("menuitem", name="Edit", exact=True).click()
+                page.get_by_role("menuitem", name="Clear Outputs of All Cells", exact=True).click()
             page.get_by_role("menuitem", name="Run", exact=True).click()
             page.get_by_role("menuitem", name="Run All Cells", exact=True).click()
-            started = time.monotonic()
+            started, rerun = time.monotonic(), ""
+            progress = (-1, started)
         time.sleep(2.0)
         _click_past_dialogs(page, page.locator(".jp-NotebookPanel").first, dialogs)
         page.keyboard.press("Control+s")
@@ -373,25 +374,44 @@ def _open_and_run_all(browser, lab, name, errors, timeout_s=None):
         done = sum(c.get("execution_count") is not None for c in code)
         failed = [o for c in code for o in c.get("outputs", []) if o["output_type"] == "error"]
         idle = page.locator(".jp-Notebook-ExecutionIndicator[data-status='idle']").count()
+        if done != progress[0]:
+            progress = (done, time.monotonic())
+        # the Lab can swap the kernel under a run when its kernel question comes late (two
+        # cores, busy): the run then stops with the kernel idle part way, or goes on in a
+        # fresh kernel that lacks the parameters (NameError); either is run again, twice
+        # at most, and a NameError that stays is reported
+        if failed and dialogs and any(o.get("ename") == "NameError" for o in failed):
+            if len(reruns) < 2:
+                rerun = f"NameError after the kernel question ({done}/{len(code)} cells)"
+                continue
         if failed or (done == len(code) and idle):
             return page, code
+        if idle and time.monotonic() - progress[1] > 10:
+            rerun = f"stopped at {done}/{len(code)} cells with the kernel idle for 10 s"
+            continue
         if time.monotonic() > deadline:
             shot = lab["root"] / f"{name}.timeout.png"
             page.screenshot(path=str(shot))
             raise AssertionError(
                 f"{name}: {done}/{len(code)} cells ran in {timeout_s} s ({shot}); "
-                f"dialogs: {dialogs}"
+                f"dialogs: {dialogs}; Run All again: {reruns}"
             )
 
 
 @pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.stem)
 def test_notebook_runs_all_cells_in_jupyterlab_without_an_error(browser, lab, nb):
+    """Run All in the Lab, no error; then what it wrote, checked as tests/test_notebooks.py
+    checks a papermill run (that file leaves the notebooks to this one where it runs)."""
     errors: list[str] = []
     page, code = _open_and_run_all(browser, lab, nb.name, errors)
     failed = [o for c in code for o in c.get("outputs", []) if o["output_type"] == "error"]
     assert not failed, "\n".join(failed[0]["traceback"])[-2000:]
     tracebacks = page.locator(".jp-OutputArea-output", has_text="Traceback (most recent call")
     assert tracebacks.count() == 0, tracebacks.first.inner_text()[:2000]
+    sys.path.insert(0, str(Path(__file__).parent))
+    import test_notebooks
+
+    test_notebooks.check_products(nb.stem, lab["root"] / "results" / nb.stem)
     if nb.stem == "00_overview":
         _explorer_moves(page)
     if nb.stem == EXERCISES:  # Run All, as a student would: no answer shows

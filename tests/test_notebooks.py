@@ -1,6 +1,9 @@
-"""Every study notebook runs under papermill at profile "quick" and leaves a
-Dataset with units and, for psi and the fit results, what main 999be83 left; notebooks
-in git carry no outputs.
+"""Every study notebook runs at profile "quick" and leaves a Dataset with units and, for
+psi and the fit results, what main 999be83 left; notebooks in git carry no outputs.
+
+Each notebook runs once in the suite: in JupyterLab by tests/test_browser.py where it
+runs (it calls :func:`check_products` on what the notebook wrote), else here under
+papermill (``AOCS_NOTEBOOKS_PAPERMILL=1``: here as well).
 
 What main 999be83 left at profile quick is stored as values
 (``tests/data/regression_notebooks_quick_values.json``, float.hex; no hashes). A
@@ -20,13 +23,15 @@ with main 999be83 at 2 s by ``tests/test_regression_main.py``. ``ensembles.nc``'
 ``ecss_mixed`` now covers the whole ensemble (from the per-member histograms); the old
 quantity, from the time-series members, is ``ecss_series_mixed`` (:data:`_NEW_NAME`)."""
 
+import importlib.util
 import json
+import os
 from pathlib import Path
 
 import numpy as np
 import pytest
 import xarray as xr
-from conftest import FIT_RTOL, KERNEL_RTOL, assert_close_to_stored
+from conftest import FIT_RTOL, KERNEL_RTOL, assert_close_to_stored, chromium
 
 from aocs_lib.report.runner import run_notebook
 
@@ -136,8 +141,28 @@ def test_notebook_uses_the_public_face(nb):
                 assert node.attr in aw.__all__, (nb.stem, node.attr)
 
 
+#: set to 1 to run every notebook here under papermill even where tests/test_browser.py
+#: runs them in JupyterLab (and checks their products with :func:`check_products`)
+BOTH = "AOCS_NOTEBOOKS_PAPERMILL"
+
+
+def lab_runs_them() -> bool:
+    """True where tests/test_browser.py runs every notebook at quick profile in JupyterLab
+    (playwright and a Chromium present, or CI's AOCS_REQUIRE_BROWSER=1, which fails there
+    without them): its run is the one whose products :func:`check_products` reads, so the
+    same notebooks are not executed a second time here (about 150-200 s of the suite)."""
+    if os.environ.get(BOTH) == "1":
+        return False
+    if os.environ.get("AOCS_REQUIRE_BROWSER") == "1":
+        return True
+    return importlib.util.find_spec("playwright") is not None and chromium() is not None
+
+
 @pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.stem)
 def test_notebook_runs_at_quick_profile(nb, tmp_path):
+    if lab_runs_them():
+        pytest.skip(f"run at quick profile in JupyterLab by tests/test_browser.py, which checks "
+                    f"its products the same way; {BOTH}=1 runs it here under papermill too")
     out = tmp_path / nb.name
     # a notebook with answers runs them here (and asserts them): papermill sets show_answers
     cells = json.loads(nb.read_text())["cells"]
@@ -152,24 +177,31 @@ def test_notebook_runs_at_quick_profile(nb, tmp_path):
         figures_dir=str(tmp_path / "fig"),
     )
     assert rec["status"] == "ok" and out.exists()
-    if nb.stem in PRODUCTS:
-        name, check = PRODUCTS[nb.stem]
-        path = tmp_path / "res" / name
-        assert path.exists(), f"{nb.stem} did not write {name}"
+    check_products(nb.stem, tmp_path / "res")
+
+
+def check_products(stem: str, res: Path) -> None:
+    """What notebook ``stem`` left in its results folder ``res`` at quick profile: its
+    Dataset (:data:`PRODUCTS`) with units and provenance, labelled coordinates, and the
+    variables of :data:`REGRESSION` within their tolerances of main 999be83's values."""
+    if stem in PRODUCTS:
+        name, check = PRODUCTS[stem]
+        path = res / name
+        assert path.exists(), f"{stem} did not write {name}"
         with xr.open_dataset(path, engine="h5netcdf") as ds:
             assert check(ds)
             assert "git_revision" in ds.attrs and "created" in ds.attrs
             for var in ds.data_vars.values():
                 assert "units" in var.attrs and "long_name" in var.attrs, var.name
                 assert var.attrs["units"] != "mixed", f"{var.name}: a unit per parameter"
-    for path in (tmp_path / "res").glob("*.nc"):  # coordinates labelled too, none scalar
+    for path in res.glob("*.nc"):  # coordinates labelled too, none scalar
         with xr.open_dataset(path, engine="h5netcdf") as ds:
             for c in ds.coords:
                 units = ds[c].attrs.get("units", ds[c].encoding.get("units"))  # CF datetimes
                 assert units and "long_name" in ds[c].attrs, f"{path.name}: coordinate {c}"
                 assert ds[c].ndim > 0, f"{path.name}: scalar coordinate {c}"
     for now, (then, variables) in REGRESSION.items():
-        path = tmp_path / "res" / now
+        path = res / now
         if not path.exists():
             continue
         with xr.open_dataset(path, engine="h5netcdf") as ds:
