@@ -211,9 +211,11 @@ def paper_design(design_ds):
 @pytest.mark.slow
 def test_paper_scale_reference_design_is_reproducible(design_ds, paper_design):
     # every decision of the shipped reference swarm compared values further apart than
-    # the tolerance: on any CPU it takes the same path, to the same coefficients
+    # the tolerance: on any CPU it takes the same path, to the same coefficients (to the
+    # rounding of the swarm's arithmetic; another path would move them by far more)
     assert decision_margin(design_ds["ref_value"].values) > LINALG_RTOL
-    np.testing.assert_array_equal(paper_design["reference_coeffs"], design_ds["reference_coeffs"])
+    assert_close_to_stored("reference_coeffs", paper_design["reference_coeffs"].values,
+                           design_ds["reference_coeffs"].values, LINALG_RTOL)
     for v in ("phi", "phi_zero", "ref_value"):
         assert_close_to_stored(v, paper_design[v].values, design_ds[v].values, LINALG_RTOL)
 

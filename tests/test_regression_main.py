@@ -22,12 +22,16 @@ The stored values were made on another CPU, and two things moved them since:
   what the kernel does not compute is compared to a tolerance too: the design's Phi and
   reference angles to ``LINALG_RTOL``, the BugSat-1 fits to ``FIT_RTOL``.
 
-Discrete results stay exact: statuses, the time coordinate, the histogram bins and ECSS
-fractions, Wilks' quantile (a function of the member count), the positions the swarms
-found (PSO worst case, reference coefficients, gains). Each is exact only because it is
-robust, which :func:`test_stored_discrete_results_are_robust` asserts on the stored
-values: every decision the swarms took compared values further apart than the
-tolerance, no member's psi lies within it of a bin edge or an ECSS level. The worst
+Only discrete results are compared exactly (:func:`conftest.assert_same_discrete`):
+statuses, the time coordinate, the ECSS fractions (all 1). What discrete decisions made
+of floats is compared to the tolerance of the floats that decided it: the histogram
+fractions and Wilks' quantile (a member's psi) to ``KERNEL_RTOL``, the positions the
+swarms found to ``KERNEL_RTOL`` (PSO worst case) and ``LINALG_RTOL`` (reference
+coefficients, gains); another decision would move each by far more than that. That
+they took the same decisions on another CPU rests on their being robust, which
+:func:`test_stored_discrete_results_are_robust` asserts on the stored values: every
+decision the swarms took compared values further apart than the tolerance, no member's
+psi lies within it of a bin edge or an ECSS level. The worst
 corner / member of P1's tables 3 and 4 is compared by :func:`conftest.assert_same_choice`
 (if the top two are within the tolerance, either is accepted); the tables' other rows
 each to the tolerance of their own scale (:func:`_check_table`).
@@ -284,23 +288,29 @@ def _stored():
 
 
 EXACT = "exact"
-#: how each quantity is compared with main 999be83's, first match wins: exactly, or to a
-#: tolerance of tests/conftest.py relative to its largest stored magnitude (or to
-#: :data:`SCALE`). Tables (``*.table*_ours``) row by row: :func:`_check_table`
+#: how each quantity is compared with main 999be83's, first match wins: exactly (discrete
+#: data only, :func:`conftest.assert_same_discrete`), or to a tolerance of
+#: tests/conftest.py relative to its largest stored magnitude (or to :data:`SCALE`).
+#: Tables (``*.table*_ours``) row by row: :func:`_check_table`
 RULES = (
-    # discrete: statuses, the time axis, histogram bins and ECSS fractions (robust:
-    # test_stored_discrete_results_are_robust), Wilks' quantile (of the member count alone)
+    # discrete: statuses, the time axis [s], the ECSS fractions (all 1: every sample
+    # below every level, by a margin: test_stored_discrete_results_are_robust)
     ("simulate.*.status", EXACT),
     ("simulate.timeseries.time", EXACT),
     ("corners.status", EXACT),
-    ("ensembles.probability", EXACT),
-    ("ensembles.ecdf", EXACT),
     ("ensembles.ecss_*", EXACT),
-    ("ensembles.wilks_quantile", EXACT),
-    # the positions swarms found, whose every decision is robust (same test)
-    ("pso.*.x_worst", EXACT),
-    ("design.ref.coeffs", EXACT),
-    ("design.gains.k", EXACT),
+    # fractions of members per 0.5 deg bin (k / 32): one member in another bin moves
+    # them by 1/32, far above the kernel's tolerance; no member's psi lies within that
+    # tolerance of a bin edge (same test). Wilks' quantile is one member's psi
+    ("ensembles.probability", KERNEL_RTOL),
+    ("ensembles.ecdf", KERNEL_RTOL),
+    ("ensembles.wilks_quantile", KERNEL_RTOL),
+    # the positions the swarms found: every decision compared values further apart than
+    # the tolerance (same test), so a different decision would move them by far more
+    # than the rounding of the swarm's own arithmetic that the tolerance allows
+    ("pso.*.x_worst", KERNEL_RTOL),
+    ("design.ref.coeffs", LINALG_RTOL),
+    ("design.gains.k", LINALG_RTOL),
     # NumPy/LAPACK without the kernel: the design objective Phi and the reference angles
     ("design.ref.phi", LINALG_RTOL),
     ("design.ref.value", LINALG_RTOL),
@@ -332,8 +342,8 @@ def _check_gain_values(have, want):
     """design.gains.value (iteration, particle): the first iteration scores the same
     pairs; a pair the old kernel found unstable (value > 1) may now be a pair whose
     members lose tracking (DIVERGED_PENALTY). Later iterations follow other personal
-    bests and are not compared. The swarm's gains (design.gains.k) stay exact: its
-    decisions on today's values are robust."""
+    bests and are not compared. The swarm's gains (design.gains.k) are compared to
+    LINALG_RTOL: its decisions on today's values are robust."""
     from aocs_lib.studies.design import DIVERGED_PENALTY
 
     h, w = have[0], want[0]
@@ -429,17 +439,15 @@ def test_against_main_999be83(name):
             _check_new_rows(key, have[..., n:], rows[n:])
             _tables(key, have[..., :n], want, rows[:n], stored)
         elif have.dtype.kind == "M" or rule == EXACT:
-            assert np.array_equal(have, want, equal_nan=True), (
-                f"{key} differs from main 999be83: max |diff| = "
-                f"{np.nanmax(np.abs(have - want)) if have.dtype.kind != 'M' else 'n/a'}"
-            )
+            assert_same_discrete(f"{key} (main 999be83's)", have, want)
         else:
             assert_close_to_stored(key, have, want, rule, scale=SCALE.get(key))
 
 
 def test_stored_discrete_results_are_robust():
-    """What test_against_main_999be83 compares exactly lies further than the tolerance
-    from where rounding could change it, in the stored values themselves: every decision
+    """What test_against_main_999be83 compares as discrete, or as the outcome of
+    discrete decisions, lies further than the tolerance from where rounding could change
+    it, in the stored values themselves: every decision
     of the swarms (personal and swarm bests, the best restart) compared values further
     apart than the tolerance; no member's psi lies within it of a 0.5 deg histogram edge;
     the time-series members' psi lie below every ECSS level xi (fractions 1, by a margin)."""
