@@ -44,6 +44,7 @@ from aocs_lib.studies.common import STEP_ATTRS, psi_or_nan, step_check, study_pr
 __all__ = [
     "CHECKED_MEMBERS",
     "ensembles",
+    "requirement_histograms",
     "run_cases",
     "sensitivity",
     "store_path",
@@ -420,6 +421,14 @@ def step_checks(scenario: Scenario, members: Mapping[str, xr.Dataset]) -> xr.Dat
     return out
 
 
+def requirement_histograms(scenario: Scenario) -> float | None:
+    """The member histogram bin [deg] that ``scenario``'s requirements count (a time
+    interpretation: :func:`aocs_lib.methods.requirements.needs_histograms`), else None:
+    a run that feeds only ψ statistics and requirement verdicts keeps no histograms."""
+    needed = requirements.needs_histograms(scenario.requirements)
+    return ensemble.HISTOGRAM_DEG if needed else None
+
+
 def sensitivity(scenario: Scenario, space: ParameterSpace, n: int, seed: int) -> xr.Dataset:
     """Sobol' first-order and total indices of ψ over ``space`` (Saltelli design of
     ``n * (d + 2)`` runs, 95 % bootstrap bounds); ``sobol_*`` over ``parameter``.
@@ -431,7 +440,7 @@ def sensitivity(scenario: Scenario, space: ParameterSpace, n: int, seed: int) ->
     ``requirement_sobol_n_violating``, the runs that do (few: the indices are rough).
     """
     reqs = scenario.requirements
-    hist = ensemble.HISTOGRAM_DEG if requirements.needs_histograms(reqs) else None
+    hist = requirement_histograms(scenario)
 
     violating = np.zeros(len(reqs), np.int64)  # runs of the design violating each
 
@@ -539,7 +548,7 @@ def ensembles(
     """
     sizes = get_profile(profile).ensemble if sizes is None else sizes
     if angle_histogram_deg is None and (
-        sizes.n_timeseries or requirements.needs_histograms(scenario.requirements)
+        sizes.n_timeseries or requirement_histograms(scenario) is not None
     ):
         raise ValueError(
             "angle_histogram_deg = None, but the whole ensemble's ECSS statistics "

@@ -16,7 +16,6 @@ import numpy as np
 import xarray as xr
 
 from aocs_lib.io import provenance
-from aocs_lib.methods import ensemble, requirements
 from aocs_lib.profiles import profile as get_profile
 from aocs_lib.sim.convergence import resolve_step
 from aocs_lib.sim.scenario import Scenario
@@ -25,7 +24,7 @@ from aocs_lib.space import ParameterSpace
 from aocs_lib.studies.common import step_check
 from aocs_lib.studies.corners import corner_sweep
 from aocs_lib.studies.design import nominal_scenario
-from aocs_lib.studies.ensembles import ensembles
+from aocs_lib.studies.ensembles import ensembles, requirement_histograms
 from aocs_lib.studies.worst_case import worst_case
 
 __all__ = ["headlines"]
@@ -115,10 +114,9 @@ def headlines(
         )
     # the headlines read no histogram: the members keep one only for a requirement's
     # verdict on the time interpretations (~5 % of the ensembles' kernel time)
-    hist = ensemble.HISTOGRAM_DEG if requirements.needs_histograms(scenario.requirements) else None
     summary, members = ensembles(
         scenario, cases, sizes=sizes, seed=ensemble_seed, progress=progress,
-        angle_histogram_deg=hist,
+        angle_histogram_deg=requirement_histograms(scenario),
     )
     out = out.assign_coords(case=("case", list(cases), {"units": "1", "long_name": "case"}))
     out["ensemble_max_psi"] = (
