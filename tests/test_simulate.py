@@ -211,6 +211,50 @@ def test_member_results_are_bit_identical_whatever_the_batch(short, variant):
     np.testing.assert_array_equal(whole.psi.values, np.concatenate([d.psi.values for d in parts]))
 
 
+def test_member_results_are_bit_identical_whatever_the_block_lanes(short, monkeypatch):
+    """The kernel's 8- and 16-lane blocks (kernel.block_lanes picks one per call) give the
+    same bits: psi per axis, statuses, final states, series and histogram counts."""
+    scn = short.replace(noise="per_member")
+    p = pd.concat([PERTURBED] * 5, ignore_index=True).assign(noise_member=np.arange(15))
+    used, integrate = [], kernel.integrate
+
+    def spy(stepping, *rest):
+        used.append(len(stepping.lanes))
+        integrate(stepping, *rest)
+
+    monkeypatch.setattr(kernel, "integrate", spy)
+    runs = []
+    for lanes in kernel.BLOCK_LANES:
+        monkeypatch.setattr(kernel, "block_lanes", lambda n, t=None, lanes=lanes: lanes)
+        runs.append(simulate(scn, p, timeseries=60.0, return_final=True,
+                             angle_histogram_deg=0.5))
+    assert used == list(kernel.BLOCK_LANES) == [8, 16]
+    a, b = runs
+    assert sorted(a.data_vars) == sorted(b.data_vars)
+    for name in a.data_vars:
+        np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+    assert int(a["angle_histogram"].sum()) > 0 and "angles" in a  # both were recorded
+
+
+@pytest.mark.parametrize(
+    "members, threads, lanes",
+    [(1, 2, 8), (16, 2, 8), (17, 2, 16), (32, 2, 16), (48, 2, 16), (80, 2, 16),
+     (1000, 2, 16), (1024, 2, 16), (26492, 2, 16), (8, 1, 8), (9, 1, 16), (16, 1, 16),
+     (24, 4, 8), (64, 8, 8)],
+)
+def test_block_lanes_fill_the_threads_with_the_widest_blocks(members, threads, lanes):
+    """Cost ~ waves x BLOCK_COST (waves = ceil(blocks / threads)), ties to the widest:
+    8 lanes only where 16-lane blocks would leave threads idle."""
+    assert kernel.block_lanes(members, threads) == lanes
+
+
+def test_block_lanes_refuse_an_empty_call():
+    with pytest.raises(ValueError, match="n_members = 0"):
+        kernel.block_lanes(0, 2)
+    with pytest.raises(ValueError, match="lanes = 4"):
+        kernel.lane_marks(4)
+
+
 def test_velocity_relative_to_the_corotating_atmosphere_at_the_node(paper):
     """At the ascending node the atmosphere moves east at w_E r; for inclination i,
     |v_rel|^2 = v^2 + (w_E r)^2 - 2 v w_E r cos i (law of cosines)."""

@@ -20,10 +20,13 @@ same declarations. Adding a quantity is one line in a declaration.
   per-scenario quantity the right-hand side reads, so a step reads three
   consecutive rows (sequential access).
 * ``members.params`` (N_MEMBER, M): member parameters, members contiguous.
-* Members are integrated in blocks of ``LANES``.  A block's whole state lives
-  in one flat buffer of ``N_ROWS`` rows x ``LANES`` values (``buf[row * LANES +
-  lane]``, rows from :data:`BUFFER_FIELDS`), and every loop runs over the lanes
-  with a branch-free body.  Measured: 2.1x the throughput of the same code on
+* Members are integrated in blocks of ``L`` lanes, ``L`` one of :data:`BLOCK_LANES`
+  (8 or 16, :func:`block_lanes` picks it per call).  A block's whole state lives
+  in one flat buffer of ``N_ROWS`` rows x ``L`` values (``buf[row * L + lane]``, rows
+  from :data:`BUFFER_FIELDS`), and every loop runs over the lanes with a branch-free
+  body.  ``L`` is the length of the tuple ``stepping.lanes`` (:func:`lane_marks`),
+  which numba knows at compile time: each count is its own specialisation with
+  constant trip counts and strides.  Measured: 2.1x the throughput of the same code on
   separate 2-D arrays (runtime strides, aliasing checks).  Blocks run in parallel
   (``prange``); nothing is allocated inside the time loop.
 
@@ -73,13 +76,17 @@ from aocs_lib.physics.torques import (
 )
 
 __all__ = [
+    "BLOCK_COST",
+    "BLOCK_LANES",
     "LANES",
     "Members",
     "Model",
     "Noise",
     "Outputs",
     "Stepping",
+    "block_lanes",
     "integrate",
+    "lane_marks",
     "pack_faces",
     "pack_members",
     "pack_shared",
@@ -88,11 +95,55 @@ __all__ = [
     "rhs_lanes",
 ]
 
-LANES = 16
+#: cost of one block of each lane count the kernel is compiled for, relative to 16 lanes
+#: (two AVX-512 vectors per operation, the fastest per member): an 8-lane block costs
+#: 0.57-0.70 as much (docs/speed.md), counted at the upper end so that 8 lanes win only
+#: where 16-lane blocks would leave threads idle; :func:`block_lanes` picks one per call
+BLOCK_COST = {8: 0.7, 16: 1.0}
+BLOCK_LANES = tuple(sorted(BLOCK_COST))
+#: the widest block, used whenever the work fills the threads
+LANES = max(BLOCK_LANES)
 DIVERGED_RATE = 1.0  # [rad/s]; far beyond anything a 1 A m^2 torquer can spin up
 #: member status codes (``out.status``); the kernel sets 0-2, :func:`aocs_lib.sim.simulate.simulate`
 #: sets 3 for a member whose step is too coarse for its closed loop (:mod:`aocs_lib.sim.stability`)
 STATUS_OK, STATUS_DIVERGED, STATUS_LOST, STATUS_COARSE = 0, 1, 2, 3
+
+
+def block_lanes(n_members: int, n_threads: int | None = None) -> int:
+    """Lanes per block for ``n_members`` integrated on ``n_threads`` (None: numba's
+    threads now, ``numba.get_num_threads()``).
+
+    The blocks of ``L`` lanes run in ``waves = ceil(ceil(n / L) / n_threads)`` rounds, so
+    a call costs ``~ waves * BLOCK_COST[L]``; this returns the :data:`BLOCK_LANES` count of
+    least cost, the widest on a tie. So 16 members on two threads run as two 8-lane
+    blocks side by side (one 16-lane block would leave a thread idle), 8 on one thread as
+    one 8-lane block, and any batch that fills the threads with 16-lane blocks keeps
+    them. A member's result does not depend on the choice (``tests/test_simulate.py``,
+    to the bit).
+    """
+    if n_threads is None:
+        n_threads = nb.get_num_threads()
+    if n_members < 1 or n_threads < 1:
+        raise ValueError(f"n_members = {n_members} and n_threads = {n_threads}; expected >= 1")
+
+    def cost(L):
+        blocks = -(-n_members // L)
+        return -(-blocks // n_threads) * BLOCK_COST[L]
+
+    return min(sorted(BLOCK_LANES, reverse=True), key=cost)
+
+
+def lane_marks(lanes: int) -> tuple:
+    """The kernel's lane-count argument (``Stepping.lanes``): a tuple of ``lanes`` zeros.
+
+    numba types a tuple with its length, so ``len(marks)`` is a compile-time constant in
+    every function of the block: the lane loops have a constant trip count and the
+    buffer constant strides (what the vectorisation needs), and each count in
+    :data:`BLOCK_LANES` is its own compiled (and cached) specialisation.
+    """
+    if lanes not in BLOCK_LANES:
+        raise ValueError(f"lanes = {lanes}; the kernel is built for {BLOCK_LANES}")
+    return (0,) * lanes
 
 
 def _offsets(name, fields, start=0):
@@ -159,7 +210,7 @@ ST, N_STATE = _offsets("State", STATE_FIELDS)
 _, N_RECORD = _offsets("Record", RECORD_FIELDS)
 _, N_WORK = _offsets("Work", WORK_FIELDS)
 _, N_PEAK = _offsets("Peak", PEAK_FIELDS)
-#: rows of a block's lane buffer, each row holding LANES values
+#: rows of a block's lane buffer, each row holding one value per lane
 BUFFER_FIELDS = (
     ("x", N_STATE),  # state at the start of the step
     ("x_stage", N_STATE),  # state at which the right-hand side is evaluated
@@ -204,17 +255,18 @@ FLAG_GRAV, FLAG_AERO, FLAG_DIST, FLAG_RES, FLAG_IDEAL, FLAG_CLIP, FLAG_NONE = (
 
 # --------------------------------------------------------------------------- arguments
 #: how to integrate
-Stepping = namedtuple("Stepping", "h n_steps settle_step decimate hold trace_lost bins")
+Stepping = namedtuple("Stepping", "h n_steps settle_step decimate hold trace_lost bins lanes")
 Stepping.__doc__ = """Step [s], number of RK4 steps, first step counted in psi, time-series
 decimation [steps], random-torque hold [steps], loss threshold on ``tr A_BR`` (status 2
 below it: ``1 + 2 cos(lost_tracking)``), lower bin edges of the error histogram as
-(n_bins, 3) :func:`~aocs_lib.physics.rotations.angle_bound_jit` rows (0 rows: none)."""
+(n_bins, 3) :func:`~aocs_lib.physics.rotations.angle_bound_jit` rows (0 rows: none), the
+block's lanes as :func:`lane_marks` (its length is the lane count)."""
 #: per-scenario constants of the right-hand side
 Model = namedtuple("Model", "flags mu J eps v_ratio m_max faces")
 Model.__doc__ = """Torque switches (``FLAG_*``), gravitational parameter [m^3/s^2], nominal
 inertia (row-major (9,) array) [kg m^2], specular fraction, re-emission speed ratio,
 dipole limit [A m^2], faces (F, N_FACE) from :func:`pack_faces`."""
-#: per-member inputs (a multiple of LANES members; pad the tail with pad_members)
+#: per-member inputs (a multiple of the block's lanes; pad the tail with pad_members)
 Members = namedtuple("Members", "params q0 w0 noise_index")
 Members.__doc__ = """(N_MEMBER, M) from :func:`pack_members`, initial q_BI (M, 4), initial
 body rate (M, 3) [rad/s], realisation of each member (M,) int64."""
@@ -237,23 +289,23 @@ def _kernel_jit(**options):
 
 
 # --------------------------------------------------------------------------- lane access
-# A block's buffer holds row ``r`` of lane ``l`` at ``buf[r * LANES + l]``; these read and
+# A block's buffer holds row ``r`` of lane ``l`` at ``buf[r * L + l]``; these read and
 # write consecutive rows of one lane as a tuple (LLVM inlines them to plain loads/stores).
 @_kernel_jit()
-def _lanes3(buf, row, l):
-    L = LANES
+def _lanes3(buf, row, l, lanes):
+    L = len(lanes)
     return buf[row * L + l], buf[(row + 1) * L + l], buf[(row + 2) * L + l]
 
 
 @_kernel_jit()
-def _lanes4(buf, row, l):
-    L = LANES
+def _lanes4(buf, row, l, lanes):
+    L = len(lanes)
     return buf[row * L + l], buf[(row + 1) * L + l], buf[(row + 2) * L + l], buf[(row + 3) * L + l]
 
 
 @_kernel_jit()
-def _lanes9(buf, row, l):
-    L = LANES
+def _lanes9(buf, row, l, lanes):
+    L = len(lanes)
     return (
         buf[row * L + l],
         buf[(row + 1) * L + l],
@@ -268,14 +320,15 @@ def _lanes9(buf, row, l):
 
 
 @_kernel_jit()
-def _set_lanes(buf, row, l, v):
+def _set_lanes(buf, row, l, v, lanes):
+    L = len(lanes)
     for c in range(len(v)):
-        buf[(row + c) * LANES + l] = v[c]
+        buf[(row + c) * L + l] = v[c]
 
 
 @_kernel_jit()
-def _add_lanes3(buf, row, l, v):
-    L = LANES
+def _add_lanes3(buf, row, l, v, lanes):
+    L = len(lanes)
     buf[row * L + l] += v[0]
     buf[(row + 1) * L + l] += v[1]
     buf[(row + 2) * L + l] += v[2]
@@ -303,7 +356,7 @@ def _shared9(S, k, col):
 
 # --------------------------------------------------------------------------- right-hand side
 @_kernel_jit()
-def rhs_block(S, k, model, buf):
+def rhs_block(S, k, model, buf, lanes):
     """Right-hand side for the lanes of one block at half-step ``k``.
 
     Reads the state from rows ``ROW.x_stage`` of the lane buffer ``buf``, member
@@ -313,7 +366,7 @@ def rhs_block(S, k, model, buf):
     ``W.D``. The attitude is ``A(q) / |q|^2``, the rotation of ``q / |q|``: RK4's stage
     quaternions are not unit, and every body-frame vector keeps its length.
     """
-    L = LANES
+    L = len(lanes)
     flags, Jn, faces = model.flags, model.J, model.faces
     J_nom = (Jn[0], Jn[1], Jn[2], Jn[3], Jn[4], Jn[5], Jn[6], Jn[7], Jn[8])
     X_Q, X_W = ROW.x_stage + ST.q, ROW.x_stage + ST.omega
@@ -328,24 +381,24 @@ def rhs_block(S, k, model, buf):
     cgg = gravity_gradient_coefficient_jit(dot(r, r), model.mu) if flags & FLAG_GRAV else 0.0
     # ---- pass 1: attitude, body vectors, tracking errors, gravity gradient
     for l in range(L):
-        A = rotation_from_quat_jit(_lanes4(buf, X_Q, l))  # orthonormal for stage q too
+        A = rotation_from_quat_jit(_lanes4(buf, X_Q, l, lanes))  # orthonormal for stage q too
         r_b = mat_vec(A, r)
-        _set_lanes(buf, W.B_truth, l, mat_vec(A, B_truth))
-        _set_lanes(buf, W.B_measured, l, mat_vec(A, B_meas))
+        _set_lanes(buf, W.B_truth, l, mat_vec(A, B_truth), lanes)
+        _set_lanes(buf, W.B_measured, l, mat_vec(A, B_meas), lanes)
         e, V2 = relative_flow_jit(mat_vec(A, v_rel))
-        _set_lanes(buf, W.flow_dir, l, e)
+        _set_lanes(buf, W.flow_dir, l, e, lanes)
         buf[W.V2 * L + l] = V2
         D = mat_mat_t(A, A_RI)  # A_BR = A_BI A_RI^T
-        _set_lanes(buf, W.D, l, D)
-        w_rel, Dw, Dw_dot, S_d = tracking_errors_jit(D, _lanes3(buf, X_W, l), w_R, w_R_dot)
-        _set_lanes(buf, W.w_rel, l, w_rel)
-        _set_lanes(buf, W.Dw_R, l, Dw)
-        _set_lanes(buf, W.Dw_R_dot, l, Dw_dot)
-        _set_lanes(buf, W.S_d, l, S_d)
-        J = _lanes9(buf, P.J, l)
-        _set_lanes(buf, W.M_grav, l, gravity_gradient_torque_jit(cgg, r_b, J))
-        _set_lanes(buf, W.M_grav_model, l, gravity_gradient_torque_jit(cgg, r_b, J_nom))
-        _set_lanes(buf, W.M_aero, l, (0.0, 0.0, 0.0))
+        _set_lanes(buf, W.D, l, D, lanes)
+        w_rel, Dw, Dw_dot, S_d = tracking_errors_jit(D, _lanes3(buf, X_W, l, lanes), w_R, w_R_dot)
+        _set_lanes(buf, W.w_rel, l, w_rel, lanes)
+        _set_lanes(buf, W.Dw_R, l, Dw, lanes)
+        _set_lanes(buf, W.Dw_R_dot, l, Dw_dot, lanes)
+        _set_lanes(buf, W.S_d, l, S_d, lanes)
+        J = _lanes9(buf, P.J, l, lanes)
+        _set_lanes(buf, W.M_grav, l, gravity_gradient_torque_jit(cgg, r_b, J), lanes)
+        _set_lanes(buf, W.M_grav_model, l, gravity_gradient_torque_jit(cgg, r_b, J_nom), lanes)
+        _set_lanes(buf, W.M_aero, l, (0.0, 0.0, 0.0), lanes)
     # ---- pass 2: aerodynamics at nominal density, face by face (branch-free)
     if flags & FLAG_AERO:
         for f in range(faces.shape[0]):
@@ -354,7 +407,7 @@ def rhs_block(S, k, model, buf):
             centre = (faces[f, FC.centre], faces[f, FC.centre + 1], faces[f, FC.centre + 2])
             for l in range(L):
                 _, M = aerodynamic_face_force_torque_jit(
-                    _lanes3(buf, W.flow_dir, l),
+                    _lanes3(buf, W.flow_dir, l, lanes),
                     buf[W.V2 * L + l],
                     rho,
                     normal,
@@ -363,7 +416,7 @@ def rhs_block(S, k, model, buf):
                     model.eps,
                     model.v_ratio,
                 )
-                _add_lanes3(buf, W.M_aero, l, M)
+                _add_lanes3(buf, W.M_aero, l, M, lanes)
     # ---- pass 3: tracking law, actuator, truth dynamics, kinematics
     m_max = model.m_max
     ideal = (flags & FLAG_IDEAL) != 0
@@ -372,23 +425,23 @@ def rhs_block(S, k, model, buf):
     res = 1.0 if flags & FLAG_RES else 0.0
     dist = 1.0 if flags & FLAG_DIST else 0.0
     for l in range(L):
-        w = _lanes3(buf, X_W, l)
-        w_rel = _lanes3(buf, W.w_rel, l)
-        M_aero = _lanes3(buf, W.M_aero, l)
+        w = _lanes3(buf, X_W, l, lanes)
+        w_rel = _lanes3(buf, W.w_rel, l, lanes)
+        M_aero = _lanes3(buf, W.M_aero, l, lanes)
         M_ctrl = tracking_torque_jit(
             w,
             w_rel,
-            _lanes3(buf, W.Dw_R, l),
-            _lanes3(buf, W.Dw_R_dot, l),
-            _lanes3(buf, W.S_d, l),
+            _lanes3(buf, W.Dw_R, l, lanes),
+            _lanes3(buf, W.Dw_R_dot, l, lanes),
+            _lanes3(buf, W.S_d, l, lanes),
             J_nom,
             buf[P.k_omega * L + l],
             buf[P.k_d * L + l],
-            _lanes3(buf, W.M_grav_model, l),
+            _lanes3(buf, W.M_grav_model, l, lanes),
             M_aero,
         )
-        B_b = _lanes3(buf, W.B_truth, l)
-        m = saturate_dipole_jit(allocate_dipole_jit(M_ctrl, _lanes3(buf, W.B_measured, l)),
+        B_b = _lanes3(buf, W.B_truth, l, lanes)
+        m = saturate_dipole_jit(allocate_dipole_jit(M_ctrl, _lanes3(buf, W.B_measured, l, lanes)),
                                 m_max, clip)
         if passive:
             M_act = (0.0, 0.0, 0.0)
@@ -396,10 +449,10 @@ def rhs_block(S, k, model, buf):
             M_act = M_ctrl
         else:
             M_act = magnetic_torque_jit(m, B_b)
-        M_grav = _lanes3(buf, W.M_grav, l)
+        M_grav = _lanes3(buf, W.M_grav, l, lanes)
         drho = buf[P.drho * L + l]
-        M_dist = random_torque_jit(_lanes3(buf, ROW.u_dist, l), M_grav, dist)
-        m_res = _lanes3(buf, ROW.m_res, l)
+        M_dist = random_torque_jit(_lanes3(buf, ROW.u_dist, l, lanes), M_grav, dist)
+        m_res = _lanes3(buf, ROW.m_res, l, lanes)
         M_res = magnetic_torque_jit((res * m_res[0], res * m_res[1], res * m_res[2]), B_b)
         T = (
             M_act[0] + M_grav[0] + drho * M_aero[0] + M_res[0] + M_dist[0],
@@ -407,38 +460,40 @@ def rhs_block(S, k, model, buf):
             M_act[2] + M_grav[2] + drho * M_aero[2] + M_res[2] + M_dist[2],
         )
         # truth dynamics J~ w' = T - w x J~ w
-        gyro = cross(w, mat_vec(_lanes9(buf, P.J, l), w))
+        gyro = cross(w, mat_vec(_lanes9(buf, P.J, l, lanes), w))
         h = (T[0] - gyro[0], T[1] - gyro[1], T[2] - gyro[2])
-        _set_lanes(buf, ROW.dx + ST.omega, l, mat_vec(_lanes9(buf, P.J_inv, l), h))
-        _set_lanes(buf, ROW.dx + ST.q, l, quat_rate_jit(_lanes4(buf, X_Q, l), w))
-        _set_lanes(buf, RC.M_ctrl, l, M_ctrl)
-        _set_lanes(buf, RC.M_act, l, M_act)
-        _set_lanes(buf, RC.w_rel, l, w_rel)
+        _set_lanes(buf, ROW.dx + ST.omega, l, mat_vec(_lanes9(buf, P.J_inv, l, lanes), h), lanes)
+        _set_lanes(buf, ROW.dx + ST.q, l, quat_rate_jit(_lanes4(buf, X_Q, l, lanes), w), lanes)
+        _set_lanes(buf, RC.M_ctrl, l, M_ctrl, lanes)
+        _set_lanes(buf, RC.M_act, l, M_act, lanes)
+        _set_lanes(buf, RC.w_rel, l, w_rel, lanes)
 
 
 # --------------------------------------------------------------------------- RK4
 @_kernel_jit(inline="always")
-def _copy_state(buf, src, dst):
-    for i in range(N_STATE * LANES):
-        buf[dst * LANES + i] = buf[src * LANES + i]
+def _copy_state(buf, src, dst, lanes):
+    L = len(lanes)
+    for i in range(N_STATE * L):
+        buf[dst * L + i] = buf[src * L + i]
 
 
 @_kernel_jit(inline="always")
-def _stage(buf, der, c):
+def _stage(buf, der, c, lanes):
     """State rows ``x_stage = x + c * (derivative rows starting at row der)``."""
-    for i in range(N_STATE * LANES):
-        buf[ROW.x_stage * LANES + i] = buf[ROW.x * LANES + i] + c * buf[der * LANES + i]
+    L = len(lanes)
+    for i in range(N_STATE * L):
+        buf[ROW.x_stage * L + i] = buf[ROW.x * L + i] + c * buf[der * L + i]
 
 
 @_kernel_jit()
-def _rk4_update(buf, h6):
+def _rk4_update(buf, h6, lanes):
     """``x += h/6 (k1 + 2 k2 + 2 k3 + k4)``, then ``q / |q|`` (docs/conventions.md §1),
     lane by lane.
 
     One loop over the lanes with the whole state in its body: large enough that LLVM
     vectorises it across lanes instead of unrolling it (the square root too).
     """
-    L = LANES
+    L = len(lanes)
     for l in range(L):
         for c in range(N_STATE):
             r = (ROW.x + c) * L + l
@@ -448,14 +503,14 @@ def _rk4_update(buf, h6):
                 + 2.0 * buf[(ROW.k3 + c) * L + l]
                 + buf[(ROW.k4 + c) * L + l]
             )
-        q0, q1, q2, q3 = _lanes4(buf, ROW.x + ST.q, l)
+        q0, q1, q2, q3 = _lanes4(buf, ROW.x + ST.q, l, lanes)
         inv = 1.0 / math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
-        _set_lanes(buf, ROW.x + ST.q, l, (q0 * inv, q1 * inv, q2 * inv, q3 * inv))
+        _set_lanes(buf, ROW.x + ST.q, l, (q0 * inv, q1 * inv, q2 * inv, q3 * inv), lanes)
 
 
 # --------------------------------------------------------------------------- watching
 @_kernel_jit(inline="always")
-def _watch(buf, alive, sampled, status, count, trace_lost):
+def _watch(buf, alive, sampled, status, count, trace_lost, lanes):
     """Status and running maxima of every lane at the state of the step start.
 
     Reads ``D = A_BR`` from the work rows (the step's first right-hand side wrote it) and
@@ -469,16 +524,16 @@ def _watch(buf, alive, sampled, status, count, trace_lost):
     exceeds the loss threshold (``tr D < trace_lost``) has lost tracking (status 2).
     Branch-free over the lanes. Returns the number of lanes still alive.
     """
-    L = LANES
+    L = len(lanes)
     R = DIVERGED_RATE
     n_alive = 0
     for l in range(L):
-        w0, w1, w2 = _lanes3(buf, ROW.x + ST.omega, l)
-        q0, q1, q2, q3 = _lanes4(buf, ROW.x + ST.q, l)
+        w0, w1, w2 = _lanes3(buf, ROW.x + ST.omega, l, lanes)
+        q0, q1, q2, q3 = _lanes4(buf, ROW.x + ST.q, l, lanes)
         # NaN fails every comparison, so a non-finite state is never "ok"
         ok = (abs(w0) < R) & (abs(w1) < R) & (abs(w2) < R) & (abs(q0) <= 2.0)
         ok = ok & (abs(q1) <= 2.0) & (abs(q2) <= 2.0) & (abs(q3) <= 2.0)
-        D = _lanes9(buf, W.D, l)
+        D = _lanes9(buf, W.D, l, lanes)
         was = alive[l]
         live = was & ok
         s = live & count
@@ -504,7 +559,7 @@ def _watch(buf, alive, sampled, status, count, trace_lost):
 
 
 @_kernel_jit(inline="always")
-def _tally(buf, sampled, current, bins, counts, m0):
+def _tally(buf, sampled, current, bins, counts, m0, lanes):
     """Add each sampled lane's error ``max(|alpha|, |beta|, |gamma|)`` to its histogram.
 
     The bin is found by walking from the lane's previous bin with
@@ -514,9 +569,9 @@ def _tally(buf, sampled, current, bins, counts, m0):
     is a step or two.
     """
     n_bins = bins.shape[0]
-    for l in range(LANES):
+    for l in range(len(lanes)):
         if sampled[l]:
-            D = _lanes9(buf, W.D, l)
+            D = _lanes9(buf, W.D, l, lanes)
             j = current[l]
             while j + 1 < n_bins and angles_231_reach_jit(
                 D, bins[j + 1, 0], bins[j + 1, 1], bins[j + 1, 2]
@@ -529,23 +584,25 @@ def _tally(buf, sampled, current, bins, counts, m0):
 
 
 @_kernel_jit(inline="always")
-def _final_state(buf, l, out_q, out_w, m):
+def _final_state(buf, l, out_q, out_w, m, lanes):
+    L = len(lanes)
     for c in range(4):
-        out_q[m, c] = buf[(ROW.x + ST.q + c) * LANES + l]
+        out_q[m, c] = buf[(ROW.x + ST.q + c) * L + l]
     for c in range(3):
-        out_w[m, c] = buf[(ROW.x + ST.omega + c) * LANES + l]
+        out_w[m, c] = buf[(ROW.x + ST.omega + c) * L + l]
 
 
 @_kernel_jit(parallel=True)
 def integrate(stepping, model, shared, members, noise, out):
-    """Fixed-step RK4 of every member; members in blocks of LANES, blocks in parallel.
+    """Fixed-step RK4 of every member; members in blocks of ``len(stepping.lanes)``
+    lanes, blocks in parallel.
 
     Parameters
     ----------
     stepping : Stepping
     model : Model
     shared : (K, N_SHARED) array from :func:`pack_shared`, ``K = 2 n_steps + 1``
-    members : Members (a multiple of LANES members: pad the tail, :func:`pad_members`)
+    members : Members (a multiple of the block's lanes: pad the tail, :func:`pad_members`)
     noise : Noise
     out : Outputs, filled in place: per-axis max |angle| over the counted samples [rad]
         (every step from ``settle_step`` on while the member is alive; NaN when none
@@ -558,7 +615,7 @@ def integrate(stepping, model, shared, members, noise, out):
     """
     h, n_steps, settle_step = stepping.h, stepping.n_steps, stepping.settle_step
     dec, hold = stepping.decimate, stepping.hold
-    trace_lost, bins = stepping.trace_lost, stepping.bins
+    trace_lost, bins, lanes = stepping.trace_lost, stepping.bins, stepping.lanes
     params, q_init, w_init, noise_index = (
         members.params,
         members.q0,
@@ -569,7 +626,7 @@ def integrate(stepping, model, shared, members, noise, out):
     out_max, out_status, out_q, out_w, out_ts, out_hist = out
     S = shared
     M = params.shape[1]
-    L = LANES
+    L = len(lanes)
     n_blocks = M // L
     n_out = out_ts.shape[1]
     n_hold = dist_u.shape[1]
@@ -602,15 +659,15 @@ def integrate(stepping, model, shared, members, noise, out):
                     ni = noise_index[m0 + l]
                     for c in range(3):
                         buf[(ROW.u_dist + c) * L + l] = dist_u[ni, hi, c]
-            _copy_state(buf, ROW.x, ROW.x_stage)
-            rhs_block(S, k, model, buf)
-            _copy_state(buf, ROW.dx, ROW.k1)
+            _copy_state(buf, ROW.x, ROW.x_stage, lanes)
+            rhs_block(S, k, model, buf, lanes)
+            _copy_state(buf, ROW.dx, ROW.k1, lanes)
             if n_out > 0 and i % dec == 0 and i // dec < n_out:
                 j = i // dec
                 for l in range(L):
                     if alive[l]:
                         m = m0 + l
-                        al, be, ga = angles_231_jit(_lanes9(buf, W.D, l))
+                        al, be, ga = angles_231_jit(_lanes9(buf, W.D, l, lanes))
                         out_ts[m, j, SER.angles] = al
                         out_ts[m, j, SER.angles + 1] = be
                         out_ts[m, j, SER.angles + 2] = ga
@@ -623,30 +680,30 @@ def integrate(stepping, model, shared, members, noise, out):
                             out_ts[m, j, SER.q + c] = buf[(ROW.x + ST.q + c) * L + l]
             for l in range(L):
                 was[l] = alive[l]
-            n_alive = _watch(buf, alive, sampled, status, i >= settle_step, trace_lost)
+            n_alive = _watch(buf, alive, sampled, status, i >= settle_step, trace_lost, lanes)
             if tally:
-                _tally(buf, sampled, current, bins, out_hist, m0)
+                _tally(buf, sampled, current, bins, out_hist, m0, lanes)
             for l in range(L):
                 counted[l] = counted[l] | sampled[l]
                 if was[l] and not alive[l]:  # stopped here: keep the state it stopped in
-                    _final_state(buf, l, out_q, out_w, m0 + l)
+                    _final_state(buf, l, out_q, out_w, m0 + l, lanes)
             if i == n_steps or n_alive == 0:
                 break
-            _stage(buf, ROW.k1, 0.5 * h)
-            rhs_block(S, k + 1, model, buf)
-            _copy_state(buf, ROW.dx, ROW.k2)
-            _stage(buf, ROW.k2, 0.5 * h)
-            rhs_block(S, k + 1, model, buf)
-            _copy_state(buf, ROW.dx, ROW.k3)
-            _stage(buf, ROW.k3, h)
-            rhs_block(S, k + 2, model, buf)
-            _copy_state(buf, ROW.dx, ROW.k4)
-            _rk4_update(buf, h / 6.0)
+            _stage(buf, ROW.k1, 0.5 * h, lanes)
+            rhs_block(S, k + 1, model, buf, lanes)
+            _copy_state(buf, ROW.dx, ROW.k2, lanes)
+            _stage(buf, ROW.k2, 0.5 * h, lanes)
+            rhs_block(S, k + 1, model, buf, lanes)
+            _copy_state(buf, ROW.dx, ROW.k3, lanes)
+            _stage(buf, ROW.k3, h, lanes)
+            rhs_block(S, k + 2, model, buf, lanes)
+            _copy_state(buf, ROW.dx, ROW.k4, lanes)
+            _rk4_update(buf, h / 6.0, lanes)
         for l in range(L):
             m = m0 + l
             out_status[m] = status[l]
             if alive[l]:
-                _final_state(buf, l, out_q, out_w, m)
+                _final_state(buf, l, out_q, out_w, m, lanes)
             if counted[l]:
                 out_max[m, 0] = math.atan2(buf[(PK.alpha + 1) * L + l], buf[PK.alpha * L + l])
                 out_max[m, 1] = math.asin(min(1.0, buf[PK.beta * L + l]))
@@ -685,14 +742,15 @@ def pack_faces(**columns) -> np.ndarray:
     return _pack_columns(FACE_FIELDS, columns, F)
 
 
-def pad_members(n: int) -> np.ndarray:
-    """Indices 0..n-1 padded (repeating the last) to a multiple of LANES."""
-    n_pad = -(-n // LANES) * LANES
+def pad_members(n: int, lanes: int = LANES) -> np.ndarray:
+    """Indices 0..n-1 padded (repeating the last) to a multiple of ``lanes``."""
+    n_pad = -(-n // lanes) * lanes
     return np.minimum(np.arange(n_pad), n - 1)
 
 
 def rhs_lanes(S, k, model, params, u_dist, m_res, q, omega):
-    """Evaluate :func:`rhs_block` for up to LANES members given as (rows, n) arrays.
+    """Evaluate :func:`rhs_block` for up to LANES members given as (rows, n) arrays
+    (one block of the widest lanes).
 
     ``params`` (N_MEMBER, >= n), ``u_dist``, ``m_res`` (3, n), ``q`` (4, n), ``omega``
     (3, n). Returns ``dq (4, n), dw (3, n), record (N_RECORD, n)`` (M_ctrl, M_act,
@@ -709,7 +767,7 @@ def rhs_lanes(S, k, model, params, u_dist, m_res, q, omega):
     rows[ROW.m_res : ROW.m_res + 3, :n] = m_res
     rows[ROW.member : ROW.member + N_MEMBER, :n] = params[:, :n]
     buf = rows.ravel()
-    rhs_block(S, k, model, buf)
+    rhs_block(S, k, model, buf, lane_marks(LANES))
     rows = buf.reshape(N_ROWS, LANES)
     return (
         rows[ROW.dx + ST.q : ROW.dx + ST.q + 4, :n].copy(),

@@ -634,7 +634,8 @@ _NO_BINS = np.zeros((0, 3))
 def kernel_arguments(scn: Scenario, mi: MemberInputs, decimate_s=None, bins_deg=None):
     """The arguments of :func:`kernel.integrate` for these members, and the decimation.
 
-    The members are padded to a multiple of :data:`kernel.LANES` (the tail block repeats
+    The members are integrated in blocks of :func:`kernel.block_lanes` lanes for this
+    many members on numba's threads, padded to a multiple of it (the tail block repeats
     the last member); ``bins_deg``: the histogram's bin width [deg] (None: none). Returns
     ``((stepping, model, shared, members, noise, out), decimate)``; the first M rows of
     ``out`` are the members' (what :func:`_run_kernel` returns). ``benchmarks/bench.py``
@@ -647,7 +648,8 @@ def kernel_arguments(scn: Scenario, mi: MemberInputs, decimate_s=None, bins_deg=
     if decimate_s is not None:
         dec = max(1, int(round(decimate_s / h)))
         n_out = scn.n_steps // dec + 1
-    idx = kernel.pad_members(M)
+    lanes = kernel.block_lanes(M)
+    idx = kernel.pad_members(M, lanes)
     Mp = idx.size
     stepping = kernel.Stepping(
         h=float(h),
@@ -657,6 +659,7 @@ def kernel_arguments(scn: Scenario, mi: MemberInputs, decimate_s=None, bins_deg=
         hold=prep.hold,
         trace_lost=prep.trace_lost,
         bins=_NO_BINS if bins_deg is None else _bin_bounds(float(bins_deg)),
+        lanes=kernel.lane_marks(lanes),
     )
     pad = (lambda a: a) if Mp == M else (lambda a: a[idx])  # noqa: E731
     members = kernel.Members(
