@@ -103,6 +103,9 @@ BLOCK_COST = {8: 0.7, 16: 1.0}
 BLOCK_LANES = tuple(sorted(BLOCK_COST))
 #: the widest block, used whenever the work fills the threads
 LANES = max(BLOCK_LANES)
+#: float64 values per 64-byte cache line: a block's buffer starts on one, so that no
+#: 512-bit load of a row straddles two lines (numba aligns arrays to 32 bytes only)
+CACHE_LINE_VALUES = 8
 DIVERGED_RATE = 1.0  # [rad/s]; far beyond anything a 1 A m^2 torquer can spin up
 #: member status codes (``out.status``); the kernel sets 0-2, :func:`aocs_lib.sim.simulate.simulate`
 #: sets 3 for a member whose step is too coarse for its closed loop (:mod:`aocs_lib.sim.stability`)
@@ -633,7 +636,9 @@ def integrate(stepping, model, shared, members, noise, out):
     tally = bins.shape[0] > 0
     for b in nb.prange(n_blocks):
         m0 = b * L
-        buf = np.zeros(N_ROWS * L)
+        raw = np.zeros(N_ROWS * L + CACHE_LINE_VALUES)
+        skip = (-(raw.ctypes.data // 8)) % CACHE_LINE_VALUES  # to the next cache line
+        buf = raw[skip : skip + N_ROWS * L]
         alive = np.ones(L, dtype=np.bool_)
         sampled = np.zeros(L, dtype=np.bool_)
         was = np.ones(L, dtype=np.bool_)
