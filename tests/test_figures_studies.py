@@ -26,6 +26,13 @@ def test_spread_strips_draws_every_variant_and_every_mark():
     xs = np.concatenate([c.get_offsets()[:, 0] for c in ax.collections])
     for v in (*values["value"], 2.5, 12.0):  # five kept, one hollow, two marks
         assert np.isclose(xs, v).any(), v
+    # the legend names every group and mark, and lies below the axes: it hides no dot
+    (legend,) = fig.legends
+    assert [t.get_text() for t in legend.get_texts()] == [
+        "x", "y", "outside P1's criteria (not counted)", "P1"]
+    assert ax.get_legend() is None
+    fig.draw_without_rendering()  # the constrained layout places the legend
+    assert legend.get_window_extent().y1 <= ax.get_window_extent().y0
 
 
 def _corners():

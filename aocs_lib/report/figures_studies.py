@@ -204,7 +204,11 @@ def spread_strips(values, marks=None, x_label="ψ [deg]") -> Figure:
             label=label,
         )
     ax.set(xlabel=x_label, ylabel="")
-    ax.legend(fontsize="small", loc="lower right", ncols=2)
+    # below the axes: inside, any corner of the box covers some row's dots
+    handles, labels = ax.get_legend_handles_labels()
+    if ax.get_legend() is not None:
+        ax.get_legend().remove()
+    fig.legend(handles, labels, loc="outside lower center", ncols=4, fontsize="small")
     ax.grid(axis="x", alpha=0.3)
     ax.set_label("spread")
     return fig
