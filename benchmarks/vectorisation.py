@@ -22,8 +22,10 @@ from aocs_lib.sim.scenario import load_scenario
 from aocs_lib.sim.simulate import simulate
 from aocs_lib.sim import kernel
 
-_SCN = load_scenario("drobysheva2025", variant="beyond_p1", duration_orbits=0.01)
-simulate(_SCN, None, angle_histogram_deg=0.5)
+_SCN = load_scenario("drobysheva2025", variant="beyond_p1", duration_orbits=0.05)
+simulate(_SCN, None, angle_histogram_deg=0.5)  # one member: the narrowest block
+simulate(_SCN, _SCN.space.sample(4 * max(kernel.BLOCK_LANES), seed=1),
+         angle_histogram_deg=0.5)  # the widest
 ARITH = ("vmul", "vadd", "vsub", "vdiv", "vsqrt", "vmax", "vmin", "vcmp", "vand", "vblendv")
 for fn in (kernel.rhs_block, kernel._rk4_update, kernel.integrate):
     for sig, asm in fn.inspect_asm().items():
@@ -37,17 +39,21 @@ for fn in (kernel.rhs_block, kernel._rk4_update, kernel.integrate):
                 packed[op + ("/zmm" if "zmm" in args else "/ymm" if "ymm" in args else "/xmm")] += 1
             else:
                 scalar[op] += 1
-        print(f"{fn.__name__}: packed {sum(packed.values())} {dict(packed.most_common(8))}")
-        pad = " " * len(fn.__name__)
+        lanes = re.search(r"UniTuple\(int64(?:,| x) (\d+)\)", str(sig)).group(1)
+        name = f"{fn.__name__} ({lanes} lanes)"
+        print(f"{name}: packed {sum(packed.values())} {dict(packed.most_common(8))}")
+        pad = " " * len(name)
         print(f"{pad}  scalar {sum(scalar.values())} {dict(scalar.most_common(8))}")
-        break
-ir = kernel.integrate.overloads[kernel.integrate.signatures[0]].library.get_llvm_str()
-calls = collections.Counter(re.findall(r"call [^@]*@([A-Za-z_][A-Za-z0-9_.]*)", ir))
-keep = {k: v for k, v in calls.items() if not k.startswith(("Py", "NRT", "numba_", "llvm.memset",
-                                                            "_ZN"))}
-print("integrate calls (outside the Python/NRT wrapper):", dict(sorted(keep.items())))
-vec = collections.Counter(re.findall(r"fcmp [a-z ]*(<\d+ x double>)", ir))
-print("integrate vector compares:", dict(vec))
+for sig in kernel.integrate.signatures:
+    lanes = re.search(r"UniTuple\(int64(?:,| x) (\d+)\)", str(sig)).group(1)
+    ir = kernel.integrate.overloads[sig].library.get_llvm_str()
+    calls = collections.Counter(re.findall(r"call [^@]*@([A-Za-z_][A-Za-z0-9_.]*)", ir))
+    keep = {k: v for k, v in calls.items()
+            if not k.startswith(("Py", "NRT", "numba_", "llvm.memset", "_ZN"))}
+    print(f"integrate ({lanes} lanes) calls (outside the Python/NRT wrapper):",
+          dict(sorted(keep.items())))
+    vec = collections.Counter(re.findall(r"fcmp [a-z ]*(<\d+ x double>)", ir))
+    print(f"integrate ({lanes} lanes) vector compares:", dict(vec))
 """
 
 
