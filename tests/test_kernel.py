@@ -32,12 +32,13 @@ def test_absolute_rows_sit_inside_their_blocks():
         (kernel.RC, "record", kernel.RECORD_FIELDS),
         (kernel.P, "member", kernel.MEMBER_FIELDS),
         (kernel.PK, "peak", kernel.PEAK_FIELDS),
+        (kernel.FL, "flags", kernel.FLAG_FIELDS),
     ):
         start = getattr(kernel.ROW, block)
         assert rows[0] == start
         assert rows[-1] + fields[-1][1] == start + dict(kernel.BUFFER_FIELDS)[block]
-    # the buffer of the speed notes: 130 rows of 16 lanes, 16.6 kB per block (in L1)
-    assert (kernel.N_ROWS, kernel.LANES) == (130, 16)
+    # the buffer of the speed notes: 135 rows of 16 lanes, 17.3 kB per block (in L1)
+    assert (kernel.N_ROWS, kernel.LANES) == (135, 16)
 
 
 def test_recorded_torques_keep_their_names_in_the_series():

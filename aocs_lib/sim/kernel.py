@@ -110,6 +110,7 @@ DIVERGED_RATE = 1.0  # [rad/s]; far beyond anything a 1 A m^2 torquer can spin u
 #: member status codes (``out.status``); the kernel sets 0-2, :func:`aocs_lib.sim.simulate.simulate`
 #: sets 3 for a member whose step is too coarse for its closed loop (:mod:`aocs_lib.sim.stability`)
 STATUS_OK, STATUS_DIVERGED, STATUS_LOST, STATUS_COARSE = 0, 1, 2, 3
+_DIVERGED, _LOST = float(STATUS_DIVERGED), float(STATUS_LOST)  # in the flag rows
 
 
 def block_lanes(n_members: int, n_threads: int | None = None) -> int:
@@ -206,6 +207,16 @@ WORK_FIELDS = (
 #: per lane, the sample with the largest |angle| so far, kept as the matrix elements the
 #: angle is the direction of: alpha (d11, |d13|), beta |d12|, gamma (d22, |d32|)
 PEAK_FIELDS = (("alpha", 2), ("beta", 1), ("gamma", 2))
+#: per lane, what the watch decided, as 1.0 (yes) / 0.0 (no), and the status code: kept in
+#: the block's buffer, so that the watch writes one array only (an 8-lane loop that
+#: writes several is left scalar: LLVM will not add alias checks for so few iterations)
+FLAG_FIELDS = (
+    ("alive", 1),  # still integrated (neither diverged nor lost)
+    ("sampled", 1),  # this step's sample is counted
+    ("counted", 1),  # some sample was
+    ("stopped", 1),  # stopped at this step
+    ("status", 1),  # STATUS_* code
+)
 SH, N_SHARED = _offsets("Shared", SHARED_FIELDS)
 MP, N_MEMBER = _offsets("MemberRows", MEMBER_FIELDS)
 FC, N_FACE = _offsets("Face", FACE_FIELDS)
@@ -213,6 +224,7 @@ ST, N_STATE = _offsets("State", STATE_FIELDS)
 _, N_RECORD = _offsets("Record", RECORD_FIELDS)
 _, N_WORK = _offsets("Work", WORK_FIELDS)
 _, N_PEAK = _offsets("Peak", PEAK_FIELDS)
+_, N_FLAG = _offsets("Flag", FLAG_FIELDS)
 #: rows of a block's lane buffer, each row holding one value per lane
 BUFFER_FIELDS = (
     ("x", N_STATE),  # state at the start of the step
@@ -228,6 +240,7 @@ BUFFER_FIELDS = (
     ("m_res", 3),  # residual dipole [A m^2]
     ("member", N_MEMBER),
     ("peak", N_PEAK),  # running maxima of the angles (PEAK_FIELDS)
+    ("flags", N_FLAG),  # the watch's decisions (FLAG_FIELDS)
 )
 ROW, N_ROWS = _offsets("Rows", BUFFER_FIELDS)
 #: absolute buffer rows of the blocks that have fields
@@ -235,6 +248,7 @@ W, _ = _offsets("WorkRows", WORK_FIELDS, ROW.work)
 RC, _ = _offsets("RecordRows", RECORD_FIELDS, ROW.record)
 P, _ = _offsets("MemberBufferRows", MEMBER_FIELDS, ROW.member)
 PK, _ = _offsets("PeakRows", PEAK_FIELDS, ROW.peak)
+FL, _ = _offsets("FlagRows", FLAG_FIELDS, ROW.flags)
 #: columns of ``out.series`` (the decimated time series of a member)
 SERIES_FIELDS = (
     ("angles", 3),  # 2-3-1 angles of B relative to R [rad]
@@ -513,7 +527,7 @@ def _rk4_update(buf, h6, lanes):
 
 # --------------------------------------------------------------------------- watching
 @_kernel_jit(inline="always")
-def _watch(buf, alive, sampled, status, count, trace_lost, lanes):
+def _watch(buf, count, trace_lost, lanes):
     """Status and running maxima of every lane at the state of the step start.
 
     Reads ``D = A_BR`` from the work rows (the step's first right-hand side wrote it) and
@@ -525,11 +539,13 @@ def _watch(buf, alive, sampled, status, count, trace_lost, lanes):
     ``|d13| x_peak > d11 y_peak`` (both points in the upper half-plane), no inverse
     trigonometric function. Then a lane whose principal angle of B relative to R
     exceeds the loss threshold (``tr D < trace_lost``) has lost tracking (status 2).
-    Branch-free over the lanes. Returns the number of lanes still alive.
+    The decisions go to the flag rows (:data:`FLAG_FIELDS`). Branch-free over the lanes.
+    Returns the number of lanes still alive and of lanes that stopped at this step.
     """
     L = len(lanes)
     R = DIVERGED_RATE
     n_alive = 0
+    n_stopped = 0
     for l in range(L):
         w0, w1, w2 = _lanes3(buf, ROW.x + ST.omega, l, lanes)
         q0, q1, q2, q3 = _lanes4(buf, ROW.x + ST.q, l, lanes)
@@ -537,7 +553,7 @@ def _watch(buf, alive, sampled, status, count, trace_lost, lanes):
         ok = (abs(w0) < R) & (abs(w1) < R) & (abs(w2) < R) & (abs(q0) <= 2.0)
         ok = ok & (abs(q1) <= 2.0) & (abs(q2) <= 2.0) & (abs(q3) <= 2.0)
         D = _lanes9(buf, W.D, l, lanes)
-        was = alive[l]
+        was = buf[FL.alive * L + l] != 0.0
         live = was & ok
         s = live & count
         ax, ay = buf[PK.alpha * L + l], buf[(PK.alpha + 1) * L + l]
@@ -553,16 +569,21 @@ def _watch(buf, alive, sampled, status, count, trace_lost, lanes):
         buf[PK.gamma * L + l] = xg if new else gx
         buf[(PK.gamma + 1) * L + l] = yg if new else gy
         lost = live & (D[0] + D[4] + D[8] < trace_lost)
-        st = status[l]
-        status[l] = STATUS_DIVERGED if (was & (not ok)) else (STATUS_LOST if lost else st)
-        alive[l] = live & (not lost)
-        sampled[l] = s
-        n_alive += 1 if (live & (not lost)) else 0
-    return n_alive
+        st = buf[FL.status * L + l]
+        buf[FL.status * L + l] = _DIVERGED if (was & (not ok)) else (_LOST if lost else st)
+        now = live & (not lost)
+        stop = was & (not now)
+        buf[FL.alive * L + l] = 1.0 if now else 0.0
+        buf[FL.sampled * L + l] = 1.0 if s else 0.0
+        buf[FL.counted * L + l] = 1.0 if s else buf[FL.counted * L + l]
+        buf[FL.stopped * L + l] = 1.0 if stop else 0.0
+        n_alive += 1 if now else 0
+        n_stopped += 1 if stop else 0
+    return n_alive, n_stopped
 
 
 @_kernel_jit(inline="always")
-def _tally(buf, sampled, current, bins, counts, m0, lanes):
+def _tally(buf, current, bins, counts, m0, lanes):
     """Add each sampled lane's error ``max(|alpha|, |beta|, |gamma|)`` to its histogram.
 
     The bin is found by walking from the lane's previous bin with
@@ -573,7 +594,7 @@ def _tally(buf, sampled, current, bins, counts, m0, lanes):
     """
     n_bins = bins.shape[0]
     for l in range(len(lanes)):
-        if sampled[l]:
+        if buf[FL.sampled * len(lanes) + l] != 0.0:
             D = _lanes9(buf, W.D, l, lanes)
             j = current[l]
             while j + 1 < n_bins and angles_231_reach_jit(
@@ -639,11 +660,6 @@ def integrate(stepping, model, shared, members, noise, out):
         raw = np.zeros(N_ROWS * L + CACHE_LINE_VALUES)
         skip = (-(raw.ctypes.data // 8)) % CACHE_LINE_VALUES  # to the next cache line
         buf = raw[skip : skip + N_ROWS * L]
-        alive = np.ones(L, dtype=np.bool_)
-        sampled = np.zeros(L, dtype=np.bool_)
-        was = np.ones(L, dtype=np.bool_)
-        counted = np.zeros(L, dtype=np.bool_)
-        status = np.zeros(L, dtype=np.int8)
         current = np.zeros(L, dtype=np.int64)
         for l in range(L):
             m = m0 + l
@@ -656,6 +672,7 @@ def integrate(stepping, model, shared, members, noise, out):
                 buf[(ROW.member + c) * L + l] = params[c, m]
             buf[PK.alpha * L + l] = 1.0  # peaks start at angle 0: the points (1, 0), 0
             buf[PK.gamma * L + l] = 1.0
+            buf[FL.alive * L + l] = 1.0
         for i in range(n_steps + 1):
             k = 2 * i
             if i % hold == 0:
@@ -670,7 +687,7 @@ def integrate(stepping, model, shared, members, noise, out):
             if n_out > 0 and i % dec == 0 and i // dec < n_out:
                 j = i // dec
                 for l in range(L):
-                    if alive[l]:
+                    if buf[FL.alive * L + l] != 0.0:
                         m = m0 + l
                         al, be, ga = angles_231_jit(_lanes9(buf, W.D, l, lanes))
                         out_ts[m, j, SER.angles] = al
@@ -683,15 +700,13 @@ def integrate(stepping, model, shared, members, noise, out):
                             out_ts[m, j, SER.omega + c] = buf[(ROW.x + ST.omega + c) * L + l]
                         for c in range(4):
                             out_ts[m, j, SER.q + c] = buf[(ROW.x + ST.q + c) * L + l]
-            for l in range(L):
-                was[l] = alive[l]
-            n_alive = _watch(buf, alive, sampled, status, i >= settle_step, trace_lost, lanes)
+            n_alive, n_stopped = _watch(buf, i >= settle_step, trace_lost, lanes)
             if tally:
-                _tally(buf, sampled, current, bins, out_hist, m0, lanes)
-            for l in range(L):
-                counted[l] = counted[l] | sampled[l]
-                if was[l] and not alive[l]:  # stopped here: keep the state it stopped in
-                    _final_state(buf, l, out_q, out_w, m0 + l, lanes)
+                _tally(buf, current, bins, out_hist, m0, lanes)
+            if n_stopped > 0:  # keep the state each stopped lane stopped in
+                for l in range(L):
+                    if buf[FL.stopped * L + l] != 0.0:
+                        _final_state(buf, l, out_q, out_w, m0 + l, lanes)
             if i == n_steps or n_alive == 0:
                 break
             _stage(buf, ROW.k1, 0.5 * h, lanes)
@@ -706,10 +721,10 @@ def integrate(stepping, model, shared, members, noise, out):
             _rk4_update(buf, h / 6.0, lanes)
         for l in range(L):
             m = m0 + l
-            out_status[m] = status[l]
-            if alive[l]:
+            out_status[m] = int(buf[FL.status * L + l])
+            if buf[FL.alive * L + l] != 0.0:
                 _final_state(buf, l, out_q, out_w, m, lanes)
-            if counted[l]:
+            if buf[FL.counted * L + l] != 0.0:
                 out_max[m, 0] = math.atan2(buf[(PK.alpha + 1) * L + l], buf[PK.alpha * L + l])
                 out_max[m, 1] = math.asin(min(1.0, buf[PK.beta * L + l]))
                 out_max[m, 2] = math.atan2(buf[(PK.gamma + 1) * L + l], buf[PK.gamma * L + l])
