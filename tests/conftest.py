@@ -7,6 +7,7 @@ be shortened freely; ``p1_methods`` is the scenario as loaded (P1 by P1's method
 after the first orbit).
 """
 
+import importlib.util
 import os
 import shutil
 from pathlib import Path
@@ -75,6 +76,21 @@ FIT_RTOL = 1e-7
 #: 1e-11, whose step sequence a rounding change alters): 5000x the 2e-13 that 4 ulps on
 #: the spin rates moved it (another CPU's kernels 1.3e-13); 1e-6 on them moved it 2e-4
 TRUTH_RTOL = 1e-9
+
+
+#: what to do where the browser tests find no Chromium
+NO_CHROMIUM = (
+    "no Chromium for the browser tests: `sudo apt-get install chromium` (Debian/Ubuntu), "
+    "or point AOCS_CHROMIUM at a Chrome/Chromium binary"
+)
+
+
+def browser_missing() -> str | None:
+    """Why the browser tests (tests/test_browser.py) cannot run here, or None: they need
+    playwright (in the lock) and a Chromium (:func:`chromium`)."""
+    if importlib.util.find_spec("playwright") is None:
+        return "playwright is not installed (it is in the lock: `make setup`)"
+    return NO_CHROMIUM if chromium() is None else None
 
 
 def chromium() -> str | None:

@@ -32,16 +32,14 @@ import urllib.request
 from pathlib import Path
 
 import pytest
-from conftest import chromium
+import test_index_html
+from conftest import browser_missing, chromium
+from test_notebooks import check_products
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9]*.ipynb"))
 #: the notebook of exercises: its cells tagged "answer" print nothing until show_answers
 EXERCISES = "08_exercises"
-HOW = (
-    "no Chromium for the browser tests: `sudo apt-get install chromium` (Debian/Ubuntu), "
-    "or point AOCS_CHROMIUM at a Chrome/Chromium binary"
-)
 
 
 def _skip(reason: str):
@@ -52,13 +50,12 @@ def _skip(reason: str):
 
 @pytest.fixture(scope="module")
 def browser():
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        _skip("playwright is not installed (it is in the lock: `make setup`)")
+    missing = browser_missing()
+    if missing:
+        _skip(missing)
+    from playwright.sync_api import sync_playwright
+
     exe = chromium()
-    if exe is None:
-        _skip(HOW)
     with sync_playwright() as p:
         b = p.chromium.launch(executable_path=exe, args=["--no-sandbox"])
         yield b
@@ -77,9 +74,6 @@ def _page(browser, errors):
 def index_html(tmp_path_factory):
     """The last run's index when it is newer than the library, else the small index
     test_index_html builds (P1 tables 1-2, P2's tables from a stand-in, one figure)."""
-    sys.path.insert(0, str(Path(__file__).parent))
-    import test_index_html
-
     return test_index_html._last_run() or test_index_html.small_index.__wrapped__(
         tmp_path_factory
     )
@@ -101,9 +95,6 @@ REPORTS = {"small": None, "small-quick": None, "quick": "reports/quick", "paper"
 def report(request, tmp_path_factory):
     sub = REPORTS[request.param]
     if sub is None:
-        sys.path.insert(0, str(Path(__file__).parent))
-        import test_index_html
-
         index = test_index_html.small_index.__wrapped__(tmp_path_factory)
         if request.param == "small-quick":  # the same, from a notebook run at quick profile
             from aocs_lib.report.index import build_index
@@ -408,10 +399,7 @@ def test_notebook_runs_all_cells_in_jupyterlab_without_an_error(browser, lab, nb
     assert not failed, "\n".join(failed[0]["traceback"])[-2000:]
     tracebacks = page.locator(".jp-OutputArea-output", has_text="Traceback (most recent call")
     assert tracebacks.count() == 0, tracebacks.first.inner_text()[:2000]
-    sys.path.insert(0, str(Path(__file__).parent))
-    import test_notebooks
-
-    test_notebooks.check_products(nb.stem, lab["root"] / "results" / nb.stem)
+    check_products(nb.stem, lab["root"] / "results" / nb.stem)
     if nb.stem == "00_overview":
         _explorer_moves(page)
     if nb.stem == EXERCISES:  # Run All, as a student would: no answer shows

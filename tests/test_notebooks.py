@@ -23,7 +23,6 @@ with main 999be83 at 2 s by ``tests/test_regression_main.py``. ``ensembles.nc``'
 ``ecss_mixed`` now covers the whole ensemble (from the per-member histograms); the old
 quantity, from the time-series members, is ``ecss_series_mixed`` (:data:`_NEW_NAME`)."""
 
-import importlib.util
 import json
 import os
 from pathlib import Path
@@ -31,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import xarray as xr
-from conftest import FIT_RTOL, KERNEL_RTOL, assert_close_to_stored, chromium
+from conftest import FIT_RTOL, KERNEL_RTOL, assert_close_to_stored, browser_missing
 
 from aocs_lib.report.runner import run_notebook
 
@@ -155,7 +154,7 @@ def lab_runs_them() -> bool:
         return False
     if os.environ.get("AOCS_REQUIRE_BROWSER") == "1":
         return True
-    return importlib.util.find_spec("playwright") is not None and chromium() is not None
+    return browser_missing() is None
 
 
 @pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.stem)
