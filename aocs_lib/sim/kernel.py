@@ -134,7 +134,7 @@ def block_lanes(n_members: int, n_threads: int | None = None) -> int:
         blocks = -(-n_members // L)
         return -(-blocks // n_threads) * BLOCK_COST[L]
 
-    return min(sorted(BLOCK_LANES, reverse=True), key=cost)
+    return min(BLOCK_LANES[::-1], key=cost)  # the widest first: it wins a tie
 
 
 def lane_marks(lanes: int) -> tuple:
@@ -592,9 +592,10 @@ def _tally(buf, current, bins, counts, m0, lanes):
     no angle is computed; the error moves by far less than a bin per step, so the walk
     is a step or two.
     """
+    L = len(lanes)
     n_bins = bins.shape[0]
-    for l in range(len(lanes)):
-        if buf[FL.sampled * len(lanes) + l] != 0.0:
+    for l in range(L):
+        if buf[FL.sampled * L + l] != 0.0:
             D = _lanes9(buf, W.D, l, lanes)
             j = current[l]
             while j + 1 < n_bins and angles_231_reach_jit(
